@@ -11,7 +11,9 @@ from discmahn.envgen import warehouse
 from discmahn.errors import InputError
 from discmahn.gateways import Gateway, camera_gateways, largest_rectangle, transitions_between
 from discmahn.layout import builtin_layout, grid_layout
-from discmahn.mapping import MappingOptions, crop, exchange_gateways, views_from_image, views_from_map
+from discmahn.config import MappingOptions
+from discmahn.mapping import exchange_gateways
+from discmahn.sources import crop, views_from_image, views_from_map
 from discmahn.render import render_camera_image
 
 

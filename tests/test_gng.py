@@ -91,8 +91,21 @@ def test_bad_samples(bad, message):
         GrowingNeuralGas().fit(bad)
 
 
-def test_bad_params():
-    with pytest.raises(InputError, match="step"):
-        GrowingNeuralGas(step=1.5)
-    with pytest.raises(InputError, match="backend"):
-        GrowingNeuralGas(backend="gpu")
+def test_bad_params_fail_in_fit_not_init(paper_pixels):
+    """scikit-learn's rule: the constructor only stores; fit checks."""
+    for gng, message in ((GrowingNeuralGas(GngParams(step=1.5)), "step"), (GrowingNeuralGas(backend="gpu"), "backend"),
+                         (GrowingNeuralGas(epochs=-1), "epochs"), (GrowingNeuralGas(seed=-1), "seed")):
+        with pytest.raises(InputError, match=message):
+            gng.fit(paper_pixels)
+
+
+def test_get_and_set_params_round_trip(paper_pixels):
+    gng = GrowingNeuralGas(GngParams(max_nodes=50), epochs=2, seed=3)
+    params = gng.get_params()
+    assert params["params"].max_nodes == 50 and params["epochs"] == 2 and params["seed"] == 3
+    other = GrowingNeuralGas().set_params(**params)
+    assert other.get_params() == params
+    a, b = gng.fit(paper_pixels), other.fit(paper_pixels)
+    assert np.array_equal(a.nodes_, b.nodes_) and np.array_equal(a.edges_, b.edges_)
+    with pytest.raises(InputError, match="no parameters"):
+        gng.set_params(lr=0.1)

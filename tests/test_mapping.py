@@ -12,7 +12,9 @@ from discmahn import occupancy
 from discmahn.cli import main
 from discmahn.layout import grid_layout
 from discmahn.lineofsight import segment_clear
-from discmahn.mapping import MappingOptions, build_camera_graphs, read_graphs
+from discmahn.config import MappingOptions
+from discmahn.graphfile import read_graphs
+from discmahn.mapping import build_camera_graphs
 from discmahn.waypoints import point_free
 
 MIN_COMPONENT_PX = MappingOptions().min_component_px
@@ -130,9 +132,9 @@ def test_cli_bad_input(tmp_path, capsys, shared_dir):
     # bad options are refused before any source is read (the file here does not even exist)
     for option, message in ((["--epochs", "-1"], "epochs must be at least 0"),
                             (["--max-nodes", "1"], "max_nodes must be at least n_start_nodes"),
-                            (["--clearance", "-2"], "clearance must be at least 0"),
+                            (["--clearance", "-2"], "clearance must be a finite number of pixels >= 0"),
                             (["--border", "0"], "border must be at least 1"),
-                            (["--gng-scale", "0"], "gng_scale must be positive")):
+                            (["--gng-scale", "0"], "gng_scale must be in (0, 1]")):
         assert message in _error(capsys, ["map", "--image", str(tmp_path / "nope.png"), "--out", str(tmp_path)]
                                  + option)
 

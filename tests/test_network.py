@@ -13,7 +13,8 @@ import pytest
 from discmahn.cli import main
 from discmahn.errors import DiscmahnError, NetworkError, PlanningError
 from discmahn.layout import builtin_layout, grid_layout
-from discmahn.mapping import build_camera_graphs, compose
+from discmahn.mapping import build_camera_graphs
+from discmahn.sources import compose
 from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
 from discmahn.planning.planners import Planners

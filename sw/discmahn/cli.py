@@ -12,15 +12,23 @@ import sys
 from discmahn.errors import DiscmahnError
 
 # module path of each top-level command and of each `bench` subcommand
-COMMANDS = ["discmahn.mapping", "discmahn.planning.command", "discmahn.network.camera", "discmahn.network.manage"]
+COMMANDS = ["discmahn.map_command", "discmahn.planning.command", "discmahn.network.camera", "discmahn.network.manage"]
 BENCHES = [
     "discmahn.bench.gng", "discmahn.bench.accel", "discmahn.bench.dastar", "discmahn.bench.scenarios",
     "discmahn.bench.network",
 ]
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line `discmahn-soc: error: ...` like every other failure."""
+
+    def error(self, message: str) -> None:
+        command = self.prog.removeprefix("discmahn-soc").strip()
+        self.exit(2, f"discmahn-soc: error: {command + ': ' if command else ''}{message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="discmahn-soc", description="DISCMAHN-SoC: decentralised smart-camera mapping and AGV navigation")
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS:

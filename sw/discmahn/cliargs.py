@@ -1,15 +1,27 @@
-"""Argument types the commands share: RxC grids, WxH sizes and X,Y points."""
+"""Argument types the commands share: RxC grids, WxH sizes, X,Y points and finite numbers."""
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Callable
+
+
+def finite(text: str) -> float:
+    """A float that is a real number: NaN and infinity are refused where they would poison the maths."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
 
 
 def _pair(kind: type, sep: str, example: str) -> Callable[[str], tuple]:
     def parse(text: str) -> tuple:
         try:
             a, b = (kind(v) for v in text.lower().split(sep))
-        except ValueError:
+        except (ValueError, argparse.ArgumentTypeError):
             raise argparse.ArgumentTypeError(f"expected {example}, got {text!r}") from None
         return a, b
 
@@ -18,4 +30,4 @@ def _pair(kind: type, sep: str, example: str) -> Callable[[str], tuple]:
 
 grid = _pair(int, "x", "RxC such as 3x3")
 size = _pair(int, "x", "WxH such as 640x480")
-point = _pair(float, ",", "X,Y such as 100,200")
+point = _pair(finite, ",", "X,Y such as 100,200")

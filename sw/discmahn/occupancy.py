@@ -357,7 +357,11 @@ def load_movingai(path: str | Path, cell_px: int) -> np.ndarray:
     """Free mask of a Moving AI map with every cell drawn as cell_px x cell_px pixels."""
     if not isinstance(cell_px, (int, np.integer)) or cell_px < 1:
         raise InputError(f"cell_px must be a positive integer, got {cell_px}")
-    cells = load_movingai_cells(path)
+    return scale_cells(load_movingai_cells(path), cell_px)
+
+
+def scale_cells(cells: np.ndarray, cell_px: int) -> np.ndarray:
+    """A cell grid drawn with every cell as cell_px x cell_px pixels."""
     return np.repeat(np.repeat(cells, cell_px, axis=0), cell_px, axis=1)
 
 

@@ -58,18 +58,3 @@ def plot_map(free: np.ndarray, graphs: Sequence[CameraGraph], transitions: dict,
         ax.set_title(title)
     fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
-
-
-def plot_path(free: np.ndarray, graphs: Sequence[CameraGraph], path_xy: np.ndarray, out: Path,
-              title: str | None = None) -> None:
-    """The map and graphs with one planned path over them, start green, goal red."""
-    fig, ax = _axes(free)
-    draw_graphs(ax, graphs)
-    if len(path_xy):
-        ax.plot(path_xy[:, 0], path_xy[:, 1], color="magenta", lw=2.2, zorder=5)
-        ax.plot(*path_xy[0], "o", color="lime", ms=9, zorder=6)
-        ax.plot(*path_xy[-1], "o", color="red", ms=9, zorder=6)
-    if title:
-        ax.set_title(title)
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)

@@ -20,7 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from discmahn.bench.report import print_table, progress_bar
+from discmahn.console import print_table, progress_bar
 from discmahn.errors import InputError
 from discmahn.gng.accel import AccelBackend
 from discmahn.gng.cpu import CpuBackend

@@ -14,12 +14,13 @@ import time
 import cv2
 import numpy as np
 
-from discmahn.bench.report import print_table, progress_bar
+from discmahn.console import print_table, progress_bar
 from discmahn.errors import InputError
 from discmahn.gng import GrowingNeuralGas
 from discmahn.gng.backends import make_backend
 from discmahn.gng.reference import ReferenceBackend
-from discmahn.mapping import crop, gng_samples
+from discmahn.mapping import gng_samples
+from discmahn.sources import crop
 from discmahn.paths import shared_data
 
 PAPER_SECONDS_20_EPOCHS = 10.0  # the paper's figure for its own run of this size (Table 1)

@@ -20,9 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from discmahn.bench.report import print_table, progress_bar
+from discmahn.console import print_table, progress_bar
 from discmahn.errors import DiscmahnError
-from discmahn.mapping import build_camera_graphs, compose
+from discmahn.mapping import build_camera_graphs
+from discmahn.sources import compose
 from discmahn.network.deploy import Deployment, load_deployment
 from discmahn.network.manage import network_down, network_up, observer, read_pids, run_dir, pid_alive
 from discmahn.network.transport import ZenohLink

@@ -127,7 +127,8 @@ def map_cameras(map_path: Path, cell_px: int, grid: tuple[int, int], view: tuple
     """The scaled map and its CameraGraphs, from the mapping pipeline."""
     from discmahn.gng.params import GngParams
     from discmahn.layout import grid_layout
-    from discmahn.mapping import MappingOptions, build_camera_graphs
+    from discmahn.config import MappingOptions
+    from discmahn.mapping import build_camera_graphs
     from discmahn.occupancy import load_movingai
 
     free = load_movingai(map_path, cell_px)

@@ -5,16 +5,17 @@ backend sees exactly the same inputs; backends only run the update rule.
 """
 from __future__ import annotations
 
-from dataclasses import asdict
 from typing import Callable
 
 import numpy as np
 
+from discmahn.config import MappingOptions, check_seed, default_of
 from discmahn.errors import InputError
 from discmahn.gng.backends import Backend, make_backend
 from discmahn.gng.params import GngParams, GngState
 
 EpochCallback = Callable[[int, GngState, float], None]
+_PARAM_NAMES = ("params", "epochs", "seed", "backend", "tol", "n_iter_no_change")
 
 
 class GrowingNeuralGas:
@@ -29,44 +30,43 @@ class GrowingNeuralGas:
 
     def __init__(
         self,
-        n_start_nodes: int = 2,
-        max_nodes: int = 1000,
-        n_iter_before_neuron_added: int = 100,
-        step: float = 0.2,
-        neighbour_step: float = 0.05,
-        max_edge_age: int = 100,
-        after_split_error_decay_rate: float = 0.5,
-        error_decay_rate: float = 0.995,
-        min_distance_for_update: float = 0.0,
-        epochs: int = 20,
+        params: GngParams = GngParams(),
+        epochs: int = default_of(MappingOptions, "epochs"),
         seed: int = 0,
         backend: str | Backend = "cpu",
         tol: float | None = None,
         n_iter_no_change: int = 2,
     ) -> None:
-        self.params = GngParams(
-            n_start_nodes, max_nodes, n_iter_before_neuron_added, step, neighbour_step, max_edge_age,
-            after_split_error_decay_rate, error_decay_rate, min_distance_for_update,
-        )
-        check_params(self.params)
-        if epochs < 0:
-            raise InputError(f"epochs must be at least 0, got {epochs}")
+        # scikit-learn's rule: store the parameters as given; `fit` checks them.
+        self.params = params
         self.epochs = epochs
         self.seed = seed
-        self.backend = make_backend(backend) if isinstance(backend, str) else backend
+        self.backend = backend
         self.tol = tol
         self.n_iter_no_change = n_iter_no_change
         self.state_: GngState | None = None
 
+    def get_params(self, deep: bool = True) -> dict:
+        """The constructor's parameters, as scikit-learn's `get_params`."""
+        return {name: getattr(self, name) for name in _PARAM_NAMES}
+
+    def set_params(self, **params: object) -> "GrowingNeuralGas":
+        """Change constructor parameters (checked at the next `fit`); returns self."""
+        unknown = sorted(set(params) - set(_PARAM_NAMES))
+        if unknown:
+            raise InputError(f"GrowingNeuralGas has no parameters {unknown}")
+        for name, value in params.items():
+            setattr(self, name, value)
+        return self
+
     def close(self) -> None:
         """Stop the backend's simulator now, not at exit (rtl backend); the graph stays readable."""
-        self.backend.close()
-
-    def get_params(self) -> dict:
-        return {**asdict(self.params), "epochs": self.epochs, "seed": self.seed, "backend": self.backend.name}
+        if getattr(self, "backend_", None) is not None:
+            self.backend_.close()
 
     def fit(self, X: np.ndarray, epochs: int | None = None, on_epoch: EpochCallback | None = None) -> "GrowingNeuralGas":
         """Train from scratch for `epochs` (default: the constructor's) over the rows of X."""
+        self._check()
         X = _check_samples(X, self.params.n_start_nodes)
         self._rng = np.random.default_rng(self.seed)
         start = X[self._rng.choice(len(X), size=self.params.n_start_nodes, replace=False)]
@@ -81,11 +81,22 @@ class GrowingNeuralGas:
             return self.fit(X, epochs, on_epoch)
         return self._run(_check_samples(X, 1), epochs, on_epoch)
 
+    def _check(self) -> None:
+        """The parameters, checked when training starts (scikit-learn checks in `fit`, not `__init__`)."""
+        if not isinstance(self.params, GngParams):
+            raise InputError(f"params must be a GngParams, got {type(self.params).__name__}")
+        self.params.check()
+        if not isinstance(self.epochs, int) or self.epochs < 0:
+            raise InputError(f"epochs must be an integer, at least 0, got {self.epochs!r}")
+        check_seed(self.seed)
+        if getattr(self, "backend_", None) is None or self.backend_.name != getattr(self.backend, "name", self.backend):
+            self.backend_ = make_backend(self.backend) if isinstance(self.backend, str) else self.backend
+
     def _run(self, X: np.ndarray, epochs: int, on_epoch: EpochCallback | None) -> "GrowingNeuralGas":
         self.stopped_early_ = False
         for _ in range(epochs):
             order = self._rng.permutation(len(X))
-            self.state_, mean_error = self.backend.train_epoch(self.state_, X[order], self.params)
+            self.state_, mean_error = self.backend_.train_epoch(self.state_, X[order], self.params)
             self.history_.append(mean_error)
             if on_epoch is not None:
                 on_epoch(len(self.history_), self.state_, mean_error)
@@ -144,17 +155,3 @@ def _check_samples(X: np.ndarray, n_min: int) -> np.ndarray:
     if not np.isfinite(X).all():
         raise InputError("GNG samples contain NaN or infinity")
     return np.ascontiguousarray(X)
-
-
-def check_params(p: GngParams) -> None:
-    """InputError for parameters NeuPy's rule cannot run with."""
-    if p.n_start_nodes < 2:
-        raise InputError("n_start_nodes must be at least 2")
-    if p.max_nodes < p.n_start_nodes:
-        raise InputError("max_nodes must be at least n_start_nodes")
-    if p.n_iter_before_neuron_added < 1 or p.max_edge_age < 1:
-        raise InputError("n_iter_before_neuron_added and max_edge_age must be at least 1")
-    for name in ("step", "neighbour_step", "after_split_error_decay_rate", "error_decay_rate"):
-        value = getattr(p, name)
-        if not 0.0 < value <= 1.0:
-            raise InputError(f"{name} must be in (0, 1], got {value}")

@@ -1,27 +1,14 @@
-"""GNG hyper-parameters and training state, shared by every backend (cpu, model, rtl)."""
+"""GNG hyper-parameters (defined with every other default in `discmahn.config`) and the training
+state, shared by every backend (cpu, model, rtl)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from discmahn.config import GngParams
 
-@dataclass(frozen=True)
-class GngParams:
-    """NeuPy GrowingNeuralGas parameters; the defaults are NeuPy's except the paper's three.
-
-    The paper uses n_start_nodes=2, max_nodes=1000 and a node every 100 updates.
-    """
-
-    n_start_nodes: int = 2
-    max_nodes: int = 1000
-    n_iter_before_neuron_added: int = 100
-    step: float = 0.2
-    neighbour_step: float = 0.05
-    max_edge_age: int = 100
-    after_split_error_decay_rate: float = 0.5
-    error_decay_rate: float = 0.995
-    min_distance_for_update: float = 0.0
+__all__ = ["GngParams", "GngState"]
 
 
 @dataclass

@@ -21,7 +21,8 @@ from discmahn.errors import InputError
 from discmahn.gng import GngParams
 from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
-from discmahn.mapping import MappingOptions, crop
+from discmahn.config import MappingOptions, NetworkOptions, default_of
+from discmahn.sources import Source, camera_view, source_from_table
 from discmahn.network.transport import check_endpoint
 
 
@@ -29,7 +30,7 @@ from discmahn.network.transport import check_endpoint
 class Deployment:
     path: Path
     layout: Layout
-    source: dict
+    source: Source
     mapping: MappingOptions
     timeout_s: float
     startup_timeout_s: float
@@ -51,47 +52,8 @@ class Deployment:
                            {c.id: tuple(c.neighbours) for c in self.layout.cameras})
 
     def own_view(self, cam_id: int) -> np.ndarray:
-        """This camera's occupancy: it computes the source and keeps only its own subview."""
-        rect = self.layout.camera(cam_id).rect
-        kind = self.source.get("kind", "builtin")
-        if kind == "builtin":
-            from discmahn.envgen import warehouse
-
-            src = self.source
-            truth = warehouse(int(src.get("rows", 3)), int(src.get("cols", 3)), tuple(src.get("view", (640, 480))),
-                              int(src.get("overlap", 20)), seed=int(src.get("seed", 0)))
-            self.layout.check_map(truth.shape[1], truth.shape[0])
-            if self.source.get("rendered", False):
-                from discmahn.occupancy import from_image
-                from discmahn.render import render_camera_image
-
-                return from_image(crop(render_camera_image(truth, seed=int(self.source.get("seed", 0))), rect))
-            return crop(truth, rect).copy()
-        path = self._source_path()
-        if kind == "movingai":
-            from discmahn.occupancy import load_movingai
-
-            free = load_movingai(path, int(self.source.get("cell_px", 8)))
-        elif kind == "ros_map":
-            from discmahn.occupancy import load_ros_map
-
-            free = load_ros_map(path).free
-        elif kind == "image":
-            from discmahn.occupancy import from_image, read_image
-
-            image = read_image(path)
-            self.layout.check_map(image.shape[1], image.shape[0])
-            return from_image(crop(image, rect))
-        else:
-            raise InputError(f"{self.path}: unknown source kind {kind!r}")
-        self.layout.check_map(free.shape[1], free.shape[0])
-        return crop(free, rect).copy()
-
-    def _source_path(self) -> Path:
-        if "path" not in self.source:
-            raise InputError(f"{self.path}: [source] of kind {self.source.get('kind')!r} needs a path")
-        p = Path(self.source["path"])
-        return p if p.is_absolute() else self.path.parent / p
+        """This camera's occupancy: it reads the source and keeps only its own subview."""
+        return camera_view(self.source, self.layout, cam_id)
 
 
 def load_deployment(path: str | Path) -> Deployment:
@@ -99,7 +61,7 @@ def load_deployment(path: str | Path) -> Deployment:
     layout = load_layout(path)
     doc = tomllib.loads(path.read_text())
     net = doc.get("network", {})
-    allow_remote = bool(net.get("allow_remote", False))
+    allow_remote = bool(net.get("allow_remote", default_of(NetworkOptions, "allow_remote")))
     for cam in layout.cameras:
         if not cam.endpoint:
             raise InputError(f"{path}: camera {cam.id} has no endpoint")
@@ -109,14 +71,17 @@ def load_deployment(path: str | Path) -> Deployment:
     m = doc.get("mapping", {})
     try:
         opts = MappingOptions(
-            epochs=int(m.get("epochs", 20)), params=GngParams(max_nodes=int(m.get("max_nodes", 1000))),
-            seed=int(m.get("seed", 0)), border=m.get("border"), clearance=float(m.get("clearance", 0.0)),
+            epochs=int(m.get("epochs", default_of(MappingOptions, "epochs"))),
+            params=GngParams(max_nodes=int(m.get("max_nodes", default_of(GngParams, "max_nodes")))),
+            seed=int(m.get("seed", default_of(MappingOptions, "seed"))), border=m.get("border"),
+            clearance=float(m.get("clearance", default_of(MappingOptions, "clearance"))),
             gng_scale=m.get("gng_scale"),
         )
-        timeout = float(net.get("timeout_ms", 500)) / 1000.0
-        startup = float(net.get("startup_timeout_s", 120))
+        timeout = float(net.get("timeout_ms", default_of(NetworkOptions, "timeout_ms"))) / 1000.0
+        startup = float(net.get("startup_timeout_s", default_of(NetworkOptions, "startup_timeout_s")))
     except (TypeError, ValueError) as exc:
         raise InputError(f"{path}: bad [mapping] or [network] value ({exc})") from None
     if timeout <= 0:
         raise InputError(f"{path}: timeout_ms must be positive")
-    return Deployment(path, layout, dict(doc.get("source", {"kind": "builtin"})), opts, timeout, startup, allow_remote)
+    source = source_from_table(doc.get("source", {}), path.parent, path)
+    return Deployment(path, layout, source, opts, timeout, startup, allow_remote)

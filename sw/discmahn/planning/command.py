@@ -28,7 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from discmahn.mapping import read_graphs
+    from discmahn.graphfile import read_graphs
 
     start, goal = args.start, args.goal
     free, graphs, _ = read_graphs(args.graph)

@@ -1,4 +1,4 @@
-"""Shared output for the benchmarks: rich tables on stdout, progress bars on stderr."""
+"""Terminal output for every command and bench: rich tables on stdout, progress bars on stderr."""
 from __future__ import annotations
 
 from contextlib import contextmanager

@@ -1,0 +1,125 @@
+"""Every software default in one place, as `hw/gng_spec.toml` is for the hardware.
+
+Each group of settings is a frozen dataclass whose field defaults are the defaults; the command
+line (argparse) and the layout file's TOML tables read them from here (`default_of`), so a value
+is never written twice. Each dataclass checks itself, so a bad value fails before any work starts.
+This module is the ground floor: it imports nothing of the camera software but its errors.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field
+
+from discmahn.errors import InputError
+
+# Size limits, checked before anything is allocated (a 20000x20000 map would take gigabytes).
+MAX_VIEW_PX = 4096 * 4096  # pixels in one camera's view
+MAX_MAP_PX = 16384 * 16384  # pixels in the whole mapped area
+
+
+@dataclass(frozen=True)
+class GngParams:
+    """NeuPy GrowingNeuralGas parameters; the defaults are NeuPy's except the paper's three.
+
+    The paper uses n_start_nodes=2, max_nodes=1000 and a node every 100 updates.
+    """
+
+    n_start_nodes: int = 2
+    max_nodes: int = 1000
+    n_iter_before_neuron_added: int = 100
+    step: float = 0.2
+    neighbour_step: float = 0.05
+    max_edge_age: int = 100
+    after_split_error_decay_rate: float = 0.5
+    error_decay_rate: float = 0.995
+    min_distance_for_update: float = 0.0
+
+    def check(self) -> None:
+        """InputError for parameters NeuPy's rule cannot run with."""
+        for name in ("n_start_nodes", "max_nodes", "n_iter_before_neuron_added", "max_edge_age"):
+            if not _is_int(getattr(self, name)):
+                raise InputError(f"{name} must be an integer, got {getattr(self, name)!r}")
+        if self.n_start_nodes < 2:
+            raise InputError("n_start_nodes must be at least 2")
+        if self.max_nodes < self.n_start_nodes:
+            raise InputError("max_nodes must be at least n_start_nodes")
+        if self.n_iter_before_neuron_added < 1 or self.max_edge_age < 1:
+            raise InputError("n_iter_before_neuron_added and max_edge_age must be at least 1")
+        for name in ("step", "neighbour_step", "after_split_error_decay_rate", "error_decay_rate"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 1.0:
+                raise InputError(f"{name} must be in (0, 1], got {value}")
+        if not (math.isfinite(self.min_distance_for_update) and self.min_distance_for_update >= 0):
+            raise InputError(f"min_distance_for_update must be finite and >= 0, got {self.min_distance_for_update}")
+
+
+@dataclass(frozen=True)
+class CameraGrid:
+    """The paper's camera layout: a rows x cols grid of 640x480 views sharing 20-pixel overlaps."""
+
+    rows: int = 3
+    cols: int = 3
+    view: tuple[int, int] = (640, 480)
+    overlap: int = 20
+
+
+@dataclass(frozen=True)
+class MappingOptions:
+    """Everything that shapes the graphs besides the map and the layout."""
+
+    epochs: int = 20  # the paper's Tables 1 and 2 run 20 epochs
+    params: GngParams = field(default_factory=GngParams)
+    seed: int = 0
+    border: int | None = None  # None: as wide as each overlap
+    clearance: float = 0.0  # robot radius in pixels
+    gng_scale: float | None = None  # None: views shrink to ~160 px across, as the paper's 25% of 640x480
+    attach_k: int = 6  # waypoints each transition point joins (nearest it can see)
+    min_component_px: int = 64  # free components at least this big get a waypoint
+
+    def __post_init__(self) -> None:
+        """Refuse bad options at once, before any view is rendered or segmented."""
+        self.params.check()
+        check_seed(self.seed)
+        for name in ("epochs", "border", "attach_k", "min_component_px"):
+            value = getattr(self, name)
+            if value is not None and not _is_int(value):
+                raise InputError(f"{name} must be an integer, got {value!r}")
+        for name, value, low in (("epochs", self.epochs, 0), ("border", self.border, 1),
+                                 ("attach_k", self.attach_k, 1), ("min_component_px", self.min_component_px, 1)):
+            if value is not None and value < low:
+                raise InputError(f"{name} must be at least {low}, got {value}")
+        if not (math.isfinite(self.clearance) and self.clearance >= 0):
+            raise InputError(f"clearance must be a finite number of pixels >= 0, got {self.clearance}")
+        if self.gng_scale is not None and not (math.isfinite(self.gng_scale) and 0 < self.gng_scale <= 1):
+            raise InputError(f"gng_scale must be in (0, 1], got {self.gng_scale}")
+
+
+@dataclass(frozen=True)
+class NetworkOptions:
+    """How the networked cameras talk (the layout file's `[network]` table)."""
+
+    timeout_ms: float = 500.0  # a request not answered by then fails
+    startup_timeout_s: float = 120.0  # how long `network up` waits for every camera
+    allow_remote: bool = False  # without it, only loopback endpoints are accepted
+
+
+def default_of(cls: type, name: str):
+    """The default of one dataclass field, for argparse and TOML readers."""
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            if f.default is not dataclasses.MISSING:
+                return f.default
+            return f.default_factory()
+    raise KeyError(f"{cls.__name__} has no field {name}")
+
+
+def check_seed(seed: object) -> None:
+    """Seeds are non-negative integers (NumPy's SeedSequence refuses negative ones)."""
+    if not _is_int(seed) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
