@@ -226,7 +226,8 @@ def test_ros_missing_field_is_named(tmp_path: Path, field: str) -> None:
     [
         ("negate: 2\n", "negate"),
         ("mode: fancy\n", "mode must be one of"),
-        ("  nested: 1\n", r"m.yaml:6: expected 'key: value'"),
+        ("  nested: 1\n", r"m.yaml:6: not valid YAML"),
+        ("- a list\n", r"not valid YAML"),
     ],
 )
 def test_ros_bad_values(tmp_path: Path, extra: str, message: str) -> None:

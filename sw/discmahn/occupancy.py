@@ -12,6 +12,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import yaml
 
 from discmahn.errors import InputError
 
@@ -195,7 +196,7 @@ def load_ros_map(yaml_path: str | Path) -> RosMap:
     publishes the pixel value itself when it is 0..100 and unknown otherwise.
     """
     yaml_path = Path(yaml_path)
-    fields = _parse_flat_yaml(yaml_path)
+    fields = _read_yaml(yaml_path)
     for key in ROS_REQUIRED:
         if key not in fields:
             raise InputError(f"{yaml_path}: missing field '{key}'")
@@ -205,7 +206,7 @@ def load_ros_map(yaml_path: str | Path) -> RosMap:
     meta = dict(
         resolution=_as_float(fields["resolution"], "resolution", yaml_path),
         origin=_as_origin(fields["origin"], yaml_path),
-        negate=_as_negate(fields.get("negate", "0"), yaml_path),
+        negate=_as_negate(fields.get("negate", 0), yaml_path),
         occupied_thresh=_as_float(fields["occupied_thresh"], "occupied_thresh", yaml_path),
         free_thresh=_as_float(fields["free_thresh"], "free_thresh", yaml_path),
         mode=_as_str(fields.get("mode", "trinary"), "mode", yaml_path).lower(),
@@ -258,74 +259,49 @@ def _ros_cell_values(
     return values
 
 
-def _parse_flat_yaml(path: Path) -> dict[str, str]:
-    """`key: value` lines of a flat YAML file (comments, quotes and [a, b, c] lists)."""
+def _read_yaml(path: Path) -> dict:
+    """The YAML mapping at `path` (PyYAML's safe loader: no objects, just data)."""
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     try:
-        text = path.read_text(encoding="utf-8")
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read {path}: {exc}") from None
-    fields: dict[str, str] = {}
-    for number, line in enumerate(text.splitlines(), start=1):
-        content = _strip_comment(line).rstrip()
-        if not content.strip() or content.strip() in ("---", "..."):
-            continue
-        match = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)\s*:\s*(.*)", content)
-        if match is None:
-            raise InputError(f"{path}:{number}: expected 'key: value', got {content.strip()!r}")
-        fields[match.group(1)] = match.group(2).strip()
-    return fields
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        raise InputError(f"{where}: not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"{path}: expected 'key: value' fields, got {type(doc).__name__}")
+    return doc
 
 
-def _strip_comment(line: str) -> str:
-    """The line up to a `#` that starts a comment (not one inside quotes)."""
-    quote = ""
-    for i, ch in enumerate(line):
-        if quote:
-            quote = "" if ch == quote else quote
-        elif ch in "'\"":
-            quote = ch
-        elif ch == "#" and (i == 0 or line[i - 1] in " \t"):
-            return line[:i]
-    return line
-
-
-def _as_str(raw: str, key: str, path: Path) -> str:
-    if len(raw) >= 2 and raw[0] == raw[-1] and raw[0] in "'\"":
-        raw = raw[1:-1]
-    if not raw:
-        raise InputError(f"{path}: field '{key}' is empty")
+def _as_str(raw: object, key: str, path: Path) -> str:
+    if not isinstance(raw, str) or not raw:
+        raise InputError(f"{path}: field '{key}' must be a non-empty string, got {raw!r}")
     return raw
 
 
-def _as_float(raw: str, key: str, path: Path) -> float:
-    try:
-        value = float(_as_str(raw, key, path))
-    except ValueError:
-        raise InputError(f"{path}: field '{key}' is not a number: {raw!r}") from None
-    if not math.isfinite(value):
+def _as_float(raw: object, key: str, path: Path) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        raise InputError(f"{path}: field '{key}' is not a number: {raw!r}")
+    if not math.isfinite(raw):
         raise InputError(f"{path}: field '{key}' is not finite: {raw!r}")
-    return value
+    return float(raw)
 
 
-def _as_origin(raw: str, path: Path) -> tuple[float, float, float]:
-    match = re.fullmatch(r"\[(.*)\]", raw)
-    if match is None:
+def _as_origin(raw: object, path: Path) -> tuple[float, float, float]:
+    if not isinstance(raw, list):
         raise InputError(f"{path}: field 'origin' must be a list [x, y, yaw], got {raw!r}")
-    parts = [p.strip() for p in match.group(1).split(",")]
-    if len(parts) != 3:
-        raise InputError(f"{path}: field 'origin' must have 3 elements, got {len(parts)}")
-    x, y, yaw = (_as_float(p, "origin", path) for p in parts)
+    if len(raw) != 3:
+        raise InputError(f"{path}: field 'origin' must have 3 elements, got {len(raw)}")
+    x, y, yaw = (_as_float(v, "origin", path) for v in raw)
     return x, y, yaw
 
 
-def _as_negate(raw: str, path: Path) -> bool:
-    value = _as_str(raw, "negate", path).lower()
-    if value in ("0", "false"):
-        return False
-    if value in ("1", "true"):
-        return True
+def _as_negate(raw: object, path: Path) -> bool:
+    if raw in (0, 1) and not isinstance(raw, float):  # YAML's true/false load as bools, which equal 1/0
+        return bool(raw)
     raise InputError(f"{path}: field 'negate' must be 0 or 1, got {raw!r}")
 
 
