@@ -10,8 +10,12 @@ Where this departs from NeuPy, and why:
   the stored errors before it underflows. Same values up to float rounding, O(1) instead of O(nodes).
 - `min_distance_for_update` is compared with the distance; NeuPy squares the threshold and then
   compares it with the unsquared distance (a bug; the default 0.0 makes both agree).
-- A largest-error node without neighbours (impossible unless max_edge_age is 0) skips the
-  insertion, where NeuPy would raise.
+- A largest-error node without neighbours skips the insertion, where NeuPy would raise. It
+  happens when every edge of that node has aged out, e.g. with n_start_nodes=3 and a node
+  inserted every update (the new node's edges go to its parents, whose other edges age away).
+- Arithmetic is float64 where NeuPy computes in float32: positions agree within 5e-5 px over 20
+  epochs on the paper subview, but a near-tie between two nodes' distances can resolve the other
+  way, after which the graphs differ.
 - Start nodes are distinct samples (the estimator draws them without replacement).
 Node order is NeuPy's: creation order, removed nodes dropped, new nodes appended.
 

@@ -21,6 +21,10 @@ _PARAM_NAMES = ("params", "epochs", "seed", "backend", "tol", "n_iter_no_change"
 class GrowingNeuralGas:
     """Fritzke's growing neural gas with NeuPy's GrowingNeuralGas semantics.
 
+    Every epoch visits the samples in a fresh seeded shuffle. NeuPy's default is
+    `shuffle_data=False` (the samples in the order given, every epoch); the paper's runs shuffled,
+    and it matters: after 5 epochs from the same start on the paper subview the unshuffled run has
+    a mean quantisation error of 5.7 px against 2.0 px shuffled.
     `fit` starts from `n_start_nodes` distinct random samples; `partial_fit` continues from the
     current graph (warm start), drawing shuffles from the same seeded generator, so
     `fit(X, epochs=a)` then `partial_fit(X, epochs=b)` equals `fit(X, epochs=a + b)`.
