@@ -31,10 +31,23 @@ def test_json_document_has_every_cell_and_sane_ratios(capsys):
         assert c["solved"]["dastar"] == 1.0
 
 
-def test_tables_name_the_missing_paper_values(capsys):
-    assert run_bench(["--grids", "3", "--connectivity", "0.5", "--pairs", "3"]) == 0
+def test_tables_print_the_papers_values_beside_ours(capsys):
+    assert run_bench(["--grids", "3,5", "--connectivity", "0.5", "--pairs", "3"]) == 0
     out = capsys.readouterr().out
-    assert "Table 3" in out and "Table 5" in out and "paper value: not transcribed" in out
+    assert "Table 3" in out and "Table 5" in out
+    rows = [line for line in out.splitlines() if "5x5" in line and "0.5" in line]
+    # the 5x5, p=0.5 cell of Tables 3, 4 and 5 as the paper printed them; 3x3 is not in the paper
+    assert ["0.903" in rows[0], "3.770" in rows[1], "13.175" in rows[2]] == [True, True, True]
+    small = [line for line in out.splitlines() if "3x3" in line and "0.5" in line][:3]
+    assert all(line.rstrip(" │┃").endswith("-") for line in small)
+
+
+def test_readings_of_the_request_count_bracket_ours(capsys):
+    assert run_bench(["--grids", "5", "--connectivity", "0.5", "--pairs", "6", "--json"]) == 0
+    cell = json.loads(capsys.readouterr().out)["cells"][0]
+    # counting every transition point costed as a request can only raise D-A*'s count against greedy's
+    assert cell["requests_vs_greedy_points"] > cell["requests_vs_greedy"] > 1.0
+    assert cell["runtime_vs_greedy_latency"] > 0
 
 
 def test_bad_arguments_are_input_errors():

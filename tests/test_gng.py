@@ -7,6 +7,7 @@ import pytest
 
 from discmahn.errors import InputError
 from discmahn.gng import GngParams, GngState, GrowingNeuralGas
+from discmahn.paper import nodes_by_rule
 from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.reference import ReferenceBackend
 
@@ -109,3 +110,11 @@ def test_get_and_set_params_round_trip(paper_pixels):
     assert np.array_equal(a.nodes_, b.nodes_) and np.array_equal(a.edges_, b.edges_)
     with pytest.raises(InputError, match="no parameters"):
         gng.set_params(lr=0.1)
+
+
+def test_node_count_follows_the_papers_rule(paper_pixels):
+    """Table 2's rule: one node every 100 updates, so |S_free|/100 more nodes per epoch until the cap."""
+    counts = []
+    GrowingNeuralGas(epochs=9, seed=1).fit(paper_pixels, on_epoch=lambda e, s, m: counts.append(len(s.weights)))
+    assert counts == [nodes_by_rule(len(paper_pixels), e) for e in range(1, 10)]
+    assert counts[-1] == 1000 and counts[0] == 2 + len(paper_pixels) // 100

@@ -6,6 +6,16 @@ lengths as the mean of per-query ratios (graph costs), requests and runtime as r
 Queries that greedy cannot solve are left out of the ratios to greedy (they are counted).
 Times are wall-clock per query through the in-process link, JSON (de)serialisation of every
 message included; each cell plans one untimed warm-up query first.
+
+The paper's Tables 3-5 are printed beside ours, and two other readings of how it counted:
+- requests: ours counts the messages the asking camera sends to other cameras (one `crossing`
+  request returns the costs to all of a camera's exits). Reading "all" also counts the asking
+  camera answering itself; reading "points" counts one request per transition point costed (as
+  if Algorithm 1 asked a neighbour once per point, and the goal camera once per point), greedy
+  one per hop as before.
+- runtime: ours is computation only (the in-process link). Reading "+latency" adds a round trip
+  per request (`--latency-ms`, default the ~1 ms per Zenoh round trip that `bench network`
+  measures), as a query over a real network would pay, to both planners.
 """
 from __future__ import annotations
 
@@ -20,12 +30,12 @@ from rich.progress import Progress
 from rich.table import Table
 
 from discmahn.errors import InputError, PlanningError
+from discmahn.paper import dastar_value
 from discmahn.planning.planners import PLANNERS, Planners
 from discmahn.simgraph import random_queries, synthetic_cameras
 
-# The paper's Tables 3-5 values are not transcribed here: we do not have the exact numbers at hand
-# and will not invent them. Fill PAPER[(table, grid, connectivity)] = value to print them beside ours.
-PAPER: dict[tuple[int, int, float], float] = {}
+# the `point_costs` and `crossing` replies list one entry per transition point they cost
+_POINTS_IN_REPLY = {"crossing": lambda r: len(r["exits"]), "point_costs": lambda r: len(r["costs"])}
 
 
 @dataclass
@@ -35,6 +45,30 @@ class Tally:
     costs: list[float | None] = field(default_factory=list)
     requests: list[int] = field(default_factory=list)
     seconds: list[float] = field(default_factory=list)
+    calls: list[int] = field(default_factory=list)  # every request, the asker's own included
+    points: list[int] = field(default_factory=list)  # one per transition point costed
+
+
+class CallCounter:
+    """Wraps each camera's handler to count what the readings of the paper's request count need."""
+
+    def __init__(self, handlers: dict) -> None:
+        self.calls = self.points = 0
+        for cid, handler in list(handlers.items()):
+            handlers[cid] = self._wrap(handler)
+
+    def _wrap(self, handler):
+        def counted(kind: str, payload: dict) -> dict:
+            reply = handler(kind, payload)
+            self.calls += 1
+            self.points += _POINTS_IN_REPLY[kind](reply) if kind in _POINTS_IN_REPLY else 1
+            return reply
+        return counted
+
+    def take(self) -> tuple[int, int]:
+        out = (self.calls, self.points)
+        self.calls = self.points = 0
+        return out
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -44,6 +78,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--pairs", type=int, default=100, help="start-goal pairs per cell")
     p.add_argument("--children", default="15-20", help="children per parent, MIN-MAX")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--latency-ms", type=float, default=1.0,
+                   help="round trip per request for the '+latency' runtime reading")
     p.add_argument("--json", action="store_true", help="print one JSON document instead of tables")
     p.set_defaults(func=run)
 
@@ -69,15 +105,17 @@ def _parse_children(text: str) -> tuple[int, int]:
 
 
 def run_cell(grid: int, connectivity: float, pairs: int, children: tuple[int, int], seed: int,
-             advance=lambda: None) -> dict:
+             advance=lambda: None, latency_ms: float = 1.0) -> dict:
     """One table cell: every planner on the same pairs, and the ratios the tables print."""
     cams = synthetic_cameras(grid, connectivity, seed=seed, children=children)
     planners = Planners.from_cameras(cams)
+    counter = CallCounter(planners.network.handlers)
     tallies = {name: Tally() for name in PLANNERS}
     queries = random_queries(cams, pairs + 1, seed=seed + 1)
     warm = queries.pop()
     for name in PLANNERS:  # warm-up, not timed: the first call loads compiled code
         planners.plan(name, *warm)
+    counter.take()
     for start, goal in queries:
         for name in PLANNERS:
             t0 = time.perf_counter()
@@ -88,11 +126,14 @@ def run_cell(grid: int, connectivity: float, pairs: int, children: tuple[int, in
             tallies[name].seconds.append(time.perf_counter() - t0)
             tallies[name].costs.append(None if path is None else path.cost)
             tallies[name].requests.append(0 if path is None else path.requests)
+            calls, points = counter.take()
+            tallies[name].calls.append(calls)
+            tallies[name].points.append(points)
         advance()
-    return _summary(grid, connectivity, pairs, tallies)
+    return _summary(grid, connectivity, pairs, tallies, latency_ms / 1e3)
 
 
-def _summary(grid: int, connectivity: float, pairs: int, t: dict[str, Tally]) -> dict:
+def _summary(grid: int, connectivity: float, pairs: int, t: dict[str, Tally], latency_s: float) -> dict:
     def ratio(a: str, b: str) -> float | None:
         both = [(x, y) for x, y in zip(t[a].costs, t[b].costs) if x is not None and y is not None and y > 0]
         return float(np.mean([x / y for x, y in both])) if both else None
@@ -111,6 +152,11 @@ def _summary(grid: int, connectivity: float, pairs: int, t: dict[str, Tally]) ->
         "length_vs_greedy": ratio("dastar", "greedy"),
         "requests_vs_greedy": mean_ratio(pick("dastar", "requests"), pick("greedy", "requests")) if g_ok else None,
         "runtime_vs_greedy": mean_ratio(pick("dastar", "seconds"), pick("greedy", "seconds")) if g_ok else None,
+        "requests_vs_greedy_all": mean_ratio(pick("dastar", "calls"), pick("greedy", "calls")) if g_ok else None,
+        "requests_vs_greedy_points": mean_ratio(pick("dastar", "points"), pick("greedy", "points")) if g_ok else None,
+        "runtime_vs_greedy_latency": mean_ratio(
+            [s + latency_s * r for s, r in zip(pick("dastar", "seconds"), pick("dastar", "requests"))],
+            [s + latency_s * r for s, r in zip(pick("greedy", "seconds"), pick("greedy", "requests"))]) if g_ok else None,
         "dastar_ms": float(np.mean(t["dastar"].seconds) * 1e3),
         "greedy_ms": float(np.mean(t["greedy"].seconds) * 1e3),
         "cached_ms": float(np.mean(t["cached"].seconds) * 1e3),
@@ -136,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
             for ci, conn in enumerate(conns):
                 progress.update(task, description=f"grid {grid}x{grid}, p={conn}")
                 cells.append(run_cell(grid, conn, args.pairs, children, args.seed + 1000 * gi + 10 * ci,
-                                      lambda: progress.advance(task)))
+                                      lambda: progress.advance(task), args.latency_ms))
     if args.json:
         print(json.dumps({"cells": cells}))
     else:
@@ -149,25 +195,28 @@ def _fmt(v: float | None, digits: int = 3) -> str:
 
 
 def _paper(table: int, grid: int, conn: float) -> str:
-    v = PAPER.get((table, grid, conn))
-    return "n/t" if v is None else f"{v:.3f}"
+    v = dastar_value(table, grid, conn)
+    return "-" if v is None else f"{v:.3f}"
+
+
+# per table: the key of our reading, then the other readings' keys and column names
+_READINGS = {
+    3: ("length_vs_greedy", ()),
+    4: ("requests_vs_greedy", (("requests_vs_greedy_all", "all"), ("requests_vs_greedy_points", "points"))),
+    5: ("runtime_vs_greedy", (("runtime_vs_greedy_latency", "+latency"),)),
+}
 
 
 def _print_tables(console: Console, cells: list[dict], grids: list[int], conns: list[float]) -> None:
-    by = {(c["grid"], c["connectivity"]): c for c in cells}
-    for number, key, title in ((3, "length_vs_greedy", "path length"), (4, "requests_vs_greedy", "requests"),
-                               (5, "runtime_vs_greedy", "runtime")):
+    for number, title in ((3, "path length"), (4, "requests"), (5, "runtime")):
+        key, others = _READINGS[number]
         table = Table(title=f"Table {number}: D-A* {title} normalised to greedy",
-                      caption="n/t = paper value: not transcribed" if not PAPER else None)
-        table.add_column("parent grid")
-        for conn in conns:
-            table.add_column(f"p={conn:g} ours", justify="right")
-            table.add_column(f"p={conn:g} paper", justify="right")
-        for grid in grids:
-            row = [f"{grid}x{grid}"]
-            for c in conns:
-                row += [_fmt(by[(grid, c)][key]), _paper(number, grid, c)]
-            table.add_row(*row)
+                      caption="paper: the paper's value (- where it has no such cell)")
+        for col in ("grid", "p", "ours", *(label for _, label in others), "paper"):
+            table.add_column(col, justify="right")
+        for c in cells:
+            table.add_row(f"{c['grid']}x{c['grid']}", f"{c['connectivity']:g}", _fmt(c[key]),
+                          *(_fmt(c[k]) for k, _ in others), _paper(number, c["grid"], c["connectivity"]))
         console.print(table)
     table = Table(title="Graph cost against the flat optimum (mean per-query ratio)")
     for col in ("grid", "p", "greedy", "D-A*", "cached", "greedy solved"):

@@ -1,9 +1,12 @@
 """`bench gng`: the paper's Tables 1 and 2 for this implementation.
 
 Runtime (cumulative) and waypoint count every 2 epochs up to 20, on the paper's 160x120 subview,
-three subviews of the built-in warehouse at 25% (as the paper trains) and one at full 640x480.
-The baseline in the same run is the NeuPy-style NumPy loop (gng/reference.py) on the first epochs
-of the paper subview: the speedup is measured, not quoted.
+the built-in warehouse's subviews 1, 7 and 8 at 25% (the paper's columns; its warehouse is not
+ours, so their free areas differ) and subview 4 at full 640x480, printed beside the paper's
+Tables 1 and 2. Node counts follow the paper's rule exactly: NeuPy adds a node every 100 updates,
+so a view of |S_free| free pixels grows by |S_free|/100 nodes per epoch until the cap (column
+"rule"). The baseline in the same run is the NeuPy-style NumPy loop (gng/reference.py) on the
+first epochs of the paper subview: the speedup is measured, not quoted.
 """
 from __future__ import annotations
 
@@ -14,16 +17,20 @@ import time
 import cv2
 import numpy as np
 
+from discmahn import paper
+from discmahn.config import GngParams
 from discmahn.console import print_table, progress_bar
 from discmahn.errors import InputError
 from discmahn.gng import GrowingNeuralGas
 from discmahn.gng.backends import make_backend
 from discmahn.gng.reference import ReferenceBackend
 from discmahn.mapping import gng_samples
-from discmahn.sources import crop
+from discmahn.paper import nodes_by_rule
 from discmahn.paths import shared_data
+from discmahn.sources import crop
 
 PAPER_SECONDS_20_EPOCHS = 10.0  # the paper's figure for its own run of this size (Table 1)
+PAPER_SUBVIEWS = (1, 7, 8)  # the built-in subviews the paper's Tables 1 and 2 show
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,7 +55,7 @@ def bench_inputs(seed: int) -> dict[str, np.ndarray]:
     inputs = {"paper_160x120": gng_samples(img > 127, 1.0)[0]}
     layout = builtin_layout()
     free = warehouse(seed=seed)
-    for cam in (0, 4, 8):
+    for cam in PAPER_SUBVIEWS:
         view = crop(free, layout.camera(cam).rect)
         inputs[f"cam{cam}_160x120"] = gng_samples(view, 0.25)[0]
     inputs["cam4_640x480"] = gng_samples(crop(free, layout.camera(4).rect), 1.0)[0]
@@ -75,7 +82,10 @@ def run(args: argparse.Namespace) -> int:
         for name, samples in inputs.items():
             rows = time_fit(samples, args.epochs, args.seed, backend)
             per_input[name] = rows
-            runs += [{"input": name, "epoch": e, "seconds": round(s, 6), "waypoints": n}
+            rule = GngParams()
+            runs += [{"input": name, "epoch": e, "seconds": round(s, 6), "waypoints": n, "free_px": len(samples),
+                      "rule_waypoints": nodes_by_rule(len(samples), e, rule.n_start_nodes,
+                                                      rule.n_iter_before_neuron_added, rule.max_nodes)}
                      for e, s, n in rows if e % 2 == 0 or e == args.epochs]
             if bar:
                 bar.advance(task)
@@ -104,10 +114,16 @@ def _print(doc: dict, names: list[str], epochs: int) -> None:
     head = ["epoch"] + names
     print_table("Table 1: cumulative GNG runtime (s), backend " + doc["backend"], head,
                 [[e] + [f"{by[(n, e)]['seconds']:.4f}" for n in names] for e in epochs_shown])
-    print_table("Table 2: waypoints (GNG nodes)", head,
-                [[e] + [by[(n, e)]["waypoints"] for n in names] for e in epochs_shown])
-    paper = by[("paper_160x120", epochs_shown[-1])]["seconds"]
-    print(f"paper subview, {epochs_shown[-1]} epochs: {paper:.4f} s (goal < 0.1 s; the paper reported about "
+    print_table("Table 2: waypoints (GNG nodes), ours / the |S_free|/100-per-epoch rule", head,
+                [[e] + [f"{by[(n, e)]['waypoints']} / {by[(n, e)]['rule_waypoints']}" for n in names]
+                 for e in epochs_shown])
+    shown = [e for e in epochs_shown if e in paper.GNG_EPOCHS]
+    cols = list(paper.GNG_COLUMNS)
+    print_table("The paper's Tables 1 and 2 (s / nodes; its NeuPy run on a 3.7 GHz Xeon)", ["epoch"] + cols,
+                [[e] + [f"{paper.TABLE1_SECONDS[c][paper.GNG_EPOCHS.index(e)]:.4f} / "
+                        f"{paper.TABLE2_NODES[c][paper.GNG_EPOCHS.index(e)]}" for c in cols] for e in shown])
+    ours = by[("paper_160x120", epochs_shown[-1])]["seconds"]
+    print(f"paper subview, {epochs_shown[-1]} epochs: {ours:.4f} s (goal < 0.1 s; the paper reported about "
           f"{PAPER_SECONDS_20_EPOCHS:.0f} s for its own run)")
     b = doc["baseline"]
     if b:
