@@ -120,11 +120,10 @@ def test_cli_bad_input(tmp_path, capsys, shared_dir):
     lay = tmp_path / "lay.toml"
     lay.write_text("[map]\nwidth = 200\nheight = 100\n[[camera]]\nid = 0\nrect = [0, 0, 200, 100]\n")
     assert "layout covers" in _error(capsys, ["map", "--image", str(small), "--layout", str(lay), "--out", str(tmp_path)])
-    half = np.full((100, 200), 255, np.uint8)
-    half[:, 100:] = 0
-    cv2.imwrite(str(tmp_path / "half.png"), half)
-    assert "sees no free space" in _error(capsys, ["map", "--image", str(tmp_path / "half.png"), "--grid", "1x3",
-                                                   "--overlap", "10", "--out", str(tmp_path)])
+    black = tmp_path / "black.png"
+    cv2.imwrite(str(black), np.zeros((100, 200), np.uint8))
+    assert "all narrower than the robot" in _error(capsys, ["map", "--image", str(black), "--grid", "1x3",
+                                                            "--overlap", "10", "--out", str(tmp_path)])
     assert "overlap" in _error(capsys, ["map", "--image", str(small), "--grid", "2x2", "--view", "60x60",
                                         "--overlap", "80", "--out", str(tmp_path)])
     # bad options are refused before any source is read (the file here does not even exist)
@@ -158,7 +157,10 @@ def test_clearance_keeps_the_robot_radius(tmp_path, shared_dir):
     out = tmp_path / "clear"
     assert main(["map", "--movingai", str(shared_dir / "movingai" / "room-64-64-8.map"), "--cell-px", "8",
                  "--grid", "2x2", "--clearance", "3", "--epochs", "4", "--out", str(out), "--quiet"]) == 0
-    free, graphs, _ = read_graphs(out)
+    planning, graphs, doc = read_graphs(out)
+    assert doc["clearance"] == 3.0 and doc["planning_occupancy"] == "planning.png"
+    free = cv2.imread(str(out / "occupancy.png"), cv2.IMREAD_GRAYSCALE) > 127
+    assert (planning <= free).all() and planning.sum() < free.sum()
     depth = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, 5)
     for g in graphs:
         for x, y in g.waypoints:

@@ -1,8 +1,9 @@
 """Gateways in a camera's borders and the transition points two neighbours agree on.
 
 Each camera looks only at its own subview: the free space in a band of `border` pixels along
-the edge facing a neighbour splits into contiguous gateways, each reduced to its largest
-axis-aligned free rectangle. Neighbours swap these rectangles (a small message); where one
+the edge facing a neighbour splits into contiguous stretches, each reduced to its largest
+axis-aligned free rectangle plus one rectangle per run of lines that cross the band through
+free space (every aisle of a comb-shaped stretch). Neighbours swap these rectangles (a small message); where one
 camera's gateway meets the other's inside their overlap is a transition region, and its centre
 is the transition point. Both sides intersect the same two rectangle lists, so both get the
 same points, named by the same keys, without a central server.
@@ -23,7 +24,8 @@ SIDES = ("left", "right", "top", "bottom")
 
 @dataclass(frozen=True)
 class Gateway:
-    """A contiguous free stretch of one border band, as its largest free rectangle (global px)."""
+    """One rectangle of a contiguous free stretch of a border band (global px): the stretch's largest
+    free rectangle, or a run of lines crossing the band inside it."""
 
     side: str
     rect: Rect
@@ -74,9 +76,21 @@ def find_gateways(free_local: np.ndarray, subview: Rect, side: str, border: int)
     gateways = []
     for k in range(1, n):
         mask = labels == k
-        rx, ry, rw, rh = largest_rectangle(mask)
-        gateways.append(Gateway(side, (bx + rx, by + ry, rw, rh), int(mask.sum())))
-    return sorted(gateways, key=lambda g: (g.rect[1], g.rect[0]))
+        rects = {largest_rectangle(mask)} | set(through_runs(mask, across=0 if side in ("top", "bottom") else 1))
+        gateways.extend(Gateway(side, (bx + rx, by + ry, rw, rh), int(mask.sum())) for rx, ry, rw, rh in rects)
+    return sorted(gateways, key=lambda g: (g.rect[1], g.rect[0], g.rect[2], g.rect[3]))
+
+
+def through_runs(mask: np.ndarray, across: int) -> list[Rect]:
+    """Rectangles of the maximal runs of lines free across the whole band (`across` = 0: columns,
+    the band is top or bottom; 1: rows), each a separate crossing of the band: in a comb-shaped
+    stretch (aisles crossing a corridor along the band) every aisle is one."""
+    through = mask.all(axis=across)
+    edges = np.flatnonzero(np.diff(np.r_[0, through.astype(np.int8), 0]))
+    depth = mask.shape[across]
+    if across == 0:
+        return [(int(a), 0, int(b - a), depth) for a, b in zip(edges[::2], edges[1::2])]
+    return [(0, int(a), depth, int(b - a)) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def largest_rectangle(mask: np.ndarray) -> Rect:
@@ -136,20 +150,27 @@ def transitions_between(
     long ones split (split_region).
 
     Symmetric in (a, gw_a) and (b, gw_b), so each camera can run it on its own gateways and the
-    ones its neighbour sent. Regions smaller than `min_pixels` are dropped as slivers.
+    ones its neighbour sent. Regions smaller than `min_pixels` are dropped as slivers, and regions
+    inside another region (a crossing within a corridor's rectangle) add nothing.
     """
     if a > b:
         return transitions_between(b, gw_b, a, gw_a, overlap, min_pixels, max_span)
-    regions = set()
+    found = set()
     for ga in gw_a:
         for gb in gw_b:
             r = intersect(ga.rect, gb.rect)
             r = intersect(r, overlap) if r is not None else None
             if r is not None and r[2] * r[3] >= min_pixels:
-                regions.update(split_region(r, max_span))
+                found.add(r)
+    regions = {piece for r in found if not any(o != r and _inside(r, o) for o in found) for piece in split_region(r, max_span)}
     ordered = sorted(regions, key=lambda r: (r[1] + (r[3] - 1) / 2, r[0] + (r[2] - 1) / 2, r))
     return [Transition(f"{a}-{b}-{k}", a, b, r, (r[0] + (r[2] - 1) / 2, r[1] + (r[3] - 1) / 2))
             for k, r in enumerate(ordered)]
+
+
+def _inside(r: Rect, o: Rect) -> bool:
+    """True when rectangle r lies within rectangle o."""
+    return o[0] <= r[0] and o[1] <= r[1] and r[0] + r[2] <= o[0] + o[2] and r[1] + r[3] <= o[1] + o[3]
 
 
 def camera_gateways(free_local: np.ndarray, layout: Layout, cam_id: int, border: int) -> dict[int, list[Gateway]]:

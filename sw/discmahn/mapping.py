@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -25,7 +26,7 @@ from discmahn.gng.estimator import check_params
 from discmahn.layout import Layout, Rect, builtin_layout, grid_layout, load_layout
 from discmahn.lineofsight import inflate_obstacles
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, bridge_components, free_components, graph_components, point_free, prune,
+    CameraGraph, TransitionPoint, free_components, graph_components, join_pieces, point_free, prune,
     seed_orphan_components, to_networkx, visible_waypoints,
 )
 
@@ -89,13 +90,41 @@ def compose(views: dict[int, np.ndarray], layout: Layout) -> np.ndarray:
 
 
 def check_views(views: dict[int, np.ndarray], layout: Layout) -> None:
-    """Every camera must have a view of its subview's size with some free space in it."""
+    """Every camera must have a view of its subview's size (one with no free space gets an empty graph)."""
     for cam in layout.cameras:
         view = views.get(cam.id)
         if view is None or view.shape != (cam.rect[3], cam.rect[2]):
             raise InputError(f"camera {cam.id} has no {cam.rect[2]}x{cam.rect[3]} view")
-        if not view.any():
-            raise InputError(f"camera {cam.id} (subview {list(cam.rect)}) sees no free space")
+
+
+def planning_views(views: dict[int, np.ndarray], layout: Layout, clearance: float) -> dict[int, np.ndarray]:
+    """Each camera's free mask once obstacles grow by the clearance: the occupancy its graph,
+    gateways and planners use. A camera grows its own view's obstacles and those its neighbours
+    see within `clearance` beyond its edges, so a robot near a view's edge keeps its distance
+    from a shelf only the neighbour sees; inside the view only its own occupancy counts."""
+    if clearance <= 0:
+        return {cam.id: views[cam.id].copy() for cam in layout.cameras}
+    free = compose(views, layout)
+    r = int(math.ceil(clearance))
+    out = {}
+    for cam in layout.cameras:
+        x0, y0, w, h = cam.rect
+        ex, ey = max(0, x0 - r), max(0, y0 - r)
+        around = free[ey : y0 + h + r, ex : x0 + w + r].copy()
+        around[y0 - ey : y0 - ey + h, x0 - ex : x0 - ex + w] = views[cam.id]
+        out[cam.id] = crop(inflate_obstacles(around, clearance), (x0 - ex, y0 - ey, w, h)).copy()
+    return out
+
+
+def check_room(safe_views: dict[int, np.ndarray], opts: MappingOptions) -> None:
+    """Refuse a map where the robot fits nowhere: no free area of `min_component_px` in any view."""
+    for safe in safe_views.values():
+        sizes = cv2.connectedComponentsWithStats(safe.astype(np.uint8), connectivity=4)[2][1:, cv2.CC_STAT_AREA]
+        if (sizes >= opts.min_component_px).any():
+            return
+    robot = f" once obstacles grow by the {opts.clearance:g} px clearance" if opts.clearance > 0 else ""
+    raise InputError(f"no free area of {opts.min_component_px} px or more is left{robot}: "
+                     "the free space is all narrower than the robot")
 
 
 TRAIN_SIDE_PX = 160  # the paper trains GNG on 160x120 downscales of 640x480 views
@@ -107,30 +136,39 @@ def auto_scale(shape: tuple[int, int]) -> float:
 
 
 def gng_samples(free_local: np.ndarray, scale: float | None) -> tuple[np.ndarray, float]:
-    """Free-pixel coordinates to train on, at `scale` of the view (a pixel is free only if all
-    the full-resolution pixels under it are), and the factor that maps them back."""
+    """Coordinates to train on, at `scale` of the view, and the factor that maps them back.
+
+    Every block of the view that one downscaled pixel covers gives one sample if any pixel
+    under it is free: its most interior free pixel, in downscaled coordinates. So a passage
+    narrower than a block (a one-cell door) keeps its samples, and every sample maps back onto a
+    free pixel of the view (a block that is only partly free is never averaged onto a wall).
+    """
     scale = auto_scale(free_local.shape) if scale is None else scale
-    if scale >= 1.0:
-        small = free_local
-    else:
-        h, w = free_local.shape
-        size = (max(1, round(w * scale)), max(1, round(h * scale)))
-        small = cv2.resize(free_local.astype(np.float32), size, interpolation=cv2.INTER_AREA) >= 0.999
-    ys, xs = np.nonzero(small)
-    return np.stack([xs, ys], axis=1).astype(np.float64), free_local.shape[1] / small.shape[1]
+    ys, xs = np.nonzero(free_local)
+    if scale >= 1.0 or len(xs) == 0:
+        return np.stack([xs, ys], axis=1).astype(np.float64), 1.0
+    factor = free_local.shape[1] / max(1, round(free_local.shape[1] * scale))
+    depth = cv2.distanceTransform(np.pad(free_local, 1).astype(np.uint8), cv2.DIST_L2, 5)[1:-1, 1:-1][ys, xs]
+    block = (ys / factor).astype(np.int64) * (free_local.shape[1] + 1) + (xs / factor).astype(np.int64)
+    order = np.lexsort((-depth, block))  # per block, the deepest free pixel first (then raster order)
+    first = order[np.r_[True, block[order][1:] != block[order][:-1]]]
+    picked = np.stack([xs[first], ys[first]], axis=1).astype(np.float64)
+    return (picked + 0.5) / factor - 0.5, factor
 
 
 def train_waypoints(
     free_local: np.ndarray, opts: MappingOptions, seed: int, backend: Backend,
     on_epoch: Callable[[int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """GNG nodes and edges for one view, in the view's local full-resolution pixels."""
+    """GNG nodes and edges for one view, in the view's local full-resolution pixels.
+
+    A view with fewer free pixels than the GNG's start nodes gets those pixels as its nodes."""
     need = max(2, opts.params.n_start_nodes)
     samples, factor = gng_samples(free_local, opts.gng_scale)
-    if len(samples) < need:  # narrow free space vanishes when downscaled: train at full size
+    if len(samples) < need:  # a view with almost no free space: train at full size
         samples, factor = gng_samples(free_local, 1.0)
     if len(samples) < need:
-        raise InputError(f"only {len(samples)} free pixels in the view: too few to train a GNG")
+        return samples.reshape(-1, 2), np.zeros((0, 2), dtype=np.int64)
     gng = GrowingNeuralGas(**asdict(opts.params), epochs=opts.epochs, seed=seed, backend=backend)
     gng.fit(samples, on_epoch=(lambda e, s, m: on_epoch(e)) if on_epoch else None)
     nodes = (gng.nodes_ + 0.5) * factor - 0.5
@@ -145,12 +183,16 @@ def camera_seed(seed: int, cam_id: int) -> int:
 def build_camera_graph(
     cam_id: int, free_local: np.ndarray, layout: Layout, transitions: list[Transition],
     opts: MappingOptions, backend: Backend, on_epoch: Callable[[int], None] | None = None,
+    safe_local: np.ndarray | None = None,
 ) -> tuple[CameraGraph, dict]:
-    """One camera's pruned waypoint graph with its transition points attached, and its stats."""
+    """One camera's pruned waypoint graph with its transition points attached, and its stats.
+
+    `safe_local` is the view once obstacles grow by the clearance (`planning_views`); without it
+    the camera grows its own view's obstacles. Everything after is on that mask, which the
+    CameraGraph keeps for the planners: snapping, path rebuilding and shortcutting.
+    """
     cam = layout.camera(cam_id)
-    safe = inflate_obstacles(free_local, opts.clearance)
-    if not safe.any():
-        raise InputError(f"camera {cam_id} has no free space left with {opts.clearance} px clearance")
+    safe = inflate_obstacles(free_local, opts.clearance) if safe_local is None else safe_local
     raw_nodes, raw_edges = train_waypoints(safe, opts, camera_seed(opts.seed, cam_id), backend, on_epoch)
     nodes, edges = prune(raw_nodes, raw_edges, safe)
     nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
@@ -160,12 +202,12 @@ def build_camera_graph(
     unseen = [p for p in local_points if point_free(safe, *p) and not visible_waypoints(nodes, safe, *p, k=1)]
     if unseen:
         nodes = np.vstack([nodes.reshape(-1, 2), np.array(unseen)])
-    edges = bridge_components(nodes, edges, safe)
+    nodes, edges = join_pieces(nodes, edges, safe)
     tps = []
     for t, local in zip(transitions, local_points):
         attached = visible_waypoints(nodes, safe, *local, k=opts.attach_k)
         tps.append(TransitionPoint(t.key, t.b if t.a == cam_id else t.a, t.point, attached))
-    graph = CameraGraph(cam_id, cam.rect, list(cam.neighbours), nodes + origin, edges, tps, free_local.copy())
+    graph = CameraGraph(cam_id, cam.rect, list(cam.neighbours), nodes + origin, edges, tps, safe.copy())
     stats = {
         "gng_nodes": len(raw_nodes),
         "waypoints": len(nodes),
@@ -185,7 +227,9 @@ def build_camera_graphs(
     if isinstance(views, np.ndarray):
         views = views_from_map(views, layout)
     check_views(views, layout)
-    gateways = exchange_gateways(views, layout, opts)
+    safe_views = planning_views(views, layout, opts.clearance)
+    check_room(safe_views, opts)
+    gateways = exchange_gateways(safe_views, layout, opts)
     transitions = all_transitions(layout, gateways)
     kernel = make_backend(backend) if isinstance(backend, str) else backend
     graphs, stats = [], []
@@ -196,7 +240,7 @@ def build_camera_graphs(
                 mine = [t for pair, ts in transitions.items() if cam.id in pair for t in ts]
                 g, s = build_camera_graph(
                     cam.id, views[cam.id], layout, mine, opts, kernel,
-                    (lambda e, task=task: bar.update(task, completed=e)) if bar else None,
+                    (lambda e, task=task: bar.update(task, completed=e)) if bar else None, safe_views[cam.id],
                 )
                 graphs.append(g)
                 stats.append(s)
@@ -207,7 +251,7 @@ def build_camera_graphs(
 
 
 def exchange_gateways(views: dict[int, np.ndarray], layout: Layout, opts: MappingOptions) -> dict[int, dict[int, list[Gateway]]]:
-    """Each camera's gateways toward each neighbour, computed from its own subview only."""
+    """Each camera's gateways toward each neighbour, computed from its own (planning) view only."""
     out = {}
     for cam in layout.cameras:
         out[cam.id] = camera_gateways(views[cam.id], layout, cam.id, border_width(layout, cam.id, opts))
@@ -249,7 +293,20 @@ def graph_document(graphs: list[CameraGraph], transitions: dict, stats: list[dic
         {"key": t.key, "cameras": [t.a, t.b], "region": list(t.region), "point": list(t.point)}
         for ts in transitions.values() for t in ts
     ]
-    return {"version": GRAPH_VERSION, **meta, "cameras": cams, "transitions": trans}
+    clearance = meta.get("options", {}).get("clearance", 0.0)
+    return {"version": GRAPH_VERSION, "clearance": clearance, **meta, "cameras": cams, "transitions": trans}
+
+
+def planning_occupancy(graphs: list[CameraGraph], shape: tuple[int, int]) -> np.ndarray:
+    """The global mask the planners use: free where every camera seeing the pixel keeps it free
+    once its obstacles grew by the clearance (each CameraGraph holds that view)."""
+    free = np.ones(shape, dtype=bool)
+    seen = np.zeros(shape, dtype=bool)
+    for g in graphs:
+        x0, y0, w, h = g.subview
+        free[y0 : y0 + h, x0 : x0 + w] &= g.free
+        seen[y0 : y0 + h, x0 : x0 + w] = True
+    return free & seen
 
 
 def write_outputs(out: Path, free: np.ndarray, graphs: list[CameraGraph], transitions: dict,
@@ -261,7 +318,9 @@ def write_outputs(out: Path, free: np.ndarray, graphs: list[CameraGraph], transi
 
     out.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(out / "occupancy.png"), free.astype(np.uint8) * 255)
-    doc = graph_document(graphs, transitions, stats, {"occupancy": "occupancy.png", **meta})
+    cv2.imwrite(str(out / "planning.png"), planning_occupancy(graphs, free.shape).astype(np.uint8) * 255)
+    doc = graph_document(graphs, transitions, stats, {"occupancy": "occupancy.png", "planning_occupancy": "planning.png",
+                                                      **meta})
     path = out / "graph.json"
     path.write_text(json.dumps(doc, indent=1) + "\n")
     for g in graphs:
@@ -271,7 +330,8 @@ def write_outputs(out: Path, free: np.ndarray, graphs: list[CameraGraph], transi
 
 
 def read_graphs(path: str | Path) -> tuple[np.ndarray, list[CameraGraph], dict]:
-    """graph.json (and the occupancy PNG beside it) back into CameraGraphs."""
+    """graph.json back into CameraGraphs, with the occupancy the planners use (the obstacles grown
+    by the clearance: `planning_occupancy`, or `occupancy` in files written before it existed)."""
     path = Path(path)
     if path.is_dir():
         path = path / "graph.json"
@@ -281,9 +341,10 @@ def read_graphs(path: str | Path) -> tuple[np.ndarray, list[CameraGraph], dict]:
         raise InputError(f"{path}: no such file") from None
     except (OSError, json.JSONDecodeError) as exc:
         raise InputError(f"{path}: not a readable graph.json ({exc})") from None
-    img = cv2.imread(str(path.parent / doc.get("occupancy", "occupancy.png")), cv2.IMREAD_GRAYSCALE)
+    image = path.parent / doc.get("planning_occupancy", doc.get("occupancy", "occupancy.png"))
+    img = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
     if img is None:
-        raise InputError(f"{path.parent / doc.get('occupancy', '?')}: cannot read the occupancy image")
+        raise InputError(f"{image}: cannot read the occupancy image")
     free = img > 127
     graphs = []
     try:

@@ -5,11 +5,14 @@ so graphs of neighbouring cameras can be drawn and joined without knowing the su
 """
 from __future__ import annotations
 
+import heapq
+import math
 from dataclasses import dataclass, field
 
 import cv2
 import networkx as nx
 import numpy as np
+from numba import njit
 
 from discmahn.lineofsight import segment_clear
 
@@ -75,30 +78,166 @@ def prune(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray) -> tuple[np.nd
     return nodes[keep], np.array(sorted(kept_edges), dtype=np.int64).reshape(-1, 2)
 
 
-def bridge_components(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray, k: int = 24) -> np.ndarray:
-    """Rejoin graph pieces that pruning split inside one free area.
+JOIN_STRETCH = 1.2  # a grid path becomes edges when the graph's way round is this much longer
 
-    Kruskal over each node's k nearest others: the shortest clear segment between two different
-    graph components becomes an edge. Components in different free areas stay apart, since no
-    clear segment joins them.
+
+def join_pieces(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Join every graph piece inside one 4-connected free area of `free` into one, and close the
+    detours pruning left (local coordinates).
+
+    The nodes grow together over the free pixels: a breadth-first search from every node's pixel
+    at once tells each free pixel which node reaches it first, and along which path
+    (`_grow_from_nodes`). Two nodes whose pixels touch (4-adjacent pixels, or one node's pixel
+    claimed by another) are neighbours in free space, at the grid distance between them through
+    the touching pixels. Cheapest first, such a pair becomes the grid path between them, pulled
+    tight into straight segments (`_pull`, its turns new waypoints, every new edge checked by the
+    exact cell walk) when the graph's own way from one to the other is more than `JOIN_STRETCH`
+    times that distance, or when there is none (a wall pruned the GNG's edges, a door vanished).
+
+    Why no piece is left behind: the search reaches every pixel of every free area that holds a
+    node, and a free area is 4-connected, so between any two of its pieces there is a chain of
+    4-adjacent pixels, each step staying with one node or crossing a touching pair: the pairs
+    join all of an area's nodes, and every pair between two pieces still apart when its turn
+    comes is joined (no way round at all). Pieces in different areas never touch, so they stay
+    apart. Two 4-adjacent free pixel centres always see each other, and a node sees the centre of
+    its own pixel, so pulling a path tight always advances and every segment it keeps is clear.
     """
     n = len(nodes)
     if n < 2:
-        return edges
-    parent = _components(n, edges)
-    d = np.hypot(nodes[:, None, 0] - nodes[None, :, 0], nodes[:, None, 1] - nodes[None, :, 1])
-    np.fill_diagonal(d, np.inf)
-    near = np.argsort(d, axis=1, kind="stable")[:, : min(k, n - 1)]
-    pairs = sorted({(min(i, j), max(i, j)) for i in range(n) for j in near[i]}, key=lambda e: (d[e], e))
-    added = []
-    for i, j in pairs:
-        ri, rj = _root(parent, i), _root(parent, j)
-        if ri != rj and segment_clear(free, *nodes[i], *nodes[j]):
-            parent[ri] = rj
-            added.append((i, j))
-    if not added:
-        return edges
-    return np.array(sorted([tuple(e) for e in edges.tolist()] + added), dtype=np.int64).reshape(-1, 2)
+        return nodes, edges
+    px = np.rint(nodes).astype(np.int64)
+    seed, dist, pred = _grow_from_nodes(np.ascontiguousarray(free, dtype=np.bool_), px[:, 0], px[:, 1])
+    width = free.shape[1]
+    points = [tuple(p) for p in nodes.tolist()]
+    adjacency: dict[int, dict[int, float]] = {i: {} for i in range(n)}
+    for i, j in edges.tolist():
+        _link(adjacency, points, i, j)
+    for steps, a, pa, b, pb in _touching_pairs(seed, dist, px):
+        if b in adjacency[a] or _graph_distance(adjacency, points, a, b, JOIN_STRETCH * steps) <= JOIN_STRETCH * steps:
+            continue
+        chain = np.vstack([nodes[a], _trace_pixels(pred, pa, width)[::-1], _trace_pixels(pred, pb, width), nodes[b]])
+        keep = _pull(chain, free)
+        ids = [a]
+        for k in keep[1:-1]:
+            points.append(tuple(chain[k]))
+            adjacency[len(points) - 1] = {}
+            ids.append(len(points) - 1)
+        for u, v in zip(ids, ids[1:] + [b]):
+            _link(adjacency, points, u, v)
+    joined = sorted({(min(u, v), max(u, v)) for u, vs in adjacency.items() for v in vs})
+    return np.array(points, dtype=np.float64).reshape(-1, 2), np.array(joined, dtype=np.int64).reshape(-1, 2)
+
+
+def _link(adjacency: dict[int, dict[int, float]], points: list[tuple[float, float]], u: int, v: int) -> None:
+    cost = math.dist(points[u], points[v])
+    adjacency[u][v] = cost
+    adjacency[v][u] = cost
+
+
+def _graph_distance(adjacency: dict[int, dict[int, float]], points: list[tuple[float, float]],
+                    a: int, b: int, bound: float) -> float:
+    """Shortest graph distance from a to b, or infinity when it exceeds `bound` (A*, Euclidean h)."""
+    target = points[b]
+    best = {a: 0.0}
+    heap = [(math.dist(points[a], target), 0.0, a)]
+    while heap:
+        f, d, u = heapq.heappop(heap)
+        if f > bound:  # f never decreases (consistent heuristic): every way left is longer
+            return math.inf
+        if u == b:
+            return d
+        if d > best.get(u, math.inf):
+            continue
+        for v, w in adjacency[u].items():
+            nd = d + w
+            if nd < best.get(v, math.inf):
+                best[v] = nd
+                heapq.heappush(heap, (nd + math.dist(points[v], target), nd, v))
+    return math.inf
+
+
+def _touching_pairs(seed: np.ndarray, dist: np.ndarray, px: np.ndarray) -> list[tuple[int, int, int, int, int]]:
+    """Pairs of nodes whose searches touch, cheapest first: (grid steps between them, node a, its
+    touching pixel, node b, its touching pixel), one per pair, pixels as flat indices.
+
+    Touching means two 4-adjacent pixels reached from different nodes (steps: both search
+    distances plus one), or a node whose own pixel another node's search claimed (0 steps, no
+    pixel on its own side: -1).
+    """
+    h, w = seed.shape
+    flat = np.arange(h * w, dtype=np.int64).reshape(h, w)
+    cands = []
+    for sa, sb in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+                   ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
+        touch = (seed[sa] >= 0) & (seed[sb] >= 0) & (seed[sa] != seed[sb])
+        cands.append(np.stack([(dist[sa] + dist[sb] + 1)[touch], seed[sa][touch], flat[sa][touch],
+                               seed[sb][touch], flat[sb][touch]], axis=1))
+    owner = seed[px[:, 1], px[:, 0]]
+    shadowed = np.nonzero(owner != np.arange(len(px)))[0]
+    cands.append(np.stack([np.zeros(len(shadowed), dtype=np.int64), shadowed, np.full(len(shadowed), -1),
+                           owner[shadowed], flat[px[shadowed, 1], px[shadowed, 0]]], axis=1))
+    allc = np.concatenate(cands)
+    allc = allc[np.lexsort(allc.T[::-1])]  # cheapest first, ties by node and pixel
+    pair = np.minimum(allc[:, 1], allc[:, 3]) * len(px) + np.maximum(allc[:, 1], allc[:, 3])
+    _, first = np.unique(pair, return_index=True)
+    return [tuple(r) for r in allc[np.sort(first)].tolist()]
+
+
+@njit(cache=True)
+def _grow_from_nodes(free: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Multi-source 4-connected BFS over free pixels from each node's pixel (earlier nodes win ties).
+
+    Per pixel: the node whose search reached it (-1: none), its distance in steps, and the flat
+    index of the pixel it was reached from (-1 at a node's own pixel).
+    """
+    h, w = free.shape
+    seed = np.full((h, w), -1, dtype=np.int64)
+    dist = np.zeros((h, w), dtype=np.int64)
+    pred = np.full(h * w, -1, dtype=np.int64)
+    queue = np.empty(h * w, dtype=np.int64)
+    tail = 0
+    for k in range(len(xs)):
+        if seed[ys[k], xs[k]] < 0:
+            seed[ys[k], xs[k]] = k
+            queue[tail] = ys[k] * w + xs[k]
+            tail += 1
+    head = 0
+    while head < tail:
+        p = queue[head]
+        head += 1
+        y, x = p // w, p % w
+        for dy, dx in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+            ny, nx = y + dy, x + dx
+            if 0 <= ny < h and 0 <= nx < w and free[ny, nx] and seed[ny, nx] < 0:
+                seed[ny, nx] = seed[y, x]
+                dist[ny, nx] = dist[y, x] + 1
+                pred[ny * w + nx] = p
+                queue[tail] = ny * w + nx
+                tail += 1
+    return seed, dist, pred
+
+
+def _trace_pixels(pred: np.ndarray, pixel: int, width: int) -> np.ndarray:
+    """Pixel centres (x, y) from `pixel` back to the node pixel its search started at (none for -1)."""
+    out = []
+    while pixel >= 0:
+        out.append((pixel % width, pixel // width))
+        pixel = int(pred[pixel])
+    return np.array(out, dtype=np.float64).reshape(-1, 2)
+
+
+def _pull(chain: np.ndarray, free: np.ndarray) -> list[int]:
+    """Indices of the points kept when a chain of mutually visible neighbours is pulled tight:
+    from each kept point, the farthest point of an unbroken clear run ahead."""
+    keep = [0]
+    i, last = 0, len(chain) - 1
+    while i < last:
+        j = i + 1
+        while j < last and segment_clear(free, *chain[i], *chain[j + 1]):
+            j += 1
+        keep.append(j)
+        i = j
+    return keep
 
 
 def _components(n: int, edges: np.ndarray) -> list[int]:
