@@ -83,3 +83,14 @@ def test_plan_rejects_bad_points(mapped, capsys):
     with pytest.raises(SystemExit):
         run(command, "plan", ["--graph", str(mapped), "--start", "six", "--goal", "5,5"])
     assert "expected X,Y" in capsys.readouterr().err
+
+
+def test_plan_draws_only_when_asked_and_times_the_query_apart(mapped, capsys):
+    before = sorted(p.name for p in mapped.iterdir())
+    assert run(command, "plan", ["--graph", str(mapped), "--start", "6,6", "--goal", "250,250"]) == 0
+    line = capsys.readouterr().out
+    assert "planned in" in line and "ms (loading" in line and "wrote" not in line
+    assert sorted(p.name for p in mapped.iterdir()) == before  # no PNG
+    assert run(command, "plan", ["--graph", str(mapped), "--start", "6,6", "--goal", "250,250", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["png"] is None and 0 < doc["plan_s"] and 0 < doc["load_s"]

@@ -1,8 +1,12 @@
-"""`discmahn-soc plan`: one path on a mapped area (graph.json from `discmahn-soc map`), drawn on its map."""
+"""`discmahn-soc plan`: one path on a mapped area (graph.json from `discmahn-soc map`), drawn only when asked.
+
+Loading (graph.json, the planning occupancy, building every camera's agent) and the query itself
+are timed apart: the query is what a robot waits for; loading happens once per deployment."""
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -16,13 +20,13 @@ from discmahn.waypoints import CameraGraph
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("plan", help="plan one path across the cameras and draw it on the map")
+    p = subparsers.add_parser("plan", help="plan one path across the cameras (and draw it with --out)")
     p.add_argument("--graph", type=FilePath, required=True, help="graph.json (or its folder) from `discmahn-soc map`")
     p.add_argument("--start", type=cliargs.point, required=True, help="X,Y in global pixels")
     p.add_argument("--goal", type=cliargs.point, required=True, help="X,Y in global pixels")
     p.add_argument("--planner", choices=PLANNERS, default="dastar")
     p.add_argument("--no-shortcut", action="store_true", help="draw the path without line-of-sight shortcutting")
-    p.add_argument("--out", type=FilePath, help="PNG to write (default: path.png beside graph.json)")
+    p.add_argument("--out", type=FilePath, help="draw the map, the graphs and the path into this PNG")
     p.add_argument("--json", action="store_true", help="print the result as one JSON document")
     p.set_defaults(func=run)
 
@@ -31,26 +35,33 @@ def run(args: argparse.Namespace) -> int:
     from discmahn.mapping import read_graphs
 
     start, goal = args.start, args.goal
+    began = time.perf_counter()
     free, graphs, _ = read_graphs(args.graph)
     check_query(free, start, goal)
-    path = Planners.from_cameras(graphs).plan(args.planner, start, goal)
+    planners = Planners.from_cameras(graphs)
+    loaded = time.perf_counter()
+    path = planners.plan(args.planner, start, goal)
     driven = path.waypoints(free)
     short = None if args.no_shortcut else shortcut(driven, free)
-    folder = args.graph if args.graph.is_dir() else args.graph.parent
-    out = args.out or folder / "path.png"
-    draw(free, graphs, path, driven, short, out, f"{args.planner}: {polyline_length(driven):.1f} px")
+    planned = time.perf_counter()
+    if args.out:
+        draw(free, graphs, path, driven, short, args.out, f"{args.planner}: {polyline_length(driven):.1f} px")
     result = {
         "planner": args.planner, "cost": path.cost, "length": polyline_length(driven),
         "length_shortcut": None if short is None else polyline_length(short),
         "requests": path.requests, "bytes": path.bytes, "cameras": path.cameras,
-        "waypoints": (driven if short is None else short).tolist(), "png": str(out),
+        "waypoints": (driven if short is None else short).tolist(),
+        "png": None if args.out is None else str(args.out),
+        "load_s": loaded - began, "plan_s": planned - loaded,
     }
     if args.json:
         print(json.dumps(result))
     else:
         extra = "" if short is None else f", {result['length_shortcut']:.1f} px shortcut"
+        drawn = "" if args.out is None else f"; wrote {args.out}"
         print(f"{args.planner}: {result['length']:.1f} px{extra} through cameras {path.cameras}, "
-              f"{path.requests} requests ({path.bytes} bytes); wrote {out}")
+              f"{path.requests} requests ({path.bytes} bytes); planned in {result['plan_s'] * 1e3:.1f} ms "
+              f"(loading {result['load_s']:.2f} s){drawn}")
     return 0
 
 
