@@ -20,7 +20,7 @@ from discmahn.occupancy import RosMap
 from discmahn.sources import crop
 from discmahn.waypoints import CameraGraph, TransitionPoint, to_networkx
 
-GRAPH_VERSION = 1
+GRAPH_VERSION = 2  # 2: the clearance and the occupancy the planners use (planning.png)
 # map_server's usual thresholds; the PGM holds only 0 (occupied) and 254 (free), so they only
 # need to separate those two
 MAP_FREE_THRESH, MAP_OCCUPIED_THRESH = 0.25, 0.65
@@ -74,7 +74,20 @@ def graph_document(graphs: list[CameraGraph], transitions: dict, stats: list[dic
         {"key": t.key, "cameras": [t.a, t.b], "region": list(t.region), "point": list(t.point)}
         for ts in transitions.values() for t in ts
     ]
-    return {"version": GRAPH_VERSION, **meta, "cameras": cams, "transitions": trans}
+    clearance = meta.get("options", {}).get("clearance", 0.0)
+    return {"version": GRAPH_VERSION, "clearance": clearance, **meta, "cameras": cams, "transitions": trans}
+
+
+def planning_occupancy(graphs: list[CameraGraph], shape: tuple[int, int]) -> np.ndarray:
+    """The global mask the planners use: free where every camera seeing the pixel keeps it free
+    once its obstacles grew by the clearance (each CameraGraph holds that view)."""
+    free = np.ones(shape, dtype=bool)
+    seen = np.zeros(shape, dtype=bool)
+    for g in graphs:
+        x0, y0, w, h = g.subview
+        free[y0 : y0 + h, x0 : x0 + w] &= g.free
+        seen[y0 : y0 + h, x0 : x0 + w] = True
+    return free & seen
 
 
 def write_outputs(out: Path, free: np.ndarray, graphs: list[CameraGraph], transitions: dict[tuple[int, int], list[Transition]],
@@ -85,7 +98,9 @@ def write_outputs(out: Path, free: np.ndarray, graphs: list[CameraGraph], transi
     from discmahn.plots import plot_map
 
     cv2.imwrite(str(out / "occupancy.png"), free.astype(np.uint8) * 255)
-    doc = graph_document(graphs, transitions, stats, {"occupancy": "occupancy.png", **meta})
+    cv2.imwrite(str(out / "planning.png"), planning_occupancy(graphs, free.shape).astype(np.uint8) * 255)
+    doc = graph_document(graphs, transitions, stats,
+                         {"occupancy": "occupancy.png", "planning_occupancy": "planning.png", **meta})
     path = out / "graph.json"
     path.write_text(json.dumps(doc, indent=1) + "\n")
     for g in graphs:
@@ -149,14 +164,16 @@ def write_map_server(out: Path, free: np.ndarray, frame: MapFrame) -> None:
 
 
 def read_graphs(path: str | Path) -> tuple[np.ndarray, list[CameraGraph], dict]:
-    """graph.json (and the occupancy PNG beside it) back into CameraGraphs."""
+    """graph.json back into CameraGraphs, with the occupancy the planners use: the obstacles
+    grown by the clearance (`planning_occupancy`, planning.png), so snapping, path rebuilding and
+    shortcutting keep the robot's distance."""
     path = Path(path)
     if path.is_dir():
         path = path / "graph.json"
     doc = _read_document(path)
-    name = doc.get("occupancy", "occupancy.png")
+    name = doc.get("planning_occupancy")
     if not isinstance(name, str) or Path(name).name != name:
-        raise InputError(f"{path}: 'occupancy' must name a file beside graph.json")
+        raise InputError(f"{path}: 'planning_occupancy' must name a file beside graph.json")
     img = cv2.imread(str(path.parent / name), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise InputError(f"{path.parent / name}: cannot read the occupancy image")
