@@ -27,7 +27,7 @@ setup: apt $(VENV)/.installed
 
 demo: setup
 	$(SIMENV) $(VENV)/bin/discmahn-soc map --builtin --seed 0 --out $(OUT)
-	$(SIMENV) $(VENV)/bin/discmahn-soc plan --graph $(OUT) --start 30,30 --goal 1840,1360 --planner dastar
+	$(SIMENV) $(VENV)/bin/discmahn-soc plan --graph $(OUT) --start 30,30 --goal 1840,1360 --planner dastar --out $(OUT)/path.png
 
 test: setup
 	$(SIMENV) $(VPY) -m pytest -q
