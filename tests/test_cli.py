@@ -8,6 +8,7 @@ import resource
 import pytest
 
 from discmahn.cli import main
+from discmahn.graphfile import read_graphs
 
 
 def _error(capsys, argv: list[str]) -> str:
@@ -82,3 +83,18 @@ def test_bad_graph_files(tmp_path, capsys):
 @pytest.mark.parametrize("point", ["nan,nan", "inf,30", "1,2,3", "a,b"])
 def test_bad_points(tmp_path, capsys, point):
     assert "X,Y" in _error(capsys, ["plan", "--graph", str(tmp_path), "--start", point, "--goal", "2,2"])
+
+
+def test_plan_out_is_checked_before_planning(tmp_path, capsys, shared_dir):
+    out = tmp_path / "run"
+    maze = str(shared_dir / "movingai" / "maze-32-32-4.map")
+    assert main(["map", "--movingai", maze, "--cell-px", "4", "--grid", "1x1", "--epochs", "2", "--out", str(out),
+                 "--quiet"]) == 0
+    assert "is a folder" in _error(capsys, ["plan", "--graph", str(out), "--start", "6,6", "--goal", "120,120",
+                                            "--out", str(tmp_path)])
+    _, graphs, _ = read_graphs(out)
+    (sx, sy), (gx, gy) = graphs[0].waypoints[0], graphs[0].waypoints[-1]
+    png = tmp_path / "path.png"
+    assert main(["plan", "--graph", str(out), "--start", f"{sx},{sy}", "--goal", f"{gx},{gy}", "--out", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left

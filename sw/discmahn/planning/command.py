@@ -13,6 +13,7 @@ import numpy as np
 
 from discmahn import cliargs
 from discmahn.errors import InputError
+from discmahn.outputs import check_out_file, fresh_file
 from discmahn.planning.path import Path, polyline_length, shortcut
 from discmahn.planning.planners import PLANNERS, Planners
 from discmahn.planning.query import check_query
@@ -35,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
     from discmahn.graphfile import read_graphs
 
     start, goal = args.start, args.goal
+    if args.out:
+        check_out_file(args.out)  # before the work, not after it
     began = time.perf_counter()
     free, graphs, _ = read_graphs(args.graph)
     check_query(free, start, goal)
@@ -45,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
     short = None if args.no_shortcut else shortcut(driven, free)
     planned = time.perf_counter()
     if args.out:
-        draw(free, graphs, path, driven, short, args.out, f"{args.planner}: {polyline_length(driven):.1f} px")
+        with fresh_file(args.out) as tmp:
+            draw(free, graphs, path, driven, short, tmp, f"{args.planner}: {polyline_length(driven):.1f} px")
     result = {
         "planner": args.planner, "cost": path.cost, "length": polyline_length(driven),
         "length_shortcut": None if short is None else polyline_length(short),
@@ -95,6 +99,5 @@ def draw(free: np.ndarray, graphs: list[CameraGraph], path: Path, driven: np.nda
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    fig.savefig(out, format="png")
     plt.close(fig)
