@@ -16,6 +16,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from discmahn.config import CameraGrid
 from discmahn.errors import InputError
 
 WALL_PX = 8  # outer wall thickness; the border pixels are always occupied
@@ -23,10 +24,11 @@ MIN_AISLE_PX = 40  # narrowest aisle drawn (10 px at 25%)
 MIN_OBSTACLE_PX = 24  # shortest shelf segment or pallet side kept
 SHELF_DEPTHS = (24, 32, 40)  # single- and double-deep racks
 MIN_VIEW = (160, 120)
+_GRID = CameraGrid()  # the paper's 3x3 grid of 640x480 views, 20 px overlaps
 
 
 def builtin_size(
-    rows: int = 3, cols: int = 3, view: tuple[int, int] = (640, 480), overlap: int = 20
+    rows: int = _GRID.rows, cols: int = _GRID.cols, view: tuple[int, int] = _GRID.view, overlap: int = _GRID.overlap
 ) -> tuple[int, int]:
     """Global (width, height) of a rows x cols camera grid whose neighbours overlap by `overlap`."""
     _check_grid(rows, cols, view, overlap)
@@ -35,10 +37,10 @@ def builtin_size(
 
 
 def warehouse(
-    rows: int = 3,
-    cols: int = 3,
-    view: tuple[int, int] = (640, 480),
-    overlap: int = 20,
+    rows: int = _GRID.rows,
+    cols: int = _GRID.cols,
+    view: tuple[int, int] = _GRID.view,
+    overlap: int = _GRID.overlap,
     seed: int = 0,
 ) -> np.ndarray:
     """Free mask (height, width) of a seeded warehouse covering a rows x cols camera grid."""

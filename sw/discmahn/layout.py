@@ -10,9 +10,11 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from discmahn.config import CameraGrid
 from discmahn.errors import InputError
 
 Rect = tuple[int, int, int, int]  # x0, y0, width, height in global pixels
+_GRID = CameraGrid()  # the paper's layout, the default of every grid here
 
 
 @dataclass(frozen=True)
@@ -63,7 +65,8 @@ def _starts(total: int, n: int, view: int, overlap: int) -> list[int]:
 
 
 def grid_layout(
-    map_size: tuple[int, int], rows: int, cols: int, view: tuple[int, int] | None = None, overlap: int = 20
+    map_size: tuple[int, int], rows: int, cols: int, view: tuple[int, int] | None = None,
+    overlap: int = _GRID.overlap,
 ) -> Layout:
     """A rows x cols grid of cameras over a map of `map_size` (width, height).
 
@@ -96,7 +99,8 @@ def grid_layout(
     return Layout((width, height), tuple(cams))
 
 
-def builtin_layout(rows: int = 3, cols: int = 3, view: tuple[int, int] = (640, 480), overlap: int = 20) -> Layout:
+def builtin_layout(rows: int = _GRID.rows, cols: int = _GRID.cols, view: tuple[int, int] = _GRID.view,
+                   overlap: int = _GRID.overlap) -> Layout:
     """The paper's layout: a grid of 640x480 views sharing 20-pixel overlaps."""
     size = (cols * view[0] - (cols - 1) * overlap, rows * view[1] - (rows - 1) * overlap)
     return grid_layout(size, rows, cols, view, overlap)
