@@ -112,3 +112,17 @@ def test_segmentation_beats_plain_thresholding(hall: np.ndarray) -> None:
     _, otsu = cv2.threshold(grey, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     baseline = max(iou(otsu.astype(bool), free), iou(~otsu.astype(bool), free))
     assert iou(from_image(image), free) > baseline + 0.1
+
+
+@pytest.mark.parametrize("rect", [(0, 0, 640, 480), (620, 460, 640, 480), (1240, 920, 640, 480), (5, 700, 33, 17)])
+def test_a_window_renders_as_the_crop_of_the_whole_image(rect):
+    """A networked camera renders only its own view; it must be exactly what the whole image shows."""
+    free = warehouse(seed=2)
+    whole = render_camera_image(free, seed=4)
+    x, y, w, h = rect
+    assert np.array_equal(render_camera_image(free, seed=4, rect=rect), whole[y : y + h, x : x + w])
+
+
+def test_a_window_outside_the_map_is_refused():
+    with pytest.raises(InputError, match="leaves"):
+        render_camera_image(warehouse(seed=2), seed=4, rect=(1800, 0, 640, 480))

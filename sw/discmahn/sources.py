@@ -114,10 +114,7 @@ def _typed(table: dict, name: str, kind: type, default: object, where: object):
 def read_source(source: Source) -> GlobalMap:
     """The whole source, checked against the size limit before the large arrays are made."""
     if source.kind == "builtin":
-        from discmahn.envgen import warehouse
-
-        g = source.grid
-        truth = warehouse(g.rows, g.cols, g.view, g.overlap, seed=source.seed)
+        truth = _warehouse(source)
         if not source.rendered:
             return GlobalMap(free=truth, truth=truth)
         from discmahn.render import render_camera_image
@@ -131,6 +128,13 @@ def read_source(source: Source) -> GlobalMap:
     cells = occupancy.load_movingai_cells(source.path)
     check_map_size(cells.shape[1] * source.cell_px, cells.shape[0] * source.cell_px, source.path)
     return GlobalMap(free=occupancy.scale_cells(cells, source.cell_px))
+
+
+def _warehouse(source: Source) -> np.ndarray:
+    from discmahn.envgen import warehouse
+
+    g = source.grid
+    return warehouse(g.rows, g.cols, g.view, g.overlap, seed=source.seed)
 
 
 def check_map_size(width: int, height: int, what: object) -> None:
@@ -175,10 +179,18 @@ def camera_views(gmap: GlobalMap, layout: Layout) -> dict[int, np.ndarray]:
 
 
 def camera_view(source: Source, layout: Layout, cam_id: int) -> np.ndarray:
-    """One camera's own occupancy view (the networked camera computes only its own)."""
+    """One camera's own occupancy view (the networked camera computes only its own: a rendered
+    built-in camera renders just its window, which equals that crop of the whole image)."""
+    rect = layout.camera(cam_id).rect
+    if source.kind == "builtin" and source.rendered:
+        from discmahn.render import render_camera_image
+
+        truth = _warehouse(source)
+        layout.check_map(truth.shape[1], truth.shape[0])
+        return occupancy.from_image(render_camera_image(truth, seed=source.seed, rect=rect))
     gmap = read_source(source)
     layout.check_map(*gmap.size)
-    return gmap.view(layout.camera(cam_id).rect)
+    return gmap.view(rect)
 
 
 def compose(views: dict[int, np.ndarray], layout: Layout) -> np.ndarray:
