@@ -19,9 +19,6 @@ from numba import njit
 from discmahn.errors import InputError
 from discmahn.layout import Layout, Rect, intersect
 
-SIDES = ("left", "right", "top", "bottom")
-
-
 @dataclass(frozen=True)
 class Gateway:
     """One rectangle of a contiguous free stretch of a border band (global px): the stretch's largest

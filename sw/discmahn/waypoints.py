@@ -240,20 +240,6 @@ def _pull(chain: np.ndarray, free: np.ndarray) -> list[int]:
     return keep
 
 
-def _components(n: int, edges: np.ndarray) -> list[int]:
-    parent = list(range(n))
-    for i, j in edges:
-        parent[_root(parent, int(i))] = _root(parent, int(j))
-    return parent
-
-
-def _root(parent: list[int], i: int) -> int:
-    while parent[i] != i:
-        parent[i] = parent[parent[i]]
-        i = parent[i]
-    return i
-
-
 def seed_orphan_components(nodes: np.ndarray, free: np.ndarray, min_pixels: int) -> np.ndarray:
     """Add a node at the most interior pixel of every free component of at least `min_pixels`
     that holds no node, so no sizeable free area is left unreachable by the graph."""
@@ -293,8 +279,10 @@ def free_components(free: np.ndarray) -> int:
 
 def graph_components(n_nodes: int, edges: np.ndarray) -> int:
     """Number of connected components of a graph given as an edge list."""
-    parent = _components(n_nodes, edges)
-    return len({_root(parent, i) for i in range(n_nodes)})
+    g = nx.Graph()
+    g.add_nodes_from(range(n_nodes))
+    g.add_edges_from(map(tuple, edges.tolist()))
+    return nx.number_connected_components(g)
 
 
 def to_networkx(cam: CameraGraph) -> nx.Graph:
