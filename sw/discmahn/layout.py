@@ -6,6 +6,7 @@ of equal views. Cameras are numbered by rows from the top left, as in the paper.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from pathlib import Path
 from discmahn.errors import InputError
 
 Rect = tuple[int, int, int, int]  # x0, y0, width, height in global pixels
+SITE_NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}")  # no Zenoh key-space characters
 
 
 @dataclass(frozen=True)
@@ -117,7 +119,10 @@ def inferred_neighbours(rects: dict[int, Rect]) -> dict[int, tuple[int, ...]]:
 
 def load_layout(path: str | Path) -> Layout:
     """A layout from TOML: `[map] width, height`, `site`, and `[[camera]]` tables with `id`,
-    `rect = [x0, y0, w, h]`, optional `neighbours` and `endpoint` (e.g. "tcp/127.0.0.1:7447")."""
+    `rect = [x0, y0, w, h]`, optional `neighbours` and `endpoint` (e.g. "tcp/127.0.0.1:7447").
+
+    Every field is type-checked (a string or a boolean where an integer belongs is an error, not
+    read as a number), ids are unique and a camera is not its own neighbour."""
     path = Path(path)
     try:
         doc = tomllib.loads(path.read_text())
@@ -127,28 +132,82 @@ def load_layout(path: str | Path) -> Layout:
         raise InputError(f"{path}: cannot read layout ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
-    try:
-        size = (int(doc["map"]["width"]), int(doc["map"]["height"]))
-        rects = {int(c["id"]): tuple(int(v) for v in c["rect"]) for c in doc["camera"]}
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{path}: layout needs [map] width/height and [[camera]] id/rect ({exc})") from None
+    if not isinstance(doc.get("map"), dict) or not isinstance(doc.get("camera"), list):
+        raise InputError(f"{path}: layout needs [map] width/height and [[camera]] id/rect")
+    size = (_int(path, doc["map"], "width", "[map]"), _int(path, doc["map"], "height", "[map]"))
+    site = _site(path, doc.get("site", "default"))
+    tables = _camera_tables(path, doc["camera"])
+    rects = {cid: _ints(path, c, "rect", f"camera {cid}") for cid, c in tables.items()}
     _check_rects(path, size, rects)
     inferred = inferred_neighbours(rects)
     cams = []
-    for c in doc["camera"]:
-        cid = int(c["id"])
-        nbrs = tuple(sorted(int(n) for n in c.get("neighbours", inferred[cid])))
-        unknown = [n for n in nbrs if n not in rects or intersect(rects[cid], rects[n]) is None]
-        if unknown:
-            raise InputError(f"{path}: camera {cid} lists neighbours {unknown} whose views do not overlap its own")
-        cams.append(CameraView(cid, rects[cid], nbrs, c.get("endpoint")))
+    for cid, c in tables.items():
+        nbrs = tuple(sorted(_ints(path, c, "neighbours", f"camera {cid}"))) if "neighbours" in c else inferred[cid]
+        _check_neighbours(path, cid, nbrs, rects)
+        endpoint = c.get("endpoint")
+        if endpoint is not None and not isinstance(endpoint, str):
+            raise InputError(f"{path}: camera {cid} endpoint must be a string")
+        cams.append(CameraView(cid, rects[cid], nbrs, endpoint))
     _check_symmetric(path, cams)
-    return Layout(size, tuple(sorted(cams, key=lambda c: c.id)), str(doc.get("site", "default")))
+    return Layout(size, tuple(sorted(cams, key=lambda c: c.id)), site)
+
+
+def _int(path: Path, table: dict, key: str, where: str) -> int:
+    """An integer field; TOML keeps types, so a string, float or boolean here is the user's slip."""
+    value = table.get(key)
+    if value is None:
+        raise InputError(f"{path}: {where} needs an integer {key}")
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(f"{path}: {where} {key} must be an integer, not {value!r}")
+    return value
+
+
+def _ints(path: Path, table: dict, key: str, where: str) -> tuple[int, ...]:
+    value = table.get(key)
+    if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, int) for v in value):
+        raise InputError(f"{path}: {where} {key} must be a list of integers, not {value!r}")
+    return tuple(value)
+
+
+def _site(path: Path, value: object) -> str:
+    """The site name becomes a segment of every Zenoh key, so key-space characters (*, $, /, ...)
+    would turn it into a wildcard over other sites' keys."""
+    if not isinstance(value, str) or not SITE_NAME.fullmatch(value):
+        raise InputError(f"{path}: site must be 1 to 64 of A-Z a-z 0-9 _ . - (it is part of every "
+                         f"network key), not {value!r}")
+    return value
+
+
+def _camera_tables(path: Path, items: list) -> dict[int, dict]:
+    """The [[camera]] tables by id; a repeated id is an error (the first would silently vanish)."""
+    tables: dict[int, dict] = {}
+    for c in items:
+        if not isinstance(c, dict):
+            raise InputError(f"{path}: every [[camera]] must be a table")
+        cid = _int(path, c, "id", "[[camera]]")
+        if cid < 0:
+            raise InputError(f"{path}: camera id {cid} is negative")
+        if cid in tables:
+            raise InputError(f"{path}: camera id {cid} appears twice")
+        tables[cid] = c
+    return tables
+
+
+def _check_neighbours(path: Path, cid: int, nbrs: tuple[int, ...], rects: dict) -> None:
+    if cid in nbrs:
+        raise InputError(f"{path}: camera {cid} lists itself as a neighbour")
+    if len(set(nbrs)) != len(nbrs):
+        raise InputError(f"{path}: camera {cid} lists a neighbour twice")
+    unknown = [n for n in nbrs if n not in rects or intersect(rects[cid], rects[n]) is None]
+    if unknown:
+        raise InputError(f"{path}: camera {cid} lists neighbours {unknown} whose views do not overlap its own")
 
 
 def _check_rects(path: Path, size: tuple[int, int], rects: dict) -> None:
     if len(rects) == 0:
         raise InputError(f"{path}: layout has no cameras")
+    if size[0] <= 0 or size[1] <= 0:
+        raise InputError(f"{path}: [map] width and height must be positive")
     for cid, r in rects.items():
         if len(r) != 4 or r[2] <= 0 or r[3] <= 0:
             raise InputError(f"{path}: camera {cid} rect must be [x0, y0, width, height] with positive size")

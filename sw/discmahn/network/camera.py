@@ -3,53 +3,42 @@ over Zenoh, then answers planning requests and plans for the robots that ask it.
 
 It holds only its own subview, its waypoint graph and the parent graph P. Startup order: serve
 `gateways` at once (neighbours need them to agree transition points), fetch each neighbour's,
-train the GNG, then declare the liveliness token that tells everyone it is up.
+train the GNG, then declare the liveliness token that tells everyone it is up. While planning it
+checks every answer against what it knows (answers.py) and routes around a camera that fails.
 """
 from __future__ import annotations
 
 import argparse
 import logging
-import os
 import signal
 import threading
 import time
 
-import numpy as np
-
-from discmahn.errors import InputError, NetworkError, PlanningError
+from discmahn.errors import InputError, MalformedRequest, NetworkError, PlanningError, UnreachableError
 from discmahn.gateways import Gateway, camera_gateways, transitions_between
 from discmahn.gng.backends import make_backend
 from discmahn.hierarchy import ParentGraph
 from discmahn.mapping import border_width, build_camera_graph
-from discmahn.network.deploy import Deployment, load_deployment
-from discmahn.network.transport import PeerTracker, RpcServer, ZenohLink, alive_key, open_session
+from discmahn.network.answers import AnswerCheck
+from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
+from discmahn.network.messages import REQUESTS
+from discmahn.network.transport import PeerTracker, Prober, RpcServer, ZenohLink, alive_key
 from discmahn.planning.camera import CameraAgent
 from discmahn.planning.path import polyline_length
 from discmahn.planning.planners import decentralised_planner
 
 log = logging.getLogger("discmahn.camera")
 
-KINDS = CameraAgent.KINDS | {"gateways", "ping", "plan"}
+SCHEMAS = {kind: REQUESTS[kind] for kind in CameraAgent.KINDS | {"gateways", "ping", "plan"}}
 
 
 def gateways_message(gws: list[Gateway]) -> list[dict]:
     return [{"side": g.side, "rect": list(g.rect), "pixels": g.pixels} for g in gws]
 
 
-def gateways_from_message(items: object, sender: int) -> list[Gateway]:
-    """Gateways a neighbour sent, validated: a list of {side, rect: 4 ints, pixels}."""
-    if not isinstance(items, list):
-        raise NetworkError(f"camera {sender} sent gateways that are not a list")
-    out = []
-    for d in items:
-        try:
-            rect = tuple(int(v) for v in d["rect"])
-            if len(rect) != 4 or rect[2] <= 0 or rect[3] <= 0:
-                raise ValueError("rect must be 4 numbers with positive size")
-            out.append(Gateway(str(d["side"]), rect, int(d["pixels"])))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise NetworkError(f"camera {sender} sent a malformed gateway ({exc})") from None
-    return out
+def gateways_from_message(items: list[dict]) -> list[Gateway]:
+    """Gateways a neighbour sent (their schema was checked on receipt, messages.GatewaysReply)."""
+    return [Gateway(d["side"], tuple(d["rect"]), d["pixels"]) for d in items]
 
 
 class NetworkCamera:
@@ -63,10 +52,11 @@ class NetworkCamera:
         self.gateways = camera_gateways(self.view, dep.layout, cam_id, border_width(dep.layout, cam_id, dep.mapping))
         self.parent = dep.parent()
         self.agent: CameraAgent | None = None
-        others = [e for e in dep.endpoints() if e != dep.endpoint(cam_id)]
-        self.session = open_session([dep.endpoint(cam_id)], others, dep.allow_remote)
+        self.check: AnswerCheck | None = None
+        self.session = dep.open_session(cam_id)
         self.peers = PeerTracker(self.session, dep.site)
-        self.server = RpcServer(self.session, dep.site, cam_id, self.handle, KINDS, nested_kinds={"plan"})
+        self.server = RpcServer(self.session, dep.site, cam_id, self.handle, SCHEMAS, nested_kinds={"plan"})
+        self.prober = Prober(self.session, dep.site, cam_id, dep.timeout_s, self.peers)
         self.token = None
 
     # --- startup ---------------------------------------------------------------------------
@@ -83,25 +73,24 @@ class NetworkCamera:
         graph, stats = build_camera_graph(self.id, self.view, self.dep.layout, transitions, self.dep.mapping,
                                           make_backend("cpu"))
         self.agent = CameraAgent.from_camera(graph, self.parent)
+        self.check = AnswerCheck(self.parent, self.id, self.view, transitions)
         log.info("camera %d mapped: %s", self.id, stats)
         self.token = self.session.liveliness().declare_token(alive_key(self.dep.site, self.id))
 
     def _fetch_gateways(self, link: ZenohLink, nb: int, deadline: float) -> list[Gateway]:
         while True:
             try:
-                reply = link.request(nb, "gateways", {"neighbour": self.id})
-                return gateways_from_message(reply.get("gateways"), nb)
-            except NetworkError as exc:
-                if "malformed" in str(exc) or time.monotonic() > deadline:
+                return gateways_from_message(link.request(nb, "gateways", {"neighbour": self.id})["gateways"])
+            except (NetworkError, MalformedRequest) as exc:
+                if isinstance(exc, MalformedRequest) or time.monotonic() > deadline:
                     raise NetworkError(f"camera {self.id} could not agree transitions with camera {nb}: {exc}")
                 time.sleep(0.1)
 
     # --- serving ---------------------------------------------------------------------------
 
     def handle(self, kind: str, payload: dict) -> dict:
-        if kind == "ping":
-            return {"id": self.id, "pid": os.getpid(), "ready": self.agent is not None,
-                    "sees": sorted(self.peers.alive() | {self.id})}
+        if kind == "ping":  # what it sees, never who it is on this machine (no process id)
+            return {"id": self.id, "ready": self.agent is not None, "sees": sorted(self.peers.alive() | {self.id})}
         if kind == "gateways":
             nb = payload["neighbour"]
             if nb not in self.gateways:
@@ -114,19 +103,21 @@ class NetworkCamera:
         return self.agent.handle(kind, payload)
 
     def plan(self, payload: dict) -> dict:
-        """Plan for a robot: the whole path across cameras, asking peers that are alive."""
-        name = payload.get("planner", "dastar")
+        """Plan for a robot: the whole path across cameras, asking peers that are alive.
+
+        A camera that fails mid-query (dead, hung past the timeout, or answering what the checks
+        reject) is suspected at once by the link, so the search is redone without it, once."""
+        name = payload["planner"]
         planner = decentralised_planner(name)  # an unknown name is an InputError reply
-        start, goal = _xy(payload["start"], "start"), _xy(payload["goal"], "goal")
-        for attempt in range(2):  # a camera that dies mid-query is dropped and the search redone
+        start, goal = tuple(payload["start"]), tuple(payload["goal"])
+        for attempt in range(2):
             parent = self._alive_parent(start, goal)
             network = _OwnLink(self)
             try:
                 path = planner(network, parent, start, goal)
-            except NetworkError:
+            except UnreachableError:
                 if attempt == 1:
                     raise
-                time.sleep(self.dep.timeout_s)
                 continue
             return {"path": path.points.tolist(), "transition": path.transition.tolist(),
                     "length": polyline_length(path.points), "cost": path.cost, "cameras": path.cameras,
@@ -146,6 +137,7 @@ class NetworkCamera:
     def close(self) -> None:
         if self.token is not None:
             self.token.undeclare()
+        self.prober.close()
         self.server.close()
         self.peers.close()
         self.session.close()
@@ -159,14 +151,7 @@ class _OwnLink:
 
     def link(self, asker: int) -> ZenohLink:
         return ZenohLink(self.cam.session, self.cam.dep.site, self.cam.id, local=self.cam.agent.handle,
-                         timeout=self.cam.dep.timeout_s, peers=self.cam.peers)
-
-
-def _xy(value: object, what: str) -> tuple[float, float]:
-    if (not isinstance(value, (list, tuple)) or len(value) != 2
-            or not all(isinstance(v, (int, float)) and np.isfinite(v) for v in value)):
-        raise InputError(f"{what} must be [x, y]")
-    return float(value[0]), float(value[1])
+                         timeout=self.cam.dep.timeout_s, peers=self.cam.peers, check=self.cam.check)
 
 
 # ---- the `camera` command ------------------------------------------------------------------
@@ -182,13 +167,15 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format=f"%(asctime)s cam{args.id} %(levelname)s %(message)s")
     dep = load_deployment(args.layout)
     dep.layout.camera(args.id)
+    if dep.security is None:
+        log.warning(PLAIN_WARNING)
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
     cam = NetworkCamera(dep, args.id)
     try:
         cam.start()
-        log.info("camera %d up (pid %d)", args.id, os.getpid())
+        log.info("camera %d up", args.id)
         stop.wait()
     finally:
         cam.close()

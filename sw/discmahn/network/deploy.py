@@ -6,11 +6,15 @@ The layout TOML (see layout.load_layout) may carry three more tables, all option
                | "image" (path); relative paths are relative to the layout file
     [mapping]  epochs, max_nodes, seed, border, clearance, gng_scale
     [network]  timeout_ms (500), startup_timeout_s (120), allow_remote (false)
+    [tls]      ca, robot_certificate, robot_key: files made by `network certs`; with it every
+               [[camera]] names its `certificate` and `key`, and every endpoint is tls/...
 
-Every camera needs an `endpoint` ("tcp/127.0.0.1:PORT"); cameras connect to each other's.
+Every camera needs an `endpoint` ("tls/127.0.0.1:PORT", or "tcp/..." for quick local use without
+authentication); cameras connect to each other's. Every field is type-checked.
 """
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +26,23 @@ from discmahn.gng import GngParams
 from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
 from discmahn.mapping import MappingOptions, crop
-from discmahn.network.transport import check_endpoint
+from discmahn.network.security import Identity, access_control, camera_name, robot_name
+from discmahn.network.transport import check_endpoint, open_session
+PLAIN_WARNING = ("plain TCP: cameras and robots are not authenticated, anyone who reaches an endpoint "
+                 "can answer for a camera (use tls/ endpoints and `network certs` to deploy)")
+
+
+@dataclass(frozen=True)
+class Security:
+    """The site's certificate files: the CA, each camera's certificate and key, the robots' pair."""
+
+    ca: Path
+    cameras: dict[int, tuple[Path, Path]]
+    robot: tuple[Path, Path]
+
+    def identity(self, cam_id: int | None) -> Identity:
+        cert, key = self.robot if cam_id is None else self.cameras[cam_id]
+        return Identity(self.ca, cert, key)
 
 
 @dataclass(frozen=True)
@@ -34,6 +54,7 @@ class Deployment:
     timeout_s: float
     startup_timeout_s: float
     allow_remote: bool
+    security: Security | None = None  # None: plain TCP
 
     @property
     def site(self) -> str:
@@ -44,6 +65,19 @@ class Deployment:
 
     def endpoints(self) -> list[str]:
         return [c.endpoint for c in self.layout.cameras]
+
+    def open_session(self, cam_id: int | None = None):
+        """Camera `cam_id`'s session (listening on its endpoint, dialling every other camera), or a
+        robot client's (cam_id None: listens nowhere). On a TLS site it presents its certificate
+        and applies the site's access control."""
+        mine = [] if cam_id is None else [self.endpoint(cam_id)]
+        others = [e for e in self.endpoints() if e not in mine]
+        if self.security is None:
+            return open_session(mine, others, self.allow_remote)
+        identity = self.security.identity(cam_id)
+        identity.check_common_name(robot_name(self.site) if cam_id is None else camera_name(self.site, cam_id))
+        return open_session(mine, others, self.allow_remote, identity.tls_config(),
+                            access_control(self.site, [c.id for c in self.layout.cameras]))
 
     def parent(self) -> ParentGraph:
         """P, which every camera holds: views and neighbours straight from the layout."""
@@ -98,25 +132,79 @@ def load_deployment(path: str | Path) -> Deployment:
     path = Path(path)
     layout = load_layout(path)
     doc = tomllib.loads(path.read_text())
-    net = doc.get("network", {})
-    allow_remote = bool(net.get("allow_remote", False))
+    net = _table(path, doc, "network")
+    allow_remote = _field(path, net, "network", "allow_remote", bool, False)
     for cam in layout.cameras:
         if not cam.endpoint:
             raise InputError(f"{path}: camera {cam.id} has no endpoint")
         check_endpoint(cam.endpoint, allow_remote)
     if len(set(c.endpoint for c in layout.cameras)) != len(layout.cameras):
         raise InputError(f"{path}: two cameras share an endpoint")
-    m = doc.get("mapping", {})
-    try:
-        opts = MappingOptions(
-            epochs=int(m.get("epochs", 20)), params=GngParams(max_nodes=int(m.get("max_nodes", 1000))),
-            seed=int(m.get("seed", 0)), border=m.get("border"), clearance=float(m.get("clearance", 0.0)),
-            gng_scale=m.get("gng_scale"),
-        )
-        timeout = float(net.get("timeout_ms", 500)) / 1000.0
-        startup = float(net.get("startup_timeout_s", 120))
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{path}: bad [mapping] or [network] value ({exc})") from None
-    if timeout <= 0:
-        raise InputError(f"{path}: timeout_ms must be positive")
-    return Deployment(path, layout, dict(doc.get("source", {"kind": "builtin"})), opts, timeout, startup, allow_remote)
+    m = _table(path, doc, "mapping")
+    opts = MappingOptions(
+        epochs=_field(path, m, "mapping", "epochs", int, 20),
+        params=GngParams(max_nodes=_field(path, m, "mapping", "max_nodes", int, 1000)),
+        seed=_field(path, m, "mapping", "seed", int, 0), border=_field(path, m, "mapping", "border", int, None),
+        clearance=float(_field(path, m, "mapping", "clearance", float, 0.0)),
+        gng_scale=_field(path, m, "mapping", "gng_scale", float, None),
+    )
+    timeout = _positive(path, "timeout_ms", _field(path, net, "network", "timeout_ms", float, 500)) / 1000.0
+    startup = _positive(path, "startup_timeout_s", _field(path, net, "network", "startup_timeout_s", float, 120))
+    return Deployment(path, layout, dict(_table(path, doc, "source") or {"kind": "builtin"}), opts, timeout, startup,
+                      allow_remote, _security(path, doc, layout))
+
+
+def _table(path: Path, doc: dict, name: str) -> dict:
+    table = doc.get(name, {})
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: [{name}] must be a table")
+    return table
+
+
+def _field(path: Path, table: dict, where: str, key: str, kind: type, default):
+    """table[key] if it has the type (a float field takes an integer too; a boolean is never a
+    number and a string never a boolean), else a one-line error."""
+    value = table.get(key, default)
+    if value is None:
+        return None
+    ok = isinstance(value, bool) if kind is bool else (
+        not isinstance(value, bool) and isinstance(value, (int, float) if kind is float else kind))
+    if not ok:
+        raise InputError(f"{path}: [{where}] {key} must be {_NAMES[kind]}, not {value!r}")
+    return value
+
+
+_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
+def _positive(path: Path, key: str, value: float, limit: float = 3600.0 * 1000) -> float:
+    if not math.isfinite(value) or not 0 < value <= limit:
+        raise InputError(f"{path}: [network] {key} must be a positive finite number, not {value!r}")
+    return float(value)
+
+
+def _security(path: Path, doc: dict, layout: Layout) -> Security | None:
+    """The [tls] files, or None for a plain-TCP site; a site is all TLS or all plain."""
+    schemes = {c.endpoint.split("/", 1)[0] for c in layout.cameras}
+    tls = _table(path, doc, "tls")
+    if schemes == {"tcp"}:
+        if tls:
+            raise InputError(f"{path}: [tls] is given but the endpoints are tcp/ (make them tls/)")
+        return None
+    if schemes != {"tls"}:
+        raise InputError(f"{path}: endpoints mix tcp/ and tls/; a site is all one or the other")
+    if not tls:
+        raise InputError(f"{path}: tls/ endpoints need a [tls] table (make the files with `network certs`)")
+
+    def file(table: dict, where: str, key: str) -> Path:
+        name = _field(path, table, where, key, str, None)
+        if name is None:
+            raise InputError(f"{path}: {where} needs {key} (a file made by `network certs`)")
+        p = Path(name) if Path(name).is_absolute() else path.parent / name
+        if not p.is_file():
+            raise InputError(f"{path}: {where} {key} {str(p)!r} is not a file")
+        return p
+
+    cams = {int(c["id"]): (file(c, f"camera {c['id']}", "certificate"), file(c, f"camera {c['id']}", "key"))
+            for c in doc["camera"]}
+    return Security(file(tls, "tls", "ca"), cams, (file(tls, "tls", "robot_certificate"), file(tls, "tls", "robot_key")))

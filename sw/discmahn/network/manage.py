@@ -1,7 +1,9 @@
 """`network up|down|status`: every camera of a layout as its own process, and `robot`, which asks one.
 
 Process ids live in a run folder (default: <tmp>/discmahn-<site>), one `cam<ID>.pid` and
-`cam<ID>.log` per camera, so `down` finds what `up` started even from another shell.
+`cam<ID>.log` per camera, so `down` finds what `up` started even from another shell. A pid file
+holds the process id and its start time; a process is taken for that camera only while its start
+time and command line still match, so a stale file never gets an unrelated process signalled.
 """
 from __future__ import annotations
 
@@ -17,8 +19,10 @@ from pathlib import Path
 
 from discmahn import cliargs
 from discmahn.errors import InputError, NetworkError
-from discmahn.network.deploy import Deployment, load_deployment
-from discmahn.network.transport import PeerTracker, ZenohLink, open_session
+from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
+from discmahn.network.messages import ROBOT
+from discmahn.network.security import make_certificates
+from discmahn.network.transport import PeerTracker, ZenohLink
 from discmahn.planning.planners import DECENTRALISED
 from discmahn.planning.query import asking_camera
 
@@ -42,13 +46,42 @@ def pid_alive(pid: int) -> bool:
     return True
 
 
+def _started(pid: int) -> str | None:
+    """The process's start time in clock ticks since boot (/proc/PID/stat field 22), or None."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[1].split()[19]
+
+
+def _is_camera(pid: int, cam_id: int, started: str) -> bool:
+    """Whether `pid` is still the camera process we started: same start time, same command."""
+    if _started(pid) != started:
+        return False
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return False
+    wanted = [b"discmahn.cli", b"camera", b"--id", str(cam_id).encode()]
+    return any(argv[k:k + len(wanted)] == wanted for k in range(len(argv)))
+
+
 def read_pids(folder: Path) -> dict[int, int]:
+    """The camera processes of this run folder that are still running; stale pid files go."""
     out = {}
     for f in folder.glob("cam*.pid"):
         try:
-            out[int(f.stem[3:])] = int(f.read_text().strip())
+            cam = int(f.stem[3:])
+            pid_text, started = f.read_text().split()
+            pid = int(pid_text)
         except ValueError:
-            f.unlink()
+            f.unlink(missing_ok=True)
+            continue
+        if pid_alive(pid) and _is_camera(pid, cam, started):
+            out[cam] = pid
+        else:
+            f.unlink(missing_ok=True)
     return out
 
 
@@ -59,20 +92,22 @@ def start_camera(dep: Deployment, cam_id: int, folder: Path) -> subprocess.Popen
         [sys.executable, "-m", "discmahn.cli", "camera", "--id", str(cam_id), "--layout", str(dep.path)],
         stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True,
     )
-    (folder / f"cam{cam_id}.pid").write_text(str(proc.pid))
+    (folder / f"cam{cam_id}.pid").write_text(f"{proc.pid} {_started(proc.pid)}")
     return proc
 
 
 def observer(dep: Deployment):
     """A session that listens nowhere and connects to every camera: for status, up and robots."""
-    session = open_session([], dep.endpoints(), dep.allow_remote)
+    session = dep.open_session(None)
     return session, PeerTracker(session, dep.site)
 
 
 def network_up(dep: Deployment, folder: Path, ids: list[int] | None = None) -> dict[int, int]:
     """Start the cameras that are not running and wait until every one is alive."""
     ids = ids if ids is not None else [c.id for c in dep.layout.cameras]
-    running = {c: p for c, p in read_pids(folder).items() if pid_alive(p)}
+    if dep.security is None:
+        print(f"discmahn-soc: warning: {PLAIN_WARNING}", file=sys.stderr)
+    running = read_pids(folder)
     procs = {c: start_camera(dep, c, folder) for c in ids if c not in running}
     session, peers = observer(dep)
     try:
@@ -93,7 +128,7 @@ def network_up(dep: Deployment, folder: Path, ids: list[int] | None = None) -> d
 def _wait_for_mesh(session, dep: Deployment, peers: PeerTracker, deadline: float, folder: Path) -> None:
     """Until every live camera sees every other one: a camera whose liveliness view still lags
     would plan around a peer that is up, so `up` returns only once the views agree."""
-    link = ZenohLink(session, dep.site, asker=-1, timeout=dep.timeout_s, peers=peers)
+    link = ZenohLink(session, dep.site, asker=ROBOT, timeout=dep.timeout_s)  # a slow start is no suspect
     pending = peers.alive()
     while pending:
         everyone = peers.alive()
@@ -113,7 +148,7 @@ def _wait_for_mesh(session, dep: Deployment, peers: PeerTracker, deadline: float
 def network_down(dep: Deployment, folder: Path, ids: list[int] | None = None, grace_s: float = 5.0) -> list[int]:
     """Stop cameras (SIGTERM, then SIGKILL after the grace period); returns the ids stopped."""
     pids = {c: p for c, p in read_pids(folder).items() if ids is None or c in ids}
-    for pid in pids.values():
+    for pid in pids.values():  # only processes read_pids proved to be our cameras
         _signal(pid, signal.SIGTERM)
     deadline = time.monotonic() + grace_s
     for cam, pid in pids.items():
@@ -157,7 +192,7 @@ def robot_query(dep: Deployment, at: tuple[float, float], to: tuple[float, float
         if not set(seeing) & peers.alive():
             raise NetworkError(f"camera {seeing[0]}, which sees the robot, is unreachable")
         asked = asking_camera(parent.restricted(peers.alive()), at, to)
-        link = ZenohLink(session, dep.site, asker=-1, timeout=timeout, peers=peers)
+        link = ZenohLink(session, dep.site, asker=ROBOT, timeout=timeout, peers=peers)
         return link.request(asked, "plan", {"start": list(at), "goal": list(to), "planner": planner})
     finally:
         peers.close()

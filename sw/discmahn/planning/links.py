@@ -1,8 +1,9 @@
 """The one interface through which a camera asks another: `Link.request(camera_id, kind, payload)`.
 
 Payloads and replies are plain JSON-able dicts. A handler's expected failure travels back as
-`{"error": {"type": ..., "message": ...}}` and is raised again on the asking side, so a network
-transport (one process per camera) can sit behind the same protocol without changing planners.
+`{"error": {"type": kind, "message": ...}}` (the class's `kind`, errors.py) and is raised again as
+the same class on the asking side, so a network transport (one process per camera) can sit behind
+the same protocol without changing planners.
 The in-process network serialises every message as a network would, and counts requests and bytes.
 """
 from __future__ import annotations
@@ -11,7 +12,7 @@ import orjson
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
-from discmahn.errors import DiscmahnError, InputError, NetworkError, PlanningError
+from discmahn.errors import DiscmahnError, NetworkError, error_class
 
 Handler = Callable[[str, dict], dict]
 _JSON_OPTIONS = orjson.OPT_NON_STR_KEYS | orjson.OPT_SERIALIZE_NUMPY
@@ -26,10 +27,6 @@ def encode(message: dict) -> bytes:
 def decode(data: bytes | str) -> object:
     """JSON back to Python (orjson.JSONDecodeError is a ValueError)."""
     return orjson.loads(data)
-
-_ERRORS: dict[str, type[DiscmahnError]] = {
-    "PlanningError": PlanningError, "InputError": InputError, "NetworkError": NetworkError,
-}
 
 
 @dataclass
@@ -60,7 +57,12 @@ def call_handler(handler: Handler, kind: str, payload: dict) -> dict:
     try:
         return handler(kind, payload)
     except DiscmahnError as exc:
-        return {"error": {"type": type(exc).__name__, "message": str(exc)}}
+        return error_reply(exc)
+
+
+def error_reply(exc: DiscmahnError) -> dict:
+    """The reply that carries an expected failure by its kind."""
+    return {"error": {"type": exc.kind, "message": str(exc)}}
 
 
 def raise_if_error(reply: dict) -> dict:
@@ -70,7 +72,7 @@ def raise_if_error(reply: dict) -> dict:
         return reply
     if not isinstance(error, dict) or "message" not in error:
         raise NetworkError(f"malformed error reply: {error!r}")
-    raise _ERRORS.get(error.get("type"), NetworkError)(error["message"])
+    raise error_class(error.get("type"))(str(error["message"]))
 
 
 class InProcessNetwork:

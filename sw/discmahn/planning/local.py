@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from discmahn.errors import PlanningError
+from discmahn.errors import ObstacleError, PlanningError
 from discmahn.hierarchy import Adjacency, ChildGraph
 from discmahn.lineofsight import segment_clear
 
@@ -90,7 +90,7 @@ def snap(child: ChildGraph, x: float, y: float, what: str) -> tuple[int, float]:
     if not (0 <= ix < w and 0 <= iy < h):
         raise PlanningError(f"{what} ({x:g}, {y:g}) is outside camera {child.camera_id}'s view")
     if not child.free[iy, ix]:
-        raise PlanningError(f"{what} ({x:g}, {y:g}) {ON_OBSTACLE}")
+        raise ObstacleError(f"{what} ({x:g}, {y:g}) {ON_OBSTACLE}")
     wps = child.points[: child.n_waypoints]
     d = np.hypot(wps[:, 0] - x, wps[:, 1] - y)
     for i in np.argsort(d, kind="stable"):

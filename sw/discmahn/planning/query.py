@@ -7,7 +7,7 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from discmahn.errors import PlanningError
+from discmahn.errors import ObstacleError, PlanningError
 from discmahn.hierarchy import ParentGraph
 from discmahn.planning.links import Link, Network
 from discmahn.planning.local import ON_OBSTACLE
@@ -59,9 +59,9 @@ def locate(parent: ParentGraph, xy: tuple[float, float], what: str,
     for cid in cameras:
         try:
             reply = snap(cid)
+        except ObstacleError:
+            raise
         except PlanningError as exc:
-            if ON_OBSTACLE in str(exc):
-                raise
             first_error = first_error or exc
             continue
         return Anchor(cid, int(reply["waypoint"]), float(reply["distance"]), tuple(reply["point"]), tuple(xy))
@@ -93,7 +93,7 @@ def check_query(free: np.ndarray, start: tuple[float, float], goal: tuple[float,
         if not (0 <= ix < w and 0 <= iy < h):
             raise PlanningError(f"{what} ({x:g}, {y:g}) is outside the {w}x{h} map")
         if not free[iy, ix]:
-            raise PlanningError(f"{what} ({x:g}, {y:g}) {ON_OBSTACLE}")
+            raise ObstacleError(f"{what} ({x:g}, {y:g}) {ON_OBSTACLE}")
         cells.append((iy, ix))
     _, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
     if labels[cells[0]] != labels[cells[1]]:
