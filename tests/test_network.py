@@ -188,7 +188,7 @@ def test_camera_process_survives_malformed_messages(builtin_net):
     try:
         peers.wait_for(lambda alive: 0 in alive, 5.0)
         for junk in (b"{not json", b'{"v": 1, "kind": "plan", "from": 0, "payload": {"start": "x"}}', b"z" * (2 << 20)):
-            got = [r for r in session.get(rpc_key(dep.site, 0), payload=junk, timeout=2.0,
+            got = [r for r in session.get(rpc_key(dep.site, 0, -1), payload=junk, timeout=2.0,
                                           consolidation=zenoh.ConsolidationMode.NONE) if r.ok]
             assert got and "error" in decode_reply(got[0].ok.payload.to_bytes())
         link = ZenohLink(session, dep.site, asker=-1, peers=peers)

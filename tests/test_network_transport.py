@@ -33,6 +33,8 @@ class Add(msgspec.Struct, forbid_unknown_fields=True):
 
 
 def _handler(kind: str, payload: dict) -> dict:
+    if kind == "ping":
+        return {"id": 0, "ready": True, "sees": [0]}
     if kind == "fail":
         raise PlanningError("no path: nothing here")
     if kind == "blocked":
@@ -44,7 +46,7 @@ def _handler(kind: str, payload: dict) -> dict:
     return {"sum": payload["x"] + 1}
 
 
-SCHEMAS = {k: Add for k in ("add", "fail", "blocked", "bug", "slow")}
+SCHEMAS = {**{k: Add for k in ("add", "fail", "blocked", "bug", "slow")}, "ping": REQUESTS["ping"]}
 
 
 @pytest.fixture
@@ -111,7 +113,7 @@ def test_the_asker_in_the_key_must_be_the_from_field(pair):
 
 
 def test_a_hung_camera_is_suspected_at_once_and_cleared_when_it_answers(pair):
-    a, b, _, _, peers = pair
+    _, b, _, _, peers = pair
     link = ZenohLink(b, "t", 1, timeout=0.2, peers=peers)
     t0 = time.monotonic()
     with pytest.raises(UnreachableError, match="no answer within 200 ms"):
@@ -122,13 +124,11 @@ def test_a_hung_camera_is_suspected_at_once_and_cleared_when_it_answers(pair):
     with pytest.raises(UnreachableError):
         link.request(0, "add", {"x": 1})  # no second wait for the timeout
     assert time.monotonic() - t0 < 0.05
-    ping_server = RpcServer(a, "t", 0, lambda kind, p: {"id": 0, "ready": True, "sees": [0]}, {"ping": REQUESTS["ping"]})
-    prober = Prober(b, "t", 1, 0.5, peers)
+    prober = Prober(b, "t", 1, 0.5, peers)  # its pings wait behind the slow request, then succeed
     try:
         assert peers.wait_for(lambda alive: 0 in alive, 5.0), "an answering camera stays suspected"
     finally:
         prober.close()
-        ping_server.close()
 
 
 def test_dead_peer(pair):

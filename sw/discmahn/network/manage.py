@@ -19,6 +19,7 @@ from pathlib import Path
 
 from discmahn import cliargs
 from discmahn.errors import InputError, NetworkError
+from discmahn.layout import load_layout
 from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
 from discmahn.network.messages import ROBOT
 from discmahn.network.security import make_certificates
@@ -210,6 +211,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--layout", required=True)
         p.add_argument("--run-dir", help="where pid and log files go (default: <tmp>/discmahn-<site>)")
         p.set_defaults(func=run_network)
+    certs = net_sub.add_parser("certs", help="make a site CA and a certificate per camera and for robots")
+    certs.add_argument("--layout", required=True)
+    certs.add_argument("--out", required=True, help="folder for ca.pem, cam<ID>.pem/.key, robot.pem/.key")
+    certs.set_defaults(func=run_certs)
     rob = sub.add_parser("robot", help="ask the cameras for a path, as an AGV would")
     rob.add_argument("--layout", required=True)
     rob.add_argument("--at", type=cliargs.point, required=True, help="X,Y in global pixels")
@@ -240,6 +245,26 @@ def run_network(args: argparse.Namespace) -> int:
             state = "alive" if cam.id in alive else "down"
             print(f"camera {cam.id} {state} {cam.endpoint} pid {pids.get(cam.id, '-')}")
     return 0
+
+
+def run_certs(args: argparse.Namespace) -> int:
+    """Write the certificates, then the layout lines that name them (relative to the layout file,
+    as the layout reads them)."""
+    layout = load_layout(args.layout)
+    out = Path(args.out)
+    make_certificates(layout.site, {c.id: c.endpoint for c in layout.cameras}, out)
+    where = Path(os.path.relpath(out.resolve(), Path(args.layout).resolve().parent))
+    print(f"# add to {args.layout}, with every endpoint tls/...:")
+    print(certificate_lines(where, [c.id for c in layout.cameras]))
+    return 0
+
+
+def certificate_lines(where: Path, cam_ids: list[int]) -> str:
+    """The [tls] table, then what each [[camera]] table gets, as TOML."""
+    lines = ["[tls]", f'ca = "{where / "ca.pem"}"', f'robot_certificate = "{where / "robot.pem"}"',
+             f'robot_key = "{where / "robot.key"}"', "# and in each [[camera]] table:"]
+    lines += [f'#   id = {i}: certificate = "{where / f"cam{i}.pem"}", key = "{where / f"cam{i}.key"}"' for i in cam_ids]
+    return "\n".join(lines)
 
 
 def run_robot(args: argparse.Namespace) -> int:
