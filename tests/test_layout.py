@@ -74,3 +74,35 @@ def test_bad_grids(tmp_path):
         grid_layout((1000, 1000), 2, 2, (300, 300), 20)
     with pytest.raises(InputError, match="map is"):
         builtin_layout().check_map(640, 480)
+
+
+_TWO = ('[map]\nwidth = 100\nheight = 100\n[[camera]]\nid = 0\nrect = [0, 0, 60, 100]\n'
+        '[[camera]]\nid = 1\nrect = [50, 0, 50, 100]\n')
+
+
+@pytest.mark.parametrize("body, message", [
+    (_TWO.replace("id = 1", "id = 0"), "camera id 0 appears twice"),
+    (_TWO + "", None),
+    (_TWO.replace("rect = [0, 0, 60, 100]", "rect = [0, 0, 60, 100]\nneighbours = [0, 1]"), "lists itself"),
+    (_TWO.replace("id = 1", 'id = "1"'), "id must be an integer"),
+    (_TWO.replace("id = 1", "id = true"), "id must be an integer"),
+    (_TWO.replace("width = 100", 'width = "100"'), "width must be an integer"),
+    (_TWO.replace("width = 100", "width = 100.0"), "width must be an integer"),
+    (_TWO.replace("[0, 0, 60, 100]", '[0, 0, "60", 100]'), "rect must be a list of integers"),
+    (_TWO.replace("[0, 0, 60, 100]", "[0, 0, true, 100]"), "rect must be a list of integers"),
+    (_TWO.replace("rect = [50, 0, 50, 100]", 'rect = [50, 0, 50, 100]\nneighbours = "0"'), "neighbours must be a list"),
+    (_TWO.replace("rect = [50, 0, 50, 100]", "rect = [50, 0, 50, 100]\nendpoint = 7447"), "endpoint must be a string"),
+    ('site = "a*"\n' + _TWO, "site must be"),
+    ('site = "a/b"\n' + _TWO, "site must be"),
+    ('site = "$x"\n' + _TWO, "site must be"),
+    ("site = 3\n" + _TWO, "site must be"),
+    ("map = 3\n[[camera]]\nid = 0\nrect = [0, 0, 1, 1]\n", "layout needs"),
+])
+def test_every_layout_field_is_type_checked(tmp_path, body, message):
+    path = tmp_path / "lay.toml"
+    path.write_text(body)
+    if message is None:
+        assert [c.neighbours for c in load_layout(path).cameras] == [(1,), (0,)]
+        return
+    with pytest.raises(InputError, match=message):
+        load_layout(path)

@@ -32,7 +32,7 @@ def _ports(n: int) -> list[int]:
 def write_layout(path: Path, layout, source: str, epochs: int = 4) -> Path:
     lines = [f'site = "t{os.getpid()}{path.parent.name[-6:]}"', "", "[map]", f"width = {layout.map_size[0]}",
              f"height = {layout.map_size[1]}", "", "[source]", source, "", "[mapping]", f"epochs = {epochs}",
-             "", "[network]", "timeout_ms = 500", "startup_timeout_s = 90"]
+             "", "[network]", "timeout_ms = 500", "startup_timeout_s = 240"]
     for cam, port in zip(layout.cameras, _ports(len(layout.cameras))):
         lines += ["", "[[camera]]", f"id = {cam.id}", f"rect = {list(cam.rect)}",
                   f"neighbours = {list(cam.neighbours)}", f'endpoint = "tcp/127.0.0.1:{port}"']

@@ -59,8 +59,8 @@ def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
     try:
         parsed = urlparse("tcp://" + endpoint.split("/", 1)[1])
         port = parsed.port
-    except ValueError as exc:
-        raise InputError(f"endpoint {endpoint!r}: {exc}") from None
+    except ValueError:  # urlparse refuses ports past 65535
+        port = None
     if port is None or not 0 < port < 65536:
         raise InputError(f"endpoint {endpoint!r} needs a port from 1 to 65535")
     if not allow_remote and parsed.hostname != "127.0.0.1":
