@@ -107,6 +107,7 @@ def test_up_returns_once_every_camera_sees_every_peer(builtin_net):
         assert peers.wait_for(lambda alive: len(alive) == 9, 5.0)
         link = ZenohLink(session, dep.site, asker=-1, peers=peers)
         assert all(link.request(cam, "ping", {})["sees"] == list(range(9)) for cam in range(9))
+        assert set(link.request(0, "ping", {})) == {"id", "ready", "sees"}  # no process id for strangers
     finally:
         peers.close()
         session.close()

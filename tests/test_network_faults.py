@@ -1,0 +1,153 @@
+"""Faults with real camera processes: a hung camera (SIGSTOP) is routed around within the request
+timeout while queries that do not need it keep their speed; `network down` signals only its cameras."""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from discmahn.cli import main
+from discmahn.errors import DiscmahnError, NetworkError, PlanningError
+from discmahn.network.deploy import load_deployment
+from discmahn.network.manage import network_down, network_up, observer, read_pids, run_dir
+from discmahn.network.transport import ZenohLink
+from discmahn.planning.query import asking_camera
+
+HUNG = 1  # top right of the 2x2 grid
+
+
+def _ports(n: int) -> list[int]:
+    socks = [socket.socket() for _ in range(n)]
+    for s in socks:
+        s.bind(("127.0.0.1", 0))
+    ports = [s.getsockname()[1] for s in socks]
+    for s in socks:
+        s.close()
+    return ports
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    root = tmp_path_factory.mktemp("faults")
+    lines = [f'site = "f{os.getpid()}"', "[map]", "width = 1260", "height = 940", "[source]", 'kind = "builtin"',
+             "seed = 0", "rows = 2", "cols = 2", "[mapping]", "epochs = 3", "[network]", "timeout_ms = 500",
+             "startup_timeout_s = 240"]
+    rects = {0: (0, 0), 1: (620, 0), 2: (0, 460), 3: (620, 460)}
+    nbrs = {0: [1, 2], 1: [0, 3], 2: [0, 3], 3: [1, 2]}
+    for (cid, (x0, y0)), port in zip(rects.items(), _ports(4)):
+        lines += ["[[camera]]", f"id = {cid}", f"rect = [{x0}, {y0}, 640, 480]", f"neighbours = {nbrs[cid]}",
+                  f'endpoint = "tcp/127.0.0.1:{port}"']
+    path = root / "grid.toml"
+    path.write_text("\n".join(lines) + "\n")
+    dep = load_deployment(path)
+    folder = run_dir(dep, str(root / "run"))
+    network_up(dep, folder)
+    yield dep, folder
+    for pid in read_pids(folder).values():
+        os.kill(pid, signal.SIGCONT)
+    network_down(dep, folder)
+
+
+def _queries(dep, n: int, seed: int, seen_by: set[int]) -> list:
+    """Start-goal pairs whose ends only cameras in `seen_by` see."""
+    parent = dep.parent()
+    free = {c.id: dep.own_view(c.id) for c in dep.layout.cameras}
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        pair = []
+        for _ in range(2):
+            cam = int(rng.choice(sorted(seen_by)))
+            ys, xs = np.nonzero(free[cam])
+            k = int(rng.integers(len(xs)))
+            x0, y0 = dep.layout.camera(cam).rect[:2]
+            pair.append((float(xs[k] + x0), float(ys[k] + y0)))
+        if all(set(parent.cameras_seeing(*p)) <= seen_by for p in pair):
+            out.append(tuple(pair))
+    return out
+
+
+def _ask(link: ZenohLink, parent, query) -> tuple[float, dict | DiscmahnError]:
+    start, goal = query
+    t0 = time.perf_counter()
+    try:
+        reply = link.request(asking_camera(parent, start, goal), "plan",
+                             {"start": list(start), "goal": list(goal), "planner": "dastar"})
+    except DiscmahnError as exc:
+        reply = exc
+    return time.perf_counter() - t0, reply
+
+
+def test_a_hung_camera_is_routed_around_within_a_second(grid, capsys):
+    dep, folder = grid
+    parent = dep.parent()
+    avoid = _queries(dep, 15, 1, {2, 3})  # the bottom row: never needs camera 1
+    starts = [q[0] for q in _queries(dep, 6, 2, {0})]
+    need = list(zip(starts, [q[1] for q in _queries(dep, 6, 3, {HUNG})]))  # from camera 0 into camera 1
+    across = list(zip(starts, [q[1] for q in _queries(dep, 6, 4, {3})]))  # from camera 0 to camera 3
+    session, peers = observer(dep)
+    try:
+        assert peers.wait_for(lambda alive: len(alive) == 4, 10.0)
+        link = ZenohLink(session, dep.site, -1, timeout=10.0, peers=peers)
+        for q in avoid:
+            _ask(link, parent, q)  # warm up every camera's caches
+        healthy = [_ask(link, parent, q) for q in avoid]
+        assert all(isinstance(r, dict) for _, r in healthy)
+        need = [q for q in need if isinstance(_ask(link, parent, q)[1], dict)][:3]
+        across = [q for q in across if isinstance(_ask(link, parent, q)[1], dict)][:3]
+        assert need and across
+        os.kill(read_pids(folder)[HUNG], signal.SIGSTOP)
+        try:
+            for q in need:  # the first one waits out the timeout, then the camera is suspected
+                took, reply = _ask(link, parent, q)
+                assert isinstance(reply, (NetworkError, PlanningError)) and "unreachable" in str(reply), reply
+                assert took < 1.0, f"a query needing the hung camera took {took:.2f} s"
+            for q in across:  # rerouted through camera 2
+                took, reply = _ask(link, parent, q)
+                assert isinstance(reply, dict) and HUNG not in reply["cameras"] and took < 1.0, (took, reply)
+            hung = [_ask(link, parent, q) for q in avoid]
+            assert [r["path"] for _, r in hung] == [r["path"] for _, r in healthy]
+            p99 = {name: float(np.percentile([t for t, _ in runs], 99)) for name, runs in
+                   (("healthy", healthy), ("hung", hung))}
+            assert p99["hung"] <= 2 * p99["healthy"], p99
+            t0 = time.monotonic()
+            assert main(["network", "status", "--layout", str(dep.path), "--run-dir", str(folder)]) == 0
+            assert time.monotonic() - t0 < 3.0
+        finally:
+            os.kill(read_pids(folder)[HUNG], signal.SIGCONT)
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:  # it answers again, so it is used again
+            _, reply = _ask(link, parent, need[0])
+            if isinstance(reply, dict):
+                break
+            time.sleep(0.5)
+        assert isinstance(reply, dict) and HUNG in reply["cameras"], reply
+    finally:
+        peers.close()
+        session.close()
+    print(f"\np99 healthy {p99['healthy'] * 1000:.1f} ms, with camera {HUNG} hung {p99['hung'] * 1000:.1f} ms")
+
+
+def test_down_signals_only_its_own_cameras(grid, tmp_path):
+    dep, _ = grid
+    folder = tmp_path / "run"
+    folder.mkdir()
+    bystander = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (folder / "cam0.pid").write_text(str(bystander.pid))  # a stale file of the old format
+        (folder / "cam1.pid").write_text(f"{bystander.pid} 12345")  # the right pid, another start time
+        with open(f"/proc/{bystander.pid}/stat") as f:
+            started = f.read().rsplit(")", 1)[1].split()[19]
+        (folder / "cam2.pid").write_text(f"{bystander.pid} {started}")  # same process, not a camera
+        assert network_down(dep, folder, grace_s=0.5) == []
+        assert bystander.poll() is None, "network down signalled a process that is not its camera"
+        assert not list(folder.glob("cam*.pid"))
+    finally:
+        bystander.kill()
+        bystander.wait()
