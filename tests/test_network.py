@@ -203,7 +203,7 @@ def test_concurrent_robots_get_every_answer_right(builtin_net):
     from discmahn.bench.network import hammer, reference
 
     dep, _ = builtin_net
-    queries, answers, _ = reference(dep, 12, seed=5, planner="dastar")
+    queries, answers, _, _ = reference(dep, 12, seed=5, planner="dastar")
     figures = hammer(dep, queries, answers, total=96, clients=12, planner="dastar", bar=None)
     assert figures["lost"] == 0 and figures["wrong"] == 0 and figures["requests"] == 96
 
@@ -219,3 +219,17 @@ def test_robot_cli_and_bad_input(builtin_net, capsys):
     assert "obstacle" in capsys.readouterr().err
     assert main(["robot", "--layout", str(dep.path), "--at=-50,60", "--to", "1840,1360"]) == 2
     assert "outside" in capsys.readouterr().err
+
+
+def test_bench_faults_hung_and_flooded(builtin_net):
+    """Last in this module: it stops and floods a camera of the shared network (and resumes it)."""
+    from discmahn.bench.network import faults, reference
+
+    dep, folder = builtin_net
+    queries, _, _, cameras = reference(dep, 40, seed=6, planner="dastar")
+    row = faults(dep, folder, queries, cameras, "dastar", flood=300)
+    assert row["other_queries"] >= 10 and row["needing_queries"] >= 1
+    assert 0 < row["needing_max_ms"] < 1000  # a rerouted path or a clear error within 1 s
+    for name in ("healthy", "hung", "flooded"):
+        assert 0 < row[f"{name}_p50_ms"] <= row[f"{name}_p99_ms"]
+    print(f"\nbench faults: {row}")

@@ -6,13 +6,19 @@ once from a single client (latency without queueing). Every answer is checked
 against the in-process planner on the same graphs: a lost answer (timeout or error) or a wrong
 one (another path or request count) is counted, and both should be 0. The in-process planner's
 time for the same queries is the baseline of the same run.
-Part 2 simulates 10x10 and 20x20 parent grids in one process through the same link interface,
+Part 2 repeats the single-client run with one camera hung (SIGSTOP) and then with one camera
+under a flood of `--flood` plan requests sent without waiting, timing the queries whose healthy
+path avoids that camera beside the same queries on the healthy network, and the slowest answer
+(a rerouted path or an error) to a query that needed it.
+Part 3 simulates 10x10 and 20x20 parent grids in one process through the same link interface,
 counting messages and bytes per path.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -24,8 +30,9 @@ from discmahn.bench.report import print_table, progress_bar
 from discmahn.errors import DiscmahnError
 from discmahn.mapping import build_camera_graphs, compose
 from discmahn.network.deploy import Deployment, load_deployment
-from discmahn.network.manage import network_down, network_up, observer, read_pids, run_dir, pid_alive
-from discmahn.network.transport import ZenohLink
+from discmahn.network.manage import network_down, network_up, observer, plan_request, read_pids, run_dir
+from discmahn.network.messages import ROBOT, encode_request
+from discmahn.network.transport import ZenohLink, rpc_key
 from discmahn.paths import REPO_ROOT
 from discmahn.planning.planners import DECENTRALISED, Planners
 from discmahn.planning.query import asking_camera
@@ -41,21 +48,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--clients", type=int, default=32)
     p.add_argument("--queries", type=int, default=200, help="distinct start-goal pairs, asked in turn")
     p.add_argument("--planner", choices=DECENTRALISED, default="dastar")
+    p.add_argument("--flood", type=int, default=3000, help="plan requests sent without waiting to one camera")
     p.add_argument("--sim-grids", default="10,20", help="parent grids for the in-process simulation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
 
-def reference(dep: Deployment, n: int, seed: int, planner: str) -> tuple[list, list, float]:
-    """Solvable queries with their in-process answers, and the in-process seconds per query."""
+def reference(dep: Deployment, n: int, seed: int, planner: str) -> tuple[list, list, float, list]:
+    """Solvable queries with their in-process answers, the in-process seconds per query, and the
+    cameras each answer's path crosses."""
     views = {c.id: dep.own_view(c.id) for c in dep.layout.cameras}
     graphs, _, _ = build_camera_graphs(views, dep.layout, dep.mapping)
     planners = Planners.from_cameras(graphs)
     free = compose(views, dep.layout)
     ys, xs = np.nonzero(free)
     rng = np.random.default_rng(seed)
-    queries, answers, spent = [], [], 0.0
+    queries, answers, cameras, spent = [], [], [], 0.0
     while len(queries) < n:
         a, b = rng.choice(len(xs), size=2)
         q = ((float(xs[a]), float(ys[a])), (float(xs[b]), float(ys[b])))
@@ -67,7 +76,8 @@ def reference(dep: Deployment, n: int, seed: int, planner: str) -> tuple[list, l
         spent += time.perf_counter() - t0
         queries.append(q)
         answers.append((path.points.tolist(), path.requests))
-    return queries, answers, spent / n
+        cameras.append(set(path.cameras))
+    return queries, answers, spent / n, cameras
 
 
 def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: int, planner: str,
@@ -121,6 +131,64 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
             "requests_per_path": round(float(np.mean(requests_per_path)), 2) if requests_per_path else None}
 
 
+def faults(dep: Deployment, folder: Path, queries: list, cameras: list, planner: str, flood: int) -> dict:
+    """p50/p99 of the queries that avoid one camera, healthy, with it hung and with it flooded, and
+    the slowest answer to a query that needed it while hung. The camera is the one fewest healthy
+    paths cross (so most queries are "others"), the asking cameras' suspicion starts clean."""
+    victim = min(sorted({c.id for c in dep.layout.cameras}), key=lambda c: sum(c in cams for cams in cameras))
+    others = [q for q, cams in zip(queries, cameras) if victim not in cams and asking_camera(dep.parent(), *q) != victim]
+    needing = [q for q, cams in zip(queries, cameras) if victim in cams][:5]
+    session, peers = observer(dep)
+    try:
+        peers.wait_for(lambda alive: len(alive) == len(dep.layout.cameras), 10.0)
+        healthy = _timed(session, peers, dep, others, planner)
+        pid = read_pids(folder)[victim]
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            hung_needing = _timed(session, peers, dep, needing, planner)
+            hung = _timed(session, peers, dep, others, planner)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        peers.wait_for(lambda alive: victim in alive, 10.0)
+        flooded = _flooded(session, peers, dep, victim, others, planner, flood, (needing + others)[0])
+    finally:
+        peers.close()
+        session.close()
+    row = {"camera": victim, "other_queries": len(others), "needing_queries": len(needing),
+           "needing_max_ms": round(max(hung_needing, default=0.0) * 1000, 1)}
+    for name, times in (("healthy", healthy), ("hung", hung), ("flooded", flooded)):
+        row[f"{name}_p50_ms"] = round(float(np.percentile(times, 50)) * 1000, 2)
+        row[f"{name}_p99_ms"] = round(float(np.percentile(times, 99)) * 1000, 2)
+    return row
+
+
+def _timed(session, peers, dep: Deployment, queries: list, planner: str) -> list[float]:
+    """Seconds per query, asked as a robot asks, one after another; an error answer counts with
+    its time (it is an answer)."""
+    out = []
+    for start, goal in queries:
+        t0 = time.perf_counter()
+        try:
+            plan_request(session, dep, peers, start, goal, planner)
+        except DiscmahnError:
+            pass
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def _flooded(session, peers, dep: Deployment, victim: int, others: list, planner: str, flood: int,
+             query: tuple) -> list[float]:
+    """The other queries while `flood` requests to plan `query` are sent to `victim` without waiting."""
+    (start, goal) = query
+    message = encode_request("plan", ROBOT, {"start": list(start), "goal": list(goal), "planner": planner}, 10.0)
+    pending = [session.get(rpc_key(dep.site, victim, ROBOT), payload=message, timeout=10.0) for _ in range(flood)]
+    times = _timed(session, peers, dep, others, planner)
+    for handler in pending:  # drain, so the next run starts on an idle camera
+        for _ in handler:
+            pass
+    return times
+
+
 def simulate(grids: list[int], planner_names: list[str], seed: int, pairs: int = 50) -> list[dict]:
     """Messages and bytes per path on synthetic parent grids, through the in-process link."""
     rows = []
@@ -145,13 +213,14 @@ def simulate(grids: list[int], planner_names: list[str], seed: int, pairs: int =
 def run(args: argparse.Namespace) -> int:
     dep = load_deployment(args.layout)
     folder = run_dir(dep, None)
-    already = {c for c, p in read_pids(folder).items() if pid_alive(p)}
+    already = set(read_pids(folder))
     with progress_bar(not args.json) as bar:
-        queries, answers, inproc_s = reference(dep, args.queries, args.seed, args.planner)
+        queries, answers, inproc_s, cameras = reference(dep, args.queries, args.seed, args.planner)
         network_up(dep, folder)
         try:
             live = hammer(dep, queries, answers, args.requests, args.clients, args.planner, bar)
             alone = hammer(dep, queries, answers, len(queries), 1, args.planner, bar)
+            fault = faults(dep, folder, queries, cameras, args.planner, args.flood)
         finally:
             if not already:
                 network_down(dep, folder)
@@ -161,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
         # against one in-process planner answering the same queries back to back
         figures["throughput_vs_in_process"] = round(figures["throughput_per_s"] * inproc_s, 3)
     grids = [int(g) for g in args.sim_grids.split(",") if g]
-    doc = {"planner": args.planner, "live": live, "single_client": alone,
+    doc = {"planner": args.planner, "live": live, "single_client": alone, "faults": fault,
            "simulated": simulate(grids, list(DECENTRALISED), args.seed)}
     if args.json:
         print(json.dumps(doc))
@@ -173,6 +242,13 @@ def run(args: argparse.Namespace) -> int:
     print_table(f"{args.planner} plan requests to {len(dep.layout.cameras)} camera processes",
                 ["", f"{args.clients} clients", "1 client"],
                 [[label, live[key], alone[key]] for label, key in metrics])
+    print_table(f"1 client, the {fault['other_queries']} queries avoiding camera {fault['camera']}",
+                ["", "healthy", f"camera {fault['camera']} hung (SIGSTOP)", f"camera {fault['camera']} flooded "
+                 f"({args.flood} plans)"],
+                [[f"p{q} ms", fault[f"healthy_p{q}_ms"], fault[f"hung_p{q}_ms"], fault[f"flooded_p{q}_ms"]]
+                 for q in (50, 99)])
+    print(f"slowest answer to the {fault['needing_queries']} queries needing the hung camera: "
+          f"{fault['needing_max_ms']} ms")
     print_table("simulated layouts in one process (connectivity 0.5)", ["grid", "planner", "paths",
                 "messages/path", "bytes/path"],
                 [[r["grid"], r["planner"], r["paths"], r["messages_per_path"], r["bytes_per_path"]]

@@ -22,7 +22,7 @@ from discmahn.mapping import border_width, build_camera_graph
 from discmahn.network.answers import AnswerCheck
 from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
 from discmahn.network.messages import REQUESTS
-from discmahn.network.transport import PeerTracker, Prober, RpcServer, ZenohLink, alive_key
+from discmahn.network.transport import PeerTracker, RpcServer, ZenohLink, alive_key
 from discmahn.planning.camera import CameraAgent
 from discmahn.planning.path import polyline_length
 from discmahn.planning.planners import decentralised_planner
@@ -54,9 +54,8 @@ class NetworkCamera:
         self.agent: CameraAgent | None = None
         self.check: AnswerCheck | None = None
         self.session = dep.open_session(cam_id)
-        self.peers = PeerTracker(self.session, dep.site)
+        self.peers = PeerTracker(self.session, dep.site, cam_id, dep.timeout_s)
         self.server = RpcServer(self.session, dep.site, cam_id, self.handle, SCHEMAS, nested_kinds={"plan"})
-        self.prober = Prober(self.session, dep.site, cam_id, dep.timeout_s, self.peers)
         self.token = None
 
     # --- startup ---------------------------------------------------------------------------
@@ -137,7 +136,6 @@ class NetworkCamera:
     def close(self) -> None:
         if self.token is not None:
             self.token.undeclare()
-        self.prober.close()
         self.server.close()
         self.peers.close()
         self.session.close()

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from discmahn import cliargs
-from discmahn.errors import InputError, NetworkError
+from discmahn.errors import InputError, NetworkError, UnreachableError
 from discmahn.layout import load_layout
 from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
 from discmahn.network.messages import ROBOT
@@ -100,7 +100,7 @@ def start_camera(dep: Deployment, cam_id: int, folder: Path) -> subprocess.Popen
 def observer(dep: Deployment):
     """A session that listens nowhere and connects to every camera: for status, up and robots."""
     session = dep.open_session(None)
-    return session, PeerTracker(session, dep.site)
+    return session, PeerTracker(session, dep.site, ROBOT, dep.timeout_s)
 
 
 def network_up(dep: Deployment, folder: Path, ids: list[int] | None = None) -> dict[int, int]:
@@ -190,14 +190,31 @@ def robot_query(dep: Deployment, at: tuple[float, float], to: tuple[float, float
     session, peers = observer(dep)
     try:
         peers.wait_for(lambda alive: wanted <= alive, min(2.0, timeout))
-        if not set(seeing) & peers.alive():
-            raise NetworkError(f"camera {seeing[0]}, which sees the robot, is unreachable")
-        asked = asking_camera(parent.restricted(peers.alive()), at, to)
-        link = ZenohLink(session, dep.site, asker=ROBOT, timeout=timeout, peers=peers)
-        return link.request(asked, "plan", {"start": list(at), "goal": list(to), "planner": planner})
+        return plan_request(session, dep, peers, at, to, planner, timeout)
     finally:
         peers.close()
         session.close()
+
+
+def plan_request(session, dep: Deployment, peers: PeerTracker, at: tuple[float, float], to: tuple[float, float],
+                 planner: str, timeout: float = ROBOT_TIMEOUT_S) -> dict:
+    """A robot's plan request. The asked camera is pinged first within the request timeout: a whole
+    plan may take long, so only a ping can tell a hung camera quickly; one that fails is suspected
+    and another camera that sees the robot asked, or the query fails at once."""
+    parent = dep.parent()
+    quick = ZenohLink(session, dep.site, asker=ROBOT, timeout=dep.timeout_s, peers=peers)
+    whole = ZenohLink(session, dep.site, asker=ROBOT, timeout=timeout, peers=peers)
+    while True:
+        alive = peers.alive()
+        seeing = parent.cameras_seeing(*at)
+        if not set(seeing) & alive:
+            raise UnreachableError(f"camera {seeing[0]}, which sees the robot, is unreachable")
+        asked = asking_camera(parent.restricted(alive), at, to)
+        try:
+            quick.request(asked, "ping", {})
+        except UnreachableError:
+            continue  # suspected now, so not asked again
+        return whole.request(asked, "plan", {"start": list(at), "goal": list(to), "planner": planner})
 
 
 # ---- commands ------------------------------------------------------------------------------

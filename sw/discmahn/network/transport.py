@@ -307,9 +307,11 @@ class ZenohLink:
 
 class PeerTracker:
     """Which cameras are up: their liveliness tokens (a killed camera's token vanishes), less the
-    ones suspected of hanging or lying until they answer a probe again (`clear`)."""
+    ones suspected of hanging or lying until they answer again. With `asker` (who this session is),
+    a Prober pings the suspects and clears each one that answers."""
 
-    def __init__(self, session: zenoh.Session, site: str) -> None:
+    def __init__(self, session: zenoh.Session, site: str, asker: int | None = None,
+                 timeout: float = DEFAULT_TIMEOUT_S) -> None:
         self._alive: set[int] = set()
         self._suspects: set[int] = set()
         self._lock = threading.Lock()
@@ -317,6 +319,7 @@ class PeerTracker:
         self.subscriber = session.liveliness().declare_subscriber(alive_key(site), history=True)
         self._thread = threading.Thread(target=self._watch, name="liveliness", daemon=True)
         self._thread.start()
+        self._prober = None if asker is None else Prober(session, site, asker, timeout, self)
 
     def _watch(self) -> None:
         try:
@@ -368,6 +371,8 @@ class PeerTracker:
             return True
 
     def close(self) -> None:
+        if self._prober is not None:
+            self._prober.close()
         self.subscriber.undeclare()
 
 
