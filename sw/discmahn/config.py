@@ -115,6 +115,28 @@ def default_of(cls: type, name: str):
     raise KeyError(f"{cls.__name__} has no field {name}")
 
 
+REQUIRED = object()  # `typed`'s default for a field that must be there
+_TYPE_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string", list: "a list"}
+
+
+def typed(table: dict, key: str, kind: type, default: object = REQUIRED, where: str = "") -> object:
+    """table[key] from a TOML file, checked against its type: TOML keeps types, so a string, a
+    float or a boolean where an integer belongs is the user's slip, never read as one (a float
+    field takes an integer; a boolean is never a number). `default` when the key is absent."""
+    if key not in table:
+        if default is REQUIRED:
+            raise InputError(f"{where} needs {_TYPE_NAMES[kind]} {key}")
+        return default
+    value = table[key]
+    if kind is bool:
+        ok = isinstance(value, bool)
+    else:
+        ok = not isinstance(value, bool) and isinstance(value, (int, float) if kind is float else kind)
+    if not ok:
+        raise InputError(f"{where} {key} must be {_TYPE_NAMES[kind]}, not {value!r}")
+    return value
+
+
 def check_seed(seed: object) -> None:
     """Seeds are non-negative integers (NumPy's SeedSequence refuses negative ones)."""
     if not _is_int(seed) or seed < 0:

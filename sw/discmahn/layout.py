@@ -11,7 +11,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from discmahn.config import CameraGrid
+from discmahn.config import CameraGrid, typed
 from discmahn.errors import InputError
 
 Rect = tuple[int, int, int, int]  # x0, y0, width, height in global pixels
@@ -149,21 +149,14 @@ def load_layout(path: str | Path) -> Layout:
         nbrs = tuple(sorted(_ints(path, c, "neighbours", f"camera {cid}"))) if "neighbours" in c else inferred[cid]
         _check_neighbours(path, cid, nbrs, rects)
         endpoint = c.get("endpoint")
-        if endpoint is not None and not isinstance(endpoint, str):
-            raise InputError(f"{path}: camera {cid} endpoint must be a string")
+        typed(c, "endpoint", str, None, f"{path}: camera {cid}")
         cams.append(CameraView(cid, rects[cid], nbrs, endpoint))
     _check_symmetric(path, cams)
     return Layout(size, tuple(sorted(cams, key=lambda c: c.id)), site)
 
 
 def _int(path: Path, table: dict, key: str, where: str) -> int:
-    """An integer field; TOML keeps types, so a string, float or boolean here is the user's slip."""
-    value = table.get(key)
-    if value is None:
-        raise InputError(f"{path}: {where} needs an integer {key}")
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(f"{path}: {where} {key} must be an integer, not {value!r}")
-    return value
+    return typed(table, key, int, where=f"{path}: {where}")
 
 
 def _ints(path: Path, table: dict, key: str, where: str) -> tuple[int, ...]:

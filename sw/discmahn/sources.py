@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from discmahn import occupancy
-from discmahn.config import MAX_MAP_PX, CameraGrid, check_seed
+from discmahn.config import MAX_MAP_PX, CameraGrid, check_seed, typed
 from discmahn.errors import InputError
 from discmahn.layout import Layout, Rect, builtin_layout, grid_layout, load_layout
 
@@ -84,31 +84,24 @@ def source_from_table(table: dict, base: Path, where: object) -> Source:
     """A layout file's `[source]` table (`kind`, `path` relative to the layout file, and for the
     built-in warehouse `seed`, `rendered`, `rows`, `cols`, `view`, `overlap`; `cell_px`)."""
     default, grid = Source("builtin"), CameraGrid()
+    where = f"{where}: [source]"
     known = {"kind", "path", "seed", "rendered", "cell_px", "rows", "cols", "view", "overlap"}
     unknown = sorted(set(table) - known)
     if unknown:
-        raise InputError(f"{where}: [source] has unknown fields {unknown}")
-    kind = _typed(table, "kind", str, "builtin", where)
+        raise InputError(f"{where} has unknown fields {unknown}")
+    kind = typed(table, "kind", str, "builtin", where)
     path = table.get("path")
     if path is not None:
-        path = Path(_typed(table, "path", str, "", where))
+        path = Path(typed(table, "path", str, "", where))
         path = path if path.is_absolute() else base / path
-    view = tuple(_typed(table, "view", list, list(grid.view), where))
+    view = tuple(typed(table, "view", list, list(grid.view), where))
     if len(view) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in view):
-        raise InputError(f"{where}: [source] view must be [width, height] in pixels")
-    cam_grid = CameraGrid(_typed(table, "rows", int, grid.rows, where), _typed(table, "cols", int, grid.cols, where),
-                          view, _typed(table, "overlap", int, grid.overlap, where))
-    return Source(kind, path, _typed(table, "seed", int, default.seed, where),
-                  _typed(table, "rendered", bool, default.rendered, where),
-                  _typed(table, "cell_px", int, default.cell_px, where), cam_grid)
-
-
-def _typed(table: dict, name: str, kind: type, default: object, where: object):
-    """table[name] if it has the right TOML type (a bool is not an int), else the default."""
-    value = table.get(name, default)
-    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
-        raise InputError(f"{where}: [source] {name} must be {kind.__name__}, got {value!r}")
-    return value
+        raise InputError(f"{where} view must be [width, height] in pixels")
+    cam_grid = CameraGrid(typed(table, "rows", int, grid.rows, where), typed(table, "cols", int, grid.cols, where),
+                          view, typed(table, "overlap", int, grid.overlap, where))
+    return Source(kind, path, typed(table, "seed", int, default.seed, where),
+                  typed(table, "rendered", bool, default.rendered, where),
+                  typed(table, "cell_px", int, default.cell_px, where), cam_grid)
 
 
 def read_source(source: Source) -> GlobalMap:

@@ -25,7 +25,7 @@ from discmahn.errors import InputError
 from discmahn.gng import GngParams
 from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
-from discmahn.config import MappingOptions, NetworkOptions, default_of
+from discmahn.config import MappingOptions, NetworkOptions, default_of, typed
 from discmahn.sources import Source, camera_view, source_from_table
 from discmahn.network.security import Identity, access_control, camera_name, robot_name
 from discmahn.network.transport import check_endpoint, open_session
@@ -94,27 +94,28 @@ def load_deployment(path: str | Path) -> Deployment:
     path = Path(path)
     layout = load_layout(path)
     doc = tomllib.loads(path.read_text())
-    net = _table(path, doc, "network")
-    allow_remote = _field(path, net, "network", "allow_remote", bool, default_of(NetworkOptions, "allow_remote"))
+    net, m = _table(path, doc, "network"), _table(path, doc, "mapping")
+
+    def network(key: str, kind: type) -> object:
+        return typed(net, key, kind, default_of(NetworkOptions, key), f"{path}: [network]")
+
+    def mapping(key: str, kind: type, owner: type = MappingOptions) -> object:
+        return typed(m, key, kind, default_of(owner, key), f"{path}: [mapping]")
+
+    allow_remote = network("allow_remote", bool)
     for cam in layout.cameras:
         if not cam.endpoint:
             raise InputError(f"{path}: camera {cam.id} has no endpoint")
         check_endpoint(cam.endpoint, allow_remote)
     if len(set(c.endpoint for c in layout.cameras)) != len(layout.cameras):
         raise InputError(f"{path}: two cameras share an endpoint")
-    m = _table(path, doc, "mapping")
     opts = MappingOptions(
-        epochs=_field(path, m, "mapping", "epochs", int, default_of(MappingOptions, "epochs")),
-        params=GngParams(max_nodes=_field(path, m, "mapping", "max_nodes", int, default_of(GngParams, "max_nodes"))),
-        seed=_field(path, m, "mapping", "seed", int, default_of(MappingOptions, "seed")),
-        border=_field(path, m, "mapping", "border", int, None),
-        clearance=float(_field(path, m, "mapping", "clearance", float, default_of(MappingOptions, "clearance"))),
-        gng_scale=_field(path, m, "mapping", "gng_scale", float, None),
+        epochs=mapping("epochs", int), params=GngParams(max_nodes=mapping("max_nodes", int, GngParams)),
+        seed=mapping("seed", int), border=mapping("border", int), clearance=float(mapping("clearance", float)),
+        gng_scale=mapping("gng_scale", float),
     )
-    timeout = _positive(path, "timeout_ms", _field(path, net, "network", "timeout_ms", float,
-                                                   default_of(NetworkOptions, "timeout_ms"))) / 1000.0
-    startup = _positive(path, "startup_timeout_s", _field(path, net, "network", "startup_timeout_s", float,
-                                                          default_of(NetworkOptions, "startup_timeout_s")))
+    timeout = _positive(path, "timeout_ms", network("timeout_ms", float)) / 1000.0
+    startup = _positive(path, "startup_timeout_s", network("startup_timeout_s", float))
     source = source_from_table(_table(path, doc, "source"), path.parent, path)
     return Deployment(path, layout, source, opts, timeout, startup, allow_remote, _security(path, doc, layout))
 
@@ -124,22 +125,6 @@ def _table(path: Path, doc: dict, name: str) -> dict:
     if not isinstance(table, dict):
         raise InputError(f"{path}: [{name}] must be a table")
     return table
-
-
-def _field(path: Path, table: dict, where: str, key: str, kind: type, default):
-    """table[key] if it has the type (a float field takes an integer too; a boolean is never a
-    number and a string never a boolean), else a one-line error."""
-    value = table.get(key, default)
-    if value is None:
-        return None
-    ok = isinstance(value, bool) if kind is bool else (
-        not isinstance(value, bool) and isinstance(value, (int, float) if kind is float else kind))
-    if not ok:
-        raise InputError(f"{path}: [{where}] {key} must be {_NAMES[kind]}, not {value!r}")
-    return value
-
-
-_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
 
 
 def _positive(path: Path, key: str, value: float, limit: float = 3600.0 * 1000) -> float:
@@ -162,7 +147,7 @@ def _security(path: Path, doc: dict, layout: Layout) -> Security | None:
         raise InputError(f"{path}: tls/ endpoints need a [tls] table (make the files with `network certs`)")
 
     def file(table: dict, where: str, key: str) -> Path:
-        name = _field(path, table, where, key, str, None)
+        name = typed(table, key, str, None, f"{path}: {where}")
         if name is None:
             raise InputError(f"{path}: {where} needs {key} (a file made by `network certs`)")
         p = Path(name) if Path(name).is_absolute() else path.parent / name
