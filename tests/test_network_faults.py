@@ -15,9 +15,7 @@ import pytest
 from discmahn.cli import main
 from discmahn.errors import DiscmahnError, NetworkError, PlanningError
 from discmahn.network.deploy import load_deployment
-from discmahn.network.manage import network_down, network_up, observer, read_pids, run_dir
-from discmahn.network.transport import ZenohLink
-from discmahn.planning.query import asking_camera
+from discmahn.network.manage import network_down, network_up, observer, plan_request, read_pids, run_dir
 
 HUNG = 1  # top right of the 2x2 grid
 
@@ -73,12 +71,12 @@ def _queries(dep, n: int, seed: int, seen_by: set[int]) -> list:
     return out
 
 
-def _ask(link: ZenohLink, parent, query) -> tuple[float, dict | DiscmahnError]:
-    start, goal = query
+def _ask(link, parent, query) -> tuple[float, dict | DiscmahnError]:
+    """Seconds and answer of one query, asked as `robot` asks (session and tracker in `link`)."""
+    session, peers, dep = link
     t0 = time.perf_counter()
     try:
-        reply = link.request(asking_camera(parent, start, goal), "plan",
-                             {"start": list(start), "goal": list(goal), "planner": "dastar"})
+        reply = plan_request(session, dep, peers, *query, "dastar")
     except DiscmahnError as exc:
         reply = exc
     return time.perf_counter() - t0, reply
@@ -94,7 +92,7 @@ def test_a_hung_camera_is_routed_around_within_a_second(grid, capsys):
     session, peers = observer(dep)
     try:
         assert peers.wait_for(lambda alive: len(alive) == 4, 10.0)
-        link = ZenohLink(session, dep.site, -1, timeout=10.0, peers=peers)
+        link = (session, peers, dep)
         for q in avoid:
             _ask(link, parent, q)  # warm up every camera's caches
         healthy = [_ask(link, parent, q) for q in avoid]

@@ -20,7 +20,7 @@ from discmahn.cli import main
 from discmahn.errors import InputError, NetworkError, PlanningError
 from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
-from discmahn.network.messages import decode_reply, encode_request
+from discmahn.network.messages import ACK, decode_reply, encode_request
 from discmahn.network.security import Identity, make_certificates
 from discmahn.network.transport import ZenohLink, rpc_key
 
@@ -116,7 +116,8 @@ def test_a_robot_certificate_cannot_answer_for_a_camera(tls_net):
             for _ in range(5):  # every answer for camera 1 is camera 1's own
                 replies = [decode_reply(r.ok.payload.to_bytes()) for r in
                            session.get(rpc_key(dep.site, 1, -1), payload=ask, timeout=2.0,
-                                       consolidation=zenoh.ConsolidationMode.NONE) if r.ok]
+                                       consolidation=zenoh.ConsolidationMode.NONE)
+                           if r.ok and r.ok.payload.to_bytes() != ACK]
                 assert replies and all(r.get("id") == 1 for r in replies), replies
         finally:
             peers.close()

@@ -14,7 +14,7 @@ from discmahn.errors import (
     BusyError, InputError, InternalError, MalformedRequest, ObstacleError, PlanningError, UnreachableError,
 )
 from discmahn.network.messages import (
-    MAX_MESSAGE_BYTES, REQUESTS, MalformedMessage, decode_reply, decode_request, encode_reply, encode_request,
+    ACK, MAX_MESSAGE_BYTES, REQUESTS, MalformedMessage, decode_reply, decode_request, encode_reply, encode_request,
 )
 from discmahn.network.transport import (
     QUEUE_LIMIT, PeerTracker, Prober, RpcServer, ZenohLink, alive_key, check_endpoint, open_session, rpc_key,
@@ -78,6 +78,9 @@ def test_request_reply_and_error_kinds(pair):
         link.request(0, "add", {"y": 1})
     assert link.request(0, "add", {"x": 1}) == {"sum": 2}  # still serving
     assert server.rejected == 1
+    with pytest.raises(MalformedRequest, match="exceeds"):  # the limit holds for what it sends too
+        link.request(0, "add", {"x": 1, "pad": "x" * MAX_MESSAGE_BYTES})
+    assert server.rejected == 1 and link.stats.requests == 5
 
 
 def test_a_bug_in_a_handler_is_internal_not_the_askers_fault(pair):
@@ -86,8 +89,9 @@ def test_a_bug_in_a_handler_is_internal_not_the_askers_fault(pair):
     with pytest.raises(UnreachableError, match="internal|failed on bug") as info:
         link.request(0, "bug", {"x": 1})
     assert not isinstance(info.value, InputError) and server.rejected == 0
-    raw = [r for r in b.get(rpc_key("t", 0, 1), payload=encode_request("bug", 1, {"x": 1}, 1.0), timeout=2.0) if r.ok]
-    assert decode_reply(raw[0].ok.payload.to_bytes())["error"]["type"] == InternalError.kind
+    raw = [r.ok.payload.to_bytes() for r in b.get(rpc_key("t", 0, 1), payload=encode_request("bug", 1, {"x": 1}, 1.0),
+                                                   timeout=2.0, consolidation=zenoh.ConsolidationMode.NONE) if r.ok]
+    assert raw[0] == ACK and decode_reply(raw[1])["error"]["type"] == InternalError.kind
 
 
 def test_garbage_gets_an_error_reply(pair):
@@ -113,22 +117,39 @@ def test_the_asker_in_the_key_must_be_the_from_field(pair):
 
 
 def test_a_hung_camera_is_suspected_at_once_and_cleared_when_it_answers(pair):
-    _, b, _, _, peers = pair
+    a, b, _, _, peers = pair
+    hung = a.declare_queryable(rpc_key("t", 5, "*"))  # takes requests and never acknowledges them
+    token = a.liveliness().declare_token(alive_key("t", 5))
+    assert peers.wait_for(lambda alive: 5 in alive, 5.0)
     link = ZenohLink(b, "t", 1, timeout=0.2, peers=peers)
     t0 = time.monotonic()
     with pytest.raises(UnreachableError, match="no answer within 200 ms"):
-        link.request(0, "slow", {"s": 1.0, "x": 0})
+        link.request(5, "add", {"x": 0})
     assert time.monotonic() - t0 < 0.6
-    assert not peers.is_alive(0) and 0 not in peers.alive()  # routed around, though its token lives
+    assert not peers.is_alive(5) and 5 not in peers.alive()  # routed around, though its token lives
     t0 = time.monotonic()
     with pytest.raises(UnreachableError):
-        link.request(0, "add", {"x": 1})  # no second wait for the timeout
+        link.request(5, "add", {"x": 1})  # no second wait for the timeout
     assert time.monotonic() - t0 < 0.05
-    prober = Prober(b, "t", 1, 0.5, peers)  # its pings wait behind the slow request, then succeed
+    hung.undeclare()
+    server = RpcServer(a, "t", 5, _handler, SCHEMAS)  # it answers again
+    prober = Prober(b, "t", 1, 0.5, peers)
     try:
-        assert peers.wait_for(lambda alive: 0 in alive, 5.0), "an answering camera stays suspected"
+        assert peers.wait_for(lambda alive: 5 in alive, 5.0), "an answering camera stays suspected"
     finally:
         prober.close()
+        server.close()
+        token.undeclare()
+
+
+def test_a_busy_camera_is_awaited_not_suspected(pair):
+    _, b, _, _, peers = pair
+    link = ZenohLink(b, "t", 1, timeout=0.2, peers=peers)  # patience: 10 x 0.2 s
+    t0 = time.monotonic()
+    assert link.request(0, "slow", {"s": 1.0, "x": 0}) == {"sum": 1}  # acknowledged at once, answered late
+    assert 1.0 <= time.monotonic() - t0 < 1.8 and peers.is_alive(0)
+    with pytest.raises(UnreachableError, match="did not answer within 2000 ms"):
+        link.request(0, "slow", {"s": 3.0, "x": 0})
 
 
 def test_dead_peer(pair):
@@ -149,7 +170,8 @@ def test_full_queue_answers_busy_at_once_and_abandoned_work_is_dropped(pair):
     busy = 0
     for handler in pending[QUEUE_LIMIT + 1:]:
         for r in handler:
-            if r.ok and decode_reply(r.ok.payload.to_bytes()).get("error", {}).get("type") == BusyError.kind:
+            data = r.ok.payload.to_bytes() if r.ok else ACK
+            if data != ACK and decode_reply(data).get("error", {}).get("type") == BusyError.kind:
                 busy += 1
     # one running, QUEUE_LIMIT queued (a second may start before the queue fills), the rest refused
     assert busy in (9, 10) and busy == server.busy and time.monotonic() - t0 < 0.9

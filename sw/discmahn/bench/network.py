@@ -30,7 +30,9 @@ from discmahn.bench.report import print_table, progress_bar
 from discmahn.errors import DiscmahnError
 from discmahn.mapping import build_camera_graphs, compose
 from discmahn.network.deploy import Deployment, load_deployment
-from discmahn.network.manage import network_down, network_up, observer, plan_request, read_pids, run_dir
+from discmahn.network.manage import (
+    ROBOT_TIMEOUT_S, network_down, network_up, observer, plan_request, read_pids, run_dir,
+)
 from discmahn.network.messages import ROBOT, encode_request
 from discmahn.network.transport import ZenohLink, rpc_key
 from discmahn.paths import REPO_ROOT
@@ -96,7 +98,7 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
     def client(k: int) -> None:
         nonlocal lost, wrong
         session, peers = sessions[k % SESSIONS]
-        link = ZenohLink(session, dep.site, asker=-1, timeout=10.0, peers=peers)
+        link = ZenohLink(session, dep.site, asker=ROBOT, timeout=dep.timeout_s, peers=peers, patience=ROBOT_TIMEOUT_S)
         for i in range(k, total, clients):
             start, goal = queries[i % len(queries)]
             asked = asking_camera(parent, start, goal)

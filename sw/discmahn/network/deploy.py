@@ -27,7 +27,10 @@ from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
 from discmahn.mapping import MappingOptions, crop
 from discmahn.network.security import Identity, access_control, camera_name, robot_name
+from discmahn.network.messages import MAX_TTL_MS
 from discmahn.network.transport import check_endpoint, open_session
+
+MAX_STARTUP_S = 24 * 3600.0
 PLAIN_WARNING = ("plain TCP: cameras and robots are not authenticated, anyone who reaches an endpoint "
                  "can answer for a camera (use tls/ endpoints and `network certs` to deploy)")
 
@@ -148,8 +151,9 @@ def load_deployment(path: str | Path) -> Deployment:
         clearance=float(_field(path, m, "mapping", "clearance", float, 0.0)),
         gng_scale=_field(path, m, "mapping", "gng_scale", float, None),
     )
-    timeout = _positive(path, "timeout_ms", _field(path, net, "network", "timeout_ms", float, 500)) / 1000.0
-    startup = _positive(path, "startup_timeout_s", _field(path, net, "network", "startup_timeout_s", float, 120))
+    timeout = _positive(path, "timeout_ms", _field(path, net, "network", "timeout_ms", float, 500), MAX_TTL_MS) / 1000.0
+    startup = _positive(path, "startup_timeout_s", _field(path, net, "network", "startup_timeout_s", float, 120),
+                        MAX_STARTUP_S)
     return Deployment(path, layout, dict(_table(path, doc, "source") or {"kind": "builtin"}), opts, timeout, startup,
                       allow_remote, _security(path, doc, layout))
 
@@ -159,6 +163,9 @@ def _table(path: Path, doc: dict, name: str) -> dict:
     if not isinstance(table, dict):
         raise InputError(f"{path}: [{name}] must be a table")
     return table
+
+
+_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
 
 
 def _field(path: Path, table: dict, where: str, key: str, kind: type, default):
@@ -174,12 +181,9 @@ def _field(path: Path, table: dict, where: str, key: str, kind: type, default):
     return value
 
 
-_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
-
-
-def _positive(path: Path, key: str, value: float, limit: float = 3600.0 * 1000) -> float:
+def _positive(path: Path, key: str, value: float, limit: float) -> float:
     if not math.isfinite(value) or not 0 < value <= limit:
-        raise InputError(f"{path}: [network] {key} must be a positive finite number, not {value!r}")
+        raise InputError(f"{path}: [network] {key} must be a positive finite number up to {limit:g}, not {value!r}")
     return float(value)
 
 

@@ -198,12 +198,11 @@ def robot_query(dep: Deployment, at: tuple[float, float], to: tuple[float, float
 
 def plan_request(session, dep: Deployment, peers: PeerTracker, at: tuple[float, float], to: tuple[float, float],
                  planner: str, timeout: float = ROBOT_TIMEOUT_S) -> dict:
-    """A robot's plan request. The asked camera is pinged first within the request timeout: a whole
-    plan may take long, so only a ping can tell a hung camera quickly; one that fails is suspected
-    and another camera that sees the robot asked, or the query fails at once."""
+    """A robot's plan request to the camera that sees it (planning.query.asking_camera). A camera
+    that does not acknowledge it within the request timeout is suspected and another camera that
+    sees the robot asked, or the query fails at once; the plan itself may take up to `timeout`."""
     parent = dep.parent()
-    quick = ZenohLink(session, dep.site, asker=ROBOT, timeout=dep.timeout_s, peers=peers)
-    whole = ZenohLink(session, dep.site, asker=ROBOT, timeout=timeout, peers=peers)
+    link = ZenohLink(session, dep.site, asker=ROBOT, timeout=dep.timeout_s, peers=peers, patience=timeout)
     while True:
         alive = peers.alive()
         seeing = parent.cameras_seeing(*at)
@@ -211,10 +210,11 @@ def plan_request(session, dep: Deployment, peers: PeerTracker, at: tuple[float, 
             raise UnreachableError(f"camera {seeing[0]}, which sees the robot, is unreachable")
         asked = asking_camera(parent.restricted(alive), at, to)
         try:
-            quick.request(asked, "ping", {})
+            return link.request(asked, "plan", {"start": list(at), "goal": list(to), "planner": planner})
         except UnreachableError:
-            continue  # suspected now, so not asked again
-        return whole.request(asked, "plan", {"start": list(at), "goal": list(to), "planner": planner})
+            if peers.is_alive(asked):
+                raise  # it took the request and failed on its own: no other camera would do better
+            # suspected or gone now, so the next round asks another camera or fails
 
 
 # ---- commands ------------------------------------------------------------------------------

@@ -1,7 +1,8 @@
 """The wire format between cameras: versioned JSON envelopes with one schema per kind, never pickle.
 
 request: {"v": 1, "kind": str, "from": int (-1: a robot), "ttl_ms": int, "payload": {...}}
-reply:   {"v": 1, "reply": {...}}  or  {"v": 1, "error": {"type": kind, "message": str}}
+reply:   {"v": 1, "reply": {...}}  or  {"v": 1, "error": {"type": kind, "message": str}},
+         after an acknowledgement {"v": 1, "ack": true} as soon as the request was read
 
 Every field of a request is checked against its kind's schema (msgspec, strict: a boolean is not an
 integer, a string is not a number, coordinates are finite and bounded, lists are bounded) before a
@@ -202,6 +203,9 @@ class _Request(msgspec.Struct, forbid_unknown_fields=True):
 
 
 # ---- encoding and decoding ----------------------------------------------------------------------
+
+ACK = encode({"v": VERSION, "ack": True})
+
 
 def encode_request(kind: str, sender: int, payload: dict, ttl_s: float) -> bytes:
     return encode({"v": VERSION, "kind": kind, "from": sender, "ttl_ms": max(1, round(ttl_s * 1000)),

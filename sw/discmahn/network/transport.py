@@ -22,7 +22,7 @@ from discmahn.errors import (
     BusyError, DiscmahnError, InputError, InternalError, MalformedRequest, NetworkError, UnreachableError,
 )
 from discmahn.network.messages import (
-    ROBOT, ROBOT_KINDS, MalformedMessage, decode_reply, decode_request, encode_error, encode_reply,
+    ACK, MAX_MESSAGE_BYTES, ROBOT, ROBOT_KINDS, MalformedMessage, decode_reply, decode_request, encode_error, encode_reply,
     encode_request,
 )
 from discmahn.planning.links import LinkStats, call_handler, decode, encode, error_reply, raise_if_error
@@ -38,6 +38,7 @@ CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_
 OPEN_TIMEOUT_MS = 1000
 LEASE_MS = 3000  # a silent link is closed after this (Zenoh: 10 s); keep-alives go 4 times per lease
 QUEUE_LIMIT = 64  # queued requests per pool; past it the camera answers "busy" at once
+PATIENCE = 10  # an acknowledged request may take this many request timeouts (queueing under load)
 WARN_EVERY_S = 10.0  # a repeated warning is logged once per period, with the count it stood for
 ENDPOINT_SCHEMES = ("tcp", "tls")
 
@@ -105,7 +106,7 @@ class RateLimitedLog:
         self._held: dict[str, int] = {}
         self._lock = threading.Lock()
 
-    def warning(self, reason: str, detail: str) -> None:
+    def warning(self, reason: str, detail: str, exc_info: bool = False) -> None:
         now = time.monotonic()
         with self._lock:
             if now - self._last.get(reason, -self.period) < self.period:
@@ -114,7 +115,7 @@ class RateLimitedLog:
             self._last[reason] = now
             held = self._held.pop(reason, 0)
         more = f" ({held} more since the last one)" if held else ""
-        self.logger.warning("%s: %s%s", reason, detail, more)
+        self.logger.warning("%s: %s%s", reason, detail, more, exc_info=exc_info)
 
 
 _FAILURES = RateLimitedLog(log)  # a hung peer fails every request sent to it
@@ -188,21 +189,29 @@ class RpcServer:
         self._thread.start()
 
     def _receive(self) -> None:
-        """Validate each request here (cheap), then queue it on the pool its kind belongs to."""
         try:
             for query in self.queryable:
-                try:
-                    work = self._accept(query)
-                except MalformedRequest as exc:
-                    self._reject(query, exc)
-                    continue
-                pool = self.nested_pool if work.kind in self.nested else self.pool
-                if not pool.offer(work):
-                    self.busy += 1
-                    self.warn.warning("busy", f"queue of {QUEUE_LIMIT} full, refused a {work.kind} request")
-                    self._send(query, encode_error(BusyError.kind, f"camera is busy: {QUEUE_LIMIT} requests queued"))
+                self._take(query)
         except zenoh.ZError:
             pass  # the queryable was undeclared: we are closing
+
+    def _take(self, query: zenoh.Query) -> None:
+        """Validate a request here (cheap), acknowledge it, then queue it on its kind's pool."""
+        try:
+            work = self._accept(query)
+        except MalformedRequest as exc:
+            self._reject(query, exc)
+            return
+        try:
+            query.reply(query.key_expr, ACK)  # read and valid: the asker now knows we are not hung
+        except zenoh.ZError:
+            query.drop()  # the asker has gone already
+            return
+        pool = self.nested_pool if work.kind in self.nested else self.pool
+        if not pool.offer(work):
+            self.busy += 1
+            self.warn.warning("busy", f"queue of {QUEUE_LIMIT} full, refused a {work.kind} request")
+            self._send(query, encode_error(BusyError.kind, f"camera is busy: {QUEUE_LIMIT} requests queued"))
 
     def _accept(self, query: zenoh.Query) -> _Work:
         data = query.payload.to_bytes() if query.payload is not None else b""
@@ -241,7 +250,7 @@ class RpcServer:
         try:
             return call_handler(self.handler, kind, payload)
         except Exception as exc:  # keep serving whatever one request did
-            log.exception("handler failed on a %s request", kind)
+            self.warn.warning("handler failed", f"on a {kind} request: {exc!r}", exc_info=True)
             return error_reply(InternalError(f"camera failed on {kind}: {type(exc).__name__}"))
 
     def close(self) -> None:
@@ -256,16 +265,19 @@ ReplyCheck = Callable[[int, str, dict], None]
 class ZenohLink:
     """A camera's way to ask its peers, with the same protocol and counters as the in-process link.
 
-    Requests to the asking camera itself go straight to its own handler (no message). A camera
-    that does not answer in time is suspected at once (`peers.suspect`), so the next search routes
-    around it instead of waiting again; `check(camera, kind, reply)` may reject an answer that
-    contradicts what the asker knows, which counts as that camera failing too."""
+    Requests to the asking camera itself go straight to its own handler (no message). Every camera
+    acknowledges a request as soon as it has read it, from its receiver thread: one that does not
+    within `timeout` is hung or gone, and is suspected at once (`peers.suspect`), so the next search
+    routes around it instead of waiting again; one that does is only busy, and its answer is awaited
+    up to `patience` (default PATIENCE x timeout). `check(camera, kind, reply)` may reject an answer
+    that contradicts what the asker knows, which counts as that camera failing too."""
 
     def __init__(self, session: zenoh.Session, site: str, asker: int, local: Handler | None = None,
                  timeout: float = DEFAULT_TIMEOUT_S, peers: "PeerTracker | None" = None,
-                 check: ReplyCheck | None = None) -> None:
+                 check: ReplyCheck | None = None, patience: float | None = None) -> None:
         self.session, self.site, self.asker = session, site, asker
         self.local, self.timeout, self.peers, self.check = local, timeout, peers, check
+        self.patience = PATIENCE * timeout if patience is None else max(patience, timeout)
         self.stats = LinkStats()
 
     def request(self, camera_id: int, kind: str, payload: dict) -> dict:
@@ -274,7 +286,10 @@ class ZenohLink:
             return raise_if_error(decode(encode(call_handler(self.local, kind, payload))))
         if self.peers is not None and not self.peers.is_alive(camera_id):
             raise UnreachableError(f"camera {camera_id} is unreachable")
-        message = encode_request(kind, self.asker, payload, self.timeout)
+        message = encode_request(kind, self.asker, payload, self.patience)
+        if len(message) > MAX_MESSAGE_BYTES:  # the receiver would refuse it: do not send it
+            raise MalformedRequest(f"a {kind} request of {len(message)} bytes exceeds the "
+                                   f"{MAX_MESSAGE_BYTES}-byte limit")
         answer = self._get(camera_id, message)
         self.stats.requests += 1
         self.stats.bytes += len(message) + len(answer)
@@ -287,15 +302,29 @@ class ZenohLink:
         return reply
 
     def _get(self, camera_id: int, message: bytes) -> bytes:
-        """The first reply within the timeout, or UnreachableError (and the camera is suspected)."""
-        deadline = time.monotonic() + self.timeout
-        replies = self.session.get(rpc_key(self.site, camera_id, self.asker), payload=message,
-                                   timeout=self.timeout, consolidation=zenoh.ConsolidationMode.NONE)
-        for reply in replies:
-            if reply.ok is not None:
-                return reply.ok.payload.to_bytes()
-            if time.monotonic() >= deadline:
+        """The answer; UnreachableError (and the camera suspected) without an acknowledgement
+        within the timeout or an answer within the patience."""
+        box: queue.Queue = queue.Queue()
+        start = time.monotonic()
+        self.session.get(rpc_key(self.site, camera_id, self.asker), zenoh.handlers.Callback(box.put, lambda: box.put(None)),
+                         payload=message, timeout=self.patience, consolidation=zenoh.ConsolidationMode.NONE)
+        deadline, acked = start + self.timeout, False
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                reply = box.get(timeout=left)
+            except queue.Empty:
                 break
+            if reply is None:  # the query is over: nobody (else) answers
+                break
+            if reply.ok is None:
+                continue
+            data = reply.ok.payload.to_bytes()
+            if data != ACK:
+                return data
+            acked, deadline = True, start + self.patience
+        if acked:
+            self._fail(camera_id, f"camera {camera_id} took the request but did not answer within "
+                                  f"{self.patience * 1000:.0f} ms")
         self._fail(camera_id, f"camera {camera_id} is unreachable: no answer within {self.timeout * 1000:.0f} ms")
 
     def _fail(self, camera_id: int, why: str) -> None:
