@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import queue
 import threading
 import time
@@ -302,22 +303,32 @@ class ZenohLink:
         return reply
 
     def _get(self, camera_id: int, message: bytes) -> bytes:
-        """The answer; UnreachableError (and the camera suspected) without an acknowledgement
-        within the timeout or an answer within the patience."""
+        """The answer; UnreachableError (and the camera suspected) when within the timeout it
+        neither acknowledged this request nor showed any sign of life (a reply to another request
+        of this process since this one was sent: then it is behind, not hung), or when it did not
+        answer within the patience."""
         box: queue.Queue = queue.Queue()
         start = time.monotonic()
         self.session.get(rpc_key(self.site, camera_id, self.asker), zenoh.handlers.Callback(box.put, lambda: box.put(None)),
                          payload=message, timeout=self.patience, consolidation=zenoh.ConsolidationMode.NONE)
         deadline, acked = start + self.timeout, False
-        while (left := deadline - time.monotonic()) > 0:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                if not acked and self.peers is not None and self.peers.heard_since(camera_id, start):
+                    acked, deadline = True, start + self.patience
+                    continue
+                break
             try:
                 reply = box.get(timeout=left)
             except queue.Empty:
-                break
+                continue
             if reply is None:  # the query is over: nobody (else) answers
                 break
             if reply.ok is None:
                 continue
+            if self.peers is not None:
+                self.peers.heard(camera_id)
             data = reply.ok.payload.to_bytes()
             if data != ACK:
                 return data
@@ -343,6 +354,7 @@ class PeerTracker:
                  timeout: float = DEFAULT_TIMEOUT_S) -> None:
         self._alive: set[int] = set()
         self._suspects: set[int] = set()
+        self._heard: dict[int, float] = {}  # when each camera last replied to this process
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
         self.subscriber = session.liveliness().declare_subscriber(alive_key(site), history=True)
@@ -383,6 +395,12 @@ class PeerTracker:
         with self._changed:
             self._suspects.discard(cam_id)
             self._changed.notify_all()
+
+    def heard(self, cam_id: int) -> None:
+        self._heard[cam_id] = time.monotonic()  # one float per camera: a plain dict store is atomic
+
+    def heard_since(self, cam_id: int, t: float) -> bool:
+        return self._heard.get(cam_id, -math.inf) > t
 
     def suspects(self) -> set[int]:
         with self._lock:
