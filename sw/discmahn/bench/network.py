@@ -91,6 +91,7 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
         peers.wait_for(lambda alive: len(alive) == len(dep.layout.cameras), 10.0)
     latencies: list[float] = []
     lost = wrong = 0
+    lost_by_kind: dict[str, int] = {}
     requests_per_path: list[int] = []
     lock = threading.Lock()
     task = bar.add_task(f"{total} requests", total=total) if bar else None
@@ -107,8 +108,10 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
                 reply = link.request(asked, "plan", {"start": list(start), "goal": list(goal), "planner": planner})
                 ok = (reply["path"], reply["requests"]) == answers[i % len(queries)]
                 bad = 0
-            except DiscmahnError:
+            except DiscmahnError as exc:
                 ok, bad = False, 1
+                with lock:
+                    lost_by_kind[exc.kind] = lost_by_kind.get(exc.kind, 0) + 1
             dt = time.perf_counter() - t0
             with lock:
                 latencies.append(dt)
@@ -130,6 +133,7 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
     return {"requests": total, "clients": clients, "seconds": round(wall, 3),
             "throughput_per_s": round(total / wall, 1), "p50_ms": round(float(np.percentile(lat, 50)), 2),
             "p99_ms": round(float(np.percentile(lat, 99)), 2), "lost": lost, "wrong": wrong,
+            "lost_by_kind": dict(sorted(lost_by_kind.items())),
             "requests_per_path": round(float(np.mean(requests_per_path)), 2) if requests_per_path else None}
 
 
@@ -244,6 +248,8 @@ def run(args: argparse.Namespace) -> int:
     print_table(f"{args.planner} plan requests to {len(dep.layout.cameras)} camera processes",
                 ["", f"{args.clients} clients", "1 client"],
                 [[label, live[key], alone[key]] for label, key in metrics])
+    if live["lost_by_kind"]:
+        print("lost by error kind: " + ", ".join(f"{k} {n}" for k, n in live["lost_by_kind"].items()))
     print_table(f"1 client, the {fault['other_queries']} queries avoiding camera {fault['camera']}",
                 ["", "healthy", f"camera {fault['camera']} hung (SIGSTOP)", f"camera {fault['camera']} flooded "
                  f"({args.flood} plans)"],
