@@ -110,3 +110,21 @@ def test_answers_are_checked_against_what_the_asker_knows():
     ):
         with pytest.raises(MalformedMessage, match=message):
             check(1, kind, reply)
+
+
+def test_certs_command_makes_a_ca_once_and_names_the_files(tmp_path, capsys):
+    from cryptography import x509
+
+    path = _write(tmp_path)
+    assert main(["network", "certs", "--layout", str(path), "--out", str(tmp_path / "certs")]) == 0
+    out = capsys.readouterr().out
+    assert 'ca = "certs/ca.pem"' in out and 'certificate = "certs/cam1.pem"' in out
+    cert = x509.load_pem_x509_certificate((tmp_path / "certs" / "cam1.pem").read_bytes())
+    assert cert.subject.rfc4514_string() == "CN=cam-1.lab"
+    assert cert.verify_directly_issued_by(x509.load_pem_x509_certificate((tmp_path / "certs" / "ca.pem").read_bytes())) is None
+    assert (tmp_path / "certs" / "cam1.key").stat().st_mode & 0o077 == 0
+    assert main(["network", "certs", "--layout", str(path), "--out", str(tmp_path / "certs")]) == 2
+    assert "already holds a site CA" in capsys.readouterr().err
+    (tmp_path / "file").write_text("")
+    assert main(["network", "certs", "--layout", str(path), "--out", str(tmp_path / "file" / "x")]) == 2
+    assert "cannot make the certificate folder" in capsys.readouterr().err

@@ -106,7 +106,10 @@ def make_certificates(site: str, cameras: dict[int, str | None], out: Path) -> d
     certificate it signed would stop being trusted together with it."""
     from cryptography.hazmat.primitives.asymmetric import ec
 
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{out}: cannot make the certificate folder ({exc.strerror})") from None
     if (out / "ca.key").exists():
         raise InputError(f"{out} already holds a site CA (ca.key); remove it to make a new one")
     ca_key = ec.generate_private_key(ec.SECP256R1())
