@@ -31,7 +31,9 @@ from discmahn.errors import DiscmahnError
 from discmahn.mapping import build_camera_graphs
 from discmahn.sources import compose
 from discmahn.network.deploy import Deployment, load_deployment
-from discmahn.network.manage import network_down, network_up, observer, plan_request, read_pids, run_dir
+from discmahn.network.manage import (
+    ROBOT_TIMEOUT_S, network_down, network_up, observer, plan_request, read_pids, run_dir,
+)
 from discmahn.network.messages import ROBOT, encode_request
 from discmahn.network.transport import ZenohLink, rpc_key
 from discmahn.paths import REPO_ROOT
@@ -90,6 +92,7 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
         peers.wait_for(lambda alive: len(alive) == len(dep.layout.cameras), 10.0)
     latencies: list[float] = []
     lost = wrong = 0
+    lost_by_kind: dict[str, int] = {}
     requests_per_path: list[int] = []
     lock = threading.Lock()
     task = bar.add_task(f"{total} requests", total=total) if bar else None
@@ -97,7 +100,7 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
     def client(k: int) -> None:
         nonlocal lost, wrong
         session, peers = sessions[k % SESSIONS]
-        link = ZenohLink(session, dep.site, asker=-1, timeout=10.0, peers=peers)
+        link = ZenohLink(session, dep.site, asker=ROBOT, timeout=dep.timeout_s, peers=peers, patience=ROBOT_TIMEOUT_S)
         for i in range(k, total, clients):
             start, goal = queries[i % len(queries)]
             asked = asking_camera(parent, start, goal)
@@ -106,8 +109,10 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
                 reply = link.request(asked, "plan", {"start": list(start), "goal": list(goal), "planner": planner})
                 ok = (reply["path"], reply["requests"]) == answers[i % len(queries)]
                 bad = 0
-            except DiscmahnError:
+            except DiscmahnError as exc:
                 ok, bad = False, 1
+                with lock:
+                    lost_by_kind[exc.kind] = lost_by_kind.get(exc.kind, 0) + 1
             dt = time.perf_counter() - t0
             with lock:
                 latencies.append(dt)
@@ -129,6 +134,7 @@ def hammer(dep: Deployment, queries: list, answers: list, total: int, clients: i
     return {"requests": total, "clients": clients, "seconds": round(wall, 3),
             "throughput_per_s": round(total / wall, 1), "p50_ms": round(float(np.percentile(lat, 50)), 2),
             "p99_ms": round(float(np.percentile(lat, 99)), 2), "lost": lost, "wrong": wrong,
+            "lost_by_kind": dict(sorted(lost_by_kind.items())),
             "requests_per_path": round(float(np.mean(requests_per_path)), 2) if requests_per_path else None}
 
 
@@ -243,6 +249,8 @@ def run(args: argparse.Namespace) -> int:
     print_table(f"{args.planner} plan requests to {len(dep.layout.cameras)} camera processes",
                 ["", f"{args.clients} clients", "1 client"],
                 [[label, live[key], alone[key]] for label, key in metrics])
+    if live["lost_by_kind"]:
+        print("lost by error kind: " + ", ".join(f"{k} {n}" for k, n in live["lost_by_kind"].items()))
     print_table(f"1 client, the {fault['other_queries']} queries avoiding camera {fault['camera']}",
                 ["", "healthy", f"camera {fault['camera']} hung (SIGSTOP)", f"camera {fault['camera']} flooded "
                  f"({args.flood} plans)"],

@@ -28,7 +28,10 @@ from discmahn.layout import Layout, load_layout
 from discmahn.config import MappingOptions, NetworkOptions, default_of, typed
 from discmahn.sources import Source, camera_view, source_from_table
 from discmahn.network.security import Identity, access_control, camera_name, robot_name
+from discmahn.network.messages import MAX_TTL_MS
 from discmahn.network.transport import check_endpoint, open_session
+
+MAX_STARTUP_S = 24 * 3600.0
 PLAIN_WARNING = ("plain TCP: cameras and robots are not authenticated, anyone who reaches an endpoint "
                  "can answer for a camera (use tls/ endpoints and `network certs` to deploy)")
 
@@ -114,8 +117,8 @@ def load_deployment(path: str | Path) -> Deployment:
         seed=mapping("seed", int), border=mapping("border", int), clearance=float(mapping("clearance", float)),
         gng_scale=mapping("gng_scale", float),
     )
-    timeout = _positive(path, "timeout_ms", network("timeout_ms", float)) / 1000.0
-    startup = _positive(path, "startup_timeout_s", network("startup_timeout_s", float))
+    timeout = _positive(path, "timeout_ms", network("timeout_ms", float), MAX_TTL_MS) / 1000.0
+    startup = _positive(path, "startup_timeout_s", network("startup_timeout_s", float), MAX_STARTUP_S)
     source = source_from_table(_table(path, doc, "source"), path.parent, path)
     return Deployment(path, layout, source, opts, timeout, startup, allow_remote, _security(path, doc, layout))
 
@@ -127,9 +130,9 @@ def _table(path: Path, doc: dict, name: str) -> dict:
     return table
 
 
-def _positive(path: Path, key: str, value: float, limit: float = 3600.0 * 1000) -> float:
+def _positive(path: Path, key: str, value: float, limit: float) -> float:
     if not math.isfinite(value) or not 0 < value <= limit:
-        raise InputError(f"{path}: [network] {key} must be a positive finite number, not {value!r}")
+        raise InputError(f"{path}: [network] {key} must be a positive finite number up to {limit:g}, not {value!r}")
     return float(value)
 
 
