@@ -105,6 +105,35 @@ class NetworkOptions:
     allow_remote: bool = False  # without it, only loopback endpoints are accepted
 
 
+@dataclass(frozen=True)
+class LiveOptions:
+    """The living map (issue 8): frame rate, change detection, static versus transient, local repair."""
+
+    fps: float = 10.0  # frames each camera gets per second
+    persist_s: float = 1.0  # a change joins the map after it stayed this long; shorter ones are transient
+    tile_px: int = 32  # change detection compares the views tile by tile
+    change_level: float = 24.0  # grey levels a 5x5-smoothed pixel must move to count as changed
+    change_min_px: int = 12  # changed pixels a tile needs before it counts as changed
+    seg_margin_px: int = 12  # context around changed tiles that mean shift sees (its spatial radius + 4)
+    relearn_margin_px: int = 24  # the GNG relearns the changed pixels plus this margin
+    relearn_epochs: int = 4  # epochs of the local GNG (more when the area needs more nodes)
+    blank_std: float = 4.0  # a frame whose grey levels vary less than this is a covered or blinded camera
+
+    def __post_init__(self) -> None:
+        for name in ("fps", "change_level", "blank_std"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+        if isinstance(self.persist_s, bool) or not isinstance(self.persist_s, numbers.Real) or not (
+                math.isfinite(self.persist_s) and self.persist_s >= 0):
+            raise InputError(f"persist_s must be a finite number >= 0, got {self.persist_s!r}")
+        for name, low in (("tile_px", 4), ("change_min_px", 1), ("seg_margin_px", 0), ("relearn_margin_px", 1),
+                          ("relearn_epochs", 1)):
+            value = getattr(self, name)
+            if not _is_int(value) or value < low:
+                raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
 def default_of(cls: type, name: str):
     """The default of one dataclass field, for argparse and TOML readers."""
     for f in dataclasses.fields(cls):

@@ -64,9 +64,34 @@ def from_image(
     4. a 3x3 opening drops free speckles inside obstacles, and occupied specks smaller than
        `min_blob` pixels (sensor noise, floor marks) become floor.
     """
+    return segment_view(image, spatial_radius=spatial_radius, colour_radius=colour_radius, chroma_tol=chroma_tol,
+                        lightness_tol=lightness_tol, min_blob=min_blob)[0]
+
+
+@dataclass(frozen=True)
+class FloorModel:
+    """What segmenting a whole view learnt of its floor: the floor mode's a*b* and the local floor
+    lightness at every pixel (None for a drawn map, which is thresholded). Kept so that a part of
+    the view that changed can be segmented again alone (`segment_part`): a small crop has too
+    little floor to find the mode itself, and mean shift of the whole view is too slow per frame."""
+
+    a: float
+    b: float
+    lightness: np.ndarray | None
+    spatial_radius: int
+    colour_radius: int
+    chroma_tol: float
+    lightness_tol: float
+    min_blob: int
+
+
+def segment_view(image: np.ndarray, *, spatial_radius: int = 8, colour_radius: int = 16, chroma_tol: float = 12.0,
+                 lightness_tol: float = 0.15, min_blob: int = 12) -> tuple[np.ndarray, FloorModel]:
+    """`from_image`'s free mask and the floor model it found (see `from_image` for the steps)."""
     bgr = _as_bgr(image)
+    args = (spatial_radius, colour_radius, chroma_tol, lightness_tol, min_blob)
     if _is_map_image(bgr):
-        return bgr[..., 0] >= 128
+        return bgr[..., 0] >= 128, FloorModel(0.0, 0.0, None, *args)
     filtered = cv2.pyrMeanShiftFiltering(bgr, spatial_radius, colour_radius)
     lab = cv2.cvtColor(filtered, cv2.COLOR_BGR2LAB).astype(np.float32)
     lightness = lab[..., 0]
@@ -77,7 +102,22 @@ def from_image(
         free = chroma_ok & (np.abs(lightness - floor_l) <= band * floor_l)
         floor_l = _local_floor_lightness(lightness, free, l0)
     free = chroma_ok & (np.abs(lightness - floor_l) <= lightness_tol * floor_l)
-    return _clean(free, min_blob)
+    return _clean(free, min_blob), FloorModel(a0, b0, floor_l, *args)
+
+
+def segment_part(image: np.ndarray, model: FloorModel, offset: tuple[int, int]) -> np.ndarray:
+    """Free mask of a crop of the view (its top-left at `offset` in the view) against the view's
+    floor model: mean shift of the crop alone, then the same colour and lightness bands."""
+    bgr = _as_bgr(image)
+    if model.lightness is None:
+        return bgr[..., 0] >= 128
+    filtered = cv2.pyrMeanShiftFiltering(bgr, model.spatial_radius, model.colour_radius)
+    lab = cv2.cvtColor(filtered, cv2.COLOR_BGR2LAB).astype(np.float32)
+    x, y = offset
+    floor_l = model.lightness[y : y + bgr.shape[0], x : x + bgr.shape[1]]
+    free = (np.abs(lab[..., 1] - model.a) <= model.chroma_tol) & (np.abs(lab[..., 2] - model.b) <= model.chroma_tol)
+    free &= np.abs(lab[..., 0] - floor_l) <= model.lightness_tol * floor_l
+    return _clean(free, model.min_blob)
 
 
 def _as_bgr(image: np.ndarray) -> np.ndarray:

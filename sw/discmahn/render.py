@@ -31,16 +31,18 @@ PALETTE = np.array(
 )
 WHITE = len(PALETTE) - 1  # shrink-wrap is white whatever the exposure: no brightness jitter
 CONCRETE_BGR = np.array([150.0, 156.0, 160.0], dtype=np.float32)
+# the camera's defaults: relative light change across the image, corner darkening, shadow depth, noise
+ILLUMINATION, VIGNETTE, SHADOW, NOISE_SIGMA = 0.15, 0.25, 0.15, 3.0
 
 
 def render_camera_image(
     free: np.ndarray,
     seed: int,
     *,
-    illumination: float = 0.15,
-    vignette: float = 0.25,
-    shadow: float = 0.15,
-    noise_sigma: float = 3.0,
+    illumination: float = ILLUMINATION,
+    vignette: float = VIGNETTE,
+    shadow: float = SHADOW,
+    noise_sigma: float = NOISE_SIGMA,
 ) -> np.ndarray:
     """uint8 BGR image (rows, cols, 3) of the free mask as an overhead camera sees it.
 
@@ -49,12 +51,40 @@ def render_camera_image(
     """
     _check_mask(free)
     rng = np.random.default_rng(seed)
-    occupied = ~free
-    image = _floor(free.shape, rng)
-    image *= 1.0 - shadow * _shadow(occupied)[..., None]
-    image[occupied] = _objects(occupied, rng)
-    image *= _lighting(free.shape, illumination, vignette, rng)[..., None]
-    image += np.float32(noise_sigma) * rng.standard_normal(image.shape, dtype=np.float32)
+    floor, colours, light = scene_layers(free, rng, illumination, vignette)
+    return sensor_image(lit_scene(floor, colours, ~free, light, shadow), rng, noise_sigma)
+
+
+def scene_layers(free: np.ndarray, rng: np.random.Generator, illumination: float = ILLUMINATION,
+                 vignette: float = VIGNETTE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The parts of a scene that stay when objects move: the floor (rows, cols, 3), the colours of
+    the occupied pixels (rows, cols, 3; zero elsewhere) and the light (rows, cols). Kept apart so a
+    simulated world can move an object and render it again under the same floor and light."""
+    _check_mask(free)
+    floor = _floor(free.shape, rng)
+    colours = object_colours(~free, rng)
+    return floor, colours, _lighting(free.shape, illumination, vignette, rng)
+
+
+def object_colours(occupied: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Colours (rows, cols, 3) of every occupied pixel, one palette colour per obstacle (zero elsewhere)."""
+    out = np.zeros(occupied.shape + (3,), dtype=np.float32)
+    out[occupied] = _objects(occupied, rng)
+    return out
+
+
+def lit_scene(floor: np.ndarray, colours: np.ndarray, occupied: np.ndarray, light: np.ndarray,
+              shadow: float = SHADOW) -> np.ndarray:
+    """The noiseless image (float32): floor shaded beside obstacles, objects over it, all lit."""
+    image = floor * (1.0 - shadow * _shadow(occupied)[..., None])
+    image[occupied] = colours[occupied]
+    image *= light[..., None]
+    return image
+
+
+def sensor_image(lit: np.ndarray, rng: np.random.Generator, noise_sigma: float = NOISE_SIGMA) -> np.ndarray:
+    """What the sensor records of a lit scene: Gaussian noise added, clipped to uint8."""
+    image = lit + np.float32(noise_sigma) * rng.standard_normal(lit.shape, dtype=np.float32)
     return np.clip(image, 0, 255).astype(np.uint8)
 
 

@@ -1,0 +1,119 @@
+"""Per-camera change detection: which tiles of a frame differ from the view the map was made of.
+
+A camera keeps a reference frame (the view its current map describes). Each new frame is compared
+with it tile by tile, after a 5x5 box filter on both (sensor noise of sigma 3 becomes 0.6, far below
+`change_level`) and after one global gain (the ratio of the two frames' median brightness, so a
+camera's exposure drifting is no change). The illumination gradient and the vignetting are part of
+both frames and cancel. A tile counts as changed when `change_min_px` of its pixels moved by more
+than `change_level` grey levels in some channel.
+
+Static versus transient: a changed tile starts a clock; when the tile looks different again (a
+person walked on) the clock restarts. A tile whose change stayed put for `persist_s` is static:
+it is handed on to be segmented again and joins the map. The others are transient obstacles,
+reported as rectangles and never reshaping the graph.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from discmahn.config import LiveOptions
+from discmahn.layout import Rect
+
+
+@dataclass
+class Detection:
+    """What one frame showed: tiles whose change persisted (to segment now), the rectangles of
+    transient changes (view pixels), and whether the frame was blank (covered or blinded)."""
+
+    ready: np.ndarray  # (tiles_y, tiles_x) bool
+    transient: list[Rect]
+    blank: bool = False
+    changed_tiles: int = 0
+
+
+class ChangeDetector:
+    """One camera's reference view and the clocks of its changed tiles."""
+
+    def __init__(self, reference: np.ndarray, opts: LiveOptions = LiveOptions()) -> None:
+        self.opts = opts
+        self.shape = reference.shape
+        t = opts.tile_px
+        self.tiles = (-(-reference.shape[0] // t), -(-reference.shape[1] // t))
+        self.reference = _smooth(reference)
+        self.since = np.full(self.tiles, np.nan)  # when each tile's current change began
+        self.snapshot = self.reference.copy()  # what each pending tile looked like then
+
+    def observe(self, frame: np.ndarray, t: float) -> Detection:
+        """Compare a frame with the reference and advance the tiles' clocks."""
+        if frame.shape != self.shape:
+            raise ValueError(f"frame of shape {frame.shape}, the camera's view is {self.shape}")
+        if is_blank(frame, self.opts.blank_std):
+            return Detection(np.zeros(self.tiles, bool), [], blank=True)
+        current = _smooth(frame)
+        moved = self._moved(current, self.reference)
+        changed = self._tile_counts(moved) >= self.opts.change_min_px
+        self.since[~changed] = np.nan
+        restart = changed & (np.isnan(self.since) | self._tiles_differ(current, self.snapshot))
+        self.since[restart] = t
+        self._copy_tiles(self.snapshot, current, restart)
+        ready = changed & (t - self.since >= self.opts.persist_s - 1e-9)
+        transient = _rects(moved & self._pixels(changed & ~ready))
+        return Detection(ready, transient, changed_tiles=int(changed.sum()))
+
+    def accept(self, frame: np.ndarray, tiles: np.ndarray) -> None:
+        """The map now describes these tiles as they are in `frame`: they become the reference."""
+        self._copy_tiles(self.reference, _smooth(frame), tiles)
+        self.since[tiles] = np.nan
+
+    def tile_rects(self, tiles: np.ndarray) -> list[Rect]:
+        """The view rectangles of the given tiles (clipped to the view)."""
+        t = self.opts.tile_px
+        h, w = self.shape[:2]
+        return [(int(x * t), int(y * t), int(min(t, w - x * t)), int(min(t, h - y * t))) for y, x in zip(*np.nonzero(tiles))]
+
+    def _moved(self, current: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """Pixels that moved by more than change_level in a channel, after one global gain."""
+        gain = np.median(current[::8, ::8]) / max(1.0, float(np.median(reference[::8, ::8])))
+        diff = np.abs(current - np.float32(gain) * reference).max(axis=2)
+        return diff > self.opts.change_level
+
+    def _tiles_differ(self, current: np.ndarray, snapshot: np.ndarray) -> np.ndarray:
+        return self._tile_counts(self._moved(current, snapshot)) >= self.opts.change_min_px
+
+    def _tile_counts(self, mask: np.ndarray) -> np.ndarray:
+        t = self.opts.tile_px
+        ty, tx = self.tiles
+        padded = np.zeros((ty * t, tx * t), dtype=np.int32)
+        padded[: mask.shape[0], : mask.shape[1]] = mask
+        return padded.reshape(ty, t, tx, t).sum(axis=(1, 3))
+
+    def _pixels(self, tiles: np.ndarray) -> np.ndarray:
+        t = self.opts.tile_px
+        big = np.repeat(np.repeat(tiles, t, axis=0), t, axis=1)
+        return big[: self.shape[0], : self.shape[1]]
+
+    def _copy_tiles(self, dst: np.ndarray, src: np.ndarray, tiles: np.ndarray) -> None:
+        mask = self._pixels(tiles)
+        dst[mask] = src[mask]
+
+
+def is_blank(frame: np.ndarray, blank_std: float) -> bool:
+    """A frame with almost no variation (all black, all white, a lens cap): nothing to map from."""
+    small = frame[::4, ::4]
+    return float(small.std()) < blank_std
+
+
+def _smooth(frame: np.ndarray) -> np.ndarray:
+    """The frame as float32 BGR after a 5x5 box filter (the noise averaged down)."""
+    if frame.ndim == 2:
+        frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+    return cv2.blur(frame, (5, 5)).astype(np.float32)
+
+
+def _rects(mask: np.ndarray) -> list[Rect]:
+    """Bounding rectangles (x, y, w, h) of the 8-connected parts of a mask."""
+    n, _, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    return [tuple(int(v) for v in stats[k, :4]) for k in range(1, n)]
