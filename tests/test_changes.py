@@ -54,8 +54,8 @@ def test_pallet_is_static_after_persisting_and_person_stays_transient(hall):
         d = det.observe(world.render(VIEW, t, k), t)
         if d.ready.any():
             ready_at.append(t)
-            rects = det.tile_rects(d.ready)
-            assert all(150 - 32 < x <= 180 and 150 - 32 < y <= 180 for x, y, _, _ in rects), rects
+            ys, xs = np.nonzero(det.tile_mask(d.ready))
+            assert xs.min() > 150 - 32 and xs.max() < 180 + 32 and ys.min() > 150 - 32 and ys.max() < 180 + 32
             det.accept(world.render(VIEW, t, k), d.ready)
         elif 0.2 <= t < 0.7:
             assert any(x <= 165 <= x + w and y <= 165 <= y + h for x, y, w, h in d.transient)

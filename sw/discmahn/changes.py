@@ -22,6 +22,8 @@ import numpy as np
 from discmahn.config import LiveOptions
 from discmahn.layout import Rect
 
+GAIN_TOLERANCE = 0.01  # exposure changes smaller than this are left to change_level
+
 
 @dataclass
 class Detection:
@@ -56,11 +58,14 @@ class ChangeDetector:
         moved = self._moved(current, self.reference)
         changed = self._tile_counts(moved) >= self.opts.change_min_px
         self.since[~changed] = np.nan
+        if not changed.any():
+            return Detection(changed, [])
         restart = changed & (np.isnan(self.since) | self._tiles_differ(current, self.snapshot))
         self.since[restart] = t
         self._copy_tiles(self.snapshot, current, restart)
         ready = changed & (t - self.since >= self.opts.persist_s - 1e-9)
-        transient = _rects(moved & self._pixels(changed & ~ready))
+        pending = changed & ~ready
+        transient = _rects(moved & self.tile_mask(pending)) if pending.any() else []
         return Detection(ready, transient, changed_tiles=int(changed.sum()))
 
     def accept(self, frame: np.ndarray, tiles: np.ndarray) -> None:
@@ -68,17 +73,13 @@ class ChangeDetector:
         self._copy_tiles(self.reference, _smooth(frame), tiles)
         self.since[tiles] = np.nan
 
-    def tile_rects(self, tiles: np.ndarray) -> list[Rect]:
-        """The view rectangles of the given tiles (clipped to the view)."""
-        t = self.opts.tile_px
-        h, w = self.shape[:2]
-        return [(int(x * t), int(y * t), int(min(t, w - x * t)), int(min(t, h - y * t))) for y, x in zip(*np.nonzero(tiles))]
-
     def _moved(self, current: np.ndarray, reference: np.ndarray) -> np.ndarray:
         """Pixels that moved by more than change_level in a channel, after one global gain."""
-        gain = np.median(current[::8, ::8]) / max(1.0, float(np.median(reference[::8, ::8])))
-        diff = np.abs(current - np.float32(gain) * reference).max(axis=2)
-        return diff > self.opts.change_level
+        gain = float(np.median(current[::8, ::8])) / max(1.0, float(np.median(reference[::8, ::8])))
+        if abs(gain - 1.0) > GAIN_TOLERANCE:
+            reference = cv2.convertScaleAbs(reference, alpha=float(gain))
+        b, g, r = cv2.split(cv2.absdiff(current, reference))
+        return cv2.max(cv2.max(b, g), r) > self.opts.change_level
 
     def _tiles_differ(self, current: np.ndarray, snapshot: np.ndarray) -> np.ndarray:
         return self._tile_counts(self._moved(current, snapshot)) >= self.opts.change_min_px
@@ -90,13 +91,14 @@ class ChangeDetector:
         padded[: mask.shape[0], : mask.shape[1]] = mask
         return padded.reshape(ty, t, tx, t).sum(axis=(1, 3))
 
-    def _pixels(self, tiles: np.ndarray) -> np.ndarray:
+    def tile_mask(self, tiles: np.ndarray) -> np.ndarray:
+        """The view pixels (rows, cols) the given tiles cover."""
         t = self.opts.tile_px
         big = np.repeat(np.repeat(tiles, t, axis=0), t, axis=1)
         return big[: self.shape[0], : self.shape[1]]
 
     def _copy_tiles(self, dst: np.ndarray, src: np.ndarray, tiles: np.ndarray) -> None:
-        mask = self._pixels(tiles)
+        mask = self.tile_mask(tiles)
         dst[mask] = src[mask]
 
 
@@ -107,10 +109,10 @@ def is_blank(frame: np.ndarray, blank_std: float) -> bool:
 
 
 def _smooth(frame: np.ndarray) -> np.ndarray:
-    """The frame as float32 BGR after a 5x5 box filter (the noise averaged down)."""
+    """The frame (uint8 BGR) after a 5x5 box filter: the noise averaged down."""
     if frame.ndim == 2:
         frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
-    return cv2.blur(frame, (5, 5)).astype(np.float32)
+    return cv2.blur(frame, (5, 5))
 
 
 def _rects(mask: np.ndarray) -> list[Rect]:

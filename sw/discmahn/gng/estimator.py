@@ -79,6 +79,22 @@ class GrowingNeuralGas:
         self.stopped_early_ = False
         return self._run(X, self.epochs if epochs is None else epochs, on_epoch)
 
+    def warm_start(self, nodes: np.ndarray, edges: np.ndarray) -> "GrowingNeuralGas":
+        """Take an existing graph (nodes (K, 2), edges (E, 2)) as the current one, errors and edge
+        ages zero, so `partial_fit` goes on from it: a camera relearning the part of its view that
+        changed starts from the nodes it already had there."""
+        self._check()
+        nodes = np.asarray(nodes, dtype=np.float64).reshape(-1, 2)
+        if len(nodes) < 2:
+            raise InputError(f"a warm start needs at least 2 nodes, got {len(nodes)}")
+        pairs = np.sort(np.asarray(edges, dtype=np.int64).reshape(-1, 2), axis=1)
+        ages = np.zeros((len(pairs), 1), dtype=np.int64)
+        self.state_ = GngState(nodes.copy(), np.zeros(len(nodes)), np.hstack([pairs, ages]), 0)
+        self._rng = np.random.default_rng(self.seed)
+        self.history_ = []
+        self.stopped_early_ = False
+        return self
+
     def partial_fit(self, X: np.ndarray, epochs: int = 1, on_epoch: EpochCallback | None = None) -> "GrowingNeuralGas":
         """Continue training the current graph for `epochs` more; starts fresh if not fitted yet."""
         if self.state_ is None:

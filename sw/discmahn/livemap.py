@@ -1,0 +1,282 @@
+"""The living map, in one process: every camera watches its frames and keeps its graph current.
+
+Per camera and frame (`LiveMap.step`):
+1. change detection against the camera's reference view, by tiles (`changes.ChangeDetector`);
+   tiles whose change persisted `persist_s` are static, the rest are transient obstacles;
+2. only the static tiles are segmented again (mean shift of a crop round them plus
+   `seg_margin_px`, against the floor model of the camera's first full segmentation);
+3. the planning mask is recomputed where the occupancy changed (obstacles grown by the
+   clearance, neighbours' obstacles within the clearance beyond the view's edges included) and
+   the graph repaired locally (`repair.repair_graph`); a neighbour whose mask changed beyond its
+   edge is repaired as well;
+4. a change reaching a border band recomputes that camera's gateways, and each pair concerned
+   agrees its transition points again (both sides run `transitions_between` on the same two
+   gateway lists); both cameras attach the new points.
+Every camera's graph has a version that rises with each change of it. In this process the
+neighbours' gateways are read directly; over the network they would be requested.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from discmahn.changes import ChangeDetector
+from discmahn.config import LiveOptions, MappingOptions
+from discmahn.errors import InputError
+from discmahn.frames import Frame
+from discmahn.gateways import Gateway, band, camera_gateways, facing_side, transitions_between
+from discmahn.gng.backends import Backend, make_backend
+from discmahn.layout import Layout, Rect
+from discmahn.lineofsight import inflate_obstacles
+from discmahn.mapping import border_width, build_camera_graphs, camera_seed, exchange_gateways, planning_views
+from discmahn.occupancy import FloorModel, segment_part, segment_view
+from discmahn.repair import attach_transition_points, repair_graph
+from discmahn.sources import compose
+from discmahn.waypoints import CameraGraph, TransitionPoint
+
+
+@dataclass
+class LiveCamera:
+    """What one camera keeps between frames."""
+
+    graph: CameraGraph
+    view: np.ndarray  # its own occupancy (True = free)
+    model: FloorModel
+    detector: ChangeDetector
+    gateways: dict[int, list[Gateway]]
+    version: int = 0
+    transient: list[Rect] = field(default_factory=list)  # global px
+
+
+def segment_tiles(image: np.ndarray, view: np.ndarray, model: FloorModel, detector: ChangeDetector,
+                  tiles: np.ndarray, margin: int) -> np.ndarray:
+    """The view's occupancy with the given tiles segmented again from `image` (one crop per
+    8-connected group of tiles, with `margin` pixels of context for mean shift)."""
+    out = view.copy()
+    t = detector.opts.tile_px
+    h, w = view.shape
+    mask = detector.tile_mask(tiles)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(tiles.astype(np.uint8), connectivity=8)
+    for k in range(1, n):
+        tx, ty, tw, th = (int(v) for v in stats[k, :4])
+        x0, y0 = max(0, tx * t - margin), max(0, ty * t - margin)
+        x1, y1 = min(w, (tx + tw) * t + margin), min(h, (ty + th) * t + margin)
+        part = segment_part(image[y0:y1, x0:x1], model, (x0, y0))
+        where = mask[y0:y1, x0:x1]
+        out[y0:y1, x0:x1][where] = part[where]
+    return out
+
+
+class LiveMap:
+    """All cameras of a layout, mapped from a first frame and kept current frame by frame."""
+
+    def __init__(self, layout: Layout, first: Frame, opts: MappingOptions = MappingOptions(),
+                 live: LiveOptions = LiveOptions(), backend: str | Backend = "cpu", progress: bool = False) -> None:
+        if first.problem is not None:
+            raise InputError(f"the first frame cannot be mapped: {first.problem}")
+        self.layout, self.opts, self.live = layout, opts, live
+        self.backend = make_backend(backend) if isinstance(backend, str) else backend
+        segmented = {cam.id: segment_view(first.views[cam.id]) for cam in layout.cameras}
+        views = {cid: s[0] for cid, s in segmented.items()}
+        graphs, self.transitions, _ = build_camera_graphs(views, layout, opts, self.backend, progress)
+        gateways = exchange_gateways(planning_views(views, layout, opts.clearance), layout, opts)
+        self.cameras = {
+            g.id: LiveCamera(g, views[g.id], segmented[g.id][1], ChangeDetector(first.views[g.id], live), gateways[g.id])
+            for g in graphs
+        }
+        self.free = compose(views, layout)  # the hall as the cameras see it (for the clearance at edges)
+        self._repairs = 0
+
+    @property
+    def graphs(self) -> list[CameraGraph]:
+        return [c.graph for c in self.cameras.values()]
+
+    @property
+    def versions(self) -> dict[int, int]:
+        return {cid: c.version for cid, c in self.cameras.items()}
+
+    def transient(self) -> list[Rect]:
+        """Every camera's transient obstacles now (global px)."""
+        return [r for c in self.cameras.values() for r in c.transient]
+
+    def step(self, frame: Frame) -> list[dict]:
+        """Take one frame: detect, segment, repair, agree borders. Returns the log of what changed."""
+        if frame.problem is not None:
+            return [{"frame": frame.index, "t": frame.t, "kind": "skipped", "problem": frame.problem}]
+        log: list[dict] = []
+        dirty: set[tuple[int, int]] = set()
+        bumped: set[int] = set()
+        for cam in self.layout.cameras:
+            entry = self._camera_step(cam.id, frame, dirty, bumped)
+            if entry is not None:
+                log.append(entry)
+        if dirty:
+            start = time.perf_counter()
+            changed = self._agree(dirty, bumped)
+            ms = (time.perf_counter() - start) * 1000
+            for entry in log:
+                if entry["kind"] == "static":
+                    entry["transition_ms"] = round(ms, 3)
+                    entry["transitions_changed"] = changed
+        for entry in log:
+            if entry["kind"] == "static":
+                entry["versions"] = {str(c): self.cameras[c].version for c in sorted(bumped)}
+        return log
+
+    def _camera_step(self, cid: int, frame: Frame, dirty: set, bumped: set) -> dict | None:
+        cam = self.cameras[cid]
+        image = frame.views.get(cid)
+        base = {"frame": frame.index, "t": round(frame.t, 4), "camera": cid}
+        if image is None or image.shape[:2] != cam.view.shape:
+            return {**base, "kind": "skipped", "problem": f"camera {cid}: no frame of its view's size"}
+        start = time.perf_counter()
+        det = cam.detector.observe(image, frame.t)
+        detect_ms = (time.perf_counter() - start) * 1000
+        if det.blank:
+            return {**base, "kind": "blank", "problem": f"camera {cid}: the frame is blank (covered or blinded), "
+                                                        "the map is kept"}
+        x0, y0 = cam.graph.subview[:2]
+        cam.transient = [(x + x0, y + y0, w, h) for x, y, w, h in det.transient]
+        if not det.ready.any():
+            return None
+        start = time.perf_counter()
+        new_view = segment_tiles(image, cam.view, cam.model, cam.detector, det.ready, self.live.seg_margin_px)
+        segment_ms = (time.perf_counter() - start) * 1000
+        cam.detector.accept(image, det.ready)
+        diff = new_view != cam.view
+        if not diff.any():
+            return None
+        cam.view = new_view
+        box = _box(diff)
+        start = time.perf_counter()
+        stats = self._occupancy_changed(cid, (box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]),
+                                        dirty, bumped)
+        repair_ms = (time.perf_counter() - start) * 1000
+        return {**base, "kind": "static", "rect": [box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]],
+                "area_px": int(diff.sum()), "detect_ms": round(detect_ms, 3), "segment_ms": round(segment_ms, 3),
+                "repair_ms": round(repair_ms, 3), "transition_ms": 0.0, "transitions_changed": [], **stats}
+
+    def _occupancy_changed(self, cid: int, rect: Rect, dirty: set, bumped: set) -> dict:
+        """Camera cid's own occupancy changed inside `rect` (global): refresh the composed hall,
+        then repair every camera whose planning mask changed (itself, and a neighbour within the
+        clearance of its edge)."""
+        x, y, w, h = rect
+        self._compose(rect)
+        r = int(math.ceil(self.opts.clearance))
+        grown = (x - r, y - r, w + 2 * r, h + 2 * r)
+        touched = [cid] + [n for n in self.layout.camera(cid).neighbours if _meets(self.layout.camera(n).rect, grown)]
+        totals = {"waypoints_removed": 0, "waypoints_added": 0, "full_join": False, "cameras": []}
+        for c in touched:
+            result = self._repair(c, grown, dirty)
+            if result is None:
+                continue
+            bumped.add(c)
+            totals["cameras"].append(c)
+            totals["waypoints_removed"] += result.removed
+            totals["waypoints_added"] += result.added
+            totals["full_join"] |= result.full_join
+        return totals
+
+    def _compose(self, rect: Rect) -> None:
+        """The composed hall inside rect again: free where every camera that sees a pixel says so."""
+        x, y, w, h = rect
+        patch = np.ones((h, w), dtype=bool)
+        for cam in self.layout.cameras:
+            cx, cy, cw, ch = cam.rect
+            ax, ay, bx, by = max(x, cx), max(y, cy), min(x + w, cx + cw), min(y + h, cy + ch)
+            if ax < bx and ay < by:
+                patch[ay - y : by - y, ax - x : bx - x] &= self.cameras[cam.id].view[ay - cy : by - cy, ax - cx : bx - cx]
+        self.free[y : y + h, x : x + w] = patch
+
+    def _repair(self, cid: int, grown: Rect, dirty: set):
+        """Repair camera cid's graph if its planning mask changed inside `grown` (global)."""
+        cam = self.cameras[cid]
+        safe = self._planning_mask(cid, grown)
+        changed = safe != cam.graph.free
+        if not changed.any():
+            return None
+        self._repairs += 1
+        seed = camera_seed(self.opts.seed, cid) + self._repairs
+        result = repair_graph(cam.graph, safe, changed, self.opts, self.live, self.backend, seed % 2**32)
+        cam.graph = result.graph
+        cam.version += 1
+        self._borders(cid, changed, dirty)
+        return result
+
+    def _planning_mask(self, cid: int, grown: Rect) -> np.ndarray:
+        """Camera cid's planning mask with the part near `grown` (global) computed again: its own
+        view inside, the composed hall beyond its edges, obstacles grown by the clearance."""
+        cam = self.cameras[cid]
+        if self.opts.clearance <= 0:
+            return cam.view.copy()
+        r = int(math.ceil(self.opts.clearance))
+        vx, vy, vw, vh = self.layout.camera(cid).rect
+        gx, gy, gw, gh = grown
+        ax, ay = max(vx, gx - r), max(vy, gy - r)  # the part of the view to redo
+        bx, by = min(vx + vw, gx + gw + r), min(vy + vh, gy + gh + r)
+        safe = cam.graph.free.copy()
+        if ax >= bx or ay >= by:
+            return safe
+        ex, ey = max(0, ax - r), max(0, ay - r)
+        fx, fy = min(self.free.shape[1], bx + r), min(self.free.shape[0], by + r)
+        around = self.free[ey:fy, ex:fx].copy()
+        ix, iy = max(ex, vx), max(ey, vy)
+        jx, jy = min(fx, vx + vw), min(fy, vy + vh)
+        around[iy - ey : jy - ey, ix - ex : jx - ex] = cam.view[iy - vy : jy - vy, ix - vx : jx - vx]
+        grown_free = inflate_obstacles(around, self.opts.clearance)
+        safe[ay - vy : by - vy, ax - vx : bx - vx] = grown_free[ay - ey : by - ey, ax - ex : bx - ex]
+        return safe
+
+    def _borders(self, cid: int, changed: np.ndarray, dirty: set) -> None:
+        """Gateways again when the change reaches a border band; the pairs concerned go to `dirty`."""
+        cam_view = self.layout.camera(cid)
+        width = border_width(self.layout, cid, self.opts)
+        x0, y0 = cam_view.rect[:2]
+        hit = []
+        for nb in cam_view.neighbours:
+            bx, by, bw, bh = band(cam_view.rect, facing_side(cam_view.rect, self.layout.camera(nb).rect), width)
+            if changed[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw].any():
+                hit.append(nb)
+        if hit:
+            cam = self.cameras[cid]
+            cam.gateways = camera_gateways(cam.graph.free, self.layout, cid, width)
+            dirty.update((min(cid, nb), max(cid, nb)) for nb in hit)
+
+    def _agree(self, dirty: set, bumped: set) -> list[str]:
+        """Each dirty pair agrees its transitions again; both cameras attach a changed list."""
+        changed = []
+        for a, b in sorted(dirty):
+            new = transitions_between(a, self.cameras[a].gateways[b], b, self.cameras[b].gateways[a],
+                                      self.layout.overlap(a, b))
+            if new == self.transitions[(a, b)]:
+                continue
+            self.transitions[(a, b)] = new
+            changed.append(f"{a}-{b}")
+            for cid in (a, b):
+                cam = self.cameras[cid]
+                cam.graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
+                if cid not in bumped:
+                    cam.version += 1
+                    bumped.add(cid)
+        return changed
+
+    def _points_of(self, cid: int) -> list[TransitionPoint]:
+        """Camera cid's transition points, in the pipeline's order (pair by pair)."""
+        return [TransitionPoint(t.key, t.b if t.a == cid else t.a, t.point)
+                for pair, ts in self.transitions.items() if cid in pair for t in ts]
+
+    def close(self) -> None:
+        self.backend.close()
+
+
+def _box(mask: np.ndarray) -> tuple[int, int, int, int]:
+    ys, xs = np.nonzero(mask)
+    return int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+
+
+def _meets(a: Rect, b: Rect) -> bool:
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
