@@ -12,10 +12,11 @@ import sys
 from discmahn.errors import DiscmahnError
 
 # module path of each top-level command and of each `bench` subcommand
-COMMANDS = ["discmahn.map_command", "discmahn.planning.command", "discmahn.network.camera", "discmahn.network.manage"]
+COMMANDS = ["discmahn.map_command", "discmahn.planning.command", "discmahn.network.camera", "discmahn.network.manage",
+            "discmahn.simulate"]
 BENCHES = [
     "discmahn.bench.gng", "discmahn.bench.accel", "discmahn.bench.dastar", "discmahn.bench.scenarios",
-    "discmahn.bench.network",
+    "discmahn.bench.network", "discmahn.bench.dynamic",
 ]
 
 
