@@ -69,7 +69,10 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     n_before_extra = len(all_nodes)
     areas = FreeAreas(safe, opts.min_component_px)
     all_nodes = areas.seed_orphans(all_nodes)
-    all_nodes = _unseen_transition_points(all_nodes, graph.transition_points, origin, safe)
+    near = _grow(rbox, live.relearn_margin_px, safe.shape)
+    concerned = [tp for tp in graph.transition_points
+                 if _in_box(tp.point[0] - origin[0], tp.point[1] - origin[1], near) or (remap[tp.attached] < 0).any()]
+    all_nodes = _unseen_transition_points(all_nodes, concerned, origin, safe)
     ends = nodes[graph.edges[cut].ravel()] if cut.any() else np.zeros((0, 2))
     window = _grow(_union(rbox, _points_box(np.vstack([ends, all_nodes[n_before_extra:]]))),
                    live.relearn_margin_px, safe.shape)
@@ -89,17 +92,23 @@ def attach_transition_points(graph: CameraGraph, points: list[TransitionPoint], 
     origin = np.array(graph.subview[:2], dtype=np.float64)
     safe = graph.free
     nodes = graph.waypoints - origin
-    grown = _unseen_transition_points(nodes, points, origin, safe)
+    had = {(tp.key, tp.point): tp.attached for tp in graph.transition_points}
+    fresh = [p for p in points if (p.key, p.point) not in had]
+    grown = _unseen_transition_points(nodes, fresh, origin, safe)
     edges = graph.edges
     if len(grown) > len(nodes):
         box = _grow(_points_box(grown[len(nodes):]), 48, safe.shape)
         grown, edges = _join_in(grown, edges, safe, box)
         if not FreeAreas(safe, opts.min_component_px).one_piece_each(grown, edges):
             grown, edges = join_pieces(grown, edges, safe)
-    tps = [TransitionPoint(p.key, p.neighbour, p.point,
+    tps = [TransitionPoint(p.key, p.neighbour, p.point, had[(p.key, p.point)] if (p.key, p.point) in had else
                            visible_waypoints(grown, safe, p.point[0] - origin[0], p.point[1] - origin[1], opts.attach_k))
            for p in points]
     return CameraGraph(graph.id, graph.subview, graph.neighbours, grown + origin, _canonical(edges), tps, safe)
+
+
+def _in_box(x: float, y: float, box: Box) -> bool:
+    return box[0] <= x < box[2] and box[1] <= y < box[3]
 
 
 def _box(mask: np.ndarray) -> Box | None:
@@ -276,12 +285,12 @@ def _pieces(n: int, edges: np.ndarray) -> np.ndarray:
 def _reattach(tps: list[TransitionPoint], remap: np.ndarray, origin: np.ndarray, nodes: np.ndarray,
               safe: np.ndarray, window: Box, k: int) -> list[TransitionPoint]:
     """Transition points with their waypoints re-indexed, attached again where the change reaches."""
-    x0, y0, x1, y1 = _grow(window, 8, safe.shape)
+    around = _grow(window, 8, safe.shape)
     out = []
     for tp in tps:
         x, y = tp.point[0] - origin[0], tp.point[1] - origin[1]
         kept = [int(remap[i]) for i in tp.attached if remap[i] >= 0]
-        near = x0 <= x < x1 and y0 <= y < y1
+        near = _in_box(x, y, around)
         if near or len(kept) < len(tp.attached) or not kept:
             kept = visible_waypoints(nodes, safe, x, y, k)
         out.append(TransitionPoint(tp.key, tp.neighbour, tp.point, kept))

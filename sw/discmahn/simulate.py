@@ -29,7 +29,7 @@ from discmahn.layout import builtin_layout
 from discmahn.lineofsight import segment_clear
 from discmahn.livemap import LiveMap
 from discmahn.outputs import check_out_folder, fresh_folder
-from discmahn.planning.planners import Planners
+from discmahn.planning.versioned import VersionedPlanners
 from discmahn.plots import camera_colour
 from discmahn.world import World, load_events
 
@@ -154,13 +154,14 @@ class Robot:
         self.goal = np.array(goal)
         self.home = np.array(start)
         self.path = np.zeros((0, 2))
+        self.planners = VersionedPlanners()
 
     def replan(self, livemap: LiveMap, t: float, log: list[dict]) -> None:
         """A new D-A* path from where the robot is (logged with the time it took)."""
         began = time.perf_counter()
         free = planning_occupancy(livemap.graphs, livemap.free.shape)
         try:
-            path = Planners.from_cameras(livemap.graphs).plan("dastar", tuple(self.at), tuple(self.goal))
+            path = self.planners.plan(livemap.graphs, livemap.versions, tuple(self.at), tuple(self.goal))
             self.path = path.waypoints(free)
             length = float(np.hypot(*np.diff(self.path, axis=0).T).sum())
         except PlanningError as exc:

@@ -35,6 +35,7 @@ from discmahn.livemap import LiveMap
 from discmahn.mapping import build_camera_graph
 from discmahn.occupancy import segment_view
 from discmahn.planning.planners import Planners
+from discmahn.planning.versioned import VersionedPlanners
 from discmahn.repair import FreeAreas
 from discmahn.waypoints import CameraGraph, point_free
 from discmahn.world import Event, World
@@ -97,6 +98,8 @@ def run_bench(hall: np.ndarray, layout: Layout, scripted: list[tuple[str, list[E
     seconds = labels[-1][0] + GAP_S
     frames = simulated_frames(world, layout, live.fps, seconds)
     livemap = LiveMap(layout, next(frames), opts, live, progress=progress)
+    robots = VersionedPlanners()
+    robots.plan(livemap.graphs, livemap.versions, *random_pairs(livemap.free, 1, seed)[0])
     rows = []
     try:
         with progress_bar(progress) as bar:
@@ -105,7 +108,7 @@ def run_bench(hall: np.ndarray, layout: Layout, scripted: list[tuple[str, list[E
                 log = livemap.step(frame)
                 statics = [e for e in log if e["kind"] == "static"]
                 if statics:
-                    rows.append(measure(livemap, frame, statics, _label(labels, frame.t), layout, opts, pairs, seed))
+                    rows.append(measure(livemap, robots, frame, statics, _label(labels, frame.t), layout, opts, pairs, seed))
                 if bar:
                     bar.update(task, advance=1)
     finally:
@@ -119,19 +122,15 @@ def _label(labels: list[tuple[float, str]], t: float) -> str:
     return name if t - at < 1e-6 else f"{name} (undone)" if "undone" in name else f"{name} (settling)"
 
 
-def measure(livemap: LiveMap, frame: Frame, statics: list[dict], kind: str, layout: Layout, opts: MappingOptions,
-            pairs: int, seed: int) -> dict:
+def measure(livemap: LiveMap, robots: VersionedPlanners, frame: Frame, statics: list[dict], kind: str,
+            layout: Layout, opts: MappingOptions, pairs: int, seed: int) -> dict:
     """One frame's update: its times, a rebuild of the cameras concerned, validity and paths."""
     cams = sorted({c for e in statics for c in e["cameras"]})
     per_cam = [e["detect_ms"] + e["segment_ms"] + e["repair_ms"] for e in statics]
     transition_ms = statics[0]["transition_ms"]
     rebuilt, rebuild_ms = rebuild(livemap, frame, cams, layout, opts)
     graphs = livemap.graphs
-    started = time.perf_counter()
-    planners = Planners.from_cameras(graphs)
-    replan_ms = (time.perf_counter() - started) * 1000
-    ratio, missing, replan_ms = compare_paths(planners, graphs, [rebuilt.get(g.id, g) for g in graphs], pairs, seed,
-                                              replan_ms)
+    ratio, missing, replan_ms = compare_paths(robots, livemap, [rebuilt.get(g.id, g) for g in graphs], pairs, seed)
     return {
         "kind": kind, "frame": frame.index, "cameras": cams, "area_px": int(sum(e["area_px"] for e in statics)),
         "view_fraction": round(max(e["area_px"] / (layout.camera(e["camera"]).rect[2] *
@@ -206,24 +205,25 @@ def random_pairs(free: np.ndarray, n: int, seed: int) -> list[tuple[tuple[float,
     return out
 
 
-def compare_paths(planners: Planners, graphs: list[CameraGraph], rebuilt: list[CameraGraph], pairs: int,
-                  seed: int, build_ms: float) -> tuple[float | None, int, float]:
+def compare_paths(robots: VersionedPlanners, livemap: LiveMap, rebuilt: list[CameraGraph], pairs: int,
+                  seed: int) -> tuple[float | None, int, float]:
     """Summed D-A* path length on the live graphs over that on the rebuilt ones (pairs both solve),
-    how many pairs the live graphs miss that the rebuilt ones solve, and the time a robot waits for
-    its first path (the planners built, one query)."""
+    how many pairs the live graphs miss that the rebuilt ones solve, and how long a robot waits for
+    its new path after the change (the changed cameras' agents rebuilt, one query)."""
+    graphs = livemap.graphs
     free = planning_occupancy(graphs, _shape(graphs))
     reference = Planners.from_cameras(rebuilt)
     ours = theirs = 0.0
     missing = 0
-    first_ms = None
+    replan_ms = None
     for start, goal in random_pairs(free, pairs, seed):
         began = time.perf_counter()
         try:
-            mine = planners.plan("dastar", start, goal).length(free)
+            mine = robots.plan(graphs, livemap.versions, start, goal).length(free)
         except PlanningError:
             mine = None
-        if first_ms is None:
-            first_ms = build_ms + (time.perf_counter() - began) * 1000
+        if replan_ms is None:
+            replan_ms = (time.perf_counter() - began) * 1000
         try:
             other = reference.plan("dastar", start, goal).length(free)
         except PlanningError:
@@ -233,7 +233,7 @@ def compare_paths(planners: Planners, graphs: list[CameraGraph], rebuilt: list[C
             continue
         ours += mine
         theirs += other
-    return (round(ours / theirs, 4) if theirs else None), missing, first_ms or build_ms
+    return (round(ours / theirs, 4) if theirs else None), missing, replan_ms or 0.0
 
 
 def _shape(graphs: list[CameraGraph]) -> tuple[int, int]:
