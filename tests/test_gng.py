@@ -118,3 +118,15 @@ def test_node_count_follows_the_papers_rule(paper_pixels):
     GrowingNeuralGas(epochs=9, seed=1).fit(paper_pixels, on_epoch=lambda e, s, m: counts.append(len(s.weights)))
     assert counts == [nodes_by_rule(len(paper_pixels), e) for e in range(1, 10)]
     assert counts[-1] == 1000 and counts[0] == 2 + len(paper_pixels) // 100
+
+
+def test_warm_start_goes_on_from_a_given_graph():
+    """A camera relearning part of its view starts from the nodes it had there."""
+    nodes = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    gng = GrowingNeuralGas(GngParams(max_nodes=3), seed=1).warm_start(nodes, np.array([[1, 0], [1, 2]]))
+    assert np.array_equal(gng.nodes_, nodes) and gng.edges_.tolist() == [[0, 1], [1, 2]]
+    samples = np.random.default_rng(0).uniform(20, 30, (400, 2))
+    gng.partial_fit(samples, epochs=3)
+    assert len(gng.nodes_) == 3 and (gng.nodes_ > 15).all()  # pulled onto the new samples, no node added
+    with pytest.raises(InputError, match="at least 2 nodes"):
+        GrowingNeuralGas().warm_start(nodes[:1], np.zeros((0, 2)))

@@ -109,6 +109,7 @@ def simulate(frames, layout, opts: MappingOptions, live: LiveOptions, out: Path,
     try:
         robot.replan(livemap, first.t, log)
         layer = graph_layer(livemap)
+        video.write(cv2.resize(draw_frame(layer, livemap, robot, first), size, interpolation=cv2.INTER_AREA))
         with progress_bar(progress) as bar:
             task = bar.add_task("frames", total=total) if bar else None
             for frame in frames:
