@@ -2,8 +2,9 @@
 
 A camera keeps a reference frame (the view its current map describes). Each new frame is compared
 with it tile by tile, after a 5x5 box filter on both (sensor noise of sigma 3 becomes 0.6, far below
-`change_level`) and after one global gain (the ratio of the two frames' median brightness, so a
-camera's exposure drifting is no change). The illumination gradient and the vignetting are part of
+`change_level`) and after one global gain (the ratio of the two frames' mean brightness, so a
+camera's exposure drifting is no change; a new object 5 % of the view moves it by about 3 %, some
+5 grey levels, far below `change_level`). The illumination gradient and the vignetting are part of
 both frames and cancel. A tile counts as changed when `change_min_px` of its pixels moved by more
 than `change_level` grey levels in some channel.
 
@@ -75,7 +76,7 @@ class ChangeDetector:
 
     def _moved(self, current: np.ndarray, reference: np.ndarray) -> np.ndarray:
         """Pixels that moved by more than change_level in a channel, after one global gain."""
-        gain = float(np.median(current[::8, ::8])) / max(1.0, float(np.median(reference[::8, ::8])))
+        gain = _brightness(current) / max(1.0, _brightness(reference))
         if abs(gain - 1.0) > GAIN_TOLERANCE:
             reference = cv2.convertScaleAbs(reference, alpha=float(gain))
         b, g, r = cv2.split(cv2.absdiff(current, reference))
@@ -104,8 +105,13 @@ class ChangeDetector:
 
 def is_blank(frame: np.ndarray, blank_std: float) -> bool:
     """A frame with almost no variation (all black, all white, a lens cap): nothing to map from."""
-    small = frame[::4, ::4]
-    return float(small.std()) < blank_std
+    _, std = cv2.meanStdDev(np.ascontiguousarray(frame[::4, ::4]).reshape(-1, 1))
+    return float(std[0, 0]) < blank_std
+
+
+def _brightness(frame: np.ndarray) -> float:
+    """Mean grey level of every 8th pixel (an exposure estimate; a new object moves it a little)."""
+    return float(np.mean(cv2.mean(np.ascontiguousarray(frame[::8, ::8]))[:3]))
 
 
 def _smooth(frame: np.ndarray) -> np.ndarray:

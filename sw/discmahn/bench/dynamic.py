@@ -50,7 +50,7 @@ BUILTIN_EVENTS = [
     ("aisle closed completely", [Event("close", 0.0, rect=(1000, 650, 24, 62))]),
     ("pallet on a border", [Event("pallet", 0.0, rect=(1236, 745, 32, 32))]),
     ("pallet where four cameras meet", [Event("pallet", 0.0, rect=(614, 452, 32, 32))]),
-    ("5 % of a view", [Event("pallet", 0.0, rect=(700, 1130, 160, 96))]),
+    ("5 % of a view", [Event("pallet", 0.0, rect=(700, 1130, 160, 94))]),
     ("three at once", [Event("pallet", 0.0, rect=(150, 100, 30, 30)), Event("pallet", 0.0, rect=(1500, 100, 30, 30)),
                        Event("pallet", 0.0, rect=(1600, 1130, 40, 40))]),
     ("box removed", [Event("remove", 0.0, rect=(944, 1218, 32, 32))]),
