@@ -135,3 +135,22 @@ def test_blank_and_wrong_frames_keep_the_map(run):
     log = live.step(Frame(1001, t + 0.3, problem="frame 1001 (x.png) is 10x10 px"))
     assert log[0]["kind"] == "skipped"
     assert live.versions == versions and all(np.array_equal(a, g.waypoints) for a, g in zip(before, live.graphs))
+
+
+def test_repair_keeps_the_clearance():
+    """With a robot radius, the repaired graphs keep it from the new pallet and from obstacles the
+    neighbour sees just beyond a view's edge (the planning mask is recomputed round the change)."""
+    opts = MappingOptions(epochs=3, clearance=3.0)
+    hall = warehouse(2, 2, (320, 240), 20, seed=0)
+    world = World(hall, [Event("pallet", 0.1, rect=(295, 205, 30, 30))], seed=1)
+    frames = simulated_frames(world, LAYOUT, fps=10, seconds=0.2)
+    live = LiveMap(LAYOUT, next(frames), opts, LiveOptions(persist_s=0.0))
+    for frame in frames:
+        live.step(frame)
+    assert all(v >= 1 for v in live.versions.values())
+    hall_seen = composed(live)
+    for g in live.graphs:
+        x, y, w, h = g.subview
+        seen = hall_seen.copy()
+        seen[y : y + h, x : x + w] = live.cameras[g.id].view  # inside its view, only its own occupancy
+        check_graphs(seen, [g], opts.clearance)
