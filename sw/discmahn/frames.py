@@ -76,10 +76,11 @@ def image_files(folder: Path) -> list[Path]:
     return files
 
 
-def video_frames(path: Path, layout: Layout, fps: float | None = None) -> Iterator[Frame]:
-    """The frames of a video file (OpenCV VideoCapture), timed by the video's own rate unless `fps`."""
+def video_frames(path: Path, layout: Layout, fallback_fps: float) -> Iterator[Frame]:
+    """The frames of a video file (OpenCV VideoCapture), timed by the video's own rate (or
+    `fallback_fps` when the file does not say)."""
     capture = open_video(path)
-    rate = fps or capture.get(cv2.CAP_PROP_FPS) or 10.0
+    rate = capture.get(cv2.CAP_PROP_FPS) or fallback_fps
     try:
         k = 0
         while True:
@@ -104,9 +105,9 @@ def open_video(path: Path) -> cv2.VideoCapture:
 
 
 def file_frames(path: Path, layout: Layout, fps: float) -> Iterator[Frame]:
-    """A folder of images or a video file, whichever `path` is."""
+    """A folder of images (timed at `fps`) or a video file (timed by its own rate), whichever `path` is."""
     if path.is_dir():
         return folder_frames(path, layout, fps)
     capture = open_video(path)  # checked now, so a bad file fails before any work
     capture.release()
-    return video_frames(path, layout)
+    return video_frames(path, layout, fps)
