@@ -31,6 +31,8 @@ PALETTE = np.array(
 )
 WHITE = len(PALETTE) - 1  # shrink-wrap is white whatever the exposure: no brightness jitter
 CONCRETE_BGR = np.array([150.0, 156.0, 160.0], dtype=np.float32)
+# the camera's defaults: relative light change across the image, corner darkening, shadow depth, noise
+ILLUMINATION, VIGNETTE, SHADOW, NOISE_SIGMA = 0.15, 0.25, 0.15, 3.0
 
 
 MARGIN_PX = 32  # context a window needs around it: shadow blur and offset, frame edges, cubic noise
@@ -41,10 +43,10 @@ def render_camera_image(
     seed: int,
     *,
     rect: tuple[int, int, int, int] | None = None,
-    illumination: float = 0.15,
-    vignette: float = 0.25,
-    shadow: float = 0.15,
-    noise_sigma: float = 3.0,
+    illumination: float = ILLUMINATION,
+    vignette: float = VIGNETTE,
+    shadow: float = SHADOW,
+    noise_sigma: float = NOISE_SIGMA,
 ) -> np.ndarray:
     """uint8 BGR image (rows, cols, 3) of the free mask as an overhead camera sees it.
 
@@ -73,6 +75,41 @@ def render_camera_image(
     return np.clip(image, 0, 255).astype(np.uint8)
 
 
+def scene_layers(free: np.ndarray, rng: np.random.Generator, illumination: float = ILLUMINATION,
+                 vignette: float = VIGNETTE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The parts of a scene that stay when objects move: the floor (rows, cols, 3), the colours of
+    the occupied pixels (rows, cols, 3; zero elsewhere) and the light (rows, cols), drawn from `rng`
+    in the order `render_camera_image` draws them. Kept apart so a simulated world can move an
+    object and render it again under the same floor and light."""
+    _check_mask(free)
+    win = _Window.whole(free)
+    floor = _floor(win, rng)
+    colours = object_colours(~free, rng)
+    return floor, colours, _lighting(win, illumination, vignette, rng)
+
+
+def object_colours(occupied: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Colours (rows, cols, 3) of every occupied pixel, one palette colour per obstacle (zero elsewhere)."""
+    out = np.zeros(occupied.shape + (3,), dtype=np.float32)
+    out[occupied] = _objects(occupied, _Window.whole(occupied), rng)
+    return out
+
+
+def lit_scene(floor: np.ndarray, colours: np.ndarray, occupied: np.ndarray, light: np.ndarray,
+              shadow: float = SHADOW) -> np.ndarray:
+    """The noiseless image (float32): floor shaded beside obstacles, objects over it, all lit."""
+    image = floor * (1.0 - shadow * _shadow(occupied)[..., None])
+    image[occupied] = colours[occupied]
+    image *= light[..., None]
+    return image
+
+
+def sensor_image(lit: np.ndarray, rng: np.random.Generator, noise_sigma: float = NOISE_SIGMA) -> np.ndarray:
+    """What the sensor records of a lit scene: Gaussian noise added, clipped to uint8."""
+    image = lit + np.float32(noise_sigma) * rng.standard_normal(lit.shape, dtype=np.float32)
+    return np.clip(image, 0, 255).astype(np.uint8)
+
+
 class _Window:
     """The rendered window of a (width x height) map, and the same window grown by MARGIN_PX."""
 
@@ -80,6 +117,11 @@ class _Window:
         self.x0, self.y0, self.w, self.h, self.map_w, self.map_h = x0, y0, w, h, map_w, map_h
         self.ox0, self.oy0 = max(0, x0 - MARGIN_PX), max(0, y0 - MARGIN_PX)
         self.ox1, self.oy1 = min(map_w, x0 + w + MARGIN_PX), min(map_h, y0 + h + MARGIN_PX)
+
+    @classmethod
+    def whole(cls, mask: np.ndarray) -> "_Window":
+        h, w = mask.shape
+        return cls(0, 0, w, h, w, h)
 
     def crop(self, a: np.ndarray) -> np.ndarray:
         return a[self.y0 : self.y0 + self.h, self.x0 : self.x0 + self.w]
