@@ -1,9 +1,8 @@
 """Gateways in a camera's borders and the transition points two neighbours agree on.
 
 Each camera looks only at its own subview: the free space in a band of `border` pixels along
-the edge facing a neighbour splits into contiguous stretches, each reduced to its largest
-axis-aligned free rectangle plus one rectangle per run of lines that cross the band through
-free space (every aisle of a comb-shaped stretch). Neighbours swap these rectangles (a small message); where one
+the edge facing a neighbour splits into contiguous stretches, each covered by disjoint free
+axis-aligned rectangles, largest first (`cover_rectangles`). Neighbours swap these rectangles (a small message); where one
 camera's gateway meets the other's inside their overlap is a transition region, and its centre
 is the transition point. Both sides intersect the same two rectangle lists, so both get the
 same points, named by the same keys, without a central server.
@@ -24,8 +23,7 @@ SIDES = ("left", "right", "top", "bottom")
 
 @dataclass(frozen=True)
 class Gateway:
-    """One rectangle of a contiguous free stretch of a border band (global px): the stretch's largest
-    free rectangle, or a run of lines crossing the band inside it."""
+    """One free rectangle of a contiguous free stretch of a border band (global px)."""
 
     side: str
     rect: Rect
@@ -76,21 +74,26 @@ def find_gateways(free_local: np.ndarray, subview: Rect, side: str, border: int)
     gateways = []
     for k in range(1, n):
         mask = labels == k
-        rects = {largest_rectangle(mask)} | set(through_runs(mask, across=0 if side in ("top", "bottom") else 1))
-        gateways.extend(Gateway(side, (bx + rx, by + ry, rw, rh), int(mask.sum())) for rx, ry, rw, rh in rects)
+        gateways.extend(Gateway(side, (bx + rx, by + ry, rw, rh), int(mask.sum())) for rx, ry, rw, rh in cover_rectangles(mask))
     return sorted(gateways, key=lambda g: (g.rect[1], g.rect[0], g.rect[2], g.rect[3]))
 
 
-def through_runs(mask: np.ndarray, across: int) -> list[Rect]:
-    """Rectangles of the maximal runs of lines free across the whole band (`across` = 0: columns,
-    the band is top or bottom; 1: rows), each a separate crossing of the band: in a comb-shaped
-    stretch (aisles crossing a corridor along the band) every aisle is one."""
-    through = mask.all(axis=across)
-    edges = np.flatnonzero(np.diff(np.r_[0, through.astype(np.int8), 0]))
-    depth = mask.shape[across]
-    if across == 0:
-        return [(int(a), 0, int(b - a), depth) for a, b in zip(edges[::2], edges[1::2])]
-    return [(0, int(a), depth, int(b - a)) for a, b in zip(edges[::2], edges[1::2])]
+MIN_RECT_PX = 16  # after a stretch's largest rectangle, smaller leftovers are ragged edges, not crossings
+
+
+def cover_rectangles(mask: np.ndarray, min_px: int = MIN_RECT_PX) -> list[Rect]:
+    """A stretch as disjoint free rectangles, largest first: its largest, then the largest of what is
+    left, until what is left holds none of `min_px` pixels. However the stretch is shaped (aisles
+    crossing a corridor along the band, rooms and doors inside the overlap), each part of it that
+    a robot can cross by gets a rectangle of its own, and so a transition region."""
+    left = mask.copy()
+    rects = []
+    while True:
+        x, y, w, h = largest_rectangle(left)
+        if w * h == 0 or (rects and w * h < min_px):
+            return rects
+        rects.append((x, y, w, h))
+        left[y : y + h, x : x + w] = False
 
 
 def largest_rectangle(mask: np.ndarray) -> Rect:
@@ -151,7 +154,7 @@ def transitions_between(
 
     Symmetric in (a, gw_a) and (b, gw_b), so each camera can run it on its own gateways and the
     ones its neighbour sent. Regions smaller than `min_pixels` are dropped as slivers, and regions
-    inside another region (a crossing within a corridor's rectangle) add nothing.
+    inside another region add nothing.
     """
     if a > b:
         return transitions_between(b, gw_b, a, gw_a, overlap, min_pixels, max_span)
