@@ -1,24 +1,35 @@
-"""`discmahn-soc bench scenarios`: Moving AI scenarios on their map, scaled to camera pixels.
+"""`discmahn-soc bench scenarios`: Moving AI scenarios on their map, scaled to camera pixels, or
+random pairs on a ROS map.
 
-The map is drawn at `--cell-px` pixels per cell, split into a grid of cameras and mapped with the
-mapping pipeline (GNG waypoints); each scenario's start and goal are the centres of their cells.
-Per planner: the share solved, and the path length over the scenario's optimal length times
-cell-px (its 8-connected optimum), before and after line-of-sight shortcutting on the map.
+The map is drawn at `--cell-px` pixels per cell (a ROS map as it is), split into a grid of cameras
+and mapped with the mapping pipeline (GNG waypoints, `--clearance`); each scenario's start and goal
+are the centres of their cells. Per planner, over the queries whose start and goal share a free
+area once obstacles grow by the clearance: the share solved, and the path length over the optimum
+(the scenario's 8-connected optimum times cell-px; for random pairs the exact 8-connected optimum
+on the grown pixel grid), before and after line-of-sight shortcutting on the grown map.
 """
 from __future__ import annotations
 
 import argparse
+import heapq
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
+from numba import njit
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
 from discmahn import cliargs
 from discmahn.errors import InputError, PlanningError
+from discmahn.gng.params import GngParams
+from discmahn.layout import grid_layout
+from discmahn.mapping import MappingOptions, build_camera_graphs, planning_occupancy
+from discmahn.occupancy import load_movingai, load_ros_map
 from discmahn.planning.path import polyline_length, shortcut
 from discmahn.planning.planners import PLANNERS, Planners
 
@@ -72,14 +83,86 @@ def cell_centre(cell: tuple[int, int], cell_px: int) -> tuple[float, float]:
     return (cell[0] * cell_px + (cell_px - 1) / 2.0, cell[1] * cell_px + (cell_px - 1) / 2.0)
 
 
-def evaluate(planners: Planners, free: np.ndarray, scenarios: list[Scenario], cell_px: int,
-             advance=lambda: None) -> dict:
-    """Every planner on every scenario: the JSON document of the bench."""
-    rows: dict[str, list[tuple[float, float, int] | None]] = {name: [] for name in PLANNERS}
+Query = tuple[tuple[float, float], tuple[float, float], float | None]  # start, goal, optimum (None: no path)
+
+
+def area_labels(free: np.ndarray) -> np.ndarray:
+    """4-connected free areas (0: occupied), the components the line-of-sight walk can move in."""
+    return cv2.connectedComponents(free.astype(np.uint8), connectivity=4)[1]
+
+
+def scenario_queries(scenarios: list[Scenario], cell_px: int, safe: np.ndarray) -> list[Query]:
+    """Moving AI rows as queries: the optimum is the row's (8-connected, in cells) times cell_px, or
+    None when start and goal do not share a free area once obstacles grew by the clearance. With a
+    clearance the row's optimum is a lower bound of the true one, so ratios are upper bounds."""
+    labels = area_labels(safe)
+    out = []
     for sc in scenarios:
         start, goal = cell_centre(sc.start, cell_px), cell_centre(sc.goal, cell_px)
-        best = sc.optimal * cell_px
-        for name in PLANNERS:
+        ls, lg = (labels[int(p[1]), int(p[0])] for p in (start, goal))
+        out.append((start, goal, sc.optimal * cell_px if ls and ls == lg else None))
+    return out
+
+
+def random_queries(safe: np.ndarray, pairs: int, seed: int) -> list[Query]:
+    """`pairs` random start and goal pixels in one free area of `safe`, each with its exact
+    8-connected optimum on the pixel grid (`octile_distance`)."""
+    labels = area_labels(safe)
+    ys, xs = np.nonzero(labels)
+    if len(xs) == 0:
+        raise InputError("no free pixel to draw random pairs from")
+    rng = np.random.default_rng(seed)
+    out: list[Query] = []
+    for _ in range(100 * pairs):
+        if len(out) == pairs:
+            break
+        i, j = rng.integers(len(xs), size=2)
+        if labels[ys[i], xs[i]] != labels[ys[j], xs[j]]:
+            continue
+        best = octile_distance(np.ascontiguousarray(safe, dtype=np.bool_), int(xs[i]), int(ys[i]), int(xs[j]), int(ys[j]))
+        out.append(((float(xs[i]), float(ys[i])), (float(xs[j]), float(ys[j])), best))
+    return out
+
+
+@njit(cache=True)
+def octile_distance(free: np.ndarray, sx: int, sy: int, gx: int, gy: int) -> float:
+    """Shortest 8-connected path length between two free pixels (diagonal steps sqrt 2, never
+    between two occupied side pixels: Moving AI's rule), by Dijkstra; inf when there is none."""
+    h, w = free.shape
+    dist = np.full((h, w), np.inf)
+    dist[sy, sx] = 0.0
+    heap = [(0.0, sy * w + sx)]
+    diag = math.sqrt(2.0)
+    while heap:
+        d, p = heapq.heappop(heap)
+        y, x = p // w, p % w
+        if y == gy and x == gx:
+            return d
+        if d > dist[y, x]:
+            continue
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                ny, nx = y + dy, x + dx
+                if (dy == 0 and dx == 0) or not (0 <= ny < h and 0 <= nx < w) or not free[ny, nx]:
+                    continue
+                if dy != 0 and dx != 0 and not (free[y, nx] and free[ny, x]):
+                    continue
+                nd = d + (diag if dy != 0 and dx != 0 else 1.0)
+                if nd < dist[ny, nx]:
+                    dist[ny, nx] = nd
+                    heapq.heappush(heap, (nd, ny * w + nx))
+    return np.inf
+
+
+def evaluate(planners: Planners, free: np.ndarray, queries: list[Query], advance=lambda: None,
+             names: tuple[str, ...] = PLANNERS) -> dict:
+    """Every planner on every query that has an optimum: the JSON document of the bench.
+
+    `free` is the occupancy the planners use (obstacles grown by the clearance)."""
+    feasible = [q for q in queries if q[2] is not None]
+    rows: dict[str, list[tuple[float, float, int] | None]] = {name: [] for name in names}
+    for start, goal, best in feasible:
+        for name in names:
             try:
                 path = planners.plan(name, start, goal)
             except PlanningError:
@@ -92,73 +175,96 @@ def evaluate(planners: Planners, free: np.ndarray, scenarios: list[Scenario], ce
             else:  # start == goal: a zero-length scenario counts as solved exactly
                 rows[name].append((1.0, 1.0, path.requests))
         advance()
-    return {"scenarios": len(scenarios), "planners": {name: _figures(rows[name]) for name in PLANNERS}}
+    return {"scenarios": len(queries), "feasible": len(feasible),
+            "planners": {name: _figures(rows[name]) for name in names}}
 
 
 def _figures(rows: list[tuple[float, float, int] | None]) -> dict:
     ok = [r for r in rows if r is not None]
     if not ok:
-        return {"solved": 0.0, "mean_ratio": None, "max_ratio": None, "mean_ratio_shortcut": None,
-                "max_ratio_shortcut": None, "requests": None}
+        return {"solved": 0.0, "mean_ratio": None, "p95_ratio": None, "max_ratio": None, "mean_ratio_shortcut": None,
+                "p95_ratio_shortcut": None, "max_ratio_shortcut": None, "requests": None}
     plain, short, req = (np.array(v, dtype=np.float64) for v in zip(*ok))
-    return {"solved": len(ok) / len(rows), "mean_ratio": float(plain.mean()), "max_ratio": float(plain.max()),
-            "mean_ratio_shortcut": float(short.mean()), "max_ratio_shortcut": float(short.max()),
-            "requests": float(req.mean())}
+    return {"solved": len(ok) / len(rows), "mean_ratio": float(plain.mean()),
+            "p95_ratio": float(np.percentile(plain, 95)), "max_ratio": float(plain.max()),
+            "mean_ratio_shortcut": float(short.mean()), "p95_ratio_shortcut": float(np.percentile(short, 95)),
+            "max_ratio_shortcut": float(short.max()), "requests": float(req.mean())}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("scenarios", help="Moving AI scenarios through the cameras: solved share and length ratios")
-    p.add_argument("--movingai", type=Path, required=True, help="the .map file")
-    p.add_argument("--scen", type=Path, required=True, help="its .scen file")
+    p = subparsers.add_parser("scenarios", help="Moving AI scenarios (or random pairs on a ROS map) through the "
+                                                "cameras: solved share and length ratios")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--movingai", type=Path, help="the .map file (with --scen)")
+    src.add_argument("--ros-map", type=Path, help="a ROS map_server YAML: random pairs (--pairs) instead of a .scen")
+    p.add_argument("--scen", type=Path, help="the .map file's .scen file")
     p.add_argument("--cell-px", type=int, default=8, help="pixels per map cell")
+    p.add_argument("--pairs", type=int, default=100, help="random pairs on a ROS map")
+    p.add_argument("--clearance", type=float, default=0.0, help="robot radius in px kept from obstacles")
     p.add_argument("--grid", type=cliargs.grid, default=(3, 3), help="RxC cameras")
     p.add_argument("--view", type=cliargs.size, help="WxH of each view (default: sized to cover the map)")
     p.add_argument("--overlap", type=int, default=20, help="pixels neighbouring views share")
     p.add_argument("--limit", type=int, help="at most N scenarios, spread over the file")
     p.add_argument("--epochs", type=int, default=20, help="GNG epochs per camera")
     p.add_argument("--max-nodes", type=int, default=1000)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="GNG seed, and the random pairs' seed")
     p.add_argument("--json", action="store_true", help="print one JSON document instead of tables")
     p.set_defaults(func=run)
 
 
-def map_cameras(map_path: Path, cell_px: int, grid: tuple[int, int], view: tuple[int, int] | None,
-                overlap: int, epochs: int, max_nodes: int, seed: int, progress: bool):
-    """The scaled map and its CameraGraphs, from the mapping pipeline."""
-    from discmahn.gng.params import GngParams
-    from discmahn.layout import grid_layout
-    from discmahn.mapping import MappingOptions, build_camera_graphs
-    from discmahn.occupancy import load_movingai
-
-    free = load_movingai(map_path, cell_px)
+def map_cameras(free: np.ndarray, grid: tuple[int, int], view: tuple[int, int] | None, overlap: int,
+                opts: MappingOptions, progress: bool) -> tuple[np.ndarray, list]:
+    """The map's CameraGraphs from the mapping pipeline, and the occupancy its planners use."""
     layout = grid_layout((free.shape[1], free.shape[0]), grid[0], grid[1], view, overlap)
-    opts = MappingOptions(epochs=epochs, params=GngParams(max_nodes=max_nodes), seed=seed)
     graphs, _, _ = build_camera_graphs(free, layout, opts, "cpu", progress=progress)
-    return free, graphs
+    return planning_occupancy(graphs, free.shape), graphs
+
+
+def load_map(args: argparse.Namespace) -> np.ndarray:
+    """The free mask of --movingai (at --cell-px) or --ros-map (cropped to its mapped area)."""
+    if args.cell_px < 1:
+        raise InputError(f"--cell-px must be at least 1, got {args.cell_px}")
+    if args.movingai is not None:
+        if args.scen is None:
+            raise InputError("--movingai needs its --scen file")
+        return load_movingai(args.movingai, args.cell_px)
+    return mapped_area(load_ros_map(args.ros_map).free)
+
+
+def mapped_area(free: np.ndarray) -> np.ndarray:
+    """A ROS map cropped to the box around its free pixels: cameras only where there is floor."""
+    ys, xs = np.nonzero(free)
+    if len(xs) == 0:
+        raise InputError("the map has no free pixel")
+    return free[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.cell_px < 1:
-        raise InputError(f"--cell-px must be at least 1, got {args.cell_px}")
-    grid, view = args.grid, args.view
-    free, graphs = map_cameras(args.movingai, args.cell_px, grid, view, args.overlap, args.epochs,
-                               args.max_nodes, args.seed, progress=not args.json)
-    cells = (free.shape[1] // args.cell_px, free.shape[0] // args.cell_px)
-    scenarios = spread(load_scenarios(args.scen, cells), args.limit)
+    free = load_map(args)
+    opts = MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
+                          clearance=args.clearance)
+    safe, graphs = map_cameras(free, args.grid, args.view, args.overlap, opts, progress=not args.json)
+    if args.movingai is not None:
+        cells = (free.shape[1] // args.cell_px, free.shape[0] // args.cell_px)
+        queries = scenario_queries(spread(load_scenarios(args.scen, cells), args.limit), args.cell_px, safe)
+        name = f"{args.movingai.name}, {args.cell_px} px per cell"
+    else:
+        queries = random_queries(safe, args.pairs, args.seed)
+        name = f"{args.ros_map.name}, random pairs"
     planners = Planners.from_cameras(graphs)
     with Progress(console=Console(stderr=True), transient=args.json) as progress:
-        task = progress.add_task("scenarios", total=len(scenarios))
-        doc = evaluate(planners, free, scenarios, args.cell_px, lambda: progress.advance(task))
+        task = progress.add_task("scenarios", total=len(queries))
+        doc = evaluate(planners, safe, queries, lambda: progress.advance(task))
     if args.json:
         print(json.dumps(doc))
         return 0
-    table = Table(title=f"{args.movingai.name}: {doc['scenarios']} scenarios, {grid[0]}x{grid[1]} cameras, "
-                        f"{args.cell_px} px per cell (length / scaled optimum)")
-    for col in ("planner", "solved", "mean", "max", "mean shortcut", "max shortcut", "requests"):
+    table = Table(title=f"{name}: {doc['feasible']} of {doc['scenarios']} queries with a path at clearance "
+                        f"{args.clearance:g}, {args.grid[0]}x{args.grid[1]} cameras (length / optimum)")
+    cols = ("solved", "mean_ratio", "p95_ratio", "max_ratio", "mean_ratio_shortcut", "max_ratio_shortcut")
+    for col in ("planner", "solved", "mean", "p95", "max", "mean shortcut", "max shortcut", "requests"):
         table.add_column(col, justify="right")
-    for name, f in doc["planners"].items():
-        table.add_row(name, *[("-" if f[k] is None else f"{f[k]:.3f}") for k in
-                              ("solved", "mean_ratio", "max_ratio", "mean_ratio_shortcut", "max_ratio_shortcut")],
+    for planner, f in doc["planners"].items():
+        table.add_row(planner, *[("-" if f[k] is None else f"{f[k]:.3f}") for k in cols],
                       "-" if f["requests"] is None else f"{f['requests']:.1f}")
     Console().print(table)
     return 0
