@@ -94,3 +94,16 @@ def test_plan_draws_only_when_asked_and_times_the_query_apart(mapped, capsys):
     assert run(command, "plan", ["--graph", str(mapped), "--start", "6,6", "--goal", "250,250", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["png"] is None and 0 < doc["plan_s"] and 0 < doc["load_s"]
+
+
+def test_graph_bench_json(capsys, shared_dir):
+    from discmahn.bench import graphs
+
+    yaml = shared_dir / "rosmaps" / "nav2_turtlebot3_world" / "turtlebot3_world.yaml"
+    assert run(graphs, "graphs", ["--movingai", "--ros-map", str(yaml), "--pairs", "6", "--epochs", "3",
+                                  "--json"]) == 0
+    (row,) = json.loads(capsys.readouterr().out)["maps"]
+    assert row["map"] == "turtlebot3_world" and row["pairs"] == 6 and row["nodes"] > 0 and row["edges"] > 0
+    assert row["max_pieces_per_area"] == 1 and row["solved_dastar"] == row["solved_cached"] == 1.0
+    assert 0.92 <= row["mean_ratio_shortcut"] <= row["mean_ratio"] <= row["p95_ratio"]
+    assert row["build_s"] > row["gng_s"] > 0

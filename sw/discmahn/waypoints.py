@@ -310,3 +310,15 @@ def to_networkx(cam: CameraGraph) -> nx.Graph:
         for i in tp.attached:
             g.add_edge(tp.key, f"w{i}", weight=float(np.hypot(*(cam.waypoints[i] - np.array(tp.point)))))
     return g
+
+
+def pieces_per_area(cam: CameraGraph, min_pixels: int) -> list[int]:
+    """For each 4-connected free area of at least `min_pixels` in the camera's (planning) view, how
+    many connected pieces of its graph hold a waypoint in it (1 everywhere is what mapping promises)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(cam.free.astype(np.uint8), connectivity=4)
+    local = np.rint(cam.to_local(cam.waypoints)).astype(np.int64).reshape(-1, 2)
+    parent = _components(len(local), cam.edges)
+    held: dict[int, set[int]] = {}
+    for i, (x, y) in enumerate(local.tolist()):
+        held.setdefault(int(labels[y, x]), set()).add(_root(parent, i))
+    return [len(held.get(k, ())) for k in range(1, n) if stats[k, cv2.CC_STAT_AREA] >= min_pixels]

@@ -1,0 +1,123 @@
+"""`discmahn-soc bench graphs`: how faithful the waypoint graphs are to free space, per map.
+
+Every shared Moving AI map (at `--cell-px`) and every shared ROS map (cropped to its mapped area)
+is mapped by a grid of cameras; per map: the graphs' nodes and edges, the graph pieces in each free
+area of each view (1 is the promise), random start/goal pairs in one free area solved by D-A* and
+the cached variant, the mean and 95th-percentile length over the exact 8-connected optimum before
+and after line-of-sight shortcutting (D-A*), and the build time. The build time is shown beside
+the GNG training alone, measured on the same views in the same run, as the baseline.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from discmahn import cliargs
+from discmahn.bench.scenarios import evaluate, map_cameras, mapped_area, random_queries
+from discmahn.errors import InputError
+from discmahn.gng import GngParams, GrowingNeuralGas
+from discmahn.gng.backends import make_backend
+from discmahn.layout import grid_layout
+from discmahn.mapping import MappingOptions, camera_seed, gng_samples, planning_views, views_from_map
+from discmahn.occupancy import load_movingai, load_ros_map
+from discmahn.paths import shared_data
+from discmahn.planning.planners import Planners
+from discmahn.waypoints import pieces_per_area
+
+PLANNERS = ("dastar", "cached")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("graphs", help="per map: nodes, edges, pieces per free area, success, route ratios, "
+                                             "build time")
+    p.add_argument("--movingai", type=Path, nargs="*", help="Moving AI .map files (default: every shared one)")
+    p.add_argument("--ros-map", type=Path, nargs="*", help="ROS map YAMLs (default: every shared one)")
+    p.add_argument("--cell-px", type=int, default=4, help="pixels per Moving AI cell")
+    p.add_argument("--grid", type=cliargs.grid, default=(3, 3), help="RxC cameras")
+    p.add_argument("--clearance", type=float, default=0.0, help="robot radius in px kept from obstacles")
+    p.add_argument("--pairs", type=int, default=50, help="random start/goal pairs per map")
+    p.add_argument("--epochs", type=int, default=20)
+    p.add_argument("--max-nodes", type=int, default=1000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
+    p.set_defaults(func=run)
+
+
+def maps(args: argparse.Namespace) -> list[tuple[str, np.ndarray]]:
+    """(name, free mask) of every map to measure."""
+    if args.cell_px < 1:
+        raise InputError(f"--cell-px must be at least 1, got {args.cell_px}")
+    data = shared_data()
+    mai = args.movingai if args.movingai is not None else sorted((data / "movingai").glob("*.map"))
+    ros = args.ros_map if args.ros_map is not None else sorted((data / "rosmaps").glob("*/*.yaml"))
+    out = [(f"{p.stem} @{args.cell_px}px", load_movingai(p, args.cell_px)) for p in mai]
+    out += [(p.parent.name if p.name == "map.yaml" else p.stem, mapped_area(load_ros_map(p).free)) for p in ros]
+    if not out:
+        raise InputError("no maps to measure")
+    return out
+
+
+def gng_seconds(free: np.ndarray, grid: tuple[int, int], opts: MappingOptions) -> float:
+    """The baseline: the GNG training alone on every planning view, as the mapping trains it."""
+    layout = grid_layout((free.shape[1], free.shape[0]), grid[0], grid[1])
+    views = planning_views(views_from_map(free, layout), layout, opts.clearance)
+    backend = make_backend("cpu")
+    began = time.perf_counter()
+    for cam in layout.cameras:
+        samples, _ = gng_samples(views[cam.id], opts.gng_scale)
+        if len(samples) >= opts.params.n_start_nodes:
+            GrowingNeuralGas(**asdict(opts.params), epochs=opts.epochs, seed=camera_seed(opts.seed, cam.id),
+                             backend=backend).fit(samples)
+    return time.perf_counter() - began
+
+
+def measure(name: str, free: np.ndarray, args: argparse.Namespace) -> dict:
+    """One map's row of the table (pieces/area: the most graph pieces any free area of any view holds)."""
+    opts = MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
+                          clearance=args.clearance)
+    began = time.perf_counter()
+    safe, graphs = map_cameras(free, args.grid, None, 20, opts, progress=False)
+    build = time.perf_counter() - began
+    pieces = [p for g in graphs for p in pieces_per_area(g, opts.min_component_px)]
+    doc = evaluate(Planners.from_cameras(graphs), safe, random_queries(safe, args.pairs, args.seed), names=PLANNERS)
+    dastar = doc["planners"]["dastar"]
+    return {
+        "map": name, "size": [int(free.shape[1]), int(free.shape[0])],
+        "nodes": sum(len(g.waypoints) for g in graphs), "edges": sum(len(g.edges) for g in graphs),
+        "free_areas": len(pieces), "max_pieces_per_area": max(pieces, default=0),
+        "mean_pieces_per_area": float(np.mean(pieces)) if pieces else 0.0,
+        "pairs": doc["feasible"], **{f"solved_{n}": doc["planners"][n]["solved"] for n in PLANNERS},
+        "mean_ratio": dastar["mean_ratio"], "p95_ratio": dastar["p95_ratio"],
+        "mean_ratio_shortcut": dastar["mean_ratio_shortcut"], "p95_ratio_shortcut": dastar["p95_ratio_shortcut"],
+        "build_s": build, "gng_s": gng_seconds(free, args.grid, opts),
+    }
+
+
+def _fmt(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
+def run(args: argparse.Namespace) -> int:
+    rows = [measure(name, free, args) for name, free in maps(args)]
+    if args.json:
+        print(json.dumps({"clearance": args.clearance, "grid": list(args.grid), "maps": rows}))
+        return 0
+    table = Table(title=f"waypoint graphs, {args.grid[0]}x{args.grid[1]} cameras, clearance {args.clearance:g} px, "
+                        f"{args.pairs} random pairs per map (D-A* length / 8-connected optimum)")
+    for col in ("map", "nodes", "edges", "areas", "pieces/area", "D-A*", "cached", "mean", "p95", "mean sc", "p95 sc",
+                "build s", "build/GNG"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        table.add_row(r["map"], str(r["nodes"]), str(r["edges"]), str(r["free_areas"]), str(r["max_pieces_per_area"]),
+                      *(_fmt(r[k]) for k in ("solved_dastar", "solved_cached", "mean_ratio", "p95_ratio",
+                                             "mean_ratio_shortcut", "p95_ratio_shortcut")),
+                      f"{r['build_s']:.1f}", f"{r['build_s'] / max(r['gng_s'], 1e-9):.2f}")
+    Console(width=160).print(table)
+    return 0
