@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -18,6 +17,7 @@ import numpy as np
 
 from discmahn import cliargs
 from discmahn.bench.report import progress_bar
+from discmahn.clearance import check_room, grown_views
 from discmahn.errors import InputError
 from discmahn.gateways import Gateway, Transition, all_transitions, camera_gateways
 from discmahn.gng import GngParams, GrowingNeuralGas
@@ -97,36 +97,6 @@ def check_views(views: dict[int, np.ndarray], layout: Layout) -> None:
             raise InputError(f"camera {cam.id} has no {cam.rect[2]}x{cam.rect[3]} view")
 
 
-def planning_views(views: dict[int, np.ndarray], layout: Layout, clearance: float) -> dict[int, np.ndarray]:
-    """Each camera's free mask once obstacles grow by the clearance: the occupancy its graph,
-    gateways and planners use. A camera grows its own view's obstacles and those its neighbours
-    see within `clearance` beyond its edges, so a robot near a view's edge keeps its distance
-    from a shelf only the neighbour sees; inside the view only its own occupancy counts."""
-    if clearance <= 0:
-        return {cam.id: views[cam.id].copy() for cam in layout.cameras}
-    free = compose(views, layout)
-    r = int(math.ceil(clearance))
-    out = {}
-    for cam in layout.cameras:
-        x0, y0, w, h = cam.rect
-        ex, ey = max(0, x0 - r), max(0, y0 - r)
-        around = free[ey : y0 + h + r, ex : x0 + w + r].copy()
-        around[y0 - ey : y0 - ey + h, x0 - ex : x0 - ex + w] = views[cam.id]
-        out[cam.id] = crop(inflate_obstacles(around, clearance), (x0 - ex, y0 - ey, w, h)).copy()
-    return out
-
-
-def check_room(safe_views: dict[int, np.ndarray], opts: MappingOptions) -> None:
-    """Refuse a map where the robot fits nowhere: no free area of `min_component_px` in any view."""
-    for safe in safe_views.values():
-        sizes = cv2.connectedComponentsWithStats(safe.astype(np.uint8), connectivity=4)[2][1:, cv2.CC_STAT_AREA]
-        if (sizes >= opts.min_component_px).any():
-            return
-    robot = f" once obstacles grow by the {opts.clearance:g} px clearance" if opts.clearance > 0 else ""
-    raise InputError(f"no free area of {opts.min_component_px} px or more is left{robot}: "
-                     "the free space is all narrower than the robot")
-
-
 TRAIN_SIDE_PX = 160  # the paper trains GNG on 160x120 downscales of 640x480 views
 
 
@@ -187,7 +157,7 @@ def build_camera_graph(
 ) -> tuple[CameraGraph, dict]:
     """One camera's pruned waypoint graph with its transition points attached, and its stats.
 
-    `safe_local` is the view once obstacles grow by the clearance (`planning_views`); without it
+    `safe_local` is the view once obstacles grow by the clearance (`clearance.grown_views`); without it
     the camera grows its own view's obstacles. Everything after is on that mask, which the
     CameraGraph keeps for the planners: snapping, path rebuilding and shortcutting.
     """
@@ -227,8 +197,8 @@ def build_camera_graphs(
     if isinstance(views, np.ndarray):
         views = views_from_map(views, layout)
     check_views(views, layout)
-    safe_views = planning_views(views, layout, opts.clearance)
-    check_room(safe_views, opts)
+    safe_views = grown_views(views, layout, compose(views, layout), opts.clearance)
+    check_room(safe_views, opts.min_component_px, opts.clearance)
     gateways = exchange_gateways(safe_views, layout, opts)
     transitions = all_transitions(layout, gateways)
     kernel = make_backend(backend) if isinstance(backend, str) else backend

@@ -25,7 +25,8 @@ from discmahn.errors import InputError
 from discmahn.gng import GngParams, GrowingNeuralGas
 from discmahn.gng.backends import make_backend
 from discmahn.layout import grid_layout
-from discmahn.mapping import MappingOptions, camera_seed, gng_samples, planning_views, views_from_map
+from discmahn.clearance import grown_views
+from discmahn.mapping import MappingOptions, camera_seed, compose, gng_samples, views_from_map
 from discmahn.occupancy import load_movingai, load_ros_map
 from discmahn.paths import shared_data
 from discmahn.planning.planners import Planners
@@ -67,7 +68,8 @@ def maps(args: argparse.Namespace) -> list[tuple[str, np.ndarray]]:
 def gng_seconds(free: np.ndarray, grid: tuple[int, int], opts: MappingOptions) -> float:
     """The baseline: the GNG training alone on every planning view, as the mapping trains it."""
     layout = grid_layout((free.shape[1], free.shape[0]), grid[0], grid[1])
-    views = planning_views(views_from_map(free, layout), layout, opts.clearance)
+    views = views_from_map(free, layout)
+    views = grown_views(views, layout, compose(views, layout), opts.clearance)
     backend = make_backend("cpu")
     began = time.perf_counter()
     for cam in layout.cameras:
