@@ -277,13 +277,22 @@ def visible_waypoints(nodes: np.ndarray, free: np.ndarray, x: float, y: float, k
     if len(nodes) == 0:
         return []
     order = np.argsort(np.hypot(nodes[:, 0] - x, nodes[:, 1] - y), kind="stable")
-    seen = []
+    return _first_visible(np.ascontiguousarray(free, dtype=np.bool_), float(x), float(y),
+                          np.ascontiguousarray(nodes, dtype=np.float64), order, k).tolist()
+
+
+@njit(cache=True)
+def _first_visible(free: np.ndarray, x: float, y: float, nodes: np.ndarray, order: np.ndarray, k: int) -> np.ndarray:
+    """The first k of `order` whose node sees (x, y): a node that sees nothing scans them all."""
+    seen = np.empty(k, dtype=np.int64)
+    found = 0
     for i in order:
         if segment_clear(free, x, y, nodes[i, 0], nodes[i, 1]):
-            seen.append(int(i))
-            if len(seen) == k:
+            seen[found] = i
+            found += 1
+            if found == k:
                 break
-    return seen
+    return seen[:found]
 
 
 def free_components(free: np.ndarray) -> int:
