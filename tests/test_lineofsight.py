@@ -58,3 +58,18 @@ def test_inflate_keeps_clearance():
     safe = inflate_obstacles(free, 3.0)
     assert not safe[10, 13] and safe[10, 14] and not safe[12, 12] and safe[13, 13]
     np.testing.assert_array_equal(inflate_obstacles(free, 0), free)
+
+
+def test_inflate_is_the_exact_disc_for_any_radius():
+    rng = np.random.default_rng(3)
+    for radius in (0.5, 1.0, 2 ** 0.5, 2.5, 5 ** 0.5, 4.0, 7.9):
+        free = rng.random((40, 50)) > 0.05
+        ys, xs = np.nonzero(~free)
+        yy, xx = np.mgrid[0:40, 0:50]
+        near = np.zeros_like(free)
+        for y, x in zip(ys, xs):  # brute force: an obstacle centre within the radius
+            near |= (yy - y) ** 2 + (xx - x) ** 2 <= radius * radius
+        np.testing.assert_array_equal(inflate_obstacles(free, radius), ~near)
+    free = np.ones((30, 30), dtype=bool)
+    free[3, 3] = False
+    assert not inflate_obstacles(free, 1e12).any()  # a huge radius costs no memory

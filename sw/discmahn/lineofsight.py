@@ -92,12 +92,14 @@ def _cells_free(free: np.ndarray, px: float, py: float, h: int, w: int) -> bool:
 
 
 def inflate_obstacles(free: np.ndarray, radius_px: float) -> np.ndarray:
-    """Free mask shrunk by a disc of `radius_px`, so a point robot on it keeps that clearance."""
-    if radius_px <= 0:
+    """Free mask shrunk by a disc of `radius_px`, so a point robot on it keeps that clearance:
+    a pixel stays free when no occupied pixel's centre lies within `radius_px` of its centre.
+
+    From the exact Euclidean distance transform, its squared distances (integers) rounded and
+    compared with the squared radius, so the disc is exact; time and memory do not grow with the
+    radius, so any clearance costs one pass.
+    """
+    if radius_px <= 0 or free.all():
         return free.copy()
-    r = int(math.ceil(radius_px))
-    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
-    disc = ((xx * xx + yy * yy) <= radius_px * radius_px).astype(np.uint8)
-    occupied = (~free).astype(np.uint8)
-    grown = cv2.dilate(occupied, disc, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    return grown == 0
+    dist = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.rint(dist.astype(np.float64) ** 2) > radius_px * radius_px
