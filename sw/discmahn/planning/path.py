@@ -28,8 +28,11 @@ class Path:
     def waypoints(self, free: np.ndarray | None = None) -> np.ndarray:
         """The path as the AGV drives it: transition points dropped, as the paper does.
 
-        With the occupancy map `free` given, a transition point stays where the waypoints on its
-        two sides cannot see each other, so the path never cuts through an obstacle.
+        With the occupancy map `free` given (the one the planners use, obstacles grown by the
+        clearance), a transition point stays where the waypoints on its two sides cannot see each
+        other, so the path never cuts through an obstacle; and the AGV drives on past the waypoint
+        its start (goal) snapped to when it sees the point after (before) it, so a short query is
+        not a detour through two snapped waypoints.
         """
         keep = [0]
         pts, tr = self.points, self.transition
@@ -39,7 +42,12 @@ class Path:
             keep.append(i)
         if len(pts) > 1:
             keep.append(len(pts) - 1)
-        return pts[keep]
+        driven = pts[keep]
+        if free is not None:
+            for snapped in (1, -2):  # the start's snapped waypoint, then the goal's
+                if len(driven) > 2 and _clear(free, driven[snapped - 1], driven[snapped + 1]):
+                    driven = np.delete(driven, snapped % len(driven), axis=0)
+        return driven
 
     def length(self, free: np.ndarray | None = None) -> float:
         return polyline_length(self.waypoints(free))
