@@ -1,7 +1,8 @@
 """`discmahn-soc plan`: one path on a mapped area (graph.json from `discmahn-soc map`), drawn only when asked.
 
-Loading (graph.json, the planning occupancy, building every camera's agent) and the query itself
-are timed apart: the query is what a robot waits for; loading happens once per deployment."""
+Loading (graph.json, the planning occupancy, building every camera's agent, loading the compiled
+cell walk) and the query itself are timed apart: the query is what a robot waits for; loading
+happens once per deployment."""
 from __future__ import annotations
 
 import argparse
@@ -12,7 +13,7 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from discmahn import cliargs
-from discmahn.errors import InputError
+from discmahn.lineofsight import segment_clear
 from discmahn.planning.path import Path, polyline_length, shortcut
 from discmahn.planning.planners import PLANNERS, Planners
 from discmahn.planning.query import check_query
@@ -39,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     free, graphs, _ = read_graphs(args.graph)
     check_query(free, start, goal)
     planners = Planners.from_cameras(graphs)
+    segment_clear(free, 0.0, 0.0, 0.0, 0.0)  # loads the compiled cell walk: a process's start, not the query's
     loaded = time.perf_counter()
     path = planners.plan(args.planner, start, goal)
     driven = path.waypoints(free)
