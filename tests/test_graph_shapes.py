@@ -222,3 +222,17 @@ def test_no_room_for_the_robot_is_one_line(tmp_path, capsys, shared_dir):
                  str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "all narrower than the robot" in err
+
+
+def test_downscaled_samples_keep_a_one_pixel_passage():
+    from discmahn.mapping import gng_samples
+
+    free = np.zeros((120, 160), bool)
+    free[10:50, 10:50] = True
+    free[30, 50:110] = True  # one pixel wide, far narrower than a 4x4 block
+    free[10:50, 110:150] = True
+    samples, factor = gng_samples(free, 0.25)
+    back = np.rint((samples + 0.5) * factor - 0.5).astype(int)
+    assert factor == 4.0 and free[back[:, 1], back[:, 0]].all()  # every sample on a free pixel
+    on_passage = back[(back[:, 0] >= 50) & (back[:, 0] < 110)]
+    assert len(on_passage) == 14 and (on_passage[:, 1] == 30).all()  # one per block wholly along it
