@@ -14,8 +14,8 @@ from discmahn.errors import DiscmahnError
 # module path of each top-level command and of each `bench` subcommand
 COMMANDS = ["discmahn.mapping", "discmahn.planning.command", "discmahn.network.camera", "discmahn.network.manage"]
 BENCHES = [
-    "discmahn.bench.gng", "discmahn.bench.accel", "discmahn.bench.dastar", "discmahn.bench.scenarios", "discmahn.bench.graphs",
-    "discmahn.bench.network",
+    "discmahn.bench.gng", "discmahn.bench.accel", "discmahn.bench.dastar", "discmahn.bench.scenarios",
+    "discmahn.bench.graphs", "discmahn.bench.network",
 ]
 
 

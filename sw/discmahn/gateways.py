@@ -2,9 +2,9 @@
 
 Each camera looks only at its own subview: the free space in a band of `border` pixels along
 the edge facing a neighbour splits into contiguous stretches, each covered by disjoint free
-axis-aligned rectangles, largest first (`cover_rectangles`). Neighbours swap these rectangles (a small message); where one
-camera's gateway meets the other's inside their overlap is a transition region, and its centre
-is the transition point. Both sides intersect the same two rectangle lists, so both get the
+axis-aligned rectangles, largest first (`cover_rectangles`). Neighbours swap these rectangles
+(a small message); where one camera's gateway meets the other's inside their overlap is a
+transition region, and its centre is the transition point. Both sides intersect the same two rectangle lists, so both get the
 same points, named by the same keys, without a central server.
 """
 from __future__ import annotations
@@ -74,7 +74,8 @@ def find_gateways(free_local: np.ndarray, subview: Rect, side: str, border: int)
     gateways = []
     for k in range(1, n):
         mask = labels == k
-        gateways.extend(Gateway(side, (bx + rx, by + ry, rw, rh), int(mask.sum())) for rx, ry, rw, rh in cover_rectangles(mask))
+        pixels = int(mask.sum())
+        gateways.extend(Gateway(side, (bx + rx, by + ry, rw, rh), pixels) for rx, ry, rw, rh in cover_rectangles(mask))
     return sorted(gateways, key=lambda g: (g.rect[1], g.rect[0], g.rect[2], g.rect[3]))
 
 
@@ -165,7 +166,8 @@ def transitions_between(
             r = intersect(r, overlap) if r is not None else None
             if r is not None and r[2] * r[3] >= min_pixels:
                 found.add(r)
-    regions = {piece for r in found if not any(o != r and _inside(r, o) for o in found) for piece in split_region(r, max_span)}
+    outer = [r for r in found if not any(o != r and _inside(r, o) for o in found)]
+    regions = {piece for r in outer for piece in split_region(r, max_span)}
     ordered = sorted(regions, key=lambda r: (r[1] + (r[3] - 1) / 2, r[0] + (r[2] - 1) / 2, r))
     return [Transition(f"{a}-{b}-{k}", a, b, r, (r[0] + (r[2] - 1) / 2, r[1] + (r[3] - 1) / 2))
             for k, r in enumerate(ordered)]

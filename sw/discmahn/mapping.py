@@ -289,8 +289,8 @@ def write_outputs(out: Path, free: np.ndarray, graphs: list[CameraGraph], transi
     out.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(out / "occupancy.png"), free.astype(np.uint8) * 255)
     cv2.imwrite(str(out / "planning.png"), planning_occupancy(graphs, free.shape).astype(np.uint8) * 255)
-    doc = graph_document(graphs, transitions, stats, {"occupancy": "occupancy.png", "planning_occupancy": "planning.png",
-                                                      **meta})
+    files = {"occupancy": "occupancy.png", "planning_occupancy": "planning.png"}
+    doc = graph_document(graphs, transitions, stats, {**files, **meta})
     path = out / "graph.json"
     path.write_text(json.dumps(doc, indent=1) + "\n")
     for g in graphs:

@@ -108,6 +108,7 @@ def random_queries(safe: np.ndarray, pairs: int, seed: int) -> list[Query]:
     """`pairs` random start and goal pixels in one free area of `safe`, each with its exact
     8-connected optimum on the pixel grid (`octile_distance`)."""
     labels = area_labels(safe)
+    grid = np.ascontiguousarray(safe, dtype=np.bool_)
     ys, xs = np.nonzero(labels)
     if len(xs) == 0:
         raise InputError("no free pixel to draw random pairs from")
@@ -119,7 +120,7 @@ def random_queries(safe: np.ndarray, pairs: int, seed: int) -> list[Query]:
         i, j = rng.integers(len(xs), size=2)
         if labels[ys[i], xs[i]] != labels[ys[j], xs[j]]:
             continue
-        best = octile_distance(np.ascontiguousarray(safe, dtype=np.bool_), int(xs[i]), int(ys[i]), int(xs[j]), int(ys[j]))
+        best = octile_distance(grid, int(xs[i]), int(ys[i]), int(xs[j]), int(ys[j]))
         out.append(((float(xs[i]), float(ys[i])), (float(xs[j]), float(ys[j])), best))
     return out
 
