@@ -14,7 +14,9 @@ from discmahn.cli import main
 from discmahn.errors import InputError, PlanningError
 from discmahn.gateways import camera_gateways, transitions_between
 from discmahn.layout import grid_layout
-from discmahn.mapping import MappingOptions, build_camera_graphs, crop
+from discmahn.config import MappingOptions
+from discmahn.mapping import build_camera_graphs
+from discmahn.sources import crop
 from discmahn.planning.planners import Planners
 
 AREA_PX = 64  # the "free area": 4-connected, 64 px or more
@@ -222,3 +224,17 @@ def test_no_room_for_the_robot_is_one_line(tmp_path, capsys, shared_dir):
                  str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "all narrower than the robot" in err
+
+
+def test_downscaled_samples_keep_a_one_pixel_passage():
+    from discmahn.mapping import gng_samples
+
+    free = np.zeros((120, 160), bool)
+    free[10:50, 10:50] = True
+    free[30, 50:110] = True  # one pixel wide, far narrower than a 4x4 block
+    free[10:50, 110:150] = True
+    samples, factor = gng_samples(free, 0.25)
+    back = np.rint((samples + 0.5) * factor - 0.5).astype(int)
+    assert factor == 4.0 and free[back[:, 1], back[:, 0]].all()  # every sample on a free pixel
+    on_passage = back[(back[:, 0] >= 50) & (back[:, 0] < 110)]
+    assert len(on_passage) == 14 and (on_passage[:, 1] == 30).all()  # one per block wholly along it

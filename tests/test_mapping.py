@@ -6,7 +6,6 @@ import json
 import cv2
 import networkx as nx
 import numpy as np
-import pytest
 
 from discmahn import occupancy
 from discmahn.cli import main

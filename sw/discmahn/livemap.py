@@ -32,7 +32,8 @@ from discmahn.gateways import Gateway, band, camera_gateways, facing_side, trans
 from discmahn.gng.backends import Backend, make_backend
 from discmahn.layout import Layout, Rect
 from discmahn.lineofsight import inflate_obstacles
-from discmahn.mapping import border_width, build_camera_graphs, camera_seed, exchange_gateways, planning_views
+from discmahn.clearance import grown_views
+from discmahn.mapping import border_width, build_camera_graphs, camera_seed, exchange_gateways
 from discmahn.occupancy import FloorModel, segment_part, segment_view
 from discmahn.repair import attach_transition_points, repair_graph
 from discmahn.sources import compose
@@ -83,7 +84,7 @@ class LiveMap:
         segmented = {cam.id: segment_view(first.views[cam.id]) for cam in layout.cameras}
         views = {cid: s[0] for cid, s in segmented.items()}
         graphs, self.transitions, _ = build_camera_graphs(views, layout, opts, self.backend, progress)
-        gateways = exchange_gateways(planning_views(views, layout, opts.clearance), layout, opts)
+        gateways = exchange_gateways(grown_views(views, layout, compose(views, layout), opts.clearance), layout, opts)
         self.cameras = {
             g.id: LiveCamera(g, views[g.id], segmented[g.id][1], ChangeDetector(first.views[g.id], live), gateways[g.id])
             for g in graphs

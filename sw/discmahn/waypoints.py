@@ -263,13 +263,22 @@ def visible_waypoints(nodes: np.ndarray, free: np.ndarray, x: float, y: float, k
     if len(nodes) == 0:
         return []
     order = np.argsort(np.hypot(nodes[:, 0] - x, nodes[:, 1] - y), kind="stable")
-    seen = []
+    return _first_visible(np.ascontiguousarray(free, dtype=np.bool_), float(x), float(y),
+                          np.ascontiguousarray(nodes, dtype=np.float64), order, k).tolist()
+
+
+@njit(cache=True)
+def _first_visible(free: np.ndarray, x: float, y: float, nodes: np.ndarray, order: np.ndarray, k: int) -> np.ndarray:
+    """The first k of `order` whose node sees (x, y): a node that sees nothing scans them all."""
+    seen = np.empty(k, dtype=np.int64)
+    found = 0
     for i in order:
         if segment_clear(free, x, y, nodes[i, 0], nodes[i, 1]):
-            seen.append(int(i))
-            if len(seen) == k:
+            seen[found] = i
+            found += 1
+            if found == k:
                 break
-    return seen
+    return seen[:found]
 
 
 def free_components(free: np.ndarray) -> int:
@@ -279,10 +288,19 @@ def free_components(free: np.ndarray) -> int:
 
 def graph_components(n_nodes: int, edges: np.ndarray) -> int:
     """Number of connected components of a graph given as an edge list."""
+    return len(set(_piece_labels(n_nodes, edges)))
+
+
+def _piece_labels(n_nodes: int, edges: np.ndarray) -> list[int]:
+    """The connected piece each node belongs to, numbered from 0."""
     g = nx.Graph()
     g.add_nodes_from(range(n_nodes))
     g.add_edges_from(map(tuple, edges.tolist()))
-    return nx.number_connected_components(g)
+    label = [0] * n_nodes
+    for k, piece in enumerate(nx.connected_components(g)):
+        for v in piece:
+            label[v] = k
+    return label
 
 
 def to_networkx(cam: CameraGraph) -> nx.Graph:
@@ -298,3 +316,15 @@ def to_networkx(cam: CameraGraph) -> nx.Graph:
         for i in tp.attached:
             g.add_edge(tp.key, f"w{i}", weight=float(np.hypot(*(cam.waypoints[i] - np.array(tp.point)))))
     return g
+
+
+def pieces_per_area(cam: CameraGraph, min_pixels: int) -> list[int]:
+    """For each 4-connected free area of at least `min_pixels` in the camera's (planning) view, how
+    many connected pieces of its graph hold a waypoint in it (1 everywhere is what mapping promises)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(cam.free.astype(np.uint8), connectivity=4)
+    local = np.rint(cam.to_local(cam.waypoints)).astype(np.int64).reshape(-1, 2)
+    piece = _piece_labels(len(local), cam.edges)
+    held: dict[int, set[int]] = {}
+    for i, (x, y) in enumerate(local.tolist()):
+        held.setdefault(int(labels[y, x]), set()).add(piece[i])
+    return [len(held.get(k, ())) for k in range(1, n) if stats[k, cv2.CC_STAT_AREA] >= min_pixels]
