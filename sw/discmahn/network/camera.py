@@ -18,6 +18,7 @@ from discmahn.errors import InputError, MalformedRequest, NetworkError, Planning
 from discmahn.gateways import Gateway, camera_gateways, transitions_between
 from discmahn.gng.backends import make_backend
 from discmahn.hierarchy import ParentGraph
+from discmahn.lineofsight import inflate_obstacles
 from discmahn.mapping import border_width, build_camera_graph
 from discmahn.network.answers import AnswerCheck
 from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
@@ -46,10 +47,11 @@ class NetworkCamera:
 
     def __init__(self, dep: Deployment, cam_id: int) -> None:
         self.dep, self.id = dep, cam_id
-        self.view = dep.own_view(cam_id)
-        if not self.view.any():
-            raise InputError(f"camera {cam_id} sees no free space")
-        self.gateways = camera_gateways(self.view, dep.layout, cam_id, border_width(dep.layout, cam_id, dep.mapping))
+        self.view = dep.own_view(cam_id)  # a view with no free space is a camera with an empty graph
+        # the clearance is part of the map: gateways and graph on the view with obstacles grown by it
+        # (a networked camera sees no neighbour's occupancy, so it grows its own view's only)
+        self.safe = inflate_obstacles(self.view, dep.mapping.clearance)
+        self.gateways = camera_gateways(self.safe, dep.layout, cam_id, border_width(dep.layout, cam_id, dep.mapping))
         self.parent = dep.parent()
         self.agent: CameraAgent | None = None
         self.check: AnswerCheck | None = None
@@ -70,7 +72,7 @@ class NetworkCamera:
             transitions += transitions_between(self.id, self.gateways[nb], nb, theirs,
                                                self.dep.layout.overlap(self.id, nb))
         graph, stats = build_camera_graph(self.id, self.view, self.dep.layout, transitions, self.dep.mapping,
-                                          make_backend("cpu"))
+                                          make_backend("cpu"), safe_local=self.safe)
         self.agent = CameraAgent.from_camera(graph, self.parent)
         self.check = AnswerCheck(self.parent, self.id, self.view, transitions)
         log.info("camera %d mapped: %s", self.id, stats)
