@@ -12,7 +12,7 @@ OUT     ?= out/demo
 $(VENV)/.installed: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(VPY) -m pip install -q --upgrade pip
-	$(VPY) -m pip install -q -e '.[test]'
+	$(VPY) -m pip install -q -e '.[test,sim]'
 	touch $@
 
 apt:

@@ -1,5 +1,7 @@
 """The accelerator's shared constants, read from hw/gng_spec.toml (the one source of truth).
 
+The package ships the spec as package data (`discmahn_models/gng_spec.toml`, in the repository a symbolic
+link to hw/gng_spec.toml), so an installed wheel reads the same file without the repository.
 Derived widths are computed here once so that the model, the driver and the header generator agree.
 """
 from __future__ import annotations
@@ -9,7 +11,7 @@ import tomllib
 from pathlib import Path
 from types import MappingProxyType
 
-SPEC_PATH = Path(__file__).resolve().parents[1] / "hw" / "gng_spec.toml"
+SPEC_PATH = Path(__file__).with_name("gng_spec.toml")
 
 
 def load_spec(path: Path = SPEC_PATH) -> MappingProxyType:

@@ -1,5 +1,6 @@
 """`bench accel --json` on one small configuration: one JSON document with the documented keys, the
-RTL's measured cycles equal to the model's prediction and to the documented formula."""
+RTL's measured cycles equal to the model's prediction and to the documented formula, and the projection
+built from the published access costs (the defaults) plus the ARM's software time."""
 from __future__ import annotations
 
 import argparse
@@ -10,20 +11,36 @@ from discmahn.bench import accel
 from discmahn_models.spec import SPEC
 
 
-def test_bench_accel_json(capsys, shared_dir):
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser()
     accel.register(parser.add_subparsers())
-    args = parser.parse_args(["accel", "--json", "--no-synth", "--lanes", "4", "--nodes", "37",
-                              "--samples", "5"])
+    return parser
+
+
+def test_access_costs_default_to_the_published_figures():
+    args = _parser().parse_args(["accel"])
+    assert (args.write_ns, args.read_ns) == (160.0, 300.0)
+    assert 10.0 <= args.pynq_mmio_us < 100.0
+
+
+def test_bench_accel_json(capsys, shared_dir):
+    args = _parser().parse_args(["accel", "--json", "--no-synth", "--lanes", "4", "--nodes", "37",
+                                 "--samples", "5", "--a9-slowdown", "8"])
     assert args.func(args) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) >= {"rows", "resources", "clock_mhz"} and doc["clock_mhz"] == 100.0
+    assert set(doc) >= {"rows", "resources", "clock_mhz", "mmio", "cpu_a9", "timing"} and doc["clock_mhz"] == 100.0
     (row,) = doc["rows"]
     assert set(row) >= {"L", "N", "cycles_per_sample", "model_cycles_per_sample", "projected_us_per_sample",
-                        "cpu_us_per_sample", "model_us_per_sample"}
+                        "cpu_us_per_sample", "model_us_per_sample", "cpu_a9_us_per_sample"}
     formula = math.ceil(37 / 4) + SPEC["SWEEP_PIPE"] + SPEC["SWEEP_OVERHEAD"] + SPEC["SQRT_CYCLES"] \
         + SPEC["SEARCH_EXTRA"]
     assert row["cycles_per_sample"] == row["model_cycles_per_sample"] == formula
-    mmio_us = doc["mmio"]["writes"] * 0.040 + doc["mmio"]["reads"] * 0.200
-    assert math.isclose(row["projected_us_per_sample"], formula / 100 + mmio_us, abs_tol=1e-3)
+    m = doc["mmio"]
+    assert math.isclose(m["us_per_sample"], m["writes"] * 0.160 + m["reads"] * 0.300, abs_tol=1e-3)
+    assert m["software_us_per_sample"] > 0
+    assert math.isclose(m["arm_software_us_per_sample"], 8 * m["software_us_per_sample"], rel_tol=1e-2)
+    arm = m["us_per_sample"] + m["arm_software_us_per_sample"]
+    assert math.isclose(row["projected_us_per_sample"], formula / 100 + arm, abs_tol=1e-3)
+    assert math.isclose(row["cpu_a9_us_per_sample"], 8 * row["cpu_us_per_sample"], rel_tol=1e-2)
     assert row["cpu_us_per_sample"] > 0 and row["model_us_per_sample"] > 0
+    assert doc["timing"] is None  # no synthesis, no timing claim

@@ -3,6 +3,7 @@ and fixed-point GNG training that tracks the float GNG on the paper's subview.""
 from __future__ import annotations
 
 import importlib.util
+import re
 
 import cv2
 import numpy as np
@@ -13,10 +14,11 @@ from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT
 from discmahn_driver.accelerator import Accelerator, NodeWord
 from discmahn_driver.errors import DriverInputError
-from discmahn_driver.mmio import CountingMmio, ModelMmio
+from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.regmap import REGS
 from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
+from discmahn_sim.model_mmio import ModelMmio
 
 
 def _free_pixels(shared_dir, crop: tuple[int, int] | None = None) -> np.ndarray:
@@ -40,11 +42,28 @@ def test_generated_header_is_current():
     assert gen.HEADER_PATH.read_text() == gen.render_header(), "run python hw/gen_spec_header.py"
 
 
-def test_register_map_comes_from_the_spec():
-    assert REGS["CTRL"] == 0x00 and REGS["CMD_GO"] == SPEC["REG_CMD_GO"]
-    assert len(set(REGS.values())) == len(REGS), "two registers share an offset"
+def test_register_map_fits_the_port():
+    """Every register offset is distinct, word aligned and inside the slave's address space (the width of s_axil_awaddr)."""
+    port = re.search(r"\[(\d+):0\]\s+s_axil_awaddr", (REPO_ROOT / "hw" / "rtl" / "gng_accel.v").read_text())
+    addr_bits = int(port[1]) + 1
+    offsets = list(REGS.values())
+    assert len(set(offsets)) == len(offsets), "two registers share an offset"
+    assert all(off % 4 == 0 and 0 <= off < 1 << addr_bits for off in offsets), offsets
     info = ModelMmio(lanes=4).read(REGS["INFO"])
-    assert info & 0xFF == 4 and info >> SPEC["INFO_NMAX_LSB"] == SPEC["N_MAX"]
+    assert info & SPEC["INFO_LANES_MASK"] == 4 and info >> SPEC["INFO_NMAX_LSB"] == SPEC["N_MAX"]
+
+
+def test_ctrl_fields_do_not_overlap():
+    """The CTRL word's single-bit flags and its two index fields occupy disjoint bits of one word."""
+    width = SPEC["CTRL_INDEX_BITS"]
+    fields = [(SPEC[f"CTRL_{name}_BIT"], 1) for name in ("START", "DONE", "IDLE", "DROP", "SKIP", "FOUND")]
+    fields += [(SPEC["CTRL_WIN_LSB"], width), (SPEC["CTRL_SECOND_LSB"], width)]
+    used = 0
+    for lsb, bits in fields:
+        mask = ((1 << bits) - 1) << lsb
+        assert not used & mask and lsb + bits <= SPEC["WORD_BITS"], f"field at bit {lsb} overlaps"
+        used |= mask
+    assert 1 << width >= SPEC["N_MAX"], "CTRL's index fields cannot name every node slot"
 
 
 @pytest.mark.parametrize("call", [

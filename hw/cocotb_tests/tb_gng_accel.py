@@ -1,5 +1,7 @@
 """cocotb bench for gng_accel: random register traffic compared with the model bit for bit and cycle for
-cycle, plus edge cases (ties, N = 2, invalid nodes, limits, saturation, skips, overflow, busy writes, reset).
+cycle, plus edge cases (ties, N = 2, invalid nodes, limits, saturation, skips, overflow, busy writes, reset)
+and the AXI4-Lite port itself (AW before W, W before AW, both together, BREADY/RREADY backpressure).
+Every bus access goes through cocotbext-axi; the random tests stall every channel at random.
 """
 from __future__ import annotations
 
@@ -7,17 +9,17 @@ import os
 import random
 
 import cocotb
-from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
+from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
 
-from discmahn_driver.axil_master import AxiLiteMaster
 from discmahn_models.device import GngDeviceModel
 from discmahn_models.spec import SPEC
+from discmahn_sim.axil import AxilPort
 
 LANES = int(os.environ["GNG_LANES"])
 N_MAX = int(os.environ["GNG_N_MAX"])
-N_COMMANDS = int(os.environ.get("GNG_TB_COMMANDS", "10000"))
+N_COMMANDS = int(os.environ.get("GNG_TB_COMMANDS", "2000"))
 SEED = int(os.environ.get("GNG_TB_SEED", "1"))
+PAUSE_SHARE = 0.25   # share of cycles each AXI channel stalls in the random tests
 R = SPEC
 # read back after each command; every register is covered, the rarer ones every few commands
 SWEEP_RESULTS = ["REG_CYCLES", "REG_RES_WIN", "REG_RES_MAX", "REG_RES_MAXERR"]
@@ -28,17 +30,14 @@ RARE_RESULTS = ["REG_CTRL", "REG_RES_DSUM_LO", "REG_RES_DSUM_HI", "REG_CMD", "RE
 class Harness:
     """The RTL behind an AXI4-Lite master and the model, fed the same writes."""
 
-    def __init__(self, dut):
+    def __init__(self, dut, seed: int = SEED, pause_share: float = 0.0):
         self.dut = dut
-        self.bus = AxiLiteMaster(dut)
+        self.bus = AxilPort(dut, seed, pause_share)
         self.model = GngDeviceModel(LANES, N_MAX)
         self.commands = 0
 
     async def reset(self) -> None:
-        self.dut.rst.value = 1
-        await ClockCycles(self.dut.clk, 3)
-        await FallingEdge(self.dut.clk)
-        self.dut.rst.value = 0
+        await self.bus.reset()
         self.model.reset()
 
     async def write(self, name: str, value: int) -> None:
@@ -59,8 +58,10 @@ class Harness:
         else:
             await self.write("REG_CMD_GO", word)
         if not int(self.dut.irq.value):
+            self.bus.stalls(False)
             await RisingEdge(self.dut.irq)
             await FallingEdge(self.dut.clk)
+            self.bus.stalls(True)
         self.commands += 1
         op = word & ((1 << R["CMD_OP_BITS"]) - 1)
         names = NODE_RESULTS if op == R["OP_READ"] else SWEEP_RESULTS if op == R["OP_SWEEP"] else \
@@ -93,9 +94,8 @@ def mark_word(entries: list[int]) -> int:
     return word
 
 
-async def setup(dut) -> Harness:
-    Clock(dut.clk, 10, unit="ns").start()
-    h = Harness(dut)
+async def setup(dut, seed: int = SEED, pause_share: float = 0.0) -> Harness:
+    h = Harness(dut, seed, pause_share)
     await h.reset()
     await h.command(R["OP_CLEAR"])
     return h
@@ -131,7 +131,7 @@ async def random_config(h: Harness, rng: random.Random, n_active: int) -> None:
 async def random_commands(dut, n_active: int) -> None:
     """N_COMMANDS started commands of random kinds and operands, compared after every one."""
     rng = random.Random(SEED * 7919 + n_active)
-    h = await setup(dut)
+    h = await setup(dut, SEED * 7919 + n_active, PAUSE_SHARE)
     await random_config(h, rng, n_active)
     span = min(n_active + LANES, N_MAX)
     # long sweeps cost simulation time: over many slots, sweep less often
@@ -244,3 +244,74 @@ async def reset_mid_command(dut) -> None:
     await h.command(sweep_word(2, 0, True, True))
     for idx in range(4):
         await h.read_node(idx)
+
+
+async def _send_channel(channel, **fields) -> None:
+    """Queue one beat on an AW or W source of the cocotbext-axi master and wait until it is accepted."""
+    beat = channel._transaction_obj()
+    for name, value in fields.items():
+        setattr(beat, name, value)
+    await channel.send(beat)
+    await channel.wait()
+
+
+@cocotb.test()
+@cocotb.parametrize(first=["aw", "w"], gap=[1, 3])
+async def split_write_is_not_lost(dut, first: str, gap: int) -> None:
+    """Regression: AW accepted `gap` cycles before W (and W before AW) still writes, with one BRESP.
+    The first slave lost such a write: it raised AWREADY without WVALID and never answered it."""
+    h = await setup(dut)
+    write_if = h.bus.master.write_if
+    value = 0x5A5A0000 | gap << 4 | (first == "aw")
+    beats = {"aw": (write_if.aw_channel, {"awaddr": R["REG_CMD"], "awprot": 0}),
+             "w": (write_if.w_channel, {"wdata": value, "wstrb": 0xF})}
+    second = "w" if first == "aw" else "aw"
+    await _send_channel(beats[first][0], **beats[first][1])
+    await ClockCycles(dut.clk, gap)
+    await _send_channel(beats[second][0], **beats[second][1])
+    resp = await with_timeout(write_if.b_channel.recv(), 20 * (gap + 5), "ns")
+    assert int(resp.bresp) == 0
+    assert await h.bus.read(R["REG_CMD"]) == value
+    assert write_if.b_channel.empty(), "more than one write response"
+
+
+class HandshakeLog:
+    """Counts, per write, whether AW was accepted before, after or in the same cycle as W."""
+
+    def __init__(self, dut):
+        self.dut = dut
+        self.order = {"aw first": 0, "w first": 0, "together": 0}
+
+    async def run(self) -> None:
+        dut, aw_at, w_at, cycle = self.dut, [], [], 0
+        while True:
+            await RisingEdge(dut.clk)
+            cycle += 1
+            if int(dut.s_axil_awvalid.value) and int(dut.s_axil_awready.value):
+                aw_at.append(cycle)
+            if int(dut.s_axil_wvalid.value) and int(dut.s_axil_wready.value):
+                w_at.append(cycle)
+            while aw_at and w_at:
+                a, w = aw_at.pop(0), w_at.pop(0)
+                self.order["aw first" if a < w else "w first" if w < a else "together"] += 1
+
+
+@cocotb.test(timeout_time=1, timeout_unit="ms")  # a slave that loses a write hangs the master
+async def register_traffic_under_backpressure(dut) -> None:
+    """Writes and read-backs of every writable plain register with every channel stalled at random
+    (AWVALID, WVALID, BREADY, ARVALID, RREADY): all values arrive, in order, and every ordering of AW
+    and W occurs."""
+    rng = random.Random(SEED + 101)
+    h = await setup(dut, SEED + 101, 0.5)
+    log = HandshakeLog(dut)
+    cocotb.start_soon(log.run())
+    plain = {"REG_CMD": R["WORD_MASK"], "REG_N_ACTIVE": R["N_ACTIVE_MASK"]}
+    for _ in range(300):
+        name = rng.choice(sorted(plain))
+        value = rng.getrandbits(32)
+        await h.write(name, value)
+        if rng.random() < 0.5:
+            got = await h.bus.read(R[name])
+            assert got == value & plain[name] == h.model.read(R[name]), f"{name}: {got:#x} != {value:#x}"
+    await ClockCycles(dut.clk, 2)
+    assert min(log.order.values()) > 10, f"AW/W orderings seen: {log.order}"

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from cocotb_tools.check_results import get_results
-from discmahn_driver import simulator
+from discmahn_sim import simulator
 from discmahn_models.spec import SPEC
 
 HERE = Path(__file__).resolve().parent
@@ -20,4 +20,4 @@ def test_gng_accel(sim: str, lanes: int) -> None:
     results = simulator.run("gng_accel", sim, params, "tb_gng_accel", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
-    assert total >= 6 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    assert total == 11 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"

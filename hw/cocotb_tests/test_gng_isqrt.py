@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from cocotb_tools.check_results import get_results
-from discmahn_driver import simulator
+from discmahn_sim import simulator
 from discmahn_models.spec import SPEC
 
 HERE = Path(__file__).resolve().parent

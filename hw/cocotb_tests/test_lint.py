@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from discmahn_driver import simulator
+from discmahn_sim import simulator
 from discmahn_models.spec import SPEC
 
 RTL = Path(__file__).resolve().parents[1] / "rtl"

@@ -4,8 +4,8 @@
 `include "gng_spec.vh"
 
 module gng_accel #(
-    parameter LANES = 16,
-    parameter N_MAX = `GNG_N_MAX
+    parameter LANES = 16,           // distance lanes: a power of two, 1..64 (checked in gng_kernel)
+    parameter N_MAX = `GNG_N_MAX    // node slots: a power of two, LANES..2**MARK_ENTRY_BITS
 ) (
     input  wire        clk,
     input  wire        rst,
@@ -65,18 +65,47 @@ module gng_accel #(
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid)
     );
 
-    assign s_axil_wready = s_axil_awready;
     assign s_axil_bresp = 2'b00;
     assign s_axil_rresp = 2'b00;
     assign irq = ap_done;
 
-    // single-beat slave: ready whenever the previous response is gone or leaving this cycle
-    assign s_axil_awready = !s_axil_bvalid || s_axil_bready;
+    // Write channels: AW and W are accepted independently (AXI lets either lead by any number of
+    // cycles); each is held in its own register until the other has arrived and the B channel is
+    // free. The readies depend only on those registers, never on a valid.
+    reg        aw_held, w_held;
+    reg [7:0]  aw_addr_r;
+    reg [31:0] w_data_r;
+    assign s_axil_awready = !aw_held;
+    assign s_axil_wready = !w_held;
+    wire       aw_have = aw_held || s_axil_awvalid;
+    wire       w_have = w_held || s_axil_wvalid;
+    wire       wr_fire = aw_have && w_have && (!s_axil_bvalid || s_axil_bready);
+    wire [7:0] waddr = aw_held ? aw_addr_r : s_axil_awaddr;
+    wire [31:0] wdata = w_held ? w_data_r : s_axil_wdata;
+
+    always @(posedge clk) begin
+        if (rst) begin
+            aw_held <= 1'b0;
+            w_held <= 1'b0;
+            aw_addr_r <= 8'd0;
+            w_data_r <= 32'd0;
+        end else begin
+            if (wr_fire) aw_held <= 1'b0;
+            else if (s_axil_awvalid && !aw_held) begin
+                aw_held <= 1'b1;
+                aw_addr_r <= s_axil_awaddr;
+            end
+            if (wr_fire) w_held <= 1'b0;
+            else if (s_axil_wvalid && !w_held) begin
+                w_held <= 1'b1;
+                w_data_r <= s_axil_wdata;
+            end
+        end
+    end
+
+    // read channel: single beat, ready whenever the previous response is gone or leaving this cycle
     assign s_axil_arready = !s_axil_rvalid || s_axil_rready;
-    wire wr_fire = s_axil_awvalid && s_axil_wvalid && s_axil_awready;
     wire rd_fire = s_axil_arvalid && s_axil_arready;
-    wire [7:0] waddr = s_axil_awaddr;
-    wire [31:0] wdata = s_axil_wdata;
 
     always @(posedge clk) begin
         if (rst) begin

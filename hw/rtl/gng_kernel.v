@@ -5,8 +5,8 @@
 `include "gng_spec.vh"
 
 module gng_kernel #(
-    parameter LANES = 16,
-    parameter N_MAX = `GNG_N_MAX
+    parameter LANES = 16,           // distance lanes (banks): a power of two, 1..64
+    parameter N_MAX = `GNG_N_MAX    // node slots: a power of two, LANES..2**MARK_ENTRY_BITS
 ) (
     input  wire                          clk,
     input  wire                          rst,
@@ -56,6 +56,17 @@ module gng_kernel #(
     localparam LM = `GNG_LIST_MAX;
     localparam MEB = `GNG_MARK_ENTRY_BITS;
     localparam [CW-1:0] COORD_ZERO = 0;
+
+    initial begin
+        if (LANES < 1 || LANES > 64 || (LANES & (LANES - 1)) != 0) begin
+            $error("gng_kernel: LANES %0d must be a power of two in 1..64", LANES);
+            $finish;
+        end
+        if (N_MAX < LANES || N_MAX > (1 << MEB) || (N_MAX & (N_MAX - 1)) != 0) begin
+            $error("gng_kernel: N_MAX %0d must be a power of two in LANES..%0d", N_MAX, 1 << MEB);
+            $finish;
+        end
+    end
 
     localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_SQRT = 4'd3, S_WADD = 4'd4,
                S_NODE1 = 4'd5, S_NODE2 = 4'd6, S_CLEAR = 4'd7, S_DONE = 4'd8;

@@ -1,3 +1,3 @@
-"""ARM-side driver of the GNG accelerator: register map, MMIO backends (model in-process, RTL in a
-simulator) and the GNG training loop over MMIO. Depends on `discmahn_models` for the shared spec only
-(and the model backend); never on `discmahn`."""
+"""ARM-side driver of the GNG accelerator: what runs on the Zynq's ARM and nothing else (register map,
+fixed-point conversions, one method per command over an MMIO object, the GNG training loop). Depends on
+`discmahn_models` for the shared spec only; never on `discmahn` or the simulation harness."""

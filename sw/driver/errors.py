@@ -9,9 +9,5 @@ class DriverInputError(DriverError, ValueError):
     """A command argument out of the range the accelerator can represent; raised before any write."""
 
 
-class SimulatorError(DriverError):
-    """A simulator that is missing, too old, fails to build, or dies while serving MMIO."""
-
-
 class DeviceError(DriverError):
     """The accelerator answered in a way the driver cannot use (for example fewer than two nodes)."""

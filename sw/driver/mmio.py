@@ -1,11 +1,10 @@
-"""MMIO objects, PYNQ style: `read(offset) -> int` and `write(offset, value)`. The `model` backend runs
-the register-level model in-process; `CountingMmio` counts accesses for the benchmark."""
+"""MMIO objects, PYNQ style: `read(offset) -> int` and `write(offset, value)`. On the board that is PYNQ's
+`MMIO`; in this repository the model and the simulated RTL (package `discmahn_sim`). `CountingMmio`
+counts accesses for the benchmark."""
 from __future__ import annotations
 
+import time
 from typing import Protocol
-
-from discmahn_models.device import GngDeviceModel
-from discmahn_models.spec import SPEC
 
 
 class Mmio(Protocol):
@@ -14,34 +13,29 @@ class Mmio(Protocol):
     def write(self, offset: int, value: int) -> None: ...
 
 
-class ModelMmio:
-    """The bit- and cycle-accurate model behind the MMIO interface."""
-
-    def __init__(self, lanes: int = 16, n_max: int = SPEC["N_MAX"]):
-        self.device = GngDeviceModel(lanes, n_max)
-
-    def read(self, offset: int) -> int:
-        return self.device.read(offset)
-
-    def write(self, offset: int, value: int) -> None:
-        self.device.write(offset, value)
-
-    def close(self) -> None:
-        """Nothing to release; present so every backend closes the same way."""
-
-
 class CountingMmio:
-    """Wraps another MMIO object and counts reads and writes."""
+    """Wraps another MMIO object; counts reads and writes and the seconds spent inside them, so that the
+    driver's own software time (everything else) can be told apart from the device's."""
 
     def __init__(self, inner: Mmio):
         self.inner = inner
         self.reads = 0
         self.writes = 0
+        self.inner_seconds = 0.0
+
+    def reset_counts(self) -> None:
+        self.reads = self.writes = 0
+        self.inner_seconds = 0.0
 
     def read(self, offset: int) -> int:
         self.reads += 1
-        return self.inner.read(offset)
+        t0 = time.perf_counter()
+        value = self.inner.read(offset)
+        self.inner_seconds += time.perf_counter() - t0
+        return value
 
     def write(self, offset: int, value: int) -> None:
         self.writes += 1
+        t0 = time.perf_counter()
         self.inner.write(offset, value)
+        self.inner_seconds += time.perf_counter() - t0

@@ -1,11 +1,14 @@
 """`bench accel`: the GNG accelerator's cycles per sample (RTL simulation against the model's prediction),
-projected time per sample at a stated clock and MMIO cost, against the cpu and model backends measured
-here; Yosys synth_xilinx resources for a Zynq-7020 and a nextpnr-ice40 fmax (a relative indicator).
+projected time per sample at a stated clock, MMIO cost and ARM software time, against the cpu and model
+backends measured here and a Cortex-A9 estimate of the cpu loop; Yosys synth_xilinx resources and
+longest register-to-register path for a Zynq-7020, and a nextpnr-ice40 fmax (a relative indicator).
 
-MMIO costs are assumptions for the Zynq-7000 M_AXI_GP port seen from the Cortex-A9 (docs/accelerator.md):
-a write is posted (the CPU does not wait for BRESP), a read is a full round trip through the central
-interconnect and the PS-PL clock crossing. The MMIO counts per sample are measured from a real training
-run of the driver (model backend), insertions and epoch load/unload included.
+The access costs default to the published figures (docs/accelerator.md): 160 ns per 32-bit write (the
+Zynq-7000 TRM, UG585, gives CPU programmed I/O to the PL at under 25 MB/s), 300 ns per read round trip
+through the GP port, tens of microseconds per access through PYNQ's Python MMIO. The access counts and
+the driver's own software time per sample are measured from a real training run of the driver (model
+backend, insertions and epoch load/unload included); the software time is scaled to the Cortex-A9 by a
+stated, overridable factor.
 """
 from __future__ import annotations
 
@@ -28,14 +31,16 @@ from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT, shared_data
 from discmahn_driver.accelerator import Accelerator, NodeWord
 from discmahn_driver.errors import DriverError
-from discmahn_driver.mmio import CountingMmio, ModelMmio
+from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
+from discmahn_sim.model_mmio import ModelMmio
 
 ZYNQ_7020 = {"LUT": 53200, "FF": 106400, "DSP": 220, "BRAM36": 140}
 RTL_SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"]
 SYNTH_DIR = REPO_ROOT / "build" / "synth"
 NEIGHBOURS_PER_SAMPLE = 6  # a 2-D GNG keeps about six edges per node
+PATH_BOUND_CELLS = 10      # the longest register-to-register path (Yosys ltp) that 100 MHz allows
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,8 +48,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--nodes", type=_int_list, default=[100, 500, 1000], help="active node counts N")
     p.add_argument("--lanes", type=_int_list, default=[1, 4, 16, 32], help="distance lanes L")
     p.add_argument("--clock-mhz", type=float, default=100.0)
-    p.add_argument("--write-ns", type=float, default=40.0, help="assumed cost of one MMIO write")
-    p.add_argument("--read-ns", type=float, default=200.0, help="assumed cost of one MMIO read")
+    p.add_argument("--write-ns", type=float, default=160.0,
+                   help="one 32-bit MMIO write, Cortex-A9 to PL (UG585: programmed I/O under 25 MB/s)")
+    p.add_argument("--read-ns", type=float, default=300.0, help="one MMIO read round trip through the GP port")
+    p.add_argument("--pynq-mmio-us", type=float, default=20.0,
+                   help="one access through PYNQ's Python MMIO (tens of microseconds)")
+    p.add_argument("--a9-slowdown", type=float, default=10.0,
+                   help="Cortex-A9 (667 MHz) time over this machine's for the same code (an estimate)")
     p.add_argument("--samples", type=int, default=100, help="samples per (L, N) through the RTL")
     p.add_argument("--sim", choices=["verilator", "icarus"], default="verilator")
     p.add_argument("--no-synth", action="store_true", help="skip Yosys and nextpnr")
@@ -63,28 +73,67 @@ def _int_list(text: str) -> list[int]:
 def run(args: argparse.Namespace) -> int:
     if max(args.nodes) > SPEC["N_MAX"] or min(args.nodes) < 2 or args.samples < 1:
         raise InputError(f"--nodes must lie in 2..{SPEC['N_MAX']} and --samples must be positive")
+    costs = (args.write_ns, args.read_ns, args.pynq_mmio_us, args.a9_slowdown, args.clock_mhz)
+    if min(costs) < 0 or args.clock_mhz <= 0 or args.a9_slowdown <= 0:
+        raise InputError("access costs must be non-negative, --clock-mhz and --a9-slowdown positive")
     samples = _paper_samples()
     with progress_bar(not args.json) as bar:
-        mmio = _mmio_per_sample(samples, args.seed)
+        driver = _driver_per_sample(samples, args.seed)
         host = _host_times(samples, args.nodes, args.seed, bar)
         cycles = _cycles(args, bar)
         resources, fmax = ([], None) if args.no_synth else _synthesis(args.lanes, bar)
-    t_mmio_us = (mmio["writes"] * args.write_ns + mmio["reads"] * args.read_ns) / 1000
-    rows = []
-    for (lanes, n), (rtl, model) in sorted(cycles.items()):
-        projected = rtl / args.clock_mhz + t_mmio_us
-        rows.append({"L": lanes, "N": n, "cycles_per_sample": rtl, "model_cycles_per_sample": model,
-                     "projected_us_per_sample": round(projected, 4),
-                     "cpu_us_per_sample": host[n]["cpu"], "model_us_per_sample": host[n]["model"],
-                     "ratio_projected_to_cpu": round(projected / host[n]["cpu"], 3)})
+    mmio = _mmio_costs(driver, args)
+    rows = [_row(lanes, n, rtl, model, host[n], mmio, args) for (lanes, n), (rtl, model) in sorted(cycles.items())]
     doc = {"rows": rows, "resources": resources, "clock_mhz": args.clock_mhz,
-           "mmio": {**mmio, "write_ns": args.write_ns, "read_ns": args.read_ns, "us_per_sample": t_mmio_us},
+           "timing": _timing(resources, args.clock_mhz), "mmio": mmio,
+           "cpu_a9": {"slowdown": args.a9_slowdown,
+                      "method": "the cpu backend's time measured here times --a9-slowdown"},
            "fmax_ice40": fmax}
     if args.json:
         print(json.dumps(doc))
     else:
         _print(doc)
     return 0
+
+
+def _mmio_costs(driver: dict[str, float], args: argparse.Namespace) -> dict[str, float]:
+    """Per-sample ARM cost of the per-sample MMIO design: bus accesses and the driver's own software."""
+    bus_us = (driver["writes"] * args.write_ns + driver["reads"] * args.read_ns) / 1000
+    accesses = driver["writes"] + driver["reads"]
+    return {**driver, "write_ns": args.write_ns, "read_ns": args.read_ns, "us_per_sample": round(bus_us, 4),
+            "pynq_mmio_us": args.pynq_mmio_us, "pynq_us_per_sample": round(accesses * args.pynq_mmio_us, 3),
+            "arm_software_us_per_sample": round(driver["software_us_per_sample"] * args.a9_slowdown, 3)}
+
+
+def _row(lanes: int, n: int, rtl: float, model: float, host: dict[str, float], mmio: dict[str, float],
+         args: argparse.Namespace) -> dict:
+    """One (L, N) row: kernel time plus bus accesses plus the ARM's software time, no overlap assumed."""
+    arm = mmio["us_per_sample"] + mmio["arm_software_us_per_sample"]
+    projected = rtl / args.clock_mhz + arm
+    cpu_a9 = host["cpu"] * args.a9_slowdown
+    return {"L": lanes, "N": n, "cycles_per_sample": rtl, "model_cycles_per_sample": model,
+            "projected_us_per_sample": round(projected, 4),
+            "projected_pynq_us_per_sample": round(rtl / args.clock_mhz + mmio["pynq_us_per_sample"]
+                                                  + mmio["arm_software_us_per_sample"], 3),
+            "cpu_us_per_sample": host["cpu"], "model_us_per_sample": host["model"],
+            "cpu_a9_us_per_sample": round(cpu_a9, 3),
+            "ratio_projected_to_cpu": round(projected / host["cpu"], 3),
+            "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3)}
+
+
+def _timing(resources: list[dict], clock_mhz: float) -> dict | None:
+    """Which clock the longest register-to-register path supports, and why."""
+    if not resources:
+        return None
+    longest = max(r["path_cells"] for r in resources)
+    worst = [r["L"] for r in resources if r["path_cells"] == longest]
+    met = longest <= PATH_BOUND_CELLS
+    why = (f"every register-to-register path has at most {PATH_BOUND_CELLS} cells (Yosys ltp after "
+           f"synth_xilinx), the bound taken for 100 MHz on the Zynq-7020" if met else
+           f"not shown: the longest register-to-register path has {longest} cells (L = {worst}), over the "
+           f"{PATH_BOUND_CELLS} cells taken for 100 MHz; {clock_mhz:.0f} MHz is an assumption")
+    return {"bound_cells": PATH_BOUND_CELLS, "longest_path_cells": longest, "bound_met": met,
+            "clock_supported_mhz": 100.0 if met else None, "reason": why}
 
 
 def _paper_samples() -> np.ndarray:
@@ -101,18 +150,24 @@ def _start_state(samples: np.ndarray, rng: np.random.Generator) -> GngState:
     return GngState(samples[pick].copy(), np.zeros(2), np.zeros((0, 3), np.int64), 0)
 
 
-def _mmio_per_sample(samples: np.ndarray, seed: int) -> dict[str, float]:
-    """MMIO reads and writes per sample of the driver's training loop, third epoch of the paper subview."""
+def _driver_per_sample(samples: np.ndarray, seed: int) -> dict[str, float]:
+    """MMIO reads and writes per sample of the driver's training loop (third epoch of the paper subview),
+    and the driver's own software time per sample on this machine: the epoch's time less the time spent
+    inside the MMIO calls (the model standing in for the device)."""
     rng = np.random.default_rng(seed)
     state = _start_state(samples, rng)
     mmio = CountingMmio(ModelMmio(lanes=16))
     trainer = GngTrainer(Accelerator(mmio))
     for _ in range(3):
-        mmio.reads = mmio.writes = 0
+        mmio.reset_counts()
+        t0 = time.perf_counter()
         r = trainer.train_epoch(state.weights, state.errors, state.edges, state.n_updates,
                                 samples[rng.permutation(len(samples))], GngParams())
+        elapsed = time.perf_counter() - t0
         state = GngState(r.weights, r.errors, r.edges, r.n_updates)
-    return {"reads": round(mmio.reads / len(samples), 3), "writes": round(mmio.writes / len(samples), 3)}
+    per = len(samples)
+    return {"reads": round(mmio.reads / per, 3), "writes": round(mmio.writes / per, 3),
+            "software_us_per_sample": round((elapsed - mmio.inner_seconds) / per * 1e6, 3)}
 
 
 def _grown_state(samples: np.ndarray, n: int, rng: np.random.Generator) -> tuple[GngState, GngParams]:
@@ -164,7 +219,7 @@ def _drive(accel: Accelerator, n: int, count: int, seed: int) -> float:
 
 def _cycles(args: argparse.Namespace, bar) -> dict[tuple[int, int], tuple[float, float]]:
     """(L, N) -> (RTL cycles per sample, model cycles per sample), same command stream for both."""
-    from discmahn_driver.rtl_mmio import RtlMmio
+    from discmahn_sim.rtl_mmio import RtlMmio
 
     task = bar.add_task(f"RTL ({args.sim}) cycles", total=len(args.lanes) * len(args.nodes)) if bar else None
     out = {}
@@ -231,8 +286,11 @@ LUTRAM_LUTS = {"RAM32M": 4, "RAM64M": 4, "RAM32X1D": 2, "RAM64X1D": 2, "RAM128X1
 
 
 def _xilinx(lanes: int) -> dict:
-    script = [f"chparam -set LANES {lanes} gng_accel", "synth_xilinx -top gng_accel -family xc7",
-              "stat -tech xilinx"]
+    """Resources, then the longest register-to-register path: with the flip-flops and block RAMs (whose
+    outputs are registered) deleted, every path `ltp` finds starts and ends at a register or a port.
+    DSP48E1s are counted as one combinational cell each, whatever registers Yosys packed into them."""
+    script = [f"chparam -set LANES {lanes} gng_accel", "synth_xilinx -top gng_accel -family xc7 -noiopad",
+              "stat -tech xilinx", "delete t:FD* t:RAMB*", "ltp"]
 
     def produce() -> dict:
         text = _yosys(script, SYNTH_DIR / f"xilinx_L{lanes}.log")
@@ -242,7 +300,9 @@ def _xilinx(lanes: int) -> dict:
         luts += sum(cells.get(k, 0) * v for k, v in LUTRAM_LUTS.items())
         ffs = sum(v for k, v in cells.items() if re.fullmatch(r"FD[A-Z]{2}", k))
         bram = cells.get("RAMB36E1", 0) + cells.get("RAMB18E1", 0) / 2
-        return {"LUT": luts, "FF": ffs, "DSP": cells.get("DSP48E1", 0), "BRAM36": bram}
+        path = re.findall(r"Longest topological path in \S+ \(length=(\d+)\)", text)
+        return {"LUT": luts, "FF": ffs, "DSP": cells.get("DSP48E1", 0), "BRAM36": bram,
+                "path_cells": int(path[-1]) if path else None}
 
     return _cached(f"xilinx_L{lanes}", script, produce)
 
@@ -280,24 +340,25 @@ def _ice40_run(top: str, params: list[str]) -> dict:
 
 def _print(doc: dict) -> None:
     m = doc["mmio"]
-    print_table(f"GNG accelerator per sample at {doc['clock_mhz']:.0f} MHz (MMIO: {m['writes']} writes x "
-                f"{m['write_ns']:.0f} ns + {m['reads']} reads x {m['read_ns']:.0f} ns = {m['us_per_sample']:.3f} us)",
-                ["L", "N", "RTL cycles", "model cycles", "projected us", "cpu us", "model us",
-                 "projected / cpu"],
+    print_table(f"GNG accelerator per sample at {doc['clock_mhz']:.0f} MHz (ARM: {m['writes']} writes x "
+                f"{m['write_ns']:.0f} ns + {m['reads']} reads x {m['read_ns']:.0f} ns = {m['us_per_sample']:.3f} us, "
+                f"driver software {m['arm_software_us_per_sample']:.3f} us on the A9)",
+                ["L", "N", "RTL cycles", "model cycles", "projected us", "with PYNQ MMIO us", "cpu us",
+                 "cpu A9 us (est.)", "model us", "projected / cpu", "projected / cpu A9"],
                 [[r["L"], r["N"], f"{r['cycles_per_sample']:.1f}", f"{r['model_cycles_per_sample']:.1f}",
-                  f"{r['projected_us_per_sample']:.3f}", f"{r['cpu_us_per_sample']:.3f}",
-                  f"{r['model_us_per_sample']:.2f}", f"{r['ratio_projected_to_cpu']:.2f}"] for r in doc["rows"]])
+                  f"{r['projected_us_per_sample']:.3f}", f"{r['projected_pynq_us_per_sample']:.1f}",
+                  f"{r['cpu_us_per_sample']:.3f}", f"{r['cpu_a9_us_per_sample']:.3f}",
+                  f"{r['model_us_per_sample']:.2f}", f"{r['ratio_projected_to_cpu']:.2f}",
+                  f"{r['ratio_projected_to_cpu_a9']:.2f}"] for r in doc["rows"]])
+    print(f"cpu on the Cortex-A9: {doc['cpu_a9']['method']} ({doc['cpu_a9']['slowdown']:g}x)")
     if doc["resources"]:
         dev = ZYNQ_7020
-        print_table(f"Yosys synth_xilinx (N_MAX = {SPEC['N_MAX']}) against the Zynq-7020", ["L", "LUT", "FF", "DSP48E1",
-                    "BRAM36", "LUT share"],
-                    [[r["L"], r["LUT"], r["FF"], r["DSP"], r["BRAM36"], f"{r['LUT'] / dev['LUT']:.1%}"]
-                     for r in doc["resources"]] +
-                    [["device", dev["LUT"], dev["FF"], dev["DSP"], dev["BRAM36"], "100%"]])
-    goal = [r for r in doc["rows"] if r["L"] == 16 and r["N"] == 1000]
-    if goal:
-        us = goal[0]["projected_us_per_sample"]
-        print(f"goal L=16, N=1000 under 1 us per sample: projected {us:.3f} us, {'met' if us < 1 else 'not met'}")
+        print_table(f"Yosys synth_xilinx (N_MAX = {SPEC['N_MAX']}) against the Zynq-7020",
+                    ["L", "LUT", "FF", "DSP48E1", "BRAM36", "LUT share", "longest path (cells)"],
+                    [[r["L"], r["LUT"], r["FF"], r["DSP"], r["BRAM36"], f"{r['LUT'] / dev['LUT']:.1%}",
+                      r["path_cells"]] for r in doc["resources"]] +
+                    [["device", dev["LUT"], dev["FF"], dev["DSP"], dev["BRAM36"], "100%", ""]])
+        print(f"clock: {doc['timing']['reason']}")
     f = doc["fmax_ice40"]
     if f is not None:
         mhz = f"{f['mhz']:.1f} MHz" if f["mhz"] is not None else "not placed"

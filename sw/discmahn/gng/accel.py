@@ -14,9 +14,9 @@ from discmahn.errors import DiscmahnError, InputError
 from discmahn.gng.params import GngParams, GngState
 from discmahn_driver.accelerator import Accelerator
 from discmahn_driver.errors import DeviceError, DriverError
-from discmahn_driver.mmio import ModelMmio
 from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
+from discmahn_sim.model_mmio import ModelMmio
 
 KINDS = ("model", "rtl")
 
@@ -40,7 +40,7 @@ class AccelBackend:
             if self.name == "model":
                 self._mmio = ModelMmio(self.lanes, self.n_max)
             else:
-                from discmahn_driver.rtl_mmio import RtlMmio
+                from discmahn_sim.rtl_mmio import RtlMmio
 
                 self._mmio = RtlMmio(self.lanes, self.n_max, self.sim)
                 atexit.register(self.close)

@@ -1,5 +1,6 @@
 """cocotb module run inside the simulator by RtlMmio: serves MMIO requests from a UNIX socket by real
-AXI4-Lite transactions on gng_accel. The simulation is paused while it waits for the next request.
+AXI4-Lite transactions on gng_accel (cocotbext-axi's AxiLiteMaster, no stalls: the benches cover those).
+The simulation is paused while it waits for the next request.
 
 Wire format (little endian): request = op u8 (0 read, 1 write, 2 quit), offset u32, value u32;
 a read is answered with its u32 value, quit with u32 0; writes are not answered (the stream keeps order).
@@ -11,10 +12,8 @@ import socket
 import struct
 
 import cocotb
-from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, FallingEdge
 
-from discmahn_driver.axil_master import AxiLiteMaster
+from discmahn_sim.axil import AxilPort
 
 REQUEST = struct.Struct("<BII")
 REPLY = struct.Struct("<I")
@@ -24,12 +23,8 @@ OP_READ, OP_WRITE, OP_QUIT = 0, 1, 2
 @cocotb.test()
 async def serve_mmio(dut) -> None:
     """Reset the accelerator, then answer requests until the client quits or disconnects."""
-    Clock(dut.clk, 10, unit="ns").start()
-    bus = AxiLiteMaster(dut)
-    dut.rst.value = 1
-    await ClockCycles(dut.clk, 3)
-    await FallingEdge(dut.clk)
-    dut.rst.value = 0
+    bus = AxilPort(dut)
+    await bus.reset()
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     sock.connect(os.environ["GNG_MMIO_SOCKET"])
     stream = sock.makefile("rwb")

@@ -1,7 +1,7 @@
 """The `rtl` MMIO backend: the same driver code against gng_accel in a simulator.
 
 RtlMmio builds the RTL (cached), starts the simulator in a child process whose cocotb module
-(discmahn_driver.rtl_server) connects back over a UNIX socket in a private temporary folder, and turns
+(discmahn_sim.rtl_server) connects back over a UNIX socket in a private temporary folder, and turns
 every read/write into an AXI4-Lite transaction there. Loopback only: nothing leaves the machine.
 """
 from __future__ import annotations
@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 from discmahn_driver.regmap import WORD_MASK
-from discmahn_driver import simulator
-from discmahn_driver.errors import SimulatorError
-from discmahn_driver.rtl_server import OP_QUIT, OP_READ, OP_WRITE, REPLY, REQUEST
+from discmahn_sim import simulator
+from discmahn_sim.errors import SimulatorError
+from discmahn_sim.rtl_server import OP_QUIT, OP_READ, OP_WRITE, REPLY, REQUEST
 from discmahn_models.spec import SPEC
 
 TOPLEVEL = "gng_accel"
@@ -41,7 +41,7 @@ class RtlMmio:
         env = {**simulator.simulator_env(), "GNG_MMIO_SOCKET": path}
         with open(self.log_path, "w") as log:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "discmahn_driver.rtl_mmio", sim, str(lanes), str(n_max)],
+                [sys.executable, "-m", "discmahn_sim.rtl_mmio", sim, str(lanes), str(n_max)],
                 env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         try:
             self._sock = self._accept(listener, start_timeout)
@@ -121,7 +121,7 @@ def _serve(sim: str, lanes: int, n_max: int) -> int:
     """Child-process entry: run the MMIO server module against the cached build."""
     params = {"LANES": lanes, "N_MAX": n_max}
     out = simulator.build_dir(TOPLEVEL, sim, params)
-    simulator.run(TOPLEVEL, sim, params, "discmahn_driver.rtl_server", out,
+    simulator.run(TOPLEVEL, sim, params, "discmahn_sim.rtl_server", out,
                   extra_env={"GNG_MMIO_SOCKET": os.environ["GNG_MMIO_SOCKET"]},
                   results_name="mmio_results.xml")
     return 0
