@@ -1,4 +1,5 @@
-"""`verilator --lint-only -Wall` is clean for every lane count the benches sweep."""
+"""`verilator --lint-only -Wall` is clean for every lane count the benches sweep, and parameters outside
+their documented ranges stop the elaboration with an error that names the rule."""
 from __future__ import annotations
 
 import subprocess
@@ -13,11 +14,24 @@ RTL = Path(__file__).resolve().parents[1] / "rtl"
 SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"]
 
 
-@pytest.mark.parametrize("lanes", [1, 4, 16, 32])
-def test_lint_clean(lanes: int) -> None:
+def _lint(lanes: int, n_max: int) -> subprocess.CompletedProcess:
     env = simulator.simulator_env()
     simulator.check_simulator("verilator")
-    cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", f"-GLANES={lanes}", f"-GN_MAX={SPEC['N_MAX']}",
+    cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", f"-GLANES={lanes}", f"-GN_MAX={n_max}",
            "--top-module", "gng_accel", *[str(RTL / f) for f in SOURCES]]
-    done = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    return subprocess.run(cmd, capture_output=True, text=True, env=env)
+
+
+@pytest.mark.parametrize("lanes", [1, 4, 16, 32, 64])
+def test_lint_clean(lanes: int) -> None:
+    done = _lint(lanes, SPEC["N_MAX"])
     assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("lanes, n_max, rule", [
+    (3, SPEC["N_MAX"], "GNG_LANES_must_be"), (128, SPEC["N_MAX"], "GNG_LANES_must_be"),
+    (16, 2 * SPEC["N_MAX"], "GNG_N_MAX_must_be"), (16, 8, "GNG_N_MAX_must_be"),
+])
+def test_bad_parameters_stop_elaboration(lanes: int, n_max: int, rule: str) -> None:
+    done = _lint(lanes, n_max)
+    assert done.returncode != 0 and rule in done.stderr, done.stderr

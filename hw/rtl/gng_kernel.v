@@ -57,16 +57,15 @@ module gng_kernel #(
     localparam MEB = `GNG_MARK_ENTRY_BITS;
     localparam [CW-1:0] COORD_ZERO = 0;
 
-    initial begin
-        if (LANES < 1 || LANES > 64 || (LANES & (LANES - 1)) != 0) begin
-            $error("gng_kernel: LANES %0d must be a power of two in 1..64", LANES);
-            $finish;
+    // parameter checks at elaboration (an unknown module names the broken rule in the error)
+    generate
+        if (LANES < 1 || LANES > 64 || (LANES & (LANES - 1)) != 0) begin : g_bad_lanes
+            GNG_LANES_must_be_a_power_of_two_in_1_to_64 bad_parameter();
         end
-        if (N_MAX < LANES || N_MAX > (1 << MEB) || (N_MAX & (N_MAX - 1)) != 0) begin
-            $error("gng_kernel: N_MAX %0d must be a power of two in LANES..%0d", N_MAX, 1 << MEB);
-            $finish;
+        if (N_MAX < LANES || N_MAX > (1 << MEB) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
+            GNG_N_MAX_must_be_a_power_of_two_from_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
         end
-    end
+    endgenerate
 
     localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_SQRT = 4'd3, S_WADD = 4'd4,
                S_NODE1 = 4'd5, S_NODE2 = 4'd6, S_CLEAR = 4'd7, S_DONE = 4'd8;
