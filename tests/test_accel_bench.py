@@ -7,7 +7,10 @@ import argparse
 import json
 import math
 
+import pytest
+
 from discmahn.bench import accel
+from discmahn.errors import InputError
 from discmahn_models.spec import SPEC
 
 
@@ -21,6 +24,13 @@ def test_access_costs_default_to_the_published_figures():
     args = _parser().parse_args(["accel"])
     assert (args.write_ns, args.read_ns) == (160.0, 300.0)
     assert 10.0 <= args.pynq_mmio_us < 100.0
+
+
+@pytest.mark.parametrize("bad", [["--write-ns", "-1"], ["--a9-slowdown", "0"], ["--clock-mhz", "0"]])
+def test_bad_costs_are_input_errors(bad):
+    args = _parser().parse_args(["accel", "--no-synth", *bad])
+    with pytest.raises(InputError):
+        args.func(args)
 
 
 def test_bench_accel_json(capsys, shared_dir):

@@ -73,8 +73,7 @@ def _int_list(text: str) -> list[int]:
 def run(args: argparse.Namespace) -> int:
     if max(args.nodes) > SPEC["N_MAX"] or min(args.nodes) < 2 or args.samples < 1:
         raise InputError(f"--nodes must lie in 2..{SPEC['N_MAX']} and --samples must be positive")
-    costs = (args.write_ns, args.read_ns, args.pynq_mmio_us, args.a9_slowdown, args.clock_mhz)
-    if min(costs) < 0 or args.clock_mhz <= 0 or args.a9_slowdown <= 0:
+    if min(args.write_ns, args.read_ns, args.pynq_mmio_us) < 0 or args.clock_mhz <= 0 or args.a9_slowdown <= 0:
         raise InputError("access costs must be non-negative, --clock-mhz and --a9-slowdown positive")
     samples = _paper_samples()
     with progress_bar(not args.json) as bar:
