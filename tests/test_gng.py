@@ -7,6 +7,7 @@ import pytest
 
 from discmahn.errors import InputError
 from discmahn.gng import GngParams, GngState, GrowingNeuralGas
+from discmahn.paper import nodes_by_rule
 from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.reference import ReferenceBackend
 
@@ -91,8 +92,29 @@ def test_bad_samples(bad, message):
         GrowingNeuralGas().fit(bad)
 
 
-def test_bad_params():
-    with pytest.raises(InputError, match="step"):
-        GrowingNeuralGas(step=1.5)
-    with pytest.raises(InputError, match="backend"):
-        GrowingNeuralGas(backend="gpu")
+def test_bad_params_fail_in_fit_not_init(paper_pixels):
+    """scikit-learn's rule: the constructor only stores; fit checks."""
+    for gng, message in ((GrowingNeuralGas(GngParams(step=1.5)), "step"), (GrowingNeuralGas(backend="gpu"), "backend"),
+                         (GrowingNeuralGas(epochs=-1), "epochs"), (GrowingNeuralGas(seed=-1), "seed")):
+        with pytest.raises(InputError, match=message):
+            gng.fit(paper_pixels)
+
+
+def test_get_and_set_params_round_trip(paper_pixels):
+    gng = GrowingNeuralGas(GngParams(max_nodes=50), epochs=2, seed=3)
+    params = gng.get_params()
+    assert params["params"].max_nodes == 50 and params["epochs"] == 2 and params["seed"] == 3
+    other = GrowingNeuralGas().set_params(**params)
+    assert other.get_params() == params
+    a, b = gng.fit(paper_pixels), other.fit(paper_pixels)
+    assert np.array_equal(a.nodes_, b.nodes_) and np.array_equal(a.edges_, b.edges_)
+    with pytest.raises(InputError, match="no parameters"):
+        gng.set_params(lr=0.1)
+
+
+def test_node_count_follows_the_papers_rule(paper_pixels):
+    """Table 2's rule: one node every 100 updates, so |S_free|/100 more nodes per epoch until the cap."""
+    counts = []
+    GrowingNeuralGas(epochs=9, seed=1).fit(paper_pixels, on_epoch=lambda e, s, m: counts.append(len(s.weights)))
+    assert counts == [nodes_by_rule(len(paper_pixels), e) for e in range(1, 10)]
+    assert counts[-1] == 1000 and counts[0] == 2 + len(paper_pixels) // 100

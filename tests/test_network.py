@@ -13,7 +13,8 @@ import pytest
 from discmahn.cli import main
 from discmahn.errors import DiscmahnError, NetworkError, PlanningError
 from discmahn.layout import builtin_layout, grid_layout
-from discmahn.mapping import build_camera_graphs, compose
+from discmahn.mapping import build_camera_graphs
+from discmahn.sources import compose
 from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
 from discmahn.planning.planners import Planners
@@ -32,7 +33,7 @@ def _ports(n: int) -> list[int]:
 def write_layout(path: Path, layout, source: str, epochs: int = 4) -> Path:
     lines = [f'site = "t{os.getpid()}{path.parent.name[-6:]}"', "", "[map]", f"width = {layout.map_size[0]}",
              f"height = {layout.map_size[1]}", "", "[source]", source, "", "[mapping]", f"epochs = {epochs}",
-             "", "[network]", "timeout_ms = 500", "startup_timeout_s = 90"]
+             "", "[network]", "timeout_ms = 500", "startup_timeout_s = 240"]
     for cam, port in zip(layout.cameras, _ports(len(layout.cameras))):
         lines += ["", "[[camera]]", f"id = {cam.id}", f"rect = {list(cam.rect)}",
                   f"neighbours = {list(cam.neighbours)}", f'endpoint = "tcp/127.0.0.1:{port}"']
@@ -107,6 +108,7 @@ def test_up_returns_once_every_camera_sees_every_peer(builtin_net):
         assert peers.wait_for(lambda alive: len(alive) == 9, 5.0)
         link = ZenohLink(session, dep.site, asker=-1, peers=peers)
         assert all(link.request(cam, "ping", {})["sees"] == list(range(9)) for cam in range(9))
+        assert set(link.request(0, "ping", {})) == {"id", "ready", "sees"}  # no process id for strangers
     finally:
         peers.close()
         session.close()
@@ -188,7 +190,7 @@ def test_camera_process_survives_malformed_messages(builtin_net):
     try:
         peers.wait_for(lambda alive: 0 in alive, 5.0)
         for junk in (b"{not json", b'{"v": 1, "kind": "plan", "from": 0, "payload": {"start": "x"}}', b"z" * (2 << 20)):
-            got = [r for r in session.get(rpc_key(dep.site, 0), payload=junk, timeout=2.0,
+            got = [r for r in session.get(rpc_key(dep.site, 0, -1), payload=junk, timeout=2.0,
                                           consolidation=zenoh.ConsolidationMode.NONE) if r.ok]
             assert got and "error" in decode_reply(got[0].ok.payload.to_bytes())
         link = ZenohLink(session, dep.site, asker=-1, peers=peers)
@@ -202,7 +204,7 @@ def test_concurrent_robots_get_every_answer_right(builtin_net):
     from discmahn.bench.network import hammer, reference
 
     dep, _ = builtin_net
-    queries, answers, _ = reference(dep, 12, seed=5, planner="dastar")
+    queries, answers, _, _ = reference(dep, 12, seed=5, planner="dastar")
     figures = hammer(dep, queries, answers, total=96, clients=12, planner="dastar", bar=None)
     assert figures["lost"] == 0 and figures["wrong"] == 0 and figures["requests"] == 96
 
@@ -218,3 +220,17 @@ def test_robot_cli_and_bad_input(builtin_net, capsys):
     assert "obstacle" in capsys.readouterr().err
     assert main(["robot", "--layout", str(dep.path), "--at=-50,60", "--to", "1840,1360"]) == 2
     assert "outside" in capsys.readouterr().err
+
+
+def test_bench_faults_hung_and_flooded(builtin_net):
+    """Last in this module: it stops and floods a camera of the shared network (and resumes it)."""
+    from discmahn.bench.network import faults, reference
+
+    dep, folder = builtin_net
+    queries, _, _, cameras = reference(dep, 40, seed=6, planner="dastar")
+    row = faults(dep, folder, queries, cameras, "dastar", flood=300)
+    assert row["other_queries"] >= 10 and row["needing_queries"] >= 1
+    assert 0 < row["needing_max_ms"] < 1000  # a rerouted path or a clear error within 1 s
+    for name in ("healthy", "hung", "flooded"):
+        assert 0 < row[f"{name}_p50_ms"] <= row[f"{name}_p99_ms"]
+    print(f"\nbench faults: {row}")

@@ -6,11 +6,15 @@ The layout TOML (see layout.load_layout) may carry three more tables, all option
                | "image" (path); relative paths are relative to the layout file
     [mapping]  epochs, max_nodes, seed, border, clearance, gng_scale
     [network]  timeout_ms (500), startup_timeout_s (120), allow_remote (false)
+    [tls]      ca, robot_certificate, robot_key: files made by `network certs`; with it every
+               [[camera]] names its `certificate` and `key`, and every endpoint is tls/...
 
-Every camera needs an `endpoint` ("tcp/127.0.0.1:PORT"); cameras connect to each other's.
+Every camera needs an `endpoint` ("tls/127.0.0.1:PORT", or "tcp/..." for quick local use without
+authentication); cameras connect to each other's. Every field is type-checked.
 """
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,19 +25,40 @@ from discmahn.errors import InputError
 from discmahn.gng import GngParams
 from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
-from discmahn.mapping import MappingOptions, crop
-from discmahn.network.transport import check_endpoint
+from discmahn.config import MappingOptions, NetworkOptions, default_of, typed
+from discmahn.sources import Source, camera_view, source_from_table
+from discmahn.network.security import Identity, access_control, camera_name, robot_name
+from discmahn.network.messages import MAX_TTL_MS
+from discmahn.network.transport import check_endpoint, open_session
+
+MAX_STARTUP_S = 24 * 3600.0
+PLAIN_WARNING = ("plain TCP: cameras and robots are not authenticated, anyone who reaches an endpoint "
+                 "can answer for a camera (use tls/ endpoints and `network certs` to deploy)")
+
+
+@dataclass(frozen=True)
+class Security:
+    """The site's certificate files: the CA, each camera's certificate and key, the robots' pair."""
+
+    ca: Path
+    cameras: dict[int, tuple[Path, Path]]
+    robot: tuple[Path, Path]
+
+    def identity(self, cam_id: int | None) -> Identity:
+        cert, key = self.robot if cam_id is None else self.cameras[cam_id]
+        return Identity(self.ca, cert, key)
 
 
 @dataclass(frozen=True)
 class Deployment:
     path: Path
     layout: Layout
-    source: dict
+    source: Source
     mapping: MappingOptions
     timeout_s: float
     startup_timeout_s: float
     allow_remote: bool
+    security: Security | None = None  # None: plain TCP
 
     @property
     def site(self) -> str:
@@ -45,78 +70,94 @@ class Deployment:
     def endpoints(self) -> list[str]:
         return [c.endpoint for c in self.layout.cameras]
 
+    def open_session(self, cam_id: int | None = None):
+        """Camera `cam_id`'s session (listening on its endpoint, dialling every other camera), or a
+        robot client's (cam_id None: listens nowhere). On a TLS site it presents its certificate
+        and applies the site's access control."""
+        mine = [] if cam_id is None else [self.endpoint(cam_id)]
+        others = [e for e in self.endpoints() if e not in mine]
+        if self.security is None:
+            return open_session(mine, others, self.allow_remote)
+        identity = self.security.identity(cam_id)
+        identity.check_common_name(robot_name(self.site) if cam_id is None else camera_name(self.site, cam_id))
+        return open_session(mine, others, self.allow_remote, identity.tls_config(),
+                            access_control(self.site, [c.id for c in self.layout.cameras]))
+
     def parent(self) -> ParentGraph:
         """P, which every camera holds: views and neighbours straight from the layout."""
         return ParentGraph({c.id: c.rect for c in self.layout.cameras},
                            {c.id: tuple(c.neighbours) for c in self.layout.cameras})
 
     def own_view(self, cam_id: int) -> np.ndarray:
-        """This camera's occupancy: it computes the source and keeps only its own subview."""
-        rect = self.layout.camera(cam_id).rect
-        kind = self.source.get("kind", "builtin")
-        if kind == "builtin":
-            from discmahn.envgen import warehouse
-
-            src = self.source
-            truth = warehouse(int(src.get("rows", 3)), int(src.get("cols", 3)), tuple(src.get("view", (640, 480))),
-                              int(src.get("overlap", 20)), seed=int(src.get("seed", 0)))
-            self.layout.check_map(truth.shape[1], truth.shape[0])
-            if self.source.get("rendered", False):
-                from discmahn.occupancy import from_image
-                from discmahn.render import render_camera_image
-
-                return from_image(crop(render_camera_image(truth, seed=int(self.source.get("seed", 0))), rect))
-            return crop(truth, rect).copy()
-        path = self._source_path()
-        if kind == "movingai":
-            from discmahn.occupancy import load_movingai
-
-            free = load_movingai(path, int(self.source.get("cell_px", 8)))
-        elif kind == "ros_map":
-            from discmahn.occupancy import load_ros_map
-
-            free = load_ros_map(path).free
-        elif kind == "image":
-            from discmahn.occupancy import from_image, read_image
-
-            image = read_image(path)
-            self.layout.check_map(image.shape[1], image.shape[0])
-            return from_image(crop(image, rect))
-        else:
-            raise InputError(f"{self.path}: unknown source kind {kind!r}")
-        self.layout.check_map(free.shape[1], free.shape[0])
-        return crop(free, rect).copy()
-
-    def _source_path(self) -> Path:
-        if "path" not in self.source:
-            raise InputError(f"{self.path}: [source] of kind {self.source.get('kind')!r} needs a path")
-        p = Path(self.source["path"])
-        return p if p.is_absolute() else self.path.parent / p
+        """This camera's occupancy: it reads the source and keeps only its own subview."""
+        return camera_view(self.source, self.layout, cam_id)
 
 
 def load_deployment(path: str | Path) -> Deployment:
     path = Path(path)
     layout = load_layout(path)
     doc = tomllib.loads(path.read_text())
-    net = doc.get("network", {})
-    allow_remote = bool(net.get("allow_remote", False))
+    net, m = _table(path, doc, "network"), _table(path, doc, "mapping")
+
+    def network(key: str, kind: type) -> object:
+        return typed(net, key, kind, default_of(NetworkOptions, key), f"{path}: [network]")
+
+    def mapping(key: str, kind: type, owner: type = MappingOptions) -> object:
+        return typed(m, key, kind, default_of(owner, key), f"{path}: [mapping]")
+
+    allow_remote = network("allow_remote", bool)
     for cam in layout.cameras:
         if not cam.endpoint:
             raise InputError(f"{path}: camera {cam.id} has no endpoint")
         check_endpoint(cam.endpoint, allow_remote)
     if len(set(c.endpoint for c in layout.cameras)) != len(layout.cameras):
         raise InputError(f"{path}: two cameras share an endpoint")
-    m = doc.get("mapping", {})
-    try:
-        opts = MappingOptions(
-            epochs=int(m.get("epochs", 20)), params=GngParams(max_nodes=int(m.get("max_nodes", 1000))),
-            seed=int(m.get("seed", 0)), border=m.get("border"), clearance=float(m.get("clearance", 0.0)),
-            gng_scale=m.get("gng_scale"),
-        )
-        timeout = float(net.get("timeout_ms", 500)) / 1000.0
-        startup = float(net.get("startup_timeout_s", 120))
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{path}: bad [mapping] or [network] value ({exc})") from None
-    if timeout <= 0:
-        raise InputError(f"{path}: timeout_ms must be positive")
-    return Deployment(path, layout, dict(doc.get("source", {"kind": "builtin"})), opts, timeout, startup, allow_remote)
+    opts = MappingOptions(
+        epochs=mapping("epochs", int), params=GngParams(max_nodes=mapping("max_nodes", int, GngParams)),
+        seed=mapping("seed", int), border=mapping("border", int), clearance=float(mapping("clearance", float)),
+        gng_scale=mapping("gng_scale", float),
+    )
+    timeout = _positive(path, "timeout_ms", network("timeout_ms", float), MAX_TTL_MS) / 1000.0
+    startup = _positive(path, "startup_timeout_s", network("startup_timeout_s", float), MAX_STARTUP_S)
+    source = source_from_table(_table(path, doc, "source"), path.parent, path)
+    return Deployment(path, layout, source, opts, timeout, startup, allow_remote, _security(path, doc, layout))
+
+
+def _table(path: Path, doc: dict, name: str) -> dict:
+    table = doc.get(name, {})
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: [{name}] must be a table")
+    return table
+
+
+def _positive(path: Path, key: str, value: float, limit: float) -> float:
+    if not math.isfinite(value) or not 0 < value <= limit:
+        raise InputError(f"{path}: [network] {key} must be a positive finite number up to {limit:g}, not {value!r}")
+    return float(value)
+
+
+def _security(path: Path, doc: dict, layout: Layout) -> Security | None:
+    """The [tls] files, or None for a plain-TCP site; a site is all TLS or all plain."""
+    schemes = {c.endpoint.split("/", 1)[0] for c in layout.cameras}
+    tls = _table(path, doc, "tls")
+    if schemes == {"tcp"}:
+        if tls:
+            raise InputError(f"{path}: [tls] is given but the endpoints are tcp/ (make them tls/)")
+        return None
+    if schemes != {"tls"}:
+        raise InputError(f"{path}: endpoints mix tcp/ and tls/; a site is all one or the other")
+    if not tls:
+        raise InputError(f"{path}: tls/ endpoints need a [tls] table (make the files with `network certs`)")
+
+    def file(table: dict, where: str, key: str) -> Path:
+        name = typed(table, key, str, None, f"{path}: {where}")
+        if name is None:
+            raise InputError(f"{path}: {where} needs {key} (a file made by `network certs`)")
+        p = Path(name) if Path(name).is_absolute() else path.parent / name
+        if not p.is_file():
+            raise InputError(f"{path}: {where} {key} {str(p)!r} is not a file")
+        return p
+
+    cams = {int(c["id"]): (file(c, f"camera {c['id']}", "certificate"), file(c, f"camera {c['id']}", "key"))
+            for c in doc["camera"]}
+    return Security(file(tls, "tls", "ca"), cams, (file(tls, "tls", "robot_certificate"), file(tls, "tls", "robot_key")))
