@@ -52,6 +52,7 @@ def test_model_backend_returns_a_compact_graph(shared_dir):
     assert means[1] < means[0]
 
 
+@pytest.mark.sim
 @pytest.mark.parametrize("sim, n_samples", [("verilator", None), ("icarus", 150)])
 def test_rtl_equals_model_bit_for_bit(shared_dir, sim, n_samples):
     samples = _crop_samples(shared_dir, 40, 30)
@@ -66,6 +67,7 @@ def test_rtl_equals_model_bit_for_bit(shared_dir, sim, n_samples):
     assert model_means == rtl_means and model.n_updates == rtl.n_updates
 
 
+@pytest.mark.sim
 def test_map_cli_model_and_rtl_write_identical_graphs(tmp_path, shared_dir):
     common = ["map", "--movingai", str(shared_dir / "movingai" / "maze-32-32-4.map"), "--cell-px", "2",
               "--grid", "1x1", "--epochs", "2", "--max-nodes", "60", "--quiet", "--seed", "3"]

@@ -33,6 +33,7 @@ def test_bad_costs_are_input_errors(bad):
         args.func(args)
 
 
+@pytest.mark.sim
 def test_bench_accel_json(capsys, shared_dir):
     args = _parser().parse_args(["accel", "--json", "--no-synth", "--lanes", "4", "--nodes", "37",
                                  "--samples", "5", "--a9-slowdown", "8"])

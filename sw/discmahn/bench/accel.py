@@ -285,10 +285,12 @@ LUTRAM_LUTS = {"RAM32M": 4, "RAM64M": 4, "RAM32X1D": 2, "RAM64X1D": 2, "RAM128X1
 
 
 def _xilinx(lanes: int) -> dict:
-    """Resources, then the longest register-to-register path: with the flip-flops and block RAMs (whose
-    outputs are registered) deleted, every path `ltp` finds starts and ends at a register or a port.
-    DSP48E1s are counted as one combinational cell each, whatever registers Yosys packed into them."""
-    script = [f"chparam -set LANES {lanes} gng_accel", "synth_xilinx -top gng_accel -family xc7 -noiopad",
+    """Resources, then the longest register-to-register path of the flattened design: with the flip-flops
+    and block RAMs (whose outputs are registered) deleted, every path `ltp` finds starts and ends at a
+    register or a port. DSP48E1s are counted as one combinational cell each, whatever registers Yosys
+    packed into them. (`ltp -noff` cuts only Yosys' internal flip-flop types, not FDRE.)"""
+    script = [f"chparam -set LANES {lanes} gng_accel",
+              "synth_xilinx -top gng_accel -family xc7 -flatten -noiopad -noclkbuf",
               "stat -tech xilinx", "delete t:FD* t:RAMB*", "ltp"]
 
     def produce() -> dict:
@@ -299,9 +301,10 @@ def _xilinx(lanes: int) -> dict:
         luts += sum(cells.get(k, 0) * v for k, v in LUTRAM_LUTS.items())
         ffs = sum(v for k, v in cells.items() if re.fullmatch(r"FD[A-Z]{2}", k))
         bram = cells.get("RAMB36E1", 0) + cells.get("RAMB18E1", 0) / 2
-        path = re.findall(r"Longest topological path in \S+ \(length=(\d+)\)", text)
-        return {"LUT": luts, "FF": ffs, "DSP": cells.get("DSP48E1", 0), "BRAM36": bram,
-                "path_cells": int(path[-1]) if path else None}
+        paths = [int(n) for n in re.findall(r"Longest topological path in \S+ \(length=(\d+)\)", text)]
+        if not paths:
+            raise InputError(f"yosys ltp printed no path, see {SYNTH_DIR / f'xilinx_L{lanes}.log'}")
+        return {"LUT": luts, "FF": ffs, "DSP": cells.get("DSP48E1", 0), "BRAM36": bram, "path_cells": max(paths)}
 
     return _cached(f"xilinx_L{lanes}", script, produce)
 
