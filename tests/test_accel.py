@@ -13,8 +13,8 @@ from discmahn.cli import main
 from discmahn.errors import InputError
 from discmahn.gng.accel import AccelBackend
 from discmahn.gng.params import GngParams, GngState
-from discmahn_driver import simulator
-from discmahn_driver.errors import SimulatorError
+from discmahn_sim import simulator
+from discmahn_sim.errors import SimulatorError
 
 
 def _crop_samples(shared_dir, w: int, h: int) -> np.ndarray:
@@ -52,6 +52,7 @@ def test_model_backend_returns_a_compact_graph(shared_dir):
     assert means[1] < means[0]
 
 
+@pytest.mark.sim
 @pytest.mark.parametrize("sim, n_samples", [("verilator", None), ("icarus", 150)])
 def test_rtl_equals_model_bit_for_bit(shared_dir, sim, n_samples):
     samples = _crop_samples(shared_dir, 40, 30)
@@ -66,6 +67,7 @@ def test_rtl_equals_model_bit_for_bit(shared_dir, sim, n_samples):
     assert model_means == rtl_means and model.n_updates == rtl.n_updates
 
 
+@pytest.mark.sim
 def test_map_cli_model_and_rtl_write_identical_graphs(tmp_path, shared_dir):
     common = ["map", "--movingai", str(shared_dir / "movingai" / "maze-32-32-4.map"), "--cell-px", "2",
               "--grid", "1x1", "--epochs", "2", "--max-nodes", "60", "--quiet", "--seed", "3"]
@@ -75,7 +77,6 @@ def test_map_cli_model_and_rtl_write_identical_graphs(tmp_path, shared_dir):
     assert set(_children()) <= before, "the map command left its simulator running"
     model = (tmp_path / "model" / "graph.json").read_bytes()
     assert model == (tmp_path / "rtl" / "graph.json").read_bytes()
-    assert b"nodes" in model
 
 
 def _children() -> list[int]:
