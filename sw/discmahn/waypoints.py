@@ -5,7 +5,6 @@ so graphs of neighbouring cameras can be drawn and joined without knowing the su
 """
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass, field
 
@@ -15,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from discmahn.lineofsight import segment_clear
+from discmahn.search import best_first
 
 
 @dataclass
@@ -138,22 +138,9 @@ def _graph_distance(adjacency: dict[int, dict[int, float]], points: list[tuple[f
                     a: int, b: int, bound: float) -> float:
     """Shortest graph distance from a to b, or infinity when it exceeds `bound` (A*, Euclidean h)."""
     target = points[b]
-    best = {a: 0.0}
-    heap = [(math.dist(points[a], target), 0.0, a)]
-    while heap:
-        f, d, u = heapq.heappop(heap)
-        if f > bound:  # f never decreases (consistent heuristic): every way left is longer
-            return math.inf
-        if u == b:
-            return d
-        if d > best.get(u, math.inf):
-            continue
-        for v, w in adjacency[u].items():
-            nd = d + w
-            if nd < best.get(v, math.inf):
-                best[v] = nd
-                heapq.heappush(heap, (nd + math.dist(points[v], target), nd, v))
-    return math.inf
+    dist, _, done = best_first(lambda u: adjacency[u].items(), a, lambda v, d: d + math.dist(points[v], target),
+                               lambda u: u == b, limit=bound)
+    return dist[b] if b in done else math.inf
 
 
 def _touching_pairs(seed: np.ndarray, dist: np.ndarray, px: np.ndarray) -> list[tuple[int, int, int, int, int]]:

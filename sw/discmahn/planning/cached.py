@@ -9,8 +9,6 @@ rebuilt as in Algorithm 2, one `local_path` request per camera segment.
 """
 from __future__ import annotations
 
-import heapq
-import itertools
 import math
 
 from discmahn.errors import PlanningError
@@ -18,6 +16,7 @@ from discmahn.hierarchy import ParentGraph
 from discmahn.planning.links import Link, Network
 from discmahn.planning.path import Path, assemble
 from discmahn.planning.query import Anchor, open_query
+from discmahn.search import Frontier
 
 START, GOAL = "@start", "@goal"
 
@@ -42,11 +41,10 @@ class _TableSearch:
         self.dist: dict[str, float] = {START: 0.0}
         self.pred: dict[str, tuple[str, int]] = {}
         self.done: set[str] = set()
-        self.heap: list[tuple[float, int, str]] = []
-        self._order = itertools.count()
+        self.frontier: Frontier[str] = Frontier()
         reply = link.request(g.camera, "point_costs", {"source": {"wp": g.waypoint}})
         self.to_goal = {k: c for k, c in zip(reply["keys"], reply["costs"]) if c is not None}
-        heapq.heappush(self.heap, (0.0, next(self._order), START))
+        self.frontier.push(0.0, START)
 
     def table(self, camera: int) -> dict:
         """A camera's border table, asked for once."""
@@ -68,11 +66,11 @@ class _TableSearch:
         else:
             (x, y), _ = self.where[node]
             h = math.hypot(x - self.g.point[0], y - self.g.point[1])
-        heapq.heappush(self.heap, (cost + h, next(self._order), node))
+        self.frontier.push(cost + h, node)
 
     def run(self) -> dict[str, tuple[str, int]]:
-        while self.heap:
-            _, _, node = heapq.heappop(self.heap)
+        while self.frontier:
+            _, node = self.frontier.pop()
             if node in self.done:
                 continue
             if node == GOAL:

@@ -23,8 +23,6 @@ Each camera part is expanded at most once, so the search ends after at most that
 """
 from __future__ import annotations
 
-import heapq
-import itertools
 import math
 
 from discmahn.errors import PlanningError
@@ -32,6 +30,7 @@ from discmahn.hierarchy import ParentGraph
 from discmahn.planning.links import Link, Network
 from discmahn.planning.path import Path, assemble
 from discmahn.planning.query import Anchor, open_query
+from discmahn.search import Frontier
 
 Node = tuple[int, str | None]  # (camera, key of the transition point entered by; None at the start)
 GOAL: Node = (-1, "goal")  # the terminal node: the goal itself, inside the goal camera
@@ -60,8 +59,7 @@ class _Search:
         self.came_from: dict[Node, tuple[Node, str] | None] = {first: None}
         self.closed_cameras: set[int] = set()
         self.closed_entries: set[Node] = set()
-        self.heap: list[tuple[float, int, Node]] = []
-        self._order = itertools.count()  # FIFO among equal f, so runs repeat exactly
+        self.frontier: Frontier[Node] = Frontier()
         self.expansions = 0
         self._goal_costs: dict[str, float | None] | None = None
         self._push(first, 0.0, s.point)
@@ -75,7 +73,7 @@ class _Search:
 
     def _push(self, node: Node, g_cost: float, point: tuple[float, float] | None) -> None:
         h = 0.0 if point is None else math.hypot(point[0] - self.gx, point[1] - self.gy)
-        heapq.heappush(self.heap, (g_cost + h, next(self._order), node))
+        self.frontier.push(g_cost + h, node)
 
     def _offer(self, node: Node, g_cost: float, via: tuple[Node, str] | None, point: tuple[float, float] | None) -> None:
         if self._closed(node) or g_cost >= self.cost.get(node, math.inf):
@@ -92,8 +90,8 @@ class _Search:
         return self._goal_costs
 
     def run(self) -> None:
-        while self.heap:
-            _, _, node = heapq.heappop(self.heap)
+        while self.frontier:
+            _, node = self.frontier.pop()
             if node == GOAL:
                 return
             if self._closed(node):

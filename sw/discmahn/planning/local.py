@@ -5,45 +5,16 @@ every search settles each node at most once, so it ends on any graph.
 """
 from __future__ import annotations
 
-import heapq
 import math
-from typing import Callable
 
 import numpy as np
 
 from discmahn.errors import ObstacleError, PlanningError
 from discmahn.hierarchy import Adjacency, ChildGraph
 from discmahn.lineofsight import segment_clear
+from discmahn.search import best_first
 
 ON_OBSTACLE = "is on an obstacle"  # the same in every camera's view, so no other camera is asked
-
-
-def best_first(adjacency: Adjacency, source: int, priority: Callable[[int, float], float],
-               stop: Callable[[int], bool]) -> tuple[dict[int, float], dict[int, int], set[int]]:
-    """The one search skeleton: settle nodes in order of `priority(node, cost so far)` until
-    `stop(node)` holds for a settled node or none is left. Returns costs, predecessors and the
-    settled set. Dijkstra's priority is the cost; A*'s adds a consistent heuristic, so a node is
-    settled once with its final cost either way. (Measured against the two hand-written loops
-    it replaced, on 3000-node graphs: no slower.)"""
-    dist = {source: 0.0}
-    pred: dict[int, int] = {}
-    done: set[int] = set()
-    heap = [(priority(source, 0.0), source)]
-    while heap:
-        _, u = heapq.heappop(heap)
-        if u in done:
-            continue
-        done.add(u)
-        if stop(u):
-            break
-        du = dist[u]
-        for v, w in adjacency[u]:
-            nd = du + w
-            if nd < dist.get(v, math.inf):
-                dist[v] = nd
-                pred[v] = u
-                heapq.heappush(heap, (priority(v, nd), v))
-    return dist, pred, done
 
 
 def dijkstra(adjacency: Adjacency, source: int, targets: set[int] | None = None) -> tuple[dict[int, float], dict[int, int]]:
@@ -56,7 +27,7 @@ def dijkstra(adjacency: Adjacency, source: int, targets: set[int] | None = None)
         left.discard(u)
         return not left
 
-    dist, pred, done = best_first(adjacency, source, lambda _, cost: cost, settled_all)
+    dist, pred, done = best_first(adjacency.__getitem__, source, lambda _, cost: cost, settled_all)
     return {u: dist[u] for u in done}, pred
 
 
@@ -64,7 +35,8 @@ def astar(adjacency: Adjacency, points: np.ndarray, source: int, target: int) ->
     """Shortest node path from source to target, or None when target is unreachable."""
     tx, ty = points[target]
     pts = points.tolist()
-    dist, pred, done = best_first(adjacency, source, lambda v, cost: cost + math.hypot(pts[v][0] - tx, pts[v][1] - ty),
+    dist, pred, done = best_first(adjacency.__getitem__, source,
+                                  lambda v, cost: cost + math.hypot(pts[v][0] - tx, pts[v][1] - ty),
                                   lambda u: u == target)
     if target not in done:
         return None
