@@ -3,12 +3,12 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from netutil import write_deployment
 
 from discmahn.cli import main
 from discmahn.errors import DiscmahnError, NetworkError, PlanningError
@@ -20,25 +20,10 @@ from discmahn.network.manage import network_down, network_up, observer, read_pid
 from discmahn.planning.planners import Planners
 
 
-def _ports(n: int) -> list[int]:
-    socks = [socket.socket() for _ in range(n)]
-    for s in socks:
-        s.bind(("127.0.0.1", 0))
-    ports = [s.getsockname()[1] for s in socks]
-    for s in socks:
-        s.close()
-    return ports
-
-
 def write_layout(path: Path, layout, source: str, epochs: int = 4) -> Path:
-    lines = [f'site = "t{os.getpid()}{path.parent.name[-6:]}"', "", "[map]", f"width = {layout.map_size[0]}",
-             f"height = {layout.map_size[1]}", "", "[source]", source, "", "[mapping]", f"epochs = {epochs}",
-             "", "[network]", "timeout_ms = 500", "startup_timeout_s = 240"]
-    for cam, port in zip(layout.cameras, _ports(len(layout.cameras))):
-        lines += ["", "[[camera]]", f"id = {cam.id}", f"rect = {list(cam.rect)}",
-                  f"neighbours = {list(cam.neighbours)}", f'endpoint = "tcp/127.0.0.1:{port}"']
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    tables = (f"[source]\n{source}\n\n[mapping]\nepochs = {epochs}\n\n"
+              "[network]\ntimeout_ms = 500\nstartup_timeout_s = 240")
+    return write_deployment(path, layout, f"t{os.getpid()}{path.parent.name[-6:]}", tables)
 
 
 @pytest.fixture(scope="module")

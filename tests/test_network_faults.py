@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 
 import numpy as np
 import pytest
+from netutil import free_ports
 
 from discmahn.cli import main
 from discmahn.errors import DiscmahnError, NetworkError, PlanningError
@@ -18,16 +18,6 @@ from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, plan_request, read_pids, run_dir
 
 HUNG = 1  # top right of the 2x2 grid
-
-
-def _ports(n: int) -> list[int]:
-    socks = [socket.socket() for _ in range(n)]
-    for s in socks:
-        s.bind(("127.0.0.1", 0))
-    ports = [s.getsockname()[1] for s in socks]
-    for s in socks:
-        s.close()
-    return ports
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +28,7 @@ def grid(tmp_path_factory):
              "startup_timeout_s = 240"]
     rects = {0: (0, 0), 1: (620, 0), 2: (0, 460), 3: (620, 460)}
     nbrs = {0: [1, 2], 1: [0, 3], 2: [0, 3], 3: [1, 2]}
-    for (cid, (x0, y0)), port in zip(rects.items(), _ports(4)):
+    for (cid, (x0, y0)), port in zip(rects.items(), free_ports(4)):
         lines += ["[[camera]]", f"id = {cid}", f"rect = [{x0}, {y0}, 640, 480]", f"neighbours = {nbrs[cid]}",
                   f'endpoint = "tcp/127.0.0.1:{port}"']
     path = root / "grid.toml"

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from netutil import free_ports
 import zenoh
 
 from discmahn.cli import main
@@ -25,16 +25,6 @@ from discmahn.network.security import Identity, make_certificates
 from discmahn.network.transport import ZenohLink, rpc_key
 
 IMPOSTOR = Path(__file__).with_name("net_impostor.py")
-
-
-def _ports(n: int) -> list[int]:
-    socks = [socket.socket() for _ in range(n)]
-    for s in socks:
-        s.bind(("127.0.0.1", 0))
-    ports = [s.getsockname()[1] for s in socks]
-    for s in socks:
-        s.close()
-    return ports
 
 
 def _layout_text(site: str, ports: list[int], tls: str = "", cams: str = "") -> str:
@@ -52,11 +42,11 @@ def tls_net(tmp_path_factory):
     root = tmp_path_factory.mktemp("tls")
     site = f"s{os.getpid()}"
     plain = root / "plain.toml"
-    plain.write_text(_layout_text(site, _ports(2)).replace("tls/", "tcp/"))
+    plain.write_text(_layout_text(site, free_ports(2)).replace("tls/", "tcp/"))
     assert main(["network", "certs", "--layout", str(plain), "--out", str(root / "certs")]) == 0
     path = root / "site.toml"
     tls = '[tls]\nca = "certs/ca.pem"\nrobot_certificate = "certs/robot.pem"\nrobot_key = "certs/robot.key"'
-    path.write_text(_layout_text(site, _ports(2), tls, 'certificate = "certs/cam{i}.pem"\nkey = "certs/cam{i}.key"'))
+    path.write_text(_layout_text(site, free_ports(2), tls, 'certificate = "certs/cam{i}.pem"\nkey = "certs/cam{i}.key"'))
     dep = load_deployment(path)
     folder = run_dir(dep, str(root / "run"))
     network_up(dep, folder)
@@ -106,7 +96,7 @@ def test_a_robot_certificate_cannot_answer_for_a_camera(tls_net):
     start, goal = _free_point(dep, 0, (40, 40)), _free_point(dep, 1, (1200, 440))
     before = robot_query(dep, start, goal, "dastar")
     robot = dep.security.identity(None).tls_config()
-    proc = _impostor(dep, 1, robot, [f"tls/127.0.0.1:{_ports(1)[0]}"])
+    proc = _impostor(dep, 1, robot, [f"tls/127.0.0.1:{free_ports(1)[0]}"])
     try:
         assert _report(proc)["seen"] == [0]  # it joined (its own claim aside): a robot may watch and ask
         session, peers = observer(dep)

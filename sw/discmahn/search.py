@@ -5,7 +5,8 @@ pushed, so every run repeats exactly. `best_first` is the whole loop over a grap
 neighbours are known (Dijkstra and A* inside one camera's graph, the rejoin check of the waypoint
 graph). D-A* and the cached planner drive a `Frontier` themselves, because settling one of their
 nodes is a request to a camera and they close whole camera parts at once. Measured against the
-hand-written loops they replaced (3000-node graphs, 300 queries): no slower.
+hand-written loops they replaced (3000-node graphs, 300 queries): no slower. (The benchmark's
+pixel-grid Dijkstra, compiled by Numba, keeps a heap of its own.)
 """
 from __future__ import annotations
 
