@@ -134,6 +134,19 @@ class LiveOptions:
                 raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
 
 
+@dataclass(frozen=True)
+class AccelOptions:
+    """The accelerator's software-side settings and the Zynq-7000 access costs its cost model uses
+    (the hardware's own constants are in hw/gng_spec.toml)."""
+
+    lanes: int = 16  # distance lanes of the backend `map --backend model|rtl` builds
+    clock_mhz: float = 100.0
+    write_ns: float = 160.0  # one 32-bit MMIO write, Cortex-A9 to PL (UG585 Table 22-8: under 25 MB/s)
+    read_ns: float = 300.0  # one MMIO read round trip through the GP port
+    pynq_mmio_us: float = 20.0  # one access through PYNQ's Python MMIO (tens of microseconds)
+    a9_slowdown: float = 10.0  # Cortex-A9 (667 MHz) time over this x86's for the same code: an estimate
+
+
 def default_of(cls: type, name: str):
     """The default of one dataclass field, for argparse and TOML readers."""
     for f in dataclasses.fields(cls):

@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from discmahn.console import print_table, progress_bar
+from discmahn.config import AccelOptions
 from discmahn.errors import InputError
 from discmahn.gng.accel import AccelBackend
 from discmahn.gng.cpu import CpuBackend
@@ -47,13 +48,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("accel", help="GNG accelerator: cycles, projected time, resources, fmax")
     p.add_argument("--nodes", type=_int_list, default=[100, 500, 1000], help="active node counts N")
     p.add_argument("--lanes", type=_int_list, default=[1, 4, 16, 32], help="distance lanes L")
-    p.add_argument("--clock-mhz", type=float, default=100.0)
-    p.add_argument("--write-ns", type=float, default=160.0,
+    a = AccelOptions()
+    p.add_argument("--clock-mhz", type=float, default=a.clock_mhz)
+    p.add_argument("--write-ns", type=float, default=a.write_ns,
                    help="one 32-bit MMIO write, Cortex-A9 to PL (UG585: programmed I/O under 25 MB/s)")
-    p.add_argument("--read-ns", type=float, default=300.0, help="one MMIO read round trip through the GP port")
-    p.add_argument("--pynq-mmio-us", type=float, default=20.0,
+    p.add_argument("--read-ns", type=float, default=a.read_ns, help="one MMIO read round trip through the GP port")
+    p.add_argument("--pynq-mmio-us", type=float, default=a.pynq_mmio_us,
                    help="one access through PYNQ's Python MMIO (tens of microseconds)")
-    p.add_argument("--a9-slowdown", type=float, default=10.0,
+    p.add_argument("--a9-slowdown", type=float, default=a.a9_slowdown,
                    help="Cortex-A9 (667 MHz) time over this machine's for the same code (an estimate)")
     p.add_argument("--samples", type=int, default=100, help="samples per (L, N) through the RTL")
     p.add_argument("--sim", choices=["verilator", "icarus"], default="verilator")
@@ -155,7 +157,7 @@ def _driver_per_sample(samples: np.ndarray, seed: int) -> dict[str, float]:
     inside the MMIO calls (the model standing in for the device)."""
     rng = np.random.default_rng(seed)
     state = _start_state(samples, rng)
-    mmio = CountingMmio(ModelMmio(lanes=16))
+    mmio = CountingMmio(ModelMmio(lanes=AccelOptions.lanes))
     trainer = GngTrainer(Accelerator(mmio))
     for _ in range(3):
         mmio.reset_counts()
@@ -190,7 +192,7 @@ def _host_times(samples: np.ndarray, nodes: list[int], seed: int, bar) -> dict[i
         state, params = _grown_state(samples, n, rng)
         order = samples[rng.permutation(len(samples))]
         times = {}
-        for name, backend in (("cpu", CpuBackend()), ("model", AccelBackend("model", lanes=16))):
+        for name, backend in (("cpu", CpuBackend()), ("model", AccelBackend("model", lanes=AccelOptions.lanes))):
             t0 = time.perf_counter()
             backend.train_epoch(state.copy(), order, params)
             times[name] = round((time.perf_counter() - t0) / len(order) * 1e6, 3)

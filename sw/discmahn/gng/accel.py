@@ -10,6 +10,7 @@ import atexit
 
 import numpy as np
 
+from discmahn.config import AccelOptions
 from discmahn.errors import DiscmahnError, InputError
 from discmahn.gng.params import GngParams, GngState
 from discmahn_driver.accelerator import Accelerator
@@ -24,7 +25,7 @@ KINDS = ("model", "rtl")
 class AccelBackend:
     """GNG epochs on the accelerator (model or simulated RTL) with `lanes` distance lanes."""
 
-    def __init__(self, kind: str = "model", lanes: int = 16, n_max: int = SPEC["N_MAX"],
+    def __init__(self, kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
                  sim: str = "verilator"):
         if kind not in KINDS:
             raise InputError(f"unknown accelerator backend {kind!r}: choose one of {', '.join(KINDS)}")
