@@ -13,6 +13,8 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(VPY) -m pip install -q --upgrade pip
 	$(VPY) -m pip install -q -e '.[test,sim]'
+	@# compile the Numba kernels once into their cache, so the first demo does not wait for it
+	$(VENV)/bin/discmahn-soc map --builtin --ground-truth --epochs 1 --quiet --out build/numba-warmup >/dev/null
 	touch $@
 
 apt:

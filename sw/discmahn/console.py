@@ -9,13 +9,15 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 
-def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence[object]]) -> None:
-    table = Table(title=title)
+def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence[object]], caption: str | None = None,
+                width: int | None = None) -> None:
+    """One table on stdout, columns right-aligned."""
+    table = Table(title=title, caption=caption)
     for h in header:
         table.add_column(str(h), justify="right")
     for row in rows:
         table.add_row(*(str(v) for v in row))
-    Console().print(table)
+    Console(width=width).print(table)
 
 
 @contextmanager

@@ -25,10 +25,8 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from rich.console import Console
-from rich.progress import Progress
-from rich.table import Table
 
+from discmahn.console import print_table, progress_bar
 from discmahn.errors import InputError, PlanningError
 from discmahn.paper import dastar_value
 from discmahn.planning.planners import PLANNERS, Planners
@@ -174,19 +172,19 @@ def run(args: argparse.Namespace) -> int:
     if any(g < 2 for g in grids) or any(not 0 <= c <= 1 for c in conns) or args.pairs < 1:
         raise InputError("grids must be >= 2, connectivity in [0, 1] and --pairs >= 1")
     children = _parse_children(args.children)
-    err = Console(stderr=True)
     cells = []
-    with Progress(console=err, transient=args.json) as progress:
-        task = progress.add_task("D-A* simulation", total=len(grids) * len(conns) * args.pairs)
+    with progress_bar(not args.json) as bar:
+        task = bar.add_task("D-A* simulation", total=len(grids) * len(conns) * args.pairs) if bar else None
         for gi, grid in enumerate(grids):
             for ci, conn in enumerate(conns):
-                progress.update(task, description=f"grid {grid}x{grid}, p={conn}")
+                if bar:
+                    bar.update(task, description=f"grid {grid}x{grid}, p={conn}")
                 cells.append(run_cell(grid, conn, args.pairs, children, args.seed + 1000 * gi + 10 * ci,
-                                      lambda: progress.advance(task), args.latency_ms))
+                                      (lambda: bar.advance(task)) if bar else (lambda: None), args.latency_ms))
     if args.json:
         print(json.dumps({"cells": cells}))
     else:
-        _print_tables(Console(), cells, grids, conns)
+        _print_tables(cells)
     return 0
 
 
@@ -207,30 +205,23 @@ _READINGS = {
 }
 
 
-def _print_tables(console: Console, cells: list[dict], grids: list[int], conns: list[float]) -> None:
+def _print_tables(cells: list[dict]) -> None:
+    def cell(c: dict) -> list[str]:
+        return [f"{c['grid']}x{c['grid']}", f"{c['connectivity']:g}"]
+
     for number, title in ((3, "path length"), (4, "requests"), (5, "runtime")):
         key, others = _READINGS[number]
-        table = Table(title=f"Table {number}: D-A* {title} normalised to greedy",
-                      caption="paper: the paper's value (- where it has no such cell)")
-        for col in ("grid", "p", "ours", *(label for _, label in others), "paper"):
-            table.add_column(col, justify="right")
-        for c in cells:
-            table.add_row(f"{c['grid']}x{c['grid']}", f"{c['connectivity']:g}", _fmt(c[key]),
-                          *(_fmt(c[k]) for k, _ in others), _paper(number, c["grid"], c["connectivity"]))
-        console.print(table)
-    table = Table(title="Graph cost against the flat optimum (mean per-query ratio)")
-    for col in ("grid", "p", "greedy", "D-A*", "cached", "greedy solved"):
-        table.add_column(col, justify="right")
-    for c in cells:
-        table.add_row(f"{c['grid']}x{c['grid']}", f"{c['connectivity']:g}", _fmt(c["greedy_vs_flat"]),
-                      _fmt(c["dastar_vs_flat"]), _fmt(c["cached_vs_flat"], 4), _fmt(c["solved"]["greedy"], 2))
-    console.print(table)
-    table = Table(title="Milliseconds and requests per query")
-    for col in ("grid", "p", "ms greedy", "ms D-A*", "ms cached", "ms flat", "req greedy", "req D-A*", "req cached"):
-        table.add_column(col, justify="right")
-    for c in cells:
-        r = c["requests"]
-        table.add_row(f"{c['grid']}x{c['grid']}", f"{c['connectivity']:g}", _fmt(c["greedy_ms"], 2),
-                      _fmt(c["dastar_ms"], 2), _fmt(c["cached_ms"], 2), _fmt(c["flat_ms"], 2),
-                      _fmt(r["greedy"], 1), _fmt(r["dastar"], 1), _fmt(r["cached"], 1))
-    console.print(table)
+        print_table(f"Table {number}: D-A* {title} normalised to greedy",
+                    ["grid", "p", "ours", *(label for _, label in others), "paper"],
+                    [cell(c) + [_fmt(c[key]), *(_fmt(c[k]) for k, _ in others),
+                                _paper(number, c["grid"], c["connectivity"])] for c in cells],
+                    caption="paper: the paper's value (- where it has no such cell)")
+    print_table("Graph cost against the flat optimum (mean per-query ratio)",
+                ["grid", "p", "greedy", "D-A*", "cached", "greedy solved"],
+                [cell(c) + [_fmt(c["greedy_vs_flat"]), _fmt(c["dastar_vs_flat"]), _fmt(c["cached_vs_flat"], 4),
+                            _fmt(c["solved"]["greedy"], 2)] for c in cells])
+    print_table("Milliseconds and requests per query",
+                ["grid", "p", "ms greedy", "ms D-A*", "ms cached", "ms flat", "req greedy", "req D-A*", "req cached"],
+                [cell(c) + [_fmt(c["greedy_ms"], 2), _fmt(c["dastar_ms"], 2), _fmt(c["cached_ms"], 2),
+                            _fmt(c["flat_ms"], 2), *(_fmt(c["requests"][k], 1) for k in ("greedy", "dastar", "cached"))]
+                 for c in cells])

@@ -15,17 +15,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
 
 from discmahn import cliargs
 from discmahn.bench.scenarios import evaluate, map_cameras, mapped_area, random_queries
+from discmahn.console import print_table
 from discmahn.errors import InputError
 from discmahn.gng import GngParams, GrowingNeuralGas
 from discmahn.gng.backends import make_backend
 from discmahn.layout import grid_layout
 from discmahn.clearance import grown_views
-from discmahn.config import MappingOptions
+from discmahn.config import CameraGrid, MappingOptions
 from discmahn.mapping import camera_seed, gng_samples
 from discmahn.sources import compose, views_from_map
 from discmahn.occupancy import load_movingai, load_ros_map
@@ -42,11 +41,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--movingai", type=Path, nargs="*", help="Moving AI .map files (default: every shared one)")
     p.add_argument("--ros-map", type=Path, nargs="*", help="ROS map YAMLs (default: every shared one)")
     p.add_argument("--cell-px", type=int, default=4, help="pixels per Moving AI cell")
-    p.add_argument("--grid", type=cliargs.grid, default=(3, 3), help="RxC cameras")
-    p.add_argument("--clearance", type=float, default=0.0, help="robot radius in px kept from obstacles")
+    grid, opts = CameraGrid(), MappingOptions()
+    p.add_argument("--grid", type=cliargs.grid, default=(grid.rows, grid.cols), help="RxC cameras")
+    p.add_argument("--clearance", type=cliargs.finite, default=opts.clearance, help="robot radius in px kept from obstacles")
     p.add_argument("--pairs", type=int, default=50, help="random start/goal pairs per map")
-    p.add_argument("--epochs", type=int, default=20)
-    p.add_argument("--max-nodes", type=int, default=1000)
+    p.add_argument("--epochs", type=int, default=opts.epochs)
+    p.add_argument("--max-nodes", type=int, default=opts.params.max_nodes)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
     p.set_defaults(func=run)
@@ -112,15 +112,12 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"clearance": args.clearance, "grid": list(args.grid), "maps": rows}))
         return 0
-    table = Table(title=f"waypoint graphs, {args.grid[0]}x{args.grid[1]} cameras, clearance {args.clearance:g} px, "
-                        f"{args.pairs} random pairs per map (D-A* length / 8-connected optimum)")
-    for col in ("map", "nodes", "edges", "areas", "pieces/area", "D-A*", "cached", "mean", "p95", "mean sc", "p95 sc",
-                "build s", "build/GNG"):
-        table.add_column(col, justify="right")
-    for r in rows:
-        table.add_row(r["map"], str(r["nodes"]), str(r["edges"]), str(r["free_areas"]), str(r["max_pieces_per_area"]),
-                      *(_fmt(r[k]) for k in ("solved_dastar", "solved_cached", "mean_ratio", "p95_ratio",
-                                             "mean_ratio_shortcut", "p95_ratio_shortcut")),
-                      f"{r['build_s']:.1f}", f"{r['build_s'] / max(r['gng_s'], 1e-9):.2f}")
-    Console(width=160).print(table)
+    print_table(f"waypoint graphs, {args.grid[0]}x{args.grid[1]} cameras, clearance {args.clearance:g} px, "
+                f"{args.pairs} random pairs per map (D-A* length / 8-connected optimum)",
+                ["map", "nodes", "edges", "areas", "pieces/area", "D-A*", "cached", "mean", "p95", "mean sc", "p95 sc",
+                 "build s", "build/GNG"],
+                [[r["map"], r["nodes"], r["edges"], r["free_areas"], r["max_pieces_per_area"],
+                  *(_fmt(r[k]) for k in ("solved_dastar", "solved_cached", "mean_ratio", "p95_ratio",
+                                         "mean_ratio_shortcut", "p95_ratio_shortcut")),
+                  f"{r['build_s']:.1f}", f"{r['build_s'] / max(r['gng_s'], 1e-9):.2f}"] for r in rows], width=160)
     return 0

@@ -20,15 +20,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 from numba import njit
-from rich.console import Console
-from rich.progress import Progress
-from rich.table import Table
 
 from discmahn import cliargs
+from discmahn.console import print_table, progress_bar
 from discmahn.errors import InputError, PlanningError
 from discmahn.gng.params import GngParams
 from discmahn.layout import grid_layout
-from discmahn.config import MappingOptions
+from discmahn.config import CameraGrid, MappingOptions
 from discmahn.graphfile import planning_occupancy
 from discmahn.mapping import build_camera_graphs
 from discmahn.occupancy import load_movingai, load_ros_map
@@ -203,13 +201,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scen", type=Path, help="the .map file's .scen file")
     p.add_argument("--cell-px", type=int, default=8, help="pixels per map cell")
     p.add_argument("--pairs", type=int, default=100, help="random pairs on a ROS map")
-    p.add_argument("--clearance", type=float, default=0.0, help="robot radius in px kept from obstacles")
-    p.add_argument("--grid", type=cliargs.grid, default=(3, 3), help="RxC cameras")
+    grid, opts = CameraGrid(), MappingOptions()
+    p.add_argument("--clearance", type=cliargs.finite, default=opts.clearance, help="robot radius in px kept from obstacles")
+    p.add_argument("--grid", type=cliargs.grid, default=(grid.rows, grid.cols), help="RxC cameras")
     p.add_argument("--view", type=cliargs.size, help="WxH of each view (default: sized to cover the map)")
-    p.add_argument("--overlap", type=int, default=20, help="pixels neighbouring views share")
+    p.add_argument("--overlap", type=int, default=grid.overlap, help="pixels neighbouring views share")
     p.add_argument("--limit", type=int, help="at most N scenarios, spread over the file")
-    p.add_argument("--epochs", type=int, default=20, help="GNG epochs per camera")
-    p.add_argument("--max-nodes", type=int, default=1000)
+    p.add_argument("--epochs", type=int, default=opts.epochs, help="GNG epochs per camera")
+    p.add_argument("--max-nodes", type=int, default=opts.params.max_nodes)
     p.add_argument("--seed", type=int, default=0, help="GNG seed, and the random pairs' seed")
     p.add_argument("--json", action="store_true", help="print one JSON document instead of tables")
     p.set_defaults(func=run)
@@ -255,19 +254,16 @@ def run(args: argparse.Namespace) -> int:
         queries = random_queries(safe, args.pairs, args.seed)
         name = f"{args.ros_map.name}, random pairs"
     planners = Planners.from_cameras(graphs)
-    with Progress(console=Console(stderr=True), transient=args.json) as progress:
-        task = progress.add_task("scenarios", total=len(queries))
-        doc = evaluate(planners, safe, queries, lambda: progress.advance(task))
+    with progress_bar(not args.json) as bar:
+        task = bar.add_task("scenarios", total=len(queries)) if bar else None
+        doc = evaluate(planners, safe, queries, (lambda: bar.advance(task)) if bar else (lambda: None))
     if args.json:
         print(json.dumps(doc))
         return 0
-    table = Table(title=f"{name}: {doc['feasible']} of {doc['scenarios']} queries with a path at clearance "
-                        f"{args.clearance:g}, {args.grid[0]}x{args.grid[1]} cameras (length / optimum)")
     cols = ("solved", "mean_ratio", "p95_ratio", "max_ratio", "mean_ratio_shortcut", "max_ratio_shortcut")
-    for col in ("planner", "solved", "mean", "p95", "max", "mean shortcut", "max shortcut", "requests"):
-        table.add_column(col, justify="right")
-    for planner, f in doc["planners"].items():
-        table.add_row(planner, *[("-" if f[k] is None else f"{f[k]:.3f}") for k in cols],
-                      "-" if f["requests"] is None else f"{f['requests']:.1f}")
-    Console().print(table)
+    print_table(f"{name}: {doc['feasible']} of {doc['scenarios']} queries with a path at clearance "
+                f"{args.clearance:g}, {args.grid[0]}x{args.grid[1]} cameras (length / optimum)",
+                ["planner", "solved", "mean", "p95", "max", "mean shortcut", "max shortcut", "requests"],
+                [[planner, *[("-" if f[k] is None else f"{f[k]:.3f}") for k in cols],
+                  "-" if f["requests"] is None else f"{f['requests']:.1f}"] for planner, f in doc["planners"].items()])
     return 0
