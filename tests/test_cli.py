@@ -98,3 +98,14 @@ def test_plan_out_is_checked_before_planning(tmp_path, capsys, shared_dir):
     assert main(["plan", "--graph", str(out), "--start", f"{sx},{sy}", "--goal", f"{gx},{gy}", "--out", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left
+
+
+def test_a_huge_image_is_refused_before_it_is_decoded(tmp_path, capsys):
+    import cv2
+    import numpy as np
+
+    big = tmp_path / "big.png"
+    cv2.imwrite(str(big), np.zeros((9000, 8000), np.uint8))  # 72 Mpx, above the 67 Mpx limit
+    # without the header check this image would be decoded and segmented in nine 3000x2674 views
+    assert "9000 px image is larger than the limit" in _error(
+        capsys, ["map", "--image", str(big), "--out", str(tmp_path / "o")])

@@ -16,7 +16,7 @@ from discmahn.errors import InputError
 
 # Size limits, checked before anything is allocated (a 20000x20000 map would take gigabytes).
 MAX_VIEW_PX = 4096 * 4096  # pixels in one camera's view
-MAX_MAP_PX = 16384 * 16384  # pixels in the whole mapped area
+MAX_MAP_PX = 8192 * 8192  # pixels in the whole mapped area
 
 
 @dataclass(frozen=True)

@@ -7,13 +7,16 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 import yaml
+from PIL import Image
 
+from discmahn.config import MAX_MAP_PX
 from discmahn.errors import InputError
 
 MOVINGAI_PASSABLE = frozenset(".GS")
@@ -189,10 +192,28 @@ def _read_image(path: str | Path, flags: int) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
+    _check_image_size(path)
     image = cv2.imread(str(path), flags)
     if image is None:
         raise InputError(f"cannot read image {path}")
     return image
+
+
+def _check_image_size(path: Path) -> None:
+    """Refuse an image larger than MAX_MAP_PX before decoding it: Pillow reads only the header."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        try:
+            with Image.open(path) as header:
+                width, height = header.size
+        except Image.DecompressionBombError:  # Pillow's own limit, far above ours
+            raise InputError(f"{path}: the image is larger than the limit of {MAX_MAP_PX} px") from None
+        except (OSError, ValueError):
+            return  # not a format Pillow knows: OpenCV decides
+    if width * height > MAX_MAP_PX:
+        side = math.isqrt(MAX_MAP_PX)
+        raise InputError(f"{path}: a {width}x{height} px image is larger than the limit of {MAX_MAP_PX} px "
+                         f"({side}x{side})")
 
 
 # ---------------------------------------------------------------- ROS map_server maps
