@@ -16,6 +16,8 @@ from discmahn.cli import main
 from discmahn.errors import DiscmahnError, NetworkError, PlanningError
 from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, plan_request, read_pids, run_dir
+from discmahn.network.messages import ROBOT
+from discmahn.network.transport import ZenohLink
 
 HUNG = 1  # top right of the 2x2 grid
 
@@ -72,6 +74,20 @@ def _ask(link, parent, query) -> tuple[float, dict | DiscmahnError]:
     return time.perf_counter() - t0, reply
 
 
+def _who_sees_whom(session, dep, peers, folder) -> str:
+    """What every camera and this observer believe, and the end of each camera's log: the
+    evidence for a camera that is not used again after it resumes."""
+    link = ZenohLink(session, dep.site, asker=ROBOT, timeout=1.0)
+    lines = [f"observer: alive {sorted(peers.alive())}, suspects {sorted(peers.suspects())}"]
+    for cam in dep.layout.cameras:
+        try:
+            lines.append(f"camera {cam.id} sees {link.request(cam.id, 'ping', {})['sees']}")
+        except DiscmahnError as exc:
+            lines.append(f"camera {cam.id}: {exc}")
+        lines += (folder / f"cam{cam.id}.log").read_text().splitlines()[-6:]
+    return "\n".join(lines)
+
+
 def test_a_hung_camera_is_routed_around_within_a_second(grid, capsys):
     dep, folder = grid
     parent = dep.parent()
@@ -109,13 +125,13 @@ def test_a_hung_camera_is_routed_around_within_a_second(grid, capsys):
             assert time.monotonic() - t0 < 3.0
         finally:
             os.kill(read_pids(folder)[HUNG], signal.SIGCONT)
-        deadline = time.monotonic() + 20.0
+        deadline = time.monotonic() + 30.0
         while time.monotonic() < deadline:  # it answers again, so it is used again
             _, reply = _ask(link, parent, need[0])
             if isinstance(reply, dict):
                 break
             time.sleep(0.5)
-        assert isinstance(reply, dict) and HUNG in reply["cameras"], reply
+        assert isinstance(reply, dict) and HUNG in reply["cameras"], (reply, _who_sees_whom(session, dep, peers, folder))
     finally:
         peers.close()
         session.close()

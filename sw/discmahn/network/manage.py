@@ -23,7 +23,7 @@ from discmahn.layout import load_layout
 from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
 from discmahn.network.messages import ROBOT
 from discmahn.network.security import make_certificates
-from discmahn.network.transport import PeerTracker, ZenohLink
+from discmahn.network.transport import PeerTracker, ZenohLink, alive_key, cam_of_key
 from discmahn.planning.planners import DECENTRALISED
 from discmahn.planning.query import asking_camera
 
@@ -101,6 +101,24 @@ def observer(dep: Deployment):
     """A session that listens nowhere and connects to every camera: for status, up and robots."""
     session = dep.open_session(None)
     return session, PeerTracker(session, dep.site, ROBOT, dep.timeout_s)
+
+
+def cameras_alive(dep: Deployment, timeout: float = 1.0) -> set[int]:
+    """The cameras whose liveliness tokens exist now: one liveliness query, answered from the
+    tokens the mesh holds, so a hung camera costs no wait (a tracker would wait out `timeout`)."""
+    session = dep.open_session(None)
+    try:
+        alive: set[int] = set()
+        for _ in range(2):  # a token can trail its transport by a moment: ask again if one is missing
+            for reply in session.liveliness().get(alive_key(dep.site), timeout=timeout):
+                if reply.ok is not None and (cam := cam_of_key(str(reply.ok.key_expr))) is not None:
+                    alive.add(cam)
+            if len(alive) == len(dep.layout.cameras):
+                break
+            time.sleep(0.2)
+        return alive
+    finally:
+        session.close()
 
 
 def network_up(dep: Deployment, folder: Path, ids: list[int] | None = None) -> dict[int, int]:
@@ -251,13 +269,7 @@ def run_network(args: argparse.Namespace) -> int:
         stopped = network_down(dep, folder)
         print(f"stopped {len(stopped)} camera(s)" + (f": {stopped}" if stopped else ""))
     else:
-        session, peers = observer(dep)
-        try:
-            peers.wait_for(lambda alive: len(alive) == len(dep.layout.cameras), 1.0)
-            alive, pids = peers.alive(), read_pids(folder)
-        finally:
-            peers.close()
-            session.close()
+        alive, pids = cameras_alive(dep), read_pids(folder)
         for cam in dep.layout.cameras:
             state = "alive" if cam.id in alive else "down"
             print(f"camera {cam.id} {state} {cam.endpoint} pid {pids.get(cam.id, '-')}")

@@ -348,11 +348,14 @@ class ZenohLink:
 class PeerTracker:
     """Which cameras are up: their liveliness tokens (a killed camera's token vanishes), less the
     ones suspected of hanging or lying until they answer again. With `asker` (who this session is),
-    a Prober pings the suspects and clears each one that answers."""
+    a Prober pings the suspects, and every camera once alive whose token is gone, and takes back
+    each one that answers: a token can be lost for good when a hung camera's old link closes after
+    its new one opened, and a camera that answers is up whatever its token says."""
 
     def __init__(self, session: zenoh.Session, site: str, asker: int | None = None,
                  timeout: float = DEFAULT_TIMEOUT_S) -> None:
         self._alive: set[int] = set()
+        self._known: set[int] = set()  # every camera ever alive
         self._suspects: set[int] = set()
         self._heard: dict[int, float] = {}  # when each camera last replied to this process
         self._lock = threading.Lock()
@@ -365,16 +368,18 @@ class PeerTracker:
     def _watch(self) -> None:
         try:
             for sample in self.subscriber:
-                cam = _cam_of(str(sample.key_expr))
+                cam = cam_of_key(str(sample.key_expr))
                 if cam is None:
                     continue
                 with self._changed:
                     if sample.kind == zenoh.SampleKind.PUT:
                         self._alive.add(cam)
+                        self._known.add(cam)
                     else:
                         self._alive.discard(cam)
                         self._suspects.discard(cam)  # a restarted camera starts unsuspected
                     self._changed.notify_all()
+                log.info("camera %d %s", cam, "alive" if sample.kind == zenoh.SampleKind.PUT else "gone")
         except zenoh.ZError:
             pass
 
@@ -388,13 +393,21 @@ class PeerTracker:
 
     def suspect(self, cam_id: int) -> None:
         with self._changed:
+            fresh = cam_id not in self._suspects
             self._suspects.add(cam_id)
             self._changed.notify_all()
+        if fresh:
+            log.info("camera %d suspected", cam_id)
 
     def clear(self, cam_id: int) -> None:
+        """`cam_id` answered: usable again."""
         with self._changed:
+            was = cam_id in self._suspects or cam_id not in self._alive
             self._suspects.discard(cam_id)
+            self._alive.add(cam_id)
             self._changed.notify_all()
+        if was:
+            log.info("camera %d answers again", cam_id)
 
     def heard(self, cam_id: int) -> None:
         self._heard[cam_id] = time.monotonic()  # one float per camera: a plain dict store is atomic
@@ -405,6 +418,11 @@ class PeerTracker:
     def suspects(self) -> set[int]:
         with self._lock:
             return self._suspects & self._alive
+
+    def unusable(self) -> set[int]:
+        """Cameras once alive that planning leaves out now: suspected, or their token gone."""
+        with self._lock:
+            return self._suspects | (self._known - self._alive)
 
     def wait_for(self, predicate: Callable[[set[int]], bool], timeout: float) -> bool:
         """Block until predicate(alive set) holds or the timeout passes."""
@@ -424,8 +442,9 @@ class PeerTracker:
 
 
 class Prober:
-    """Pings suspected cameras in the background and clears each one that answers again, so a
-    camera that was stopped and resumed is used again without anyone waiting on it meanwhile."""
+    """Pings unusable cameras in the background and clears each one that answers again, so a
+    camera that was stopped and resumed is used again without anyone waiting on it meanwhile (a
+    camera that is gone has no queryable: its ping fails at once)."""
 
     PERIOD_S = 0.25
 
@@ -438,7 +457,7 @@ class Prober:
 
     def _run(self) -> None:
         while not self._stop.wait(self.PERIOD_S):
-            for cam in sorted(self.peers.suspects()):
+            for cam in sorted(self.peers.unusable()):
                 try:
                     self.link.request(cam, "ping", {})
                 except DiscmahnError:
@@ -450,7 +469,8 @@ class Prober:
         self._thread.join(timeout=2.0)
 
 
-def _cam_of(key: str) -> int | None:
+def cam_of_key(key: str) -> int | None:
+    """The camera id a liveliness key ends with, or None for a key that does not."""
     try:
         return int(key.rsplit("/", 1)[1])
     except (IndexError, ValueError):
