@@ -38,7 +38,7 @@ test-fast: setup
 	$(SIMENV) $(VPY) -m pytest -q -m "not sim and not network and not slow"
 
 sim: setup
-	$(SIMENV) $(VPY) -m pytest -q hw/cocotb_tests
+	GNG_SWEEP=full $(SIMENV) $(VPY) -m pytest -q hw/cocotb_tests
 
 clean:
 	rm -rf build out .pytest_cache

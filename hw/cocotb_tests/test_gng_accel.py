@@ -1,6 +1,7 @@
 """pytest entry: the gng_accel bench for every lane count under Icarus and Verilator (one build each)."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -12,8 +13,15 @@ from discmahn_models.spec import SPEC
 HERE = Path(__file__).resolve().parent
 
 
-@pytest.mark.parametrize("lanes", [1, 4, 16, 32])
-@pytest.mark.parametrize("sim", ["verilator", "icarus"])
+LANES = [1, 4, 16, 32]
+# `make sim` (GNG_SWEEP=full) runs every lane count on both simulators; `make test` gives each
+# simulator half of them, so every lane count and both simulators are still covered within the CI budget
+FULL = os.environ.get("GNG_SWEEP") == "full"
+SWEEP = [(sim, lanes) for sim in ("verilator", "icarus") for lanes in LANES
+         if FULL or (lanes in (1, 16)) == (sim == "icarus")]
+
+
+@pytest.mark.parametrize("sim, lanes", SWEEP)
 def test_gng_accel(sim: str, lanes: int) -> None:
     params = {"LANES": lanes, "N_MAX": SPEC["N_MAX"]}
     env = {"GNG_LANES": str(lanes), "GNG_N_MAX": str(SPEC["N_MAX"])}
