@@ -10,7 +10,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from discmahn.errors import InputError
 
@@ -155,6 +157,19 @@ def default_of(cls: type, name: str):
                 return f.default
             return f.default_factory()
     raise KeyError(f"{cls.__name__} has no field {name}")
+
+
+def read_toml(path: Path, what: str) -> dict:
+    """A TOML file's document, or the one-line InputError that says why not (`what` names the
+    kind of file: "layout", "events")."""
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such {what} file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read {what} ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
 
 
 REQUIRED = object()  # `typed`'s default for a field that must be there

@@ -7,11 +7,10 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from discmahn.config import CameraGrid, typed
+from discmahn.config import CameraGrid, read_toml, typed
 from discmahn.errors import InputError
 
 Rect = tuple[int, int, int, int]  # x0, y0, width, height in global pixels
@@ -128,14 +127,7 @@ def load_layout(path: str | Path) -> Layout:
     Every field is type-checked (a string or a boolean where an integer belongs is an error, not
     read as a number), ids are unique and a camera is not its own neighbour."""
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such layout file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read layout ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    doc = read_toml(path, "layout")
     if not isinstance(doc.get("map"), dict) or not isinstance(doc.get("camera"), list):
         raise InputError(f"{path}: layout needs [map] width/height and [[camera]] id/rect")
     size = (_int(path, doc["map"], "width", "[map]"), _int(path, doc["map"], "height", "[map]"))

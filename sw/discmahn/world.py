@@ -21,13 +21,12 @@ so only what really changed differs between frames, besides each frame's own sen
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from discmahn.config import check_seed
+from discmahn.config import check_seed, read_toml
 from discmahn.errors import InputError
 from discmahn.layout import Rect
 from discmahn.render import lit_scene, object_colours, scene_layers, sensor_image
@@ -85,14 +84,7 @@ class Event:
 def load_events(path: str | Path, map_size: tuple[int, int]) -> list[Event]:
     """The events of a TOML file, every field checked (one-line InputError naming the field)."""
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such events file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read events ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    doc = read_toml(path, "events")
     unknown = sorted(set(doc) - {"event"})
     if unknown:
         raise InputError(f"{path}: unknown top-level fields {unknown} (events are [[event]] tables)")

@@ -15,7 +15,6 @@ authentication); cameras connect to each other's. Every field is type-checked.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +24,7 @@ from discmahn.errors import InputError
 from discmahn.gng import GngParams
 from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
-from discmahn.config import MappingOptions, NetworkOptions, default_of, typed
+from discmahn.config import MappingOptions, NetworkOptions, default_of, read_toml, typed
 from discmahn.sources import Source, camera_view, source_from_table
 from discmahn.network.security import Identity, access_control, camera_name, robot_name
 from discmahn.network.messages import MAX_TTL_MS
@@ -96,7 +95,7 @@ class Deployment:
 def load_deployment(path: str | Path) -> Deployment:
     path = Path(path)
     layout = load_layout(path)
-    doc = tomllib.loads(path.read_text())
+    doc = read_toml(path, "layout")  # load_layout read it already: it exists and parses
     net, m = _table(path, doc, "network"), _table(path, doc, "mapping")
 
     def network(key: str, kind: type) -> object:
