@@ -167,14 +167,21 @@ def test_full_queue_answers_busy_at_once_and_abandoned_work_is_dropped(pair):
     t0 = time.monotonic()
     sent = QUEUE_LIMIT + 11
     pending = [b.get(rpc_key("t", 0, 1), payload=slow, timeout=5.0) for _ in range(sent)]
-    busy = 0
-    for handler in pending[QUEUE_LIMIT + 1:]:
-        for r in handler:
-            data = r.ok.payload.to_bytes() if r.ok else ACK
-            if data != ACK and decode_reply(data).get("error", {}).get("type") == BusyError.kind:
-                busy += 1
-    # one running, QUEUE_LIMIT queued (a second may start before the queue fills), the rest refused
-    assert busy in (9, 10) and busy == server.busy and time.monotonic() - t0 < 2.0  # 75 s if queued behind 1 s jobs
+    def busy_replies(handlers) -> int:
+        busy = 0
+        for handler in handlers:
+            for r in handler:
+                data = r.ok.payload.to_bytes() if r.ok else ACK
+                if data != ACK and decode_reply(data).get("error", {}).get("type") == BusyError.kind:
+                    busy += 1
+        return busy
+
+    late = busy_replies(pending[QUEUE_LIMIT + 1:])
+    assert time.monotonic() - t0 < 2.0  # 75 s if queued behind 1 s jobs
+    # one running, QUEUE_LIMIT queued (a second may start before the queue fills), the rest refused;
+    # queries sent together may reach the queue out of order, so a refused one can be among the first
+    busy = late + busy_replies(pending[:QUEUE_LIMIT + 1])
+    assert busy in (9, 10) and busy == server.busy and late >= 8
     deadline = time.monotonic() + 10.0
     while server.expired + server.served < sent - busy and time.monotonic() < deadline:
         time.sleep(0.05)

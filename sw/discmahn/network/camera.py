@@ -111,8 +111,9 @@ class NetworkCamera:
         name = payload["planner"]
         planner = decentralised_planner(name)  # an unknown name is an InputError reply
         start, goal = tuple(payload["start"]), tuple(payload["goal"])
+        avoid = set(payload.get("avoid", [])) - {self.id}
         for attempt in range(2):
-            parent = self._alive_parent(start, goal)
+            parent = self._alive_parent(start, goal, avoid)
             network = _OwnLink(self)
             try:
                 path = planner(network, parent, start, goal)
@@ -125,9 +126,11 @@ class NetworkCamera:
                     "requests": path.requests, "bytes": path.bytes, "planner": name, "asked": self.id}
         raise AssertionError("unreachable")
 
-    def _alive_parent(self, start: tuple[float, float], goal: tuple[float, float]) -> ParentGraph:
-        """P without the cameras that are down; a start or goal only they see has no path."""
-        alive = self.peers.alive() | {self.id}
+    def _alive_parent(self, start: tuple[float, float], goal: tuple[float, float], avoid: set[int]) -> ParentGraph:
+        """P without the cameras that are down, or that the asking robot found unreachable (it
+        waited out the timeout on one already: waiting again here would double it; a robot that
+        lies about this only spoils its own query); a start or goal only they see has no path."""
+        alive = (self.peers.alive() - avoid) | {self.id}
         dead = set(self.parent.subviews) - alive
         for what, xy in (("start", start), ("goal", goal)):
             seeing = self.parent.cameras_seeing(*xy)

@@ -228,7 +228,8 @@ def plan_request(session, dep: Deployment, peers: PeerTracker, at: tuple[float, 
             raise UnreachableError(f"camera {seeing[0]}, which sees the robot, is unreachable")
         asked = asking_camera(parent.restricted(alive), at, to)
         try:
-            return link.request(asked, "plan", {"start": list(at), "goal": list(to), "planner": planner})
+            avoid = sorted(peers.unusable() & set(parent.subviews))
+            return link.request(asked, "plan", {"start": list(at), "goal": list(to), "planner": planner, "avoid": avoid})
         except UnreachableError:
             if peers.is_alive(asked):
                 raise  # it took the request and failed on its own: no other camera would do better

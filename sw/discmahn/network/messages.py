@@ -98,6 +98,7 @@ class Plan(_Strict):
     start: Point
     goal: Point
     planner: Annotated[str, msgspec.Meta(max_length=16)] = "dastar"
+    avoid: Ids = []  # cameras the robot found unreachable: planned around for this query only
 
 
 REQUESTS: dict[str, type[msgspec.Struct]] = {
