@@ -99,6 +99,15 @@ def test_a_camera_answers_from_its_own_graph_only():
     assert all(table["costs"][i][i] == 0.0 for i in range(len(table["costs"])))
 
 
+def test_a_boolean_is_not_a_waypoint_index():
+    cams = synthetic_cameras(2, 0.5, seed=6)
+    agent = CameraAgent.from_camera(cams[3], parent_graph(cams))
+    assert agent.node({"wp": 1}) == 1
+    for ref in ({"wp": True}, {"wp": False}, {"wp": 1.0}, {"wp": -1}, {"wp": len(cams[3].waypoints)}):
+        with pytest.raises(InputError, match="has no node"):
+            agent.node(ref)
+
+
 @pytest.mark.parametrize("name", PLANNERS)
 def test_bad_queries_say_what_is_wrong(walled, name):
     _, _, planners = walled

@@ -49,8 +49,9 @@ class CameraAgent:
     def node(self, ref: dict) -> int:
         """Local node index of a message's node name."""
         c = self.child
-        if "wp" in ref and isinstance(ref["wp"], int) and 0 <= ref["wp"] < c.n_waypoints:
-            return ref["wp"]
+        wp = ref.get("wp")  # a boolean is an int to Python, never a waypoint index to us
+        if isinstance(wp, int) and not isinstance(wp, bool) and 0 <= wp < c.n_waypoints:
+            return wp
         if "tp" in ref and c.has_tp(ref["tp"]):
             return c.tp_node(ref["tp"])
         raise InputError(f"camera {c.camera_id} has no node {ref!r}")
