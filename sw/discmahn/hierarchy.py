@@ -94,23 +94,24 @@ def child_graph(camera: CameraGraph) -> ChildGraph:
     tps = camera.transition_points
     points = np.vstack([waypoints, np.array([tp.point for tp in tps], dtype=np.float64).reshape(-1, 2)])
     adjacency: Adjacency = [[] for _ in range(len(points))]
-    for i, j in np.asarray(camera.edges, dtype=np.int64).reshape(-1, 2):
+    xy = points.tolist()  # Python floats: the same sums as NumPy's, without its per-call cost
+    for i, j in np.asarray(camera.edges, dtype=np.int64).reshape(-1, 2).tolist():
         if not (0 <= i < k and 0 <= j < k) or i == j:
             raise InputError(f"camera {camera.id} has an edge ({i}, {j}) outside its {k} waypoints")
-        _join(adjacency, points, int(i), int(j))
+        _join(adjacency, xy, i, j)
     for t, tp in enumerate(tps):
         if tp.neighbour not in camera.neighbours:
             raise InputError(f"camera {camera.id}: transition point {tp.key} faces {tp.neighbour}, not a neighbour")
         for w in tp.attached:
             if not 0 <= w < k:
                 raise InputError(f"camera {camera.id}: transition point {tp.key} attached to missing waypoint {w}")
-            _join(adjacency, points, k + t, int(w))
+            _join(adjacency, xy, k + t, int(w))
     return ChildGraph(camera.id, tuple(camera.subview), points, k, [tp.key for tp in tps],
                       [tp.neighbour for tp in tps], adjacency, camera.free)
 
 
-def _join(adjacency: Adjacency, points: np.ndarray, i: int, j: int) -> None:
-    cost = float(math.hypot(*(points[i] - points[j])))
+def _join(adjacency: Adjacency, xy: list[list[float]], i: int, j: int) -> None:
+    cost = math.hypot(xy[i][0] - xy[j][0], xy[i][1] - xy[j][1])
     adjacency[i].append((j, cost))
     adjacency[j].append((i, cost))
 

@@ -3,14 +3,20 @@
 A node of a camera's graph is named in messages as `{"wp": index}` (one of its waypoints) or
 `{"tp": key}` (one of its transition points), so names mean the same to both sides of a link.
 Unreachable costs travel as null, never as infinity (which JSON does not have).
-A camera computes its shortest-path trees from each of its transition points when it starts
-(its graph does not change between queries), so requests from a transition point are lookups.
+A camera keeps the shortest-path tree from each of its transition points once a request first
+needs it (its graph does not change between queries; compiled, `trees.Csr`), so later requests
+from that point are lookups; a tree from any other node is one compiled search. Building an agent
+is therefore cheap, which is what a map that changes needs: a camera whose graph changed gets a
+new agent, and only the trees its next queries touch are searched.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from discmahn.errors import InputError, PlanningError
 from discmahn.hierarchy import ChildGraph, ParentGraph, child_graph
-from discmahn.planning.local import astar, dijkstra, snap, trace
+from discmahn.planning.local import astar, snap, trace
+from discmahn.planning.trees import Csr
 from discmahn.waypoints import CameraGraph
 
 
@@ -28,11 +34,11 @@ class CameraAgent:
         self.parent = parent
         self._border_table: dict | None = None
         self._xy = child.points.tolist()
-        self._trees = {t: dijkstra(child.adjacency, t) for t in range(child.n_waypoints, len(child.points))}
-        first = next(iter(self._trees.values()), ({}, {}))[0]
-        self._tps_connected = all(t in first for t in self._trees)
-        # answers from a transition point never change, so they are prepared once
-        self._exits = {t: self._exit_table(t) for t in self._trees}
+        self._csr = Csr(child.adjacency)
+        self._tp_nodes = range(child.n_waypoints, len(child.points))
+        self._kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # transition point -> (costs, preds)
+        self._exits: dict[int, dict[int, list[list]]] = {}  # answers from a transition point, made once
+        self._connected: bool | None = None
 
     @classmethod
     def from_camera(cls, camera: CameraGraph, parent: ParentGraph) -> "CameraAgent":
@@ -55,37 +61,48 @@ class CameraAgent:
             return c.tp_node(ref["tp"])
         raise InputError(f"camera {c.camera_id} has no node {ref!r}")
 
-    def _tree(self, source: int, targets: set[int] | None = None) -> tuple[dict[int, float], dict[int, int]]:
-        """Costs and predecessors from `source`: kept for transition points, searched otherwise."""
-        tree = self._trees.get(source)
-        return tree if tree is not None else dijkstra(self.child.adjacency, source, targets)
+    def _tree(self, source: int) -> tuple[np.ndarray, np.ndarray]:
+        """Costs (inf: unreachable) and predecessors from `source`: kept for transition points,
+        searched otherwise."""
+        tree = self._kept.get(source)
+        if tree is None:
+            dist, pred = self._csr.trees([source])
+            tree = dist[0], pred[0]
+            if source in self._tp_nodes:
+                self._kept[source] = tree
+        return tree
 
     def _path(self, a: int, b: int) -> tuple[float, list[int]] | None:
-        """Cheapest node path a..b, from a kept tree when either end is a transition point."""
+        """Cheapest node path a..b, from a transition point's tree when either end is one."""
         for src, dst, flip in ((a, b, False), (b, a, True)):
-            tree = self._trees.get(src)
-            if tree is not None:
-                dist, pred = tree
-                if dst not in dist:
+            if src in self._tp_nodes:
+                dist, pred = self._tree(src)
+                if dist[dst] == np.inf:
                     return None
                 nodes = trace(pred, src, dst)
-                return dist[dst], nodes[::-1] if flip else nodes
+                return float(dist[dst]), nodes[::-1] if flip else nodes
         return astar(self.child.adjacency, self.child.points, a, b)
+
+    def _tp_costs(self, source: int) -> list[float | None]:
+        """Cost from `source` to each transition point (None: unreachable), in tp_keys order."""
+        dist, _ = self._tree(source)
+        return [None if d == np.inf else d for d in dist[self.child.n_waypoints:].tolist()]
 
     def _exit_table(self, source: int) -> dict[int, list[list]]:
         """Per neighbour, `[neighbour, key, cost, x, y]` for each of its points `source` reaches."""
         c = self.child
-        dist, _ = self._tree(source, set(range(c.n_waypoints, len(c.points))))
-        return {n: [[n, c.tp_keys[t - c.n_waypoints], dist[t], *self._xy[t]]
-                    for t in c.tps_toward(n) if t in dist and t != source] for n in set(c.tp_neighbours)}
+        costs = self._tp_costs(source)
+        return {n: [[n, c.tp_keys[t - c.n_waypoints], costs[t - c.n_waypoints], *self._xy[t]]
+                    for t in c.tps_toward(n) if costs[t - c.n_waypoints] is not None and t != source]
+                for n in set(c.tp_neighbours)}
 
     def _component(self, source: int) -> list[str] | None:
         """Keys of the transition points `source` reaches, or None when they all hang together."""
-        if self._tps_connected:
+        if self._connected is None:  # do all transition points hang together? (the first one's tree says)
+            self._connected = not self._tp_nodes or None not in self._tp_costs(self._tp_nodes[0])
+        if self._connected:
             return None
-        c = self.child
-        reached, _ = self._tree(source)
-        return [c.tp_keys[t - c.n_waypoints] for t in range(c.n_waypoints, len(c.points)) if t in reached]
+        return [key for key, cost in zip(self.child.tp_keys, self._tp_costs(source)) if cost is not None]
 
     def _describe(self, nodes: list[int]) -> dict:
         c = self.child
@@ -112,15 +129,14 @@ class CameraAgent:
         table = self._exits.get(source)
         if table is None:
             table = self._exit_table(source)
+            if source in self._tp_nodes:
+                self._exits[source] = table
         exits = [e for n in payload.get("toward", []) for e in table.get(int(n), ())]
         return {"exits": exits, "component": self._component(source)}
 
     def _point_costs(self, payload: dict) -> dict:
         """Costs between one node (the start or the goal) and every transition point of this camera."""
-        c = self.child
-        dist, _ = self._tree(self.node(payload["source"]), set(range(c.n_waypoints, len(c.points))))
-        return {"keys": list(c.tp_keys),
-                "costs": [dist.get(c.n_waypoints + i) for i in range(len(c.tp_keys))]}
+        return {"keys": list(self.child.tp_keys), "costs": self._tp_costs(self.node(payload["source"]))}
 
     def _local_cost(self, payload: dict) -> dict:
         found = self._path(self.node(payload["from"]), self.node(payload["to"]))
@@ -156,11 +172,10 @@ class CameraAgent:
         entries = {(int(cam), key) for cam, key in payload.get("visited_entries", [])}
         candidates = sorted((self.parent.centre_distance(n, goal_camera), n)
                             for n in self.parent.neighbours[c.camera_id] if n not in visited)
-        targets = {t for _, n in candidates for t in c.tps_toward(n)}
-        dist, pred = self._tree(source, targets)
+        dist, pred = self._tree(source)
         for _, n in candidates:
-            reached = [(dist[t], t) for t in c.tps_toward(n)
-                       if t in dist and t != source and (n, c.tp_keys[t - c.n_waypoints]) not in entries]
+            reached = [(float(dist[t]), t) for t in c.tps_toward(n)
+                       if dist[t] < np.inf and t != source and (n, c.tp_keys[t - c.n_waypoints]) not in entries]
             if reached:
                 cost, t = min(reached)
                 return {"arrived": False, "next": n, "tp": c.tp_keys[t - c.n_waypoints], "cost": cost,
@@ -171,8 +186,8 @@ class CameraAgent:
         """The cached variant's one answer: costs between all of this camera's transition points."""
         if self._border_table is None:
             c = self.child
-            tps = list(range(c.n_waypoints, len(c.points)))
-            rows = [[self._trees[t][0].get(u) for u in tps] for t in tps]
+            tps = self._tp_nodes
+            rows = [self._tp_costs(t) for t in tps]  # every tree, searched now if not yet
             self._border_table = {"camera": c.camera_id, "keys": list(c.tp_keys),
                                   "neighbours": list(c.tp_neighbours),
                                   "points": [c.points[t].tolist() for t in tps], "costs": rows}

@@ -17,20 +17,6 @@ from discmahn.search import best_first
 ON_OBSTACLE = "is on an obstacle"  # the same in every camera's view, so no other camera is asked
 
 
-def dijkstra(adjacency: Adjacency, source: int, targets: set[int] | None = None) -> tuple[dict[int, float], dict[int, int]]:
-    """Costs and predecessors from `source`; stops once every node of `targets` is settled."""
-    left = set(targets) if targets is not None else None
-
-    def settled_all(u: int) -> bool:
-        if left is None:
-            return False
-        left.discard(u)
-        return not left
-
-    dist, pred, done = best_first(adjacency.__getitem__, source, lambda _, cost: cost, settled_all)
-    return {u: dist[u] for u in done}, pred
-
-
 def astar(adjacency: Adjacency, points: np.ndarray, source: int, target: int) -> tuple[float, list[int]] | None:
     """Shortest node path from source to target, or None when target is unreachable."""
     tx, ty = points[target]
@@ -43,11 +29,11 @@ def astar(adjacency: Adjacency, points: np.ndarray, source: int, target: int) ->
     return dist[target], trace(pred, source, target)
 
 
-def trace(pred: dict[int, int], source: int, target: int) -> list[int]:
-    """Node list source..target from a predecessor map."""
+def trace(pred: dict[int, int] | np.ndarray, source: int, target: int) -> list[int]:
+    """Node list source..target from a predecessor map (a dict, or an array indexed by node)."""
     path = [target]
     while path[-1] != source:
-        path.append(pred[path[-1]])
+        path.append(int(pred[path[-1]]))
     path.reverse()
     return path
 

@@ -1,0 +1,61 @@
+"""Shortest-path trees inside one camera's graph, compiled: what a camera's planning agent holds.
+
+A camera answers most requests from the trees rooted at its transition points; as a Python
+`search.best_first` loop they took about 15 ms each, a second or more for a camera with 60
+points, and an agent is rebuilt whenever its camera's map changes (issue 8: a robot's new path
+within 100 ms of the frame). Here Dijkstra runs compiled over the graph in CSR form, with
+`best_first`'s discipline (lowest cost first, ties in the order pushed, neighbours in adjacency
+order), so a run repeats exactly and its costs are the sums along the tree's edges.
+"""
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+from numba import njit
+
+from discmahn.hierarchy import Adjacency
+
+
+class Csr:
+    """An adjacency list as three arrays: node u's neighbours are indices[indptr[u]:indptr[u+1]]."""
+
+    def __init__(self, adjacency: Adjacency) -> None:
+        self.n = len(adjacency)
+        self.indptr = np.zeros(self.n + 1, dtype=np.int64)
+        self.indptr[1:] = np.cumsum([len(row) for row in adjacency])
+        flat = [pair for row in adjacency for pair in row]
+        self.indices = np.array([v for v, _ in flat], dtype=np.int64)
+        self.weights = np.array([w for _, w in flat], dtype=np.float64)
+
+    def trees(self, sources: np.ndarray | list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Costs (inf: unreachable) and predecessors (-1: none) from each source: (len(sources), n) each."""
+        return _dijkstra_rows(self.indptr, self.indices, self.weights, np.asarray(sources, dtype=np.int64), self.n)
+
+
+@njit(cache=True)
+def _dijkstra_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, sources: np.ndarray,
+                   n: int) -> tuple[np.ndarray, np.ndarray]:
+    dist = np.full((len(sources), n), np.inf)
+    pred = np.full((len(sources), n), -1, dtype=np.int64)
+    for s in range(len(sources)):
+        d, p = dist[s], pred[s]
+        done = np.zeros(n, dtype=np.bool_)
+        d[sources[s]] = 0.0
+        heap = [(0.0, 0, sources[s])]
+        order = 1
+        while len(heap) > 0:
+            _, _, u = heapq.heappop(heap)
+            if done[u]:
+                continue
+            done[u] = True
+            du = d[u]
+            for k in range(indptr[u], indptr[u + 1]):
+                v = indices[k]
+                nd = du + weights[k]
+                if nd < d[v]:
+                    d[v] = nd
+                    p[v] = u
+                    heapq.heappush(heap, (nd, order, v))
+                    order += 1
+    return dist, pred
