@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from discmahn.config import LiveOptions
 from discmahn.layout import Rect
@@ -29,12 +30,14 @@ GAIN_TOLERANCE = 0.01  # exposure changes smaller than this are left to change_l
 @dataclass
 class Detection:
     """What one frame showed: tiles whose change persisted (to segment now), the rectangles of
-    transient changes (view pixels), and whether the frame was blank (covered or blinded)."""
+    transient changes (view pixels), whether the frame was blank (covered or blinded), and the
+    pixels that moved (so only their neighbourhood inside the ready tiles is segmented again)."""
 
     ready: np.ndarray  # (tiles_y, tiles_x) bool
     transient: list[Rect]
     blank: bool = False
     changed_tiles: int = 0
+    moved: np.ndarray | None = None  # (view h, view w) bool; None when nothing changed
 
 
 class ChangeDetector:
@@ -56,8 +59,8 @@ class ChangeDetector:
         if is_blank(frame, self.opts.blank_std):
             return Detection(np.zeros(self.tiles, bool), [], blank=True)
         current = _smooth(frame)
-        moved = self._moved(current, self.reference)
-        changed = self._tile_counts(moved) >= self.opts.change_min_px
+        moved, counts = self._moved(current, self.reference)
+        changed = counts >= self.opts.change_min_px
         self.since[~changed] = np.nan
         if not changed.any():
             return Detection(changed, [])
@@ -67,30 +70,24 @@ class ChangeDetector:
         ready = changed & (t - self.since >= self.opts.persist_s - 1e-9)
         pending = changed & ~ready
         transient = _rects(moved & self.tile_mask(pending)) if pending.any() else []
-        return Detection(ready, transient, changed_tiles=int(changed.sum()))
+        return Detection(ready, transient, changed_tiles=int(changed.sum()), moved=moved)
 
     def accept(self, frame: np.ndarray, tiles: np.ndarray) -> None:
         """The map now describes these tiles as they are in `frame`: they become the reference."""
         self._copy_tiles(self.reference, _smooth(frame), tiles)
         self.since[tiles] = np.nan
 
-    def _moved(self, current: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """Pixels that moved by more than change_level in a channel, after one global gain."""
+    def _moved(self, current: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pixels that moved by more than change_level in a channel, after one global gain, and
+        how many did per tile (one compiled pass: the frame is read once, every frame and camera)."""
         gain = _brightness(current) / max(1.0, _brightness(reference))
-        if abs(gain - 1.0) > GAIN_TOLERANCE:
-            reference = cv2.convertScaleAbs(reference, alpha=float(gain))
-        b, g, r = cv2.split(cv2.absdiff(current, reference))
-        return cv2.max(cv2.max(b, g), r) > self.opts.change_level
+        if abs(gain - 1.0) <= GAIN_TOLERANCE:
+            gain = 1.0
+        return _moved_pixels(current, reference, gain, float(self.opts.change_level), self.opts.tile_px,
+                             *self.tiles)
 
     def _tiles_differ(self, current: np.ndarray, snapshot: np.ndarray) -> np.ndarray:
-        return self._tile_counts(self._moved(current, snapshot)) >= self.opts.change_min_px
-
-    def _tile_counts(self, mask: np.ndarray) -> np.ndarray:
-        t = self.opts.tile_px
-        ty, tx = self.tiles
-        padded = np.zeros((ty * t, tx * t), dtype=np.int32)
-        padded[: mask.shape[0], : mask.shape[1]] = mask
-        return padded.reshape(ty, t, tx, t).sum(axis=(1, 3))
+        return self._moved(current, snapshot)[1] >= self.opts.change_min_px
 
     def tile_mask(self, tiles: np.ndarray) -> np.ndarray:
         """The view pixels (rows, cols) the given tiles cover."""
@@ -99,8 +96,10 @@ class ChangeDetector:
         return big[: self.shape[0], : self.shape[1]]
 
     def _copy_tiles(self, dst: np.ndarray, src: np.ndarray, tiles: np.ndarray) -> None:
-        mask = self.tile_mask(tiles)
-        dst[mask] = src[mask]
+        """Tile by tile, as slices (a view-sized boolean index costs some 3 ms a frame)."""
+        t = self.opts.tile_px
+        for ty, tx in zip(*np.nonzero(tiles)):
+            dst[ty * t : (ty + 1) * t, tx * t : (tx + 1) * t] = src[ty * t : (ty + 1) * t, tx * t : (tx + 1) * t]
 
 
 def is_blank(frame: np.ndarray, blank_std: float) -> bool:
@@ -112,6 +111,30 @@ def is_blank(frame: np.ndarray, blank_std: float) -> bool:
 def _brightness(frame: np.ndarray) -> float:
     """Mean grey level of every 8th pixel (an exposure estimate; a new object moves it a little)."""
     return float(np.mean(cv2.mean(np.ascontiguousarray(frame[::8, ::8]))[:3]))
+
+
+@njit(cache=True)
+def _moved_pixels(current: np.ndarray, reference: np.ndarray, gain: float, level: float, tile: int,
+                  tiles_y: int, tiles_x: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel, whether some channel of `current` is more than `level` from `reference` times
+    `gain` (rounded and saturated as cv2.convertScaleAbs does; 1.0: no scaling), and per tile the
+    count of such pixels."""
+    scaled = np.empty(256, dtype=np.int64)  # the reference's grey levels after the gain
+    for v in range(256):
+        scaled[v] = v if gain == 1.0 else min(255, int(np.rint(v * gain)))
+    above = int(np.floor(level))  # an integer difference exceeds level when it exceeds its floor
+    h, w, channels = current.shape
+    moved = np.zeros((h, w), dtype=np.bool_)
+    counts = np.zeros((tiles_y, tiles_x), dtype=np.int64)
+    for y in range(h):
+        ty = y // tile
+        for x in range(w):
+            for c in range(channels):
+                if abs(np.int64(current[y, x, c]) - scaled[reference[y, x, c]]) > above:
+                    moved[y, x] = True
+                    counts[ty, x // tile] += 1
+                    break
+    return moved, counts
 
 
 def _smooth(frame: np.ndarray) -> np.ndarray:

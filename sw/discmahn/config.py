@@ -114,7 +114,7 @@ class LiveOptions:
     tile_px: int = 32  # change detection compares the views tile by tile
     change_level: float = 24.0  # grey levels a 5x5-smoothed pixel must move to count as changed
     change_min_px: int = 12  # changed pixels a tile needs before it counts as changed
-    seg_margin_px: int = 12  # context around changed tiles that mean shift sees (its spatial radius + 4)
+    seg_margin_px: int = 12  # context round the changed pixels that mean shift sees (its spatial radius + 4)
     relearn_margin_px: int = 24  # the GNG relearns the changed pixels plus this margin
     relearn_epochs: int = 4  # epochs of the local GNG (more when the area needs more nodes)
     blank_std: float = 4.0  # a frame whose grey levels vary less than this is a covered or blinded camera

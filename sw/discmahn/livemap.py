@@ -3,8 +3,8 @@
 Per camera and frame (`LiveMap.step`):
 1. change detection against the camera's reference view, by tiles (`changes.ChangeDetector`);
    tiles whose change persisted `persist_s` are static, the rest are transient obstacles;
-2. only the static tiles are segmented again (mean shift of a crop round them plus
-   `seg_margin_px`, against the floor model of the camera's first full segmentation);
+2. only the static tiles are segmented again (mean shift of a crop round their pixels that moved
+   plus `seg_margin_px`, against the floor model of the camera's first full segmentation);
 3. the planning mask is recomputed where the occupancy changed (obstacles grown by the
    clearance, neighbours' obstacles within the clearance beyond the view's edges included) and
    the graph repaired locally (`repair.repair_graph`); a neighbour whose mask changed beyond its
@@ -54,21 +54,28 @@ class LiveCamera:
 
 
 def segment_tiles(image: np.ndarray, view: np.ndarray, model: FloorModel, detector: ChangeDetector,
-                  tiles: np.ndarray, margin: int) -> np.ndarray:
-    """The view's occupancy with the given tiles segmented again from `image` (one crop per
-    8-connected group of tiles, with `margin` pixels of context for mean shift)."""
+                  tiles: np.ndarray, moved: np.ndarray, margin: int) -> np.ndarray:
+    """The view's occupancy with the given tiles segmented again from `image`.
+
+    Mean shift costs some 2 us a pixel, so per 8-connected group of tiles only the box round the
+    pixels that moved is segmented, with `margin` pixels of context; what is written back is that
+    box grown by the context mean shift does not need (`margin` less its spatial radius), inside
+    the tiles. The rest of those tiles did not move and keeps its occupancy."""
     out = view.copy()
-    t = detector.opts.tile_px
     h, w = view.shape
     mask = detector.tile_mask(tiles)
-    n, _, stats, _ = cv2.connectedComponentsWithStats(tiles.astype(np.uint8), connectivity=8)
+    pad = max(0, margin - model.spatial_radius)
+    n, labels = cv2.connectedComponents(tiles.astype(np.uint8), connectivity=8)
     for k in range(1, n):
-        tx, ty, tw, th = (int(v) for v in stats[k, :4])
-        x0, y0 = max(0, tx * t - margin), max(0, ty * t - margin)
-        x1, y1 = min(w, (tx + tw) * t + margin), min(h, (ty + th) * t + margin)
-        part = segment_part(image[y0:y1, x0:x1], model, (x0, y0))
-        where = mask[y0:y1, x0:x1]
-        out[y0:y1, x0:x1][where] = part[where]
+        ys, xs = np.nonzero(moved & detector.tile_mask(labels == k))
+        if len(xs) == 0:
+            continue
+        x0, y0, x1, y1 = int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+        ax, ay, bx, by = max(0, x0 - pad), max(0, y0 - pad), min(w, x1 + pad), min(h, y1 + pad)
+        cx, cy, dx, dy = max(0, x0 - margin), max(0, y0 - margin), min(w, x1 + margin), min(h, y1 + margin)
+        part = segment_part(image[cy:dy, cx:dx], model, (cx, cy))[ay - cy : by - cy, ax - cx : bx - cx]
+        where = mask[ay:by, ax:bx]
+        out[ay:by, ax:bx][where] = part[where]
     return out
 
 
@@ -145,7 +152,8 @@ class LiveMap:
         if not det.ready.any():
             return None
         start = time.perf_counter()
-        new_view = segment_tiles(image, cam.view, cam.model, cam.detector, det.ready, self.live.seg_margin_px)
+        new_view = segment_tiles(image, cam.view, cam.model, cam.detector, det.ready, det.moved,
+                                 self.live.seg_margin_px)
         segment_ms = (time.perf_counter() - start) * 1000
         cam.detector.accept(image, det.ready)
         diff = new_view != cam.view

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from discmahn.config import GngParams, LiveOptions, MappingOptions
 from discmahn.gng import GrowingNeuralGas
@@ -70,8 +71,9 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     areas = FreeAreas(safe, opts.min_component_px)
     all_nodes = areas.seed_orphans(all_nodes)
     near = _grow(rbox, live.relearn_margin_px, safe.shape)
+    gone = (remap < 0).tolist()
     concerned = [tp for tp in graph.transition_points
-                 if _in_box(tp.point[0] - origin[0], tp.point[1] - origin[1], near) or (remap[tp.attached] < 0).any()]
+                 if _in_box(tp.point[0] - origin[0], tp.point[1] - origin[1], near) or any(gone[i] for i in tp.attached)]
     all_nodes = _unseen_transition_points(all_nodes, concerned, origin, safe)
     ends = nodes[graph.edges[cut].ravel()] if cut.any() else np.zeros((0, 2))
     window = _grow(_union(rbox, _points_box(np.vstack([ends, all_nodes[n_before_extra:]]))),
@@ -259,27 +261,31 @@ class FreeAreas:
         if len(nodes) == 0:
             return not self.big.any()
         area = self._area_of(nodes)
-        piece = _pieces(len(nodes), edges)
+        piece = _pieces(len(nodes), np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2))
         on_floor = area > 0
         pairs = np.unique(area[on_floor] * len(nodes) + piece[on_floor])
         per_area = np.bincount(pairs // len(nodes), minlength=self.n)
         return bool((per_area[self.big] == 1).all())
 
 
+@njit(cache=True)
 def _pieces(n: int, edges: np.ndarray) -> np.ndarray:
-    """The piece label of every node (connected components of the edge list, by label propagation)."""
-    label = np.arange(n)
-    if len(edges) == 0:
-        return label
-    a, b = edges[:, 0], edges[:, 1]
-    while True:
-        low = np.minimum(label[a], label[b])
-        before = label.copy()
-        np.minimum.at(label, a, low)
-        np.minimum.at(label, b, low)
-        label = label[label]  # jump to the representative's representative
-        if np.array_equal(label, before):
-            return label
+    """The piece label of every node (connected components of the edge list, by union-find; a
+    piece is labelled by its lowest node)."""
+    parent = np.arange(n)
+    for k in range(len(edges)):
+        a, b = edges[k, 0], edges[k, 1]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            parent[max(a, b)] = min(a, b)
+    for v in range(n):  # ascending, so each node's root is already final
+        parent[v] = parent[parent[v]]
+    return parent
 
 
 def _reattach(tps: list[TransitionPoint], remap: np.ndarray, origin: np.ndarray, nodes: np.ndarray,

@@ -106,7 +106,8 @@ def join_pieces(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray) -> tuple
     if n < 2:
         return nodes, edges
     px = np.rint(nodes).astype(np.int64)
-    seed, dist, pred = _grow_from_nodes(np.ascontiguousarray(free, dtype=np.bool_), px[:, 0], px[:, 1])
+    grid = np.ascontiguousarray(free, dtype=np.bool_)
+    seed, dist, pred = _grow_from_nodes(grid, px[:, 0], px[:, 1])
     width = free.shape[1]
     points = [tuple(p) for p in nodes.tolist()]
     adjacency: dict[int, dict[int, float]] = {i: {} for i in range(n)}
@@ -116,7 +117,7 @@ def join_pieces(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray) -> tuple
         if b in adjacency[a] or _graph_distance(adjacency, points, a, b, JOIN_STRETCH * steps) <= JOIN_STRETCH * steps:
             continue
         chain = np.vstack([nodes[a], _trace_pixels(pred, pa, width)[::-1], _trace_pixels(pred, pb, width), nodes[b]])
-        keep = _pull(chain, free)
+        keep = _pull(chain, grid)
         ids = [a]
         for k in keep[1:-1]:
             points.append(tuple(chain[k]))
@@ -213,14 +214,16 @@ def _trace_pixels(pred: np.ndarray, pixel: int, width: int) -> np.ndarray:
     return np.array(out, dtype=np.float64).reshape(-1, 2)
 
 
+@njit(cache=True)
 def _pull(chain: np.ndarray, free: np.ndarray) -> list[int]:
     """Indices of the points kept when a chain of mutually visible neighbours is pulled tight:
-    from each kept point, the farthest point of an unbroken clear run ahead."""
+    from each kept point, the farthest point of an unbroken clear run ahead. (Compiled: a chain
+    is tens of pixels, each step one exact cell walk.)"""
     keep = [0]
     i, last = 0, len(chain) - 1
     while i < last:
         j = i + 1
-        while j < last and segment_clear(free, *chain[i], *chain[j + 1]):
+        while j < last and segment_clear(free, chain[i, 0], chain[i, 1], chain[j + 1, 0], chain[j + 1, 1]):
             j += 1
         keep.append(j)
         i = j
