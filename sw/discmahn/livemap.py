@@ -35,9 +35,9 @@ from discmahn.lineofsight import inflate_obstacles
 from discmahn.clearance import grown_views
 from discmahn.mapping import border_width, build_camera_graphs, camera_seed, exchange_gateways
 from discmahn.occupancy import FloorModel, segment_part, segment_view
-from discmahn.repair import attach_transition_points, repair_graph
+from discmahn.repair import FreeAreas, attach_transition_points, repair_graph
 from discmahn.sources import compose
-from discmahn.waypoints import CameraGraph, TransitionPoint
+from discmahn.waypoints import CameraGraph, TransitionPoint, join_pieces
 
 
 @dataclass
@@ -98,6 +98,7 @@ class LiveMap:
         }
         self.free = compose(views, layout)  # the hall as the cameras see it (for the clearance at edges)
         self._repairs = 0
+        compile_kernels()
 
     @property
     def graphs(self) -> list[CameraGraph]:
@@ -280,6 +281,15 @@ class LiveMap:
 
     def close(self) -> None:
         self.backend.close()
+
+
+def compile_kernels() -> None:
+    """Run each compiled kernel of a frame's update once on a tiny input, at start-up: Numba
+    compiles (or loads from its cache) on first call, and no frame should wait for that."""
+    tiny = np.zeros((2, 2, 3), dtype=np.uint8)
+    ChangeDetector(tiny, LiveOptions(tile_px=4))._moved(tiny, tiny)
+    FreeAreas(np.ones((2, 2), dtype=bool), 1).one_piece_each(np.zeros((2, 2)), np.array([[0, 1]]))
+    join_pieces(np.array([[0.0, 0.0], [3.0, 0.0]]), np.zeros((0, 2), dtype=np.int64), np.ones((1, 4), dtype=bool))
 
 
 def _box(mask: np.ndarray) -> tuple[int, int, int, int]:

@@ -6,6 +6,11 @@ fetching a camera's table the first time the search settles one of its points. S
 crossing between cameras passes a shared transition point, this search is exact on the joined
 graph: the result equals the flat optimum for the same snapped start and goal. The path is then
 rebuilt as in Algorithm 2, one `local_path` request per camera segment.
+
+An asker that plans again and again may keep the tables between queries (`tables`, camera ->
+table): a camera is then asked for its table only once. Whoever keeps them must drop a camera's
+table when that camera's graph changes (`VersionedPlanners` does, by version), or the search
+would cross the camera on costs of a map that is gone.
 """
 from __future__ import annotations
 
@@ -22,21 +27,24 @@ START, GOAL = "@start", "@goal"
 
 
 def plan_cached(network: Network, parent: ParentGraph, start: tuple[float, float],
-                goal: tuple[float, float]) -> Path:
-    """Exact path over the transition-point graph from start to goal (global pixels)."""
+                goal: tuple[float, float], tables: dict[int, dict] | None = None) -> Path:
+    """Exact path over the transition-point graph from start to goal (global pixels); the border
+    tables come from `tables` where it has them, and those fetched are added to it."""
     link, s, g = open_query(network, parent, start, goal)
-    search = _TableSearch(link, s, g)
+    search = _TableSearch(link, s, g, {} if tables is None else tables)
     pred = search.run()
     path = _rebuild(link, s, g, pred)
     path.requests, path.bytes = link.stats.requests, link.stats.bytes
-    path.stats = {"tables": len(search.tables)}
+    path.stats = {"tables": len(search.used), "tables_fetched": search.fetched}
     return path
 
 
 class _TableSearch:
-    def __init__(self, link: Link, s: Anchor, g: Anchor) -> None:
+    def __init__(self, link: Link, s: Anchor, g: Anchor, kept: dict[int, dict]) -> None:
         self.link, self.s, self.g = link, s, g
-        self.tables: dict[int, dict] = {}
+        self.kept = kept  # camera -> border table, possibly from earlier queries
+        self.used: set[int] = set()
+        self.fetched = 0
         self.where: dict[str, tuple[tuple[float, float], set[int]]] = {}  # key -> point, its cameras
         self.dist: dict[str, float] = {START: 0.0}
         self.pred: dict[str, tuple[str, int]] = {}
@@ -47,14 +55,18 @@ class _TableSearch:
         self.frontier.push(0.0, START)
 
     def table(self, camera: int) -> dict:
-        """A camera's border table, asked for once."""
-        if camera not in self.tables:
-            t = self.link.request(camera, "border_table", {})
+        """A camera's border table, asked for only when no kept one exists."""
+        t = self.kept.get(camera)
+        if t is None:
+            t = dict(self.link.request(camera, "border_table", {}))
             t["index"] = {k: i for i, k in enumerate(t["keys"])}
-            self.tables[camera] = t
+            self.kept[camera] = t
+            self.fetched += 1
+        if camera not in self.used:
+            self.used.add(camera)
             for k, n, p in zip(t["keys"], t["neighbours"], t["points"]):
                 self.where.setdefault(k, (tuple(p), set()))[1].update((camera, n))
-        return self.tables[camera]
+        return t
 
     def _relax(self, node: str, via: str, camera: int, cost: float) -> None:
         if node in self.done or cost >= self.dist.get(node, math.inf):
