@@ -51,6 +51,7 @@ def test_simulate_bad_input(tmp_path, capsys):
     assert "no such video file" in _error(capsys, ["simulate", "--builtin", "--frames", str(tmp_path / "x.mp4")] + out)
     assert "persist_s must be" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--persist", "-1"] + out)
     assert "fps must be" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--fps", "0"] + out)
+    assert "stall_s must be" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--stall", "0"] + out)
     (tmp_path / "file").write_text("")
     assert "is not a folder" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--out",
                                                 str(tmp_path / "file")])
@@ -88,8 +89,9 @@ def test_simulate_writes_video_still_and_log(tmp_path, capsys):
         cv2.imwrite(str(folder / f"{k:03d}.png"), hall if k != 1 else hall[:100])
     capsys.readouterr()
     assert main(["simulate", "--builtin", "--frames", str(folder), "--epochs", "2", "--out", str(tmp_path / "f"),
-                 "--quiet"]) == 0
+                 "--quiet", "--video", "gif"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("discmahn-soc: warning: frame 1 (001.png) is 1880x100 px")
     assert json.loads((tmp_path / "f" / "log.json").read_text())["summary"]["static_updates"] == 0
+    assert (tmp_path / "f" / "simulation.gif").stat().st_size > 0 and not (tmp_path / "f" / "simulation.mp4").exists()
     assert np.array_equal(cv2.imread(str(folder / "000.png")), hall)

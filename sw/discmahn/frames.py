@@ -4,10 +4,13 @@ Every source yields `Frame`s: a number, a time in seconds and each camera's own 
 (a crop of a whole-hall image, or the simulator's rendering of that camera's view). A frame that
 cannot be used (unreadable, or not the size of the hall) comes with a `problem` and no views: the
 cameras keep the map they have and the run goes on. A source that cannot be opened at all is an
-InputError (one line, exit 2).
+InputError (one line, exit 2). A source that stops delivering (a camera unplugged, a file
+share gone) is caught by `stall_guard`, which reads it on a thread of its own.
 """
 from __future__ import annotations
 
+import queue
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
@@ -111,3 +114,52 @@ def file_frames(path: Path, layout: Layout, fps: float) -> Iterator[Frame]:
     capture = open_video(path)  # checked now, so a bad file fails before any work
     capture.release()
     return video_frames(path, layout, fps)
+
+
+class StalledSource(InputError):
+    """A frame source delivered nothing for longer than its timeout."""
+
+
+_END = object()  # what the reader thread queues after the last frame
+
+
+def stall_guard(frames: Iterator[Frame], timeout_s: float) -> Iterator[Frame]:
+    """The frames of `frames`, read on a thread of their own (at most two ahead); StalledSource
+    when the next one has not come within `timeout_s`. The source's own errors pass through."""
+    ahead: queue.Queue = queue.Queue(maxsize=2)
+    stop = threading.Event()
+
+    def read() -> None:
+        try:
+            for item in frames:
+                while not stop.is_set():
+                    try:
+                        ahead.put(item, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    break
+            else:
+                ahead.put(_END)
+        except Exception as exc:  # handed to the consumer, raised there
+            ahead.put(exc)
+
+    threading.Thread(target=read, name="frame-source", daemon=True).start()
+    last = None
+    try:
+        while True:
+            try:
+                item = ahead.get(timeout=timeout_s)
+            except queue.Empty:
+                after = "before the first frame" if last is None else f"after frame {last}"
+                raise StalledSource(f"the frame source delivered nothing for {timeout_s:g} s {after}; "
+                                    "the cameras keep the maps they have") from None
+            if item is _END:
+                return
+            if isinstance(item, Exception):
+                raise item
+            last = item.index
+            yield item
+    finally:
+        stop.set()

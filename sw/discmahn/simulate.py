@@ -4,9 +4,10 @@ The world (`world.World`, its events from a TOML file) renders every camera's fr
 the cameras (`livemap.LiveMap`) see only those frames. A robot drives a D-A* path between two
 corners of the hall and is given a new path from where it is whenever a change of the map crosses
 the rest of its way. The run writes `simulation.mp4` (the planning occupancy, every camera's graph,
-the transition points, the transient obstacles and the robot with its path), `frame.png` (the frame
-after the first change of the map) and `log.json` (every update, every replanning), into a fresh
-folder swapped in whole.
+the transition points, the transient obstacles and the robot with its path; `--video gif`:
+`simulation.gif`), `frame.png` (the frame after the first change of the map) and `log.json`
+(every update, every replanning), into a fresh folder swapped in whole. A `--frames` source that
+stalls ends the run: what came before is written, then the one-line error.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from discmahn.config import CameraGrid, LiveOptions, MappingOptions
 from discmahn.console import progress_bar
 from discmahn.envgen import warehouse
 from discmahn.errors import InputError, PlanningError
-from discmahn.frames import Frame, file_frames, simulated_frames
+from discmahn.frames import Frame, StalledSource, file_frames, simulated_frames, stall_guard
 from discmahn.graphfile import planning_occupancy
 from discmahn.layout import builtin_layout
 from discmahn.lineofsight import segment_clear
@@ -31,6 +32,7 @@ from discmahn.livemap import LiveMap
 from discmahn.outputs import check_out_folder, fresh_folder
 from discmahn.planning.versioned import VersionedPlanners
 from discmahn.plots import camera_colour
+from discmahn.video import FORMATS, VideoOut
 from discmahn.world import World, load_events
 
 ROBOT_SPEED_PX_S = 120.0  # how fast the simulated robot drives
@@ -50,13 +52,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--persist", type=float, default=live.persist_s, help="seconds a change must stay to join the map")
     p.add_argument("--epochs", type=int, default=opts.epochs, help="GNG epochs of the first mapping")
     p.add_argument("--seed", type=int, default=opts.seed)
+    p.add_argument("--video", choices=FORMATS, default="mp4", help="the video's format (simulation.mp4 or .gif)")
+    p.add_argument("--stall", type=float, default=live.stall_s,
+                   help="with --frames: seconds without a frame after which the source has stalled")
     p.add_argument("--out", type=Path, default=Path("out/simulate"))
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    live = LiveOptions(fps=args.fps, persist_s=args.persist)
+    live = LiveOptions(fps=args.fps, persist_s=args.persist, stall_s=args.stall)
     opts = MappingOptions(epochs=args.epochs, seed=args.seed)
     check_out_folder(args.out)
     grid = CameraGrid()
@@ -70,12 +75,14 @@ def run(args: argparse.Namespace) -> int:
         frames = simulated_frames(world, layout, live.fps, seconds)
         total = int(round(seconds * live.fps)) + 1
     else:
-        frames = file_frames(args.frames, layout, live.fps)
+        frames = stall_guard(file_frames(args.frames, layout, live.fps), live.stall_s)
         total = None
     with fresh_folder(args.out) as tmp:
-        summary = simulate(frames, layout, opts, live, tmp, total, progress=not args.quiet)
+        summary = simulate(frames, layout, opts, live, tmp, total, progress=not args.quiet, video=args.video)
     print(f"{summary['frames']} frames, {summary['static_updates']} map updates, {summary['replans']} replans; "
-          f"wrote {args.out / 'simulation.mp4'}, {args.out / 'frame.png'} and {args.out / 'log.json'}")
+          f"wrote {args.out / f'simulation.{args.video}'}, {args.out / 'frame.png'} and {args.out / 'log.json'}")
+    if summary["stalled"]:  # what came before is written; the error says why the run ended early
+        raise InputError(summary["stalled"])
     return 0
 
 
@@ -90,8 +97,9 @@ def settled_by(events: list, live: LiveOptions) -> float:
 
 
 def simulate(frames, layout, opts: MappingOptions, live: LiveOptions, out: Path, total: int | None,
-             progress: bool) -> dict:
-    """Run the cameras over the frames; write the video, a still and the log into `out`."""
+             progress: bool, video: str = "mp4") -> dict:
+    """Run the cameras over the frames; write the video, a still and the log into `out`. A source
+    that stalls ends the run with the maps as they were (`summary["stalled"]` says so)."""
     frames = iter(frames)
     first = next(frames, None)
     if first is None:
@@ -100,19 +108,18 @@ def simulate(frames, layout, opts: MappingOptions, live: LiveOptions, out: Path,
     w, h = layout.map_size
     robot = Robot((float(CORNER_PX), float(CORNER_PX)), (float(w - CORNER_PX), float(h - CORNER_PX)))
     size = (int(w * VIDEO_SCALE), int(h * VIDEO_SCALE))
-    video = cv2.VideoWriter(str(out / "simulation.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), live.fps, size)
-    if not video.isOpened():
-        raise InputError("OpenCV cannot write an MP4 video (mp4v) here")
+    movie = VideoOut(out / f"simulation.{video}", live.fps, size, video)
     log: list[dict] = []
     still = None
     count = 1
+    stalled = None
     try:
         robot.replan(livemap, first.t, log)
         layer = graph_layer(livemap)
-        video.write(cv2.resize(draw_frame(layer, livemap, robot, first), size, interpolation=cv2.INTER_AREA))
+        movie.write(cv2.resize(draw_frame(layer, livemap, robot, first), size, interpolation=cv2.INTER_AREA))
         with progress_bar(progress) as bar:
             task = bar.add_task("frames", total=total) if bar else None
-            for frame in frames:
+            for frame in _until_stalled(frames, log):
                 updates = livemap.step(frame)
                 _warn(updates)
                 log.extend(updates)
@@ -123,21 +130,30 @@ def simulate(frames, layout, opts: MappingOptions, live: LiveOptions, out: Path,
                         robot.replan(livemap, frame.t, log)
                 robot.drive(1.0 / live.fps, livemap, frame.t, log)
                 picture = draw_frame(layer, livemap, robot, frame)
-                video.write(cv2.resize(picture, size, interpolation=cv2.INTER_AREA))
+                movie.write(cv2.resize(picture, size, interpolation=cv2.INTER_AREA))
                 if statics and still is None:
                     still = picture
                 count += 1
                 if bar:
                     bar.update(task, advance=1)
+        stalled = next((e["problem"] for e in log if e["kind"] == "stalled"), None)
     finally:
-        video.release()
+        movie.close()
         livemap.close()
     cv2.imwrite(str(out / "frame.png"), still if still is not None else draw_frame(layer, livemap, robot, first))
     summary = {"frames": count, "static_updates": sum(e["kind"] == "static" for e in log),
-               "replans": sum(e["kind"] == "replan" for e in log), "versions": livemap.versions}
+               "replans": sum(e["kind"] == "replan" for e in log), "versions": livemap.versions, "stalled": stalled}
     (out / "log.json").write_text(json.dumps({"fps": live.fps, "persist_s": live.persist_s, "summary": summary,
                                               "updates": log}, indent=1) + "\n")
     return summary
+
+
+def _until_stalled(frames, log: list[dict]):
+    """The frames, until the source stalls (logged; the cameras keep the maps they have)."""
+    try:
+        yield from frames
+    except StalledSource as exc:
+        log.append({"kind": "stalled", "problem": str(exc)})
 
 
 def _warn(updates: list[dict]) -> None:

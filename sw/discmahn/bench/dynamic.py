@@ -11,7 +11,11 @@ those on the rebuilt graphs.
 
 Cameras run in parallel on their own hardware, so an event's time is its slowest camera's
 (detection + segmentation + repair) plus the transition agreement; a rebuild's is its slowest
-camera's. The persistence wait (`persist_s`) is set to 0 here: it is a wait, not work.
+camera's. So OpenCV runs on one thread here, as one camera's core would (on this shared 2-core
+machine its worker threads also wait for each other: labelling a 640x480 view took 19 ms with
+them and 5 ms without). The persistence wait (`persist_s`) is set to 0 here: it is a wait, not work.
+A robot's new path is timed as the first query after the change (the changed cameras' planning
+agents built anew, one D-A* query); `robot_ms` adds it to the frame-to-graph time.
 """
 from __future__ import annotations
 
@@ -42,6 +46,7 @@ from discmahn.world import Event, World
 
 GAP_S = 0.5  # between two scripted events
 GOAL_MS, GOAL_SPEEDUP, GOAL_AREA = 50.0, 20.0, 0.05  # the issue's goals: p95, ratio, for changes up to 5 %
+GOAL_ROBOT_MS = 100.0  # the issue's goal: a robot whose path is affected has its new path this soon after the frame
 
 # (label, events at 0 s) on the built-in warehouse of seed 0, in global pixels
 BUILTIN_EVENTS = [
@@ -68,6 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    cv2.setNumThreads(1)
     layout = builtin_layout()
     hall = warehouse(seed=args.seed)
     opts = MappingOptions(epochs=args.epochs, seed=args.seed)
@@ -146,6 +152,7 @@ def measure(livemap: LiveMap, robots: VersionedPlanners, frame: Frame, statics: 
         "transitions_changed": statics[0]["transitions_changed"],
         "valid": valid(livemap),
         "path_ratio": ratio, "paths_missing": missing, "replan_ms": round(replan_ms, 3),
+        "robot_ms": round(max(per_cam) + transition_ms + replan_ms, 3),
     }
 
 
@@ -266,15 +273,17 @@ def summarise(rows: list[dict], layout: Layout) -> dict:
         "path_ratio_worst": None if not ratios else max(ratios, key=lambda r: abs(r - 1.0)),
         "paths_missing": int(sum(r["paths_missing"] for r in rows)),
         "replan_p95_ms": round(float(np.percentile([r["replan_ms"] for r in rows], 95)), 3),
+        "robot_p95_ms": round(float(np.percentile([r["robot_ms"] for r in rows], 95)), 3),
+        "goal_robot_met": bool(np.percentile([r["robot_ms"] for r in rows], 95) <= GOAL_ROBOT_MS),
     }
 
 
 def report(result: dict) -> None:
     header = ["event", "cams", "area px", "detect ms", "segment ms", "repair ms", "transit ms", "total ms",
-              "rebuild ms", "x faster", "wp changed", "valid", "path ratio"]
+              "rebuild ms", "x faster", "wp changed", "valid", "path ratio", "replan ms", "robot ms"]
     rows = [[r["kind"], ",".join(map(str, r["cameras"])), r["area_px"], r["detection_ms"], r["segmentation_ms"],
              r["repair_ms"], r["transition_ms"], r["total_ms"], r["rebuild_ms"], r["speedup"], r["waypoints_changed"],
-             r["valid"], r["path_ratio"]] for r in result["events"]]
+             r["valid"], r["path_ratio"], r["replan_ms"], r["robot_ms"]] for r in result["events"]]
     print_table("bench dynamic: a change of the warehouse to a valid graph, against a full rebuild", header, rows)
     s = result["summary"]
     print(json.dumps(s, indent=1))
