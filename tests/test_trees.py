@@ -29,7 +29,7 @@ def random_graph(n: int, m: int, seed: int) -> tuple[list[list[tuple[int, float]
 def test_trees_match_networkx_costs_and_their_predecessors_walk_back_along_edges():
     adjacency, g = random_graph(300, 420, seed=3)
     sources = [0, 7, 150, 299]
-    dist, pred = Csr(adjacency).trees(sources)
+    dist, pred = Csr.from_adjacency(adjacency).trees(sources)
     for row, s in enumerate(sources):
         want = nx.single_source_dijkstra_path_length(g, s)
         reached = set(np.nonzero(np.isfinite(dist[row]))[0].tolist())
@@ -43,6 +43,6 @@ def test_trees_match_networkx_costs_and_their_predecessors_walk_back_along_edges
 
 
 def test_a_graph_without_edges_or_sources():
-    dist, pred = Csr([[], []]).trees([1])
+    dist, pred = Csr.from_adjacency([[], []]).trees([1])
     assert dist.tolist() == [[math.inf, 0.0]] and pred.tolist() == [[-1, -1]]
-    assert Csr([[], []]).trees([])[0].shape == (0, 2)
+    assert Csr.from_adjacency([[], []]).trees([])[0].shape == (0, 2)

@@ -66,7 +66,9 @@ class ChildGraph:
     n_waypoints: int
     tp_keys: list[str]
     tp_neighbours: list[int]
-    adjacency: Adjacency
+    indptr: np.ndarray  # node u's arcs are heads[indptr[u]:indptr[u+1]], costs likewise (CSR)
+    heads: np.ndarray
+    costs: np.ndarray
     free: np.ndarray
 
     def __post_init__(self) -> None:
@@ -74,6 +76,13 @@ class ChildGraph:
         self._toward: dict[int, list[int]] = {}
         for i, n in enumerate(self.tp_neighbours):
             self._toward.setdefault(n, []).append(self.n_waypoints + i)
+
+    @cached_property
+    def adjacency(self) -> Adjacency:
+        """The arcs as lists of (neighbour, cost), for the searches written in Python (made on first use)."""
+        arcs = list(zip(self.heads.tolist(), self.costs.tolist()))
+        bounds = self.indptr.tolist()
+        return [arcs[a:b] for a, b in zip(bounds, bounds[1:])]
 
     def tp_node(self, key: str) -> int:
         """Node index of the transition point `key` (KeyError when this camera has no such point)."""
@@ -88,32 +97,36 @@ class ChildGraph:
 
 
 def child_graph(camera: CameraGraph) -> ChildGraph:
-    """The camera's waypoint graph with its transition points joined to the waypoints that see them."""
+    """The camera's waypoint graph with its transition points joined to the waypoints that see them.
+
+    Node u's arcs are kept in the order of the joins that name u (edges first, then each
+    transition point's attachments), as arrays (CSR) built without a Python loop over the edges:
+    a planning agent is rebuilt with every change of its camera's map."""
     waypoints = np.asarray(camera.waypoints, dtype=np.float64).reshape(-1, 2)
     k = len(waypoints)
     tps = camera.transition_points
     points = np.vstack([waypoints, np.array([tp.point for tp in tps], dtype=np.float64).reshape(-1, 2)])
-    adjacency: Adjacency = [[] for _ in range(len(points))]
-    xy = points.tolist()  # Python floats: the same sums as NumPy's, without its per-call cost
-    for i, j in np.asarray(camera.edges, dtype=np.int64).reshape(-1, 2).tolist():
-        if not (0 <= i < k and 0 <= j < k) or i == j:
-            raise InputError(f"camera {camera.id} has an edge ({i}, {j}) outside its {k} waypoints")
-        _join(adjacency, xy, i, j)
+    edges = np.asarray(camera.edges, dtype=np.int64).reshape(-1, 2)
+    bad = ~((edges >= 0) & (edges < k)).all(axis=1) | (edges[:, 0] == edges[:, 1])
+    if bad.any():
+        i, j = edges[np.argmax(bad)].tolist()
+        raise InputError(f"camera {camera.id} has an edge ({i}, {j}) outside its {k} waypoints")
+    attached = []
     for t, tp in enumerate(tps):
         if tp.neighbour not in camera.neighbours:
             raise InputError(f"camera {camera.id}: transition point {tp.key} faces {tp.neighbour}, not a neighbour")
         for w in tp.attached:
             if not 0 <= w < k:
                 raise InputError(f"camera {camera.id}: transition point {tp.key} attached to missing waypoint {w}")
-            _join(adjacency, xy, k + t, int(w))
+            attached.append((k + t, int(w)))
+    joins = np.vstack([edges, np.array(attached, dtype=np.int64).reshape(-1, 2)])
+    costs = np.hypot(*(points[joins[:, 0]] - points[joins[:, 1]]).T)
+    tail = joins.ravel()  # join n gives the arcs i->j (at 2n) and j->i (at 2n + 1)
+    order = np.argsort(tail, kind="stable")
+    indptr = np.searchsorted(tail[order], np.arange(len(points) + 1)).astype(np.int64)
     return ChildGraph(camera.id, tuple(camera.subview), points, k, [tp.key for tp in tps],
-                      [tp.neighbour for tp in tps], adjacency, camera.free)
-
-
-def _join(adjacency: Adjacency, xy: list[list[float]], i: int, j: int) -> None:
-    cost = math.hypot(xy[i][0] - xy[j][0], xy[i][1] - xy[j][1])
-    adjacency[i].append((j, cost))
-    adjacency[j].append((i, cost))
+                      [tp.neighbour for tp in tps], indptr, joins[:, ::-1].ravel()[order],
+                      np.repeat(costs, 2)[order], camera.free)
 
 
 def parent_graph(cameras: list[CameraGraph]) -> ParentGraph:

@@ -34,7 +34,7 @@ class CameraAgent:
         self.parent = parent
         self._border_table: dict | None = None
         self._xy = child.points.tolist()
-        self._csr = Csr(child.adjacency)
+        self._csr = Csr(child.indptr, child.heads, child.costs)
         self._tp_nodes = range(child.n_waypoints, len(child.points))
         self._kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # transition point -> (costs, preds)
         self._exits: dict[int, dict[int, list[list]]] = {}  # answers from a transition point, made once

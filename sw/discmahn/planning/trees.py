@@ -18,15 +18,21 @@ from discmahn.hierarchy import Adjacency
 
 
 class Csr:
-    """An adjacency list as three arrays: node u's neighbours are indices[indptr[u]:indptr[u+1]]."""
+    """A graph as three arrays: node u's neighbours are indices[indptr[u]:indptr[u+1]], at weights
+    likewise (a ChildGraph's own arrays, or an adjacency list's)."""
 
-    def __init__(self, adjacency: Adjacency) -> None:
-        self.n = len(adjacency)
-        self.indptr = np.zeros(self.n + 1, dtype=np.int64)
-        self.indptr[1:] = np.cumsum([len(row) for row in adjacency])
-        flat = [pair for row in adjacency for pair in row]
-        self.indices = np.array([v for v, _ in flat], dtype=np.int64)
-        self.weights = np.array([w for _, w in flat], dtype=np.float64)
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray) -> None:
+        self.n = len(indptr) - 1
+        self.indptr = np.ascontiguousarray(indptr, dtype=np.int64)
+        self.indices = np.ascontiguousarray(indices, dtype=np.int64)
+        self.weights = np.ascontiguousarray(weights, dtype=np.float64)
+
+    @classmethod
+    def from_adjacency(cls, adjacency: Adjacency) -> "Csr":
+        indptr = np.zeros(len(adjacency) + 1, dtype=np.int64)
+        indptr[1:] = np.cumsum([len(row) for row in adjacency])
+        arcs = np.array([pair for row in adjacency for pair in row], dtype=np.float64).reshape(-1, 2)
+        return cls(indptr, arcs[:, 0].astype(np.int64), arcs[:, 1])
 
     def trees(self, sources: np.ndarray | list[int]) -> tuple[np.ndarray, np.ndarray]:
         """Costs (inf: unreachable) and predecessors (-1: none) from each source: (len(sources), n) each."""

@@ -27,7 +27,7 @@ class VersionedPlanners:
     def __init__(self) -> None:
         self._agents: dict[int, tuple[int, CameraAgent]] = {}
         self._tables: dict[int, dict] = {}  # camera -> border table, for the agent kept in _agents
-        Csr([[]]).trees([0])  # compiled now (or loaded from Numba's cache), not at the first replanning
+        Csr.from_adjacency([[]]).trees([0])  # compiled now (or loaded from Numba's cache), not at the first replanning
 
     def plan(self, graphs: list[CameraGraph], versions: dict[int, int], start: tuple[float, float],
              goal: tuple[float, float], planner: str = "dastar") -> Path:
