@@ -257,8 +257,10 @@ class LiveMap:
             dirty.update((min(cid, nb), max(cid, nb)) for nb in hit)
 
     def _agree(self, dirty: set, bumped: set) -> list[str]:
-        """Each dirty pair agrees its transitions again; both cameras attach a changed list."""
+        """Each dirty pair agrees its transitions again; every camera of a changed pair then
+        attaches its new list once (a camera in several pairs, as where four cameras meet, too)."""
         changed = []
+        attach: set[int] = set()
         for a, b in sorted(dirty):
             new = transitions_between(a, self.cameras[a].gateways[b], b, self.cameras[b].gateways[a],
                                       self.layout.overlap(a, b))
@@ -266,12 +268,13 @@ class LiveMap:
                 continue
             self.transitions[(a, b)] = new
             changed.append(f"{a}-{b}")
-            for cid in (a, b):
-                cam = self.cameras[cid]
-                cam.graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
-                if cid not in bumped:
-                    cam.version += 1
-                    bumped.add(cid)
+            attach.update((a, b))
+        for cid in sorted(attach):
+            cam = self.cameras[cid]
+            cam.graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
+            if cid not in bumped:
+                cam.version += 1
+                bumped.add(cid)
         return changed
 
     def _points_of(self, cid: int) -> list[TransitionPoint]:

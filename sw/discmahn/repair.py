@@ -103,10 +103,11 @@ def attach_transition_points(graph: CameraGraph, points: list[TransitionPoint], 
         grown, edges = _join_in(grown, edges, safe, box)
         if not FreeAreas(safe, opts.min_component_px).one_piece_each(grown, edges):
             grown, edges = join_pieces(grown, edges, safe)
+        edges = _canonical(edges)
     tps = [TransitionPoint(p.key, p.neighbour, p.point, had[(p.key, p.point)] if (p.key, p.point) in had else
                            visible_waypoints(grown, safe, p.point[0] - origin[0], p.point[1] - origin[1], opts.attach_k))
            for p in points]
-    return CameraGraph(graph.id, graph.subview, graph.neighbours, grown + origin, _canonical(edges), tps, safe)
+    return CameraGraph(graph.id, graph.subview, graph.neighbours, grown + origin, edges, tps, safe)
 
 
 def _in_box(x: float, y: float, box: Box) -> bool:
