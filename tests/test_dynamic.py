@@ -26,9 +26,11 @@ def test_bench_dynamic_small_hall():
                                          "undone a frame later (undone)"]
     for r in rows:
         assert {"kind", "area_px", "total_ms", "rebuild_ms", "valid", "path_ratio", "detection_ms",
-                "segmentation_ms", "repair_ms", "transition_ms", "waypoints_changed"} <= set(r)
+                "segmentation_ms", "repair_ms", "transition_ms", "waypoints_changed", "cpu_ms", "rebuild_cpu_ms",
+                "replan_ms", "robot_ms"} <= set(r)
         assert r["valid"] and r["paths_missing"] == 0 and abs(r["path_ratio"] - 1) <= 0.02, r
         assert r["total_ms"] >= r["repair_ms"] > 0 and r["rebuild_ms"] > 0 and r["area_px"] > 0
+        assert r["cpu_ms"] > 0 and r["robot_ms"] == pytest.approx(r["total_ms"] + r["replan_ms"], abs=0.01)
     assert rows[1]["cameras"] == [0, 1, 2, 3] and rows[1]["transitions_changed"]
     s = result["summary"]
     assert {"p50_ms", "p95_ms", "rebuild_p50_ms"} <= set(s) and s["all_valid"]

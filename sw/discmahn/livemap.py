@@ -124,12 +124,14 @@ class LiveMap:
             if entry is not None:
                 log.append(entry)
         if dirty:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             changed = self._agree(dirty, bumped)
             ms = (time.perf_counter() - start) * 1000
+            cpu_ms = (time.process_time() - cpu) * 1000
             for entry in log:
                 if entry["kind"] == "static":
                     entry["transition_ms"] = round(ms, 3)
+                    entry["transition_cpu_ms"] = round(cpu_ms, 3)
                     entry["transitions_changed"] = changed
         for entry in log:
             if entry["kind"] == "static":
@@ -142,6 +144,7 @@ class LiveMap:
         base = {"frame": frame.index, "t": round(frame.t, 4), "camera": cid}
         if image is None or image.shape[:2] != cam.view.shape:
             return {**base, "kind": "skipped", "problem": f"camera {cid}: no frame of its view's size"}
+        cpu = time.process_time()
         start = time.perf_counter()
         det = cam.detector.observe(image, frame.t)
         detect_ms = (time.perf_counter() - start) * 1000
@@ -168,7 +171,8 @@ class LiveMap:
         repair_ms = (time.perf_counter() - start) * 1000
         return {**base, "kind": "static", "rect": [box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]],
                 "area_px": int(diff.sum()), "detect_ms": round(detect_ms, 3), "segment_ms": round(segment_ms, 3),
-                "repair_ms": round(repair_ms, 3), "transition_ms": 0.0, "transitions_changed": [], **stats}
+                "repair_ms": round(repair_ms, 3), "cpu_ms": round((time.process_time() - cpu) * 1000, 3),
+                "transition_ms": 0.0, "transition_cpu_ms": 0.0, "transitions_changed": [], **stats}
 
     def _occupancy_changed(self, cid: int, rect: Rect, dirty: set, bumped: set) -> dict:
         """Camera cid's own occupancy changed inside `rect` (global): refresh the composed hall,

@@ -94,8 +94,10 @@ def attach_transition_points(graph: CameraGraph, points: list[TransitionPoint], 
     origin = np.array(graph.subview[:2], dtype=np.float64)
     safe = graph.free
     nodes = graph.waypoints - origin
-    had = {(tp.key, tp.point): tp.attached for tp in graph.transition_points}
-    fresh = [p for p in points if (p.key, p.point) not in had]
+    # a point's waypoints depend on where it is, not on its key (keys are renumbered when a pair
+    # agrees again), so a point already attached keeps its waypoints
+    had = {tp.point: tp.attached for tp in graph.transition_points}
+    fresh = [p for p in points if p.point not in had]
     grown = _unseen_transition_points(nodes, fresh, origin, safe)
     edges = graph.edges
     if len(grown) > len(nodes):
@@ -104,7 +106,7 @@ def attach_transition_points(graph: CameraGraph, points: list[TransitionPoint], 
         if not FreeAreas(safe, opts.min_component_px).one_piece_each(grown, edges):
             grown, edges = join_pieces(grown, edges, safe)
         edges = _canonical(edges)
-    tps = [TransitionPoint(p.key, p.neighbour, p.point, had[(p.key, p.point)] if (p.key, p.point) in had else
+    tps = [TransitionPoint(p.key, p.neighbour, p.point, had[p.point] if p.point in had else
                            visible_waypoints(grown, safe, p.point[0] - origin[0], p.point[1] - origin[1], opts.attach_k))
            for p in points]
     return CameraGraph(graph.id, graph.subview, graph.neighbours, grown + origin, edges, tps, safe)

@@ -14,6 +14,8 @@ Cameras run in parallel on their own hardware, so an event's time is its slowest
 camera's. So OpenCV runs on one thread here, as one camera's core would (on this shared 2-core
 machine its worker threads also wait for each other: labelling a 640x480 view took 19 ms with
 them and 5 ms without). The persistence wait (`persist_s`) is set to 0 here: it is a wait, not work.
+Times are wall-clock; `cpu_ms` is the same update in CPU time of this process (what an idle core
+would take: on a shared machine the wall time also holds the waits for the other processes).
 A robot's new path is timed as the first query after the change (the changed cameras' planning
 agents built anew, one D-A* query); `robot_ms` adds it to the frame-to-graph time.
 """
@@ -134,7 +136,8 @@ def measure(livemap: LiveMap, robots: VersionedPlanners, frame: Frame, statics: 
     cams = sorted({c for e in statics for c in e["cameras"]})
     per_cam = [e["detect_ms"] + e["segment_ms"] + e["repair_ms"] for e in statics]
     transition_ms = statics[0]["transition_ms"]
-    rebuilt, rebuild_ms = rebuild(livemap, frame, cams, layout, opts)
+    cpu_ms = max(e["cpu_ms"] for e in statics) + statics[0]["transition_cpu_ms"]
+    rebuilt, rebuild_ms, rebuild_cpu_ms = rebuild(livemap, frame, cams, layout, opts)
     graphs = livemap.graphs
     ratio, missing, replan_ms = compare_paths(robots, livemap, [rebuilt.get(g.id, g) for g in graphs], pairs, seed)
     return {
@@ -146,6 +149,8 @@ def measure(livemap: LiveMap, robots: VersionedPlanners, frame: Frame, statics: 
         "repair_ms": round(max(e["repair_ms"] for e in statics), 3),
         "transition_ms": round(transition_ms, 3),
         "total_ms": round(max(per_cam) + transition_ms, 3),
+        "cpu_ms": round(cpu_ms, 3), "rebuild_cpu_ms": round(rebuild_cpu_ms, 3),
+        "cpu_speedup": round(rebuild_cpu_ms / max(1e-6, cpu_ms), 1),
         "rebuild_ms": round(rebuild_ms, 3),
         "speedup": round(rebuild_ms / max(1e-6, max(per_cam) + transition_ms), 1),
         "waypoints_changed": int(sum(e["waypoints_removed"] + e["waypoints_added"] for e in statics)),
@@ -157,19 +162,20 @@ def measure(livemap: LiveMap, robots: VersionedPlanners, frame: Frame, statics: 
 
 
 def rebuild(livemap: LiveMap, frame: Frame, cams: list[int], layout: Layout,
-            opts: MappingOptions) -> tuple[dict[int, CameraGraph], float]:
+            opts: MappingOptions) -> tuple[dict[int, CameraGraph], float, float]:
     """Each camera concerned mapped again from scratch (its whole frame segmented, GNG from the
-    start) on the occupancy the live map holds; the slowest camera's time."""
-    graphs, slowest = {}, 0.0
+    start) on the occupancy the live map holds; the slowest camera's time, wall and CPU."""
+    graphs, slowest, slowest_cpu = {}, 0.0, 0.0
     for cid in cams:
         cam = livemap.cameras[cid]
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         segment_view(frame.views[cid])
         mine = [t for pair, ts in livemap.transitions.items() if cid in pair for t in ts]
         graphs[cid], _ = build_camera_graph(cid, cam.view, layout, mine, opts, livemap.backend,
                                             safe_local=cam.graph.free)
         slowest = max(slowest, (time.perf_counter() - started) * 1000)
-    return graphs, slowest
+        slowest_cpu = max(slowest_cpu, (time.process_time() - cpu) * 1000)
+    return graphs, slowest, slowest_cpu
 
 
 def valid(livemap: LiveMap) -> bool:
@@ -264,6 +270,8 @@ def summarise(rows: list[dict], layout: Layout) -> dict:
         "rebuild_p50_ms": round(float(np.percentile(rebuild_ms, 50)), 3),
         "speedup_p50": round(float(np.percentile(rebuild_ms, 50) / max(1e-6, np.percentile(total, 50))), 1),
         "p95_ms_up_to_5pct": None if p95_small is None else round(p95_small, 3),
+        "p95_cpu_ms_up_to_5pct": None if not small else round(float(np.percentile([r["cpu_ms"] for r in small], 95)), 3),
+        "cpu_speedup_median_up_to_5pct": None if not small else round(float(np.median([r["cpu_speedup"] for r in small])), 1),
         "speedup_median_up_to_5pct": None if ratio_small is None else round(ratio_small, 1),
         "goal_p95_met": p95_small is not None and p95_small <= GOAL_MS,
         "goal_speedup_met": ratio_small is not None and ratio_small >= GOAL_SPEEDUP,
@@ -279,10 +287,11 @@ def summarise(rows: list[dict], layout: Layout) -> dict:
 
 
 def report(result: dict) -> None:
-    header = ["event", "cams", "area px", "detect ms", "segment ms", "repair ms", "transit ms", "total ms",
+    header = ["event", "cams", "area px", "detect ms", "segment ms", "repair ms", "transit ms", "total ms", "cpu ms",
               "rebuild ms", "x faster", "wp changed", "valid", "path ratio", "replan ms", "robot ms"]
     rows = [[r["kind"], ",".join(map(str, r["cameras"])), r["area_px"], r["detection_ms"], r["segmentation_ms"],
-             r["repair_ms"], r["transition_ms"], r["total_ms"], r["rebuild_ms"], r["speedup"], r["waypoints_changed"],
+             r["repair_ms"], r["transition_ms"], r["total_ms"], r["cpu_ms"], r["rebuild_ms"], r["speedup"],
+             r["waypoints_changed"],
              r["valid"], r["path_ratio"], r["replan_ms"], r["robot_ms"]] for r in result["events"]]
     print_table("bench dynamic: a change of the warehouse to a valid graph, against a full rebuild", header, rows)
     s = result["summary"]
