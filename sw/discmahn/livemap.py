@@ -35,7 +35,7 @@ from discmahn.lineofsight import inflate_obstacles
 from discmahn.clearance import grown_views
 from discmahn.mapping import border_width, build_camera_graphs, camera_seed, exchange_gateways
 from discmahn.occupancy import FloorModel, segment_part, segment_view
-from discmahn.repair import FreeAreas, attach_transition_points, repair_graph
+from discmahn.repair import FreeAreas, attach_transition_points, mask_box, repair_graph
 from discmahn.sources import compose
 from discmahn.waypoints import CameraGraph, TransitionPoint, join_pieces
 
@@ -67,10 +67,10 @@ def segment_tiles(image: np.ndarray, view: np.ndarray, model: FloorModel, detect
     pad = max(0, margin - model.spatial_radius)
     n, labels = cv2.connectedComponents(tiles.astype(np.uint8), connectivity=8)
     for k in range(1, n):
-        ys, xs = np.nonzero(moved & detector.tile_mask(labels == k))
-        if len(xs) == 0:
+        box = mask_box(moved & detector.tile_mask(labels == k))
+        if box is None:
             continue
-        x0, y0, x1, y1 = int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+        x0, y0, x1, y1 = box
         ax, ay, bx, by = max(0, x0 - pad), max(0, y0 - pad), min(w, x1 + pad), min(h, y1 + pad)
         cx, cy, dx, dy = max(0, x0 - margin), max(0, y0 - margin), min(w, x1 + margin), min(h, y1 + margin)
         part = segment_part(image[cy:dy, cx:dx], model, (cx, cy))[ay - cy : by - cy, ax - cx : bx - cx]
@@ -164,7 +164,7 @@ class LiveMap:
         if not diff.any():
             return None
         cam.view = new_view
-        box = _box(diff)
+        box = mask_box(diff)
         start = time.perf_counter()
         stats = self._occupancy_changed(cid, (box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]),
                                         dirty, bumped)
@@ -297,11 +297,6 @@ def compile_kernels() -> None:
     ChangeDetector(tiny, LiveOptions(tile_px=4))._moved(tiny, tiny)
     FreeAreas(np.ones((2, 2), dtype=bool), 1).one_piece_each(np.zeros((2, 2)), np.array([[0, 1]]))
     join_pieces(np.array([[0.0, 0.0], [3.0, 0.0]]), np.zeros((0, 2), dtype=np.int64), np.ones((1, 4), dtype=bool))
-
-
-def _box(mask: np.ndarray) -> tuple[int, int, int, int]:
-    ys, xs = np.nonzero(mask)
-    return int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
 
 
 def _meets(a: Rect, b: Rect) -> bool:

@@ -50,7 +50,7 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     pixels whose free state changed, local view mask) plus a margin; elsewhere untouched."""
     origin = np.array(graph.subview[:2], dtype=np.float64)
     nodes = graph.waypoints - origin
-    box = _box(changed)
+    box = mask_box(changed)
     if box is None:
         return RepairResult(graph, 0, 0, False)
     region, rbox = _region(changed, box, live.relearn_margin_px)
@@ -116,11 +116,13 @@ def _in_box(x: float, y: float, box: Box) -> bool:
     return box[0] <= x < box[2] and box[1] <= y < box[3]
 
 
-def _box(mask: np.ndarray) -> Box | None:
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
+def mask_box(mask: np.ndarray) -> Box | None:
+    """The bounding box of a mask's True pixels, None when there is none (from its rows and
+    columns: a view-sized np.nonzero costs a few ms, this a fraction)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
         return None
-    return int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+    return int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1
 
 
 def _grow(box: Box, margin: int, shape: tuple[int, int]) -> Box:
