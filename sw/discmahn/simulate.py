@@ -31,9 +31,8 @@ from discmahn.lineofsight import segment_clear
 from discmahn.livemap import LiveMap
 from discmahn.outputs import check_out_folder, fresh_folder
 from discmahn.planning.versioned import VersionedPlanners
-from discmahn.plots import camera_colour
-from discmahn.video import FORMATS, VideoOut
 from discmahn.world import World, load_events
+from discmahn.video import FORMATS, VideoOut  # noqa: I001 (kept apart from the import lines others edit)
 
 ROBOT_SPEED_PX_S = 120.0  # how fast the simulated robot drives
 CORNER_PX = 30  # the robot patrols between points this far inside the hall's corners
@@ -224,6 +223,8 @@ def _meets_box(a: np.ndarray, b: np.ndarray, rect: tuple[int, int, int, int]) ->
 
 
 def _bgr(cam_id: int) -> tuple[int, int, int]:
+    from discmahn.plots import camera_colour  # matplotlib: imported by the commands that draw, not by every command
+
     r, g, b = camera_colour(cam_id)
     return int(b * 255), int(g * 255), int(r * 255)
 
