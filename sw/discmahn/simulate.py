@@ -32,7 +32,7 @@ from discmahn.livemap import LiveMap
 from discmahn.outputs import check_out_folder, fresh_folder
 from discmahn.planning.versioned import VersionedPlanners
 from discmahn.world import World, load_events
-from discmahn.video import FORMATS, VideoOut  # noqa: I001 (kept apart from the import lines others edit)
+from discmahn.video import FORMATS, VideoOut
 
 ROBOT_SPEED_PX_S = 120.0  # how fast the simulated robot drives
 CORNER_PX = 30  # the robot patrols between points this far inside the hall's corners
