@@ -26,9 +26,11 @@ def test_bench_dynamic_small_hall():
                                          "undone a frame later (undone)"]
     for r in rows:
         assert {"kind", "area_px", "total_ms", "rebuild_ms", "valid", "path_ratio", "detection_ms",
-                "segmentation_ms", "repair_ms", "transition_ms", "waypoints_changed"} <= set(r)
+                "segmentation_ms", "repair_ms", "transition_ms", "waypoints_changed", "cpu_ms", "rebuild_cpu_ms",
+                "replan_ms", "robot_ms"} <= set(r)
         assert r["valid"] and r["paths_missing"] == 0 and abs(r["path_ratio"] - 1) <= 0.02, r
         assert r["total_ms"] >= r["repair_ms"] > 0 and r["rebuild_ms"] > 0 and r["area_px"] > 0
+        assert r["cpu_ms"] > 0 and r["robot_ms"] == pytest.approx(r["total_ms"] + r["replan_ms"], abs=0.01)
     assert rows[1]["cameras"] == [0, 1, 2, 3] and rows[1]["transitions_changed"]
     s = result["summary"]
     assert {"p50_ms", "p95_ms", "rebuild_p50_ms"} <= set(s) and s["all_valid"]
@@ -51,6 +53,7 @@ def test_simulate_bad_input(tmp_path, capsys):
     assert "no such video file" in _error(capsys, ["simulate", "--builtin", "--frames", str(tmp_path / "x.mp4")] + out)
     assert "persist_s must be" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--persist", "-1"] + out)
     assert "fps must be" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--fps", "0"] + out)
+    assert "stall_s must be" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--stall", "0"] + out)
     (tmp_path / "file").write_text("")
     assert "is not a folder" in _error(capsys, ["simulate", "--builtin", "--events", str(bad), "--out",
                                                 str(tmp_path / "file")])
@@ -88,8 +91,9 @@ def test_simulate_writes_video_still_and_log(tmp_path, capsys):
         cv2.imwrite(str(folder / f"{k:03d}.png"), hall if k != 1 else hall[:100])
     capsys.readouterr()
     assert main(["simulate", "--builtin", "--frames", str(folder), "--epochs", "2", "--out", str(tmp_path / "f"),
-                 "--quiet"]) == 0
+                 "--quiet", "--video", "gif"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("discmahn-soc: warning: frame 1 (001.png) is 1880x100 px")
     assert json.loads((tmp_path / "f" / "log.json").read_text())["summary"]["static_updates"] == 0
+    assert (tmp_path / "f" / "simulation.gif").stat().st_size > 0 and not (tmp_path / "f" / "simulation.mp4").exists()
     assert np.array_equal(cv2.imread(str(folder / "000.png")), hall)

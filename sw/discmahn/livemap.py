@@ -3,8 +3,8 @@
 Per camera and frame (`LiveMap.step`):
 1. change detection against the camera's reference view, by tiles (`changes.ChangeDetector`);
    tiles whose change persisted `persist_s` are static, the rest are transient obstacles;
-2. only the static tiles are segmented again (mean shift of a crop round them plus
-   `seg_margin_px`, against the floor model of the camera's first full segmentation);
+2. only the static tiles are segmented again (mean shift of a crop round their pixels that moved
+   plus `seg_margin_px`, against the floor model of the camera's first full segmentation);
 3. the planning mask is recomputed where the occupancy changed (obstacles grown by the
    clearance, neighbours' obstacles within the clearance beyond the view's edges included) and
    the graph repaired locally (`repair.repair_graph`); a neighbour whose mask changed beyond its
@@ -35,9 +35,9 @@ from discmahn.lineofsight import inflate_obstacles
 from discmahn.clearance import grown_views
 from discmahn.mapping import border_width, build_camera_graphs, camera_seed, exchange_gateways
 from discmahn.occupancy import FloorModel, segment_part, segment_view
-from discmahn.repair import attach_transition_points, repair_graph
+from discmahn.repair import FreeAreas, attach_transition_points, mask_box, repair_graph
 from discmahn.sources import compose
-from discmahn.waypoints import CameraGraph, TransitionPoint
+from discmahn.waypoints import CameraGraph, TransitionPoint, join_pieces
 
 
 @dataclass
@@ -54,21 +54,28 @@ class LiveCamera:
 
 
 def segment_tiles(image: np.ndarray, view: np.ndarray, model: FloorModel, detector: ChangeDetector,
-                  tiles: np.ndarray, margin: int) -> np.ndarray:
-    """The view's occupancy with the given tiles segmented again from `image` (one crop per
-    8-connected group of tiles, with `margin` pixels of context for mean shift)."""
+                  tiles: np.ndarray, moved: np.ndarray, margin: int) -> np.ndarray:
+    """The view's occupancy with the given tiles segmented again from `image`.
+
+    Mean shift costs some 2 us a pixel, so per 8-connected group of tiles only the box round the
+    pixels that moved is segmented, with `margin` pixels of context; what is written back is that
+    box grown by the context mean shift does not need (`margin` less its spatial radius), inside
+    the tiles. The rest of those tiles did not move and keeps its occupancy."""
     out = view.copy()
-    t = detector.opts.tile_px
     h, w = view.shape
     mask = detector.tile_mask(tiles)
-    n, _, stats, _ = cv2.connectedComponentsWithStats(tiles.astype(np.uint8), connectivity=8)
+    pad = max(0, margin - model.spatial_radius)
+    n, labels = cv2.connectedComponents(tiles.astype(np.uint8), connectivity=8)
     for k in range(1, n):
-        tx, ty, tw, th = (int(v) for v in stats[k, :4])
-        x0, y0 = max(0, tx * t - margin), max(0, ty * t - margin)
-        x1, y1 = min(w, (tx + tw) * t + margin), min(h, (ty + th) * t + margin)
-        part = segment_part(image[y0:y1, x0:x1], model, (x0, y0))
-        where = mask[y0:y1, x0:x1]
-        out[y0:y1, x0:x1][where] = part[where]
+        box = mask_box(moved & detector.tile_mask(labels == k))
+        if box is None:
+            continue
+        x0, y0, x1, y1 = box
+        ax, ay, bx, by = max(0, x0 - pad), max(0, y0 - pad), min(w, x1 + pad), min(h, y1 + pad)
+        cx, cy, dx, dy = max(0, x0 - margin), max(0, y0 - margin), min(w, x1 + margin), min(h, y1 + margin)
+        part = segment_part(image[cy:dy, cx:dx], model, (cx, cy))[ay - cy : by - cy, ax - cx : bx - cx]
+        where = mask[ay:by, ax:bx]
+        out[ay:by, ax:bx][where] = part[where]
     return out
 
 
@@ -91,6 +98,7 @@ class LiveMap:
         }
         self.free = compose(views, layout)  # the hall as the cameras see it (for the clearance at edges)
         self._repairs = 0
+        compile_kernels()
 
     @property
     def graphs(self) -> list[CameraGraph]:
@@ -116,12 +124,14 @@ class LiveMap:
             if entry is not None:
                 log.append(entry)
         if dirty:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             changed = self._agree(dirty, bumped)
             ms = (time.perf_counter() - start) * 1000
+            cpu_ms = (time.process_time() - cpu) * 1000
             for entry in log:
                 if entry["kind"] == "static":
                     entry["transition_ms"] = round(ms, 3)
+                    entry["transition_cpu_ms"] = round(cpu_ms, 3)
                     entry["transitions_changed"] = changed
         for entry in log:
             if entry["kind"] == "static":
@@ -134,6 +144,7 @@ class LiveMap:
         base = {"frame": frame.index, "t": round(frame.t, 4), "camera": cid}
         if image is None or image.shape[:2] != cam.view.shape:
             return {**base, "kind": "skipped", "problem": f"camera {cid}: no frame of its view's size"}
+        cpu = time.process_time()
         start = time.perf_counter()
         det = cam.detector.observe(image, frame.t)
         detect_ms = (time.perf_counter() - start) * 1000
@@ -145,21 +156,23 @@ class LiveMap:
         if not det.ready.any():
             return None
         start = time.perf_counter()
-        new_view = segment_tiles(image, cam.view, cam.model, cam.detector, det.ready, self.live.seg_margin_px)
+        new_view = segment_tiles(image, cam.view, cam.model, cam.detector, det.ready, det.moved,
+                                 self.live.seg_margin_px)
         segment_ms = (time.perf_counter() - start) * 1000
         cam.detector.accept(image, det.ready)
         diff = new_view != cam.view
         if not diff.any():
             return None
         cam.view = new_view
-        box = _box(diff)
+        box = mask_box(diff)
         start = time.perf_counter()
         stats = self._occupancy_changed(cid, (box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]),
                                         dirty, bumped)
         repair_ms = (time.perf_counter() - start) * 1000
         return {**base, "kind": "static", "rect": [box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]],
                 "area_px": int(diff.sum()), "detect_ms": round(detect_ms, 3), "segment_ms": round(segment_ms, 3),
-                "repair_ms": round(repair_ms, 3), "transition_ms": 0.0, "transitions_changed": [], **stats}
+                "repair_ms": round(repair_ms, 3), "cpu_ms": round((time.process_time() - cpu) * 1000, 3),
+                "transition_ms": 0.0, "transition_cpu_ms": 0.0, "transitions_changed": [], **stats}
 
     def _occupancy_changed(self, cid: int, rect: Rect, dirty: set, bumped: set) -> dict:
         """Camera cid's own occupancy changed inside `rect` (global): refresh the composed hall,
@@ -248,8 +261,10 @@ class LiveMap:
             dirty.update((min(cid, nb), max(cid, nb)) for nb in hit)
 
     def _agree(self, dirty: set, bumped: set) -> list[str]:
-        """Each dirty pair agrees its transitions again; both cameras attach a changed list."""
+        """Each dirty pair agrees its transitions again; every camera of a changed pair then
+        attaches its new list once (a camera in several pairs, as where four cameras meet, too)."""
         changed = []
+        attach: set[int] = set()
         for a, b in sorted(dirty):
             new = transitions_between(a, self.cameras[a].gateways[b], b, self.cameras[b].gateways[a],
                                       self.layout.overlap(a, b))
@@ -257,12 +272,13 @@ class LiveMap:
                 continue
             self.transitions[(a, b)] = new
             changed.append(f"{a}-{b}")
-            for cid in (a, b):
-                cam = self.cameras[cid]
-                cam.graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
-                if cid not in bumped:
-                    cam.version += 1
-                    bumped.add(cid)
+            attach.update((a, b))
+        for cid in sorted(attach):
+            cam = self.cameras[cid]
+            cam.graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
+            if cid not in bumped:
+                cam.version += 1
+                bumped.add(cid)
         return changed
 
     def _points_of(self, cid: int) -> list[TransitionPoint]:
@@ -274,9 +290,13 @@ class LiveMap:
         self.backend.close()
 
 
-def _box(mask: np.ndarray) -> tuple[int, int, int, int]:
-    ys, xs = np.nonzero(mask)
-    return int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+def compile_kernels() -> None:
+    """Run each compiled kernel of a frame's update once on a tiny input, at start-up: Numba
+    compiles (or loads from its cache) on first call, and no frame should wait for that."""
+    tiny = np.zeros((2, 2, 3), dtype=np.uint8)
+    ChangeDetector(tiny, LiveOptions(tile_px=4))._moved(tiny, tiny)
+    FreeAreas(np.ones((2, 2), dtype=bool), 1).one_piece_each(np.zeros((2, 2)), np.array([[0, 1]]))
+    join_pieces(np.array([[0.0, 0.0], [3.0, 0.0]]), np.zeros((0, 2), dtype=np.int64), np.ones((1, 4), dtype=bool))
 
 
 def _meets(a: Rect, b: Rect) -> bool:

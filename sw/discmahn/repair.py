@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from discmahn.config import GngParams, LiveOptions, MappingOptions
 from discmahn.gng import GrowingNeuralGas
@@ -49,7 +50,7 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     pixels whose free state changed, local view mask) plus a margin; elsewhere untouched."""
     origin = np.array(graph.subview[:2], dtype=np.float64)
     nodes = graph.waypoints - origin
-    box = _box(changed)
+    box = mask_box(changed)
     if box is None:
         return RepairResult(graph, 0, 0, False)
     region, rbox = _region(changed, box, live.relearn_margin_px)
@@ -70,8 +71,9 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     areas = FreeAreas(safe, opts.min_component_px)
     all_nodes = areas.seed_orphans(all_nodes)
     near = _grow(rbox, live.relearn_margin_px, safe.shape)
+    gone = (remap < 0).tolist()
     concerned = [tp for tp in graph.transition_points
-                 if _in_box(tp.point[0] - origin[0], tp.point[1] - origin[1], near) or (remap[tp.attached] < 0).any()]
+                 if _in_box(tp.point[0] - origin[0], tp.point[1] - origin[1], near) or any(gone[i] for i in tp.attached)]
     all_nodes = _unseen_transition_points(all_nodes, concerned, origin, safe)
     ends = nodes[graph.edges[cut].ravel()] if cut.any() else np.zeros((0, 2))
     window = _grow(_union(rbox, _points_box(np.vstack([ends, all_nodes[n_before_extra:]]))),
@@ -92,8 +94,10 @@ def attach_transition_points(graph: CameraGraph, points: list[TransitionPoint], 
     origin = np.array(graph.subview[:2], dtype=np.float64)
     safe = graph.free
     nodes = graph.waypoints - origin
-    had = {(tp.key, tp.point): tp.attached for tp in graph.transition_points}
-    fresh = [p for p in points if (p.key, p.point) not in had]
+    # a point's waypoints depend on where it is, not on its key (keys are renumbered when a pair
+    # agrees again), so a point already attached keeps its waypoints
+    had = {tp.point: tp.attached for tp in graph.transition_points}
+    fresh = [p for p in points if p.point not in had]
     grown = _unseen_transition_points(nodes, fresh, origin, safe)
     edges = graph.edges
     if len(grown) > len(nodes):
@@ -101,21 +105,24 @@ def attach_transition_points(graph: CameraGraph, points: list[TransitionPoint], 
         grown, edges = _join_in(grown, edges, safe, box)
         if not FreeAreas(safe, opts.min_component_px).one_piece_each(grown, edges):
             grown, edges = join_pieces(grown, edges, safe)
-    tps = [TransitionPoint(p.key, p.neighbour, p.point, had[(p.key, p.point)] if (p.key, p.point) in had else
+        edges = _canonical(edges)
+    tps = [TransitionPoint(p.key, p.neighbour, p.point, had[p.point] if p.point in had else
                            visible_waypoints(grown, safe, p.point[0] - origin[0], p.point[1] - origin[1], opts.attach_k))
            for p in points]
-    return CameraGraph(graph.id, graph.subview, graph.neighbours, grown + origin, _canonical(edges), tps, safe)
+    return CameraGraph(graph.id, graph.subview, graph.neighbours, grown + origin, edges, tps, safe)
 
 
 def _in_box(x: float, y: float, box: Box) -> bool:
     return box[0] <= x < box[2] and box[1] <= y < box[3]
 
 
-def _box(mask: np.ndarray) -> Box | None:
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
+def mask_box(mask: np.ndarray) -> Box | None:
+    """The bounding box of a mask's True pixels, None when there is none (from its rows and
+    columns: a view-sized np.nonzero costs a few ms, this a fraction)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
         return None
-    return int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+    return int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1
 
 
 def _grow(box: Box, margin: int, shape: tuple[int, int]) -> Box:
@@ -259,27 +266,31 @@ class FreeAreas:
         if len(nodes) == 0:
             return not self.big.any()
         area = self._area_of(nodes)
-        piece = _pieces(len(nodes), edges)
+        piece = _pieces(len(nodes), np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2))
         on_floor = area > 0
         pairs = np.unique(area[on_floor] * len(nodes) + piece[on_floor])
         per_area = np.bincount(pairs // len(nodes), minlength=self.n)
         return bool((per_area[self.big] == 1).all())
 
 
+@njit(cache=True)
 def _pieces(n: int, edges: np.ndarray) -> np.ndarray:
-    """The piece label of every node (connected components of the edge list, by label propagation)."""
-    label = np.arange(n)
-    if len(edges) == 0:
-        return label
-    a, b = edges[:, 0], edges[:, 1]
-    while True:
-        low = np.minimum(label[a], label[b])
-        before = label.copy()
-        np.minimum.at(label, a, low)
-        np.minimum.at(label, b, low)
-        label = label[label]  # jump to the representative's representative
-        if np.array_equal(label, before):
-            return label
+    """The piece label of every node (connected components of the edge list, by union-find; a
+    piece is labelled by its lowest node)."""
+    parent = np.arange(n)
+    for k in range(len(edges)):
+        a, b = edges[k, 0], edges[k, 1]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            parent[max(a, b)] = min(a, b)
+    for v in range(n):  # ascending, so each node's root is already final
+        parent[v] = parent[parent[v]]
+    return parent
 
 
 def _reattach(tps: list[TransitionPoint], remap: np.ndarray, origin: np.ndarray, nodes: np.ndarray,
