@@ -76,18 +76,20 @@ class MappingOptions:
     clearance: float = 0.0  # robot radius in pixels
     gng_scale: float | None = None  # None: views shrink to ~160 px across, as the paper's 25% of 640x480
     attach_k: int = 6  # waypoints each transition point joins (nearest it can see)
+    sight_k: int = 16  # each waypoint is also joined to those of its k nearest it sees (0: GNG edges only)
     min_component_px: int = 64  # free components at least this big get a waypoint
 
     def __post_init__(self) -> None:
         """Refuse bad options at once, before any view is rendered or segmented."""
         self.params.check()
         check_seed(self.seed)
-        for name in ("epochs", "border", "attach_k", "min_component_px"):
+        for name in ("epochs", "border", "attach_k", "sight_k", "min_component_px"):
             value = getattr(self, name)
             if value is not None and not _is_int(value):
                 raise InputError(f"{name} must be an integer, got {value!r}")
         for name, value, low in (("epochs", self.epochs, 0), ("border", self.border, 1),
-                                 ("attach_k", self.attach_k, 1), ("min_component_px", self.min_component_px, 1)):
+                                 ("attach_k", self.attach_k, 1), ("sight_k", self.sight_k, 0),
+                                 ("min_component_px", self.min_component_px, 1)):
             if value is not None and value < low:
                 raise InputError(f"{name} must be at least {low}, got {value}")
         if not (math.isfinite(self.clearance) and self.clearance >= 0):

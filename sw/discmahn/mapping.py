@@ -23,8 +23,8 @@ from discmahn.layout import Layout
 from discmahn.lineofsight import inflate_obstacles
 from discmahn.sources import compose, views_from_map
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, free_components, graph_components, join_pieces, point_free, prune,
-    seed_orphan_components, visible_waypoints,
+    CameraGraph, TransitionPoint, add_sight_edges, free_components, graph_components, join_pieces, point_free,
+    prune, seed_orphan_components, visible_waypoints,
 )
 
 
@@ -112,6 +112,7 @@ def build_camera_graph(
     if unseen:
         nodes = np.vstack([nodes.reshape(-1, 2), np.array(unseen)])
     nodes, edges = join_pieces(nodes, edges, safe)
+    edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
     tps = []
     for t, local in zip(transitions, local_points):
         attached = visible_waypoints(nodes, safe, *local, k=opts.attach_k)

@@ -227,6 +227,80 @@ def _pull(chain: np.ndarray, free: np.ndarray) -> list[int]:
     return keep
 
 
+def add_sight_edges(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray, k: int) -> np.ndarray:
+    """The edges, plus one from every node to each of its `k` nearest nodes it sees in a straight
+    line (local coordinates; exact cell walk, so every new edge is clear).
+
+    Why: the GNG's edges join near neighbours only, so a route along them zigzags between the
+    nodes spread across a corridor's width and rounds every corner through its middle: 9 % over
+    the optimum on a maze of two-cell corridors. Joining nodes that see each other lets a route
+    run straight past the nodes in between, and it can only get shorter: every edge added is one
+    the robot can drive. Nearest neighbours by count, not by distance, so the rule needs no
+    scale: the same k serves dense nodes in a corridor and sparse ones in a hall.
+    """
+    n = len(nodes)
+    if n < 2 or k < 1:
+        return edges
+    pts = np.ascontiguousarray(nodes, dtype=np.float64)
+    near = _nearest(pts, min(k, n - 1))
+    seen = _seen_pairs(np.ascontiguousarray(free, dtype=np.bool_), pts, near)
+    both = np.vstack([edges.reshape(-1, 2), seen.reshape(-1, 2)])
+    both = both[both[:, 0] != both[:, 1]]
+    return np.unique(np.sort(both, axis=1), axis=0).astype(np.int64).reshape(-1, 2)
+
+
+@njit(cache=True)
+def _nearest(pts: np.ndarray, k: int) -> np.ndarray:
+    """Per node, its k nearest other nodes (ties to the lower index), by one pass over all nodes
+    keeping a sorted buffer of k: O(n^2) distances, no n x n matrix."""
+    n = len(pts)
+    near = np.empty((n, k), dtype=np.int64)
+    best = np.empty(k, dtype=np.float64)
+    for i in range(n):
+        filled = 0
+        for j in range(n):
+            if j == i:
+                continue
+            d = (pts[i, 0] - pts[j, 0]) ** 2 + (pts[i, 1] - pts[j, 1]) ** 2
+            if filled == k and d >= best[k - 1]:
+                continue
+            at = filled if filled < k else k - 1
+            while at > 0 and best[at - 1] > d:
+                if at < k:
+                    best[at] = best[at - 1]
+                    near[i, at] = near[i, at - 1]
+                at -= 1
+            best[at] = d
+            near[i, at] = j
+            filled = min(filled + 1, k)
+    return near
+
+
+@njit(cache=True)
+def _seen_pairs(free: np.ndarray, pts: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """(i, j), i < j, for every j in near[i] that i sees; each pair walked once."""
+    out = np.empty((near.shape[0] * near.shape[1], 2), dtype=np.int64)
+    found = 0
+    for i in range(near.shape[0]):
+        for j in near[i]:
+            a, b = min(i, j), max(i, j)
+            if a == b:
+                continue
+            if i == b:  # walked already from the other end when it listed this node too
+                listed = False
+                for m in near[a]:
+                    if m == b:
+                        listed = True
+                        break
+                if listed:
+                    continue
+            if segment_clear(free, pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1]):
+                out[found, 0] = a
+                out[found, 1] = b
+                found += 1
+    return out[:found]
+
+
 def seed_orphan_components(nodes: np.ndarray, free: np.ndarray, min_pixels: int) -> np.ndarray:
     """Add a node at the most interior pixel of every free component of at least `min_pixels`
     that holds no node, so no sizeable free area is left unreachable by the graph."""
