@@ -5,10 +5,11 @@ from __future__ import annotations
 import json
 import resource
 
+import numpy as np
 import pytest
 
 from discmahn.cli import main
-from discmahn.graphfile import read_graphs
+from discmahn.graphfile import read_graphs, read_raw_occupancy
 
 
 def _error(capsys, argv: list[str]) -> str:
@@ -109,3 +110,19 @@ def test_a_huge_image_is_refused_before_it_is_decoded(tmp_path, capsys):
     # without the header check this image would be decoded and segmented in nine 3000x2674 views
     assert "9000 px image is larger than the limit" in _error(
         capsys, ["map", "--image", str(big), "--out", str(tmp_path / "o")])
+
+
+def test_plan_says_a_start_is_inside_the_clearance_not_on_an_obstacle(tmp_path, capsys, shared_dir):
+    out = tmp_path / "run"
+    maze = str(shared_dir / "movingai" / "maze-32-32-4.map")
+    assert main(["map", "--movingai", maze, "--cell-px", "4", "--grid", "1x1", "--epochs", "1", "--clearance", "1.5",
+                 "--out", str(out), "--quiet"]) == 0
+    planning, graphs, doc = read_graphs(out)
+    raw = read_raw_occupancy(out, doc)
+    band_y, band_x = (v[0] for v in np.nonzero(raw & ~planning))
+    wall_y, wall_x = (v[0] for v in np.nonzero(~raw))
+    gx, gy = graphs[0].waypoints[0]
+    err = _error(capsys, ["plan", "--graph", str(out), "--start", f"{band_x},{band_y}", "--goal", f"{gx},{gy}"])
+    assert f"start ({band_x}, {band_y}) is free but within the robot's 1.5 px clearance of an obstacle" in err
+    err = _error(capsys, ["plan", "--graph", str(out), "--start", f"{wall_x},{wall_y}", "--goal", f"{gx},{gy}"])
+    assert err.rstrip().endswith(f"start ({wall_x}, {wall_y}) is on an obstacle")

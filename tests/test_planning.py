@@ -8,7 +8,7 @@ import pytest
 
 from discmahn.errors import InputError, NetworkError, PlanningError
 from discmahn.hierarchy import parent_graph
-from discmahn.lineofsight import segment_clear
+from discmahn.lineofsight import inflate_obstacles, segment_clear
 from discmahn.planning.camera import CameraAgent, agents
 from discmahn.planning.links import InProcessNetwork
 from discmahn.planning.path import Path, polyline_length, shortcut
@@ -138,6 +138,16 @@ def test_check_query_on_the_map():
         check_query(free, (10.0, 80.0), (200.0, 5.0))
     with pytest.raises(PlanningError, match=r"start \(55, 50\) is on an obstacle"):
         check_query(free, (55.0, 50.0), (10.0, 5.0))
+
+
+def test_check_query_tells_the_clearance_band_from_an_obstacle():
+    raw = walled_map()
+    grown = inflate_obstacles(raw, 3.0)
+    with pytest.raises(PlanningError, match=r"^start \(48, 50\) is free but within the robot's 3 px clearance"):
+        check_query(grown, (48.0, 50.0), (10.0, 5.0), raw, 3.0)
+    with pytest.raises(PlanningError, match=r"^goal \(55, 50\) is on an obstacle$"):
+        check_query(grown, (10.0, 5.0), (55.0, 50.0), raw, 3.0)
+    check_query(grown, (46.0, 50.0), (10.0, 5.0), raw, 3.0)  # 4 px from the wall: outside the band
 
 
 @pytest.mark.parametrize("name", PLANNERS)

@@ -171,18 +171,31 @@ def read_graphs(path: str | Path) -> tuple[np.ndarray, list[CameraGraph], dict]:
     if path.is_dir():
         path = path / "graph.json"
     doc = _read_document(path)
-    name = doc.get("planning_occupancy")
-    if not isinstance(name, str) or Path(name).name != name:
-        raise InputError(f"{path}: 'planning_occupancy' must name a file beside graph.json")
-    img = cv2.imread(str(path.parent / name), cv2.IMREAD_GRAYSCALE)
-    if img is None:
-        raise InputError(f"{path.parent / name}: cannot read the occupancy image")
-    free = img > 127
+    free = _mask_beside(path, doc, "planning_occupancy")
     try:
         graphs = [_camera(c, free) for c in doc["cameras"]]
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise InputError(f"{path}: malformed graph.json ({type(exc).__name__}: {exc})") from None
     return free, graphs, doc
+
+
+def read_raw_occupancy(path: str | Path, doc: dict) -> np.ndarray:
+    """The occupancy as mapped, before the obstacles grew by the clearance (occupancy.png, named in
+    `doc`, the graph.json `read_graphs` read), which tells a point on an obstacle from one only
+    inside the clearance band around it."""
+    path = Path(path)
+    return _mask_beside(path / "graph.json" if path.is_dir() else path, doc, "occupancy")
+
+
+def _mask_beside(path: Path, doc: dict, field: str) -> np.ndarray:
+    """The free mask of the image graph.json names in `field` (a file beside it)."""
+    name = doc.get(field)
+    if not isinstance(name, str) or Path(name).name != name:
+        raise InputError(f"{path}: '{field}' must name a file beside graph.json")
+    img = cv2.imread(str(path.parent / name), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise InputError(f"{path.parent / name}: cannot read the occupancy image")
+    return img > 127
 
 
 def _read_document(path: Path) -> dict:

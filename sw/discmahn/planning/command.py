@@ -34,14 +34,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from discmahn.graphfile import read_graphs
+    from discmahn.graphfile import read_graphs, read_raw_occupancy
 
     start, goal = args.start, args.goal
     if args.out:
         check_out_file(args.out)  # before the work, not after it
     began = time.perf_counter()
-    free, graphs, _ = read_graphs(args.graph)
-    check_query(free, start, goal)
+    free, graphs, doc = read_graphs(args.graph)
+    check_query(free, start, goal, read_raw_occupancy(args.graph, doc), float(doc.get("clearance", 0.0)))
     planners = Planners.from_cameras(graphs)
     segment_clear(free, 0.0, 0.0, 0.0, 0.0)  # loads the compiled cell walk: a process's start, not the query's
     loaded = time.perf_counter()

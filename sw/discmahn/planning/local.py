@@ -14,7 +14,9 @@ from discmahn.hierarchy import Adjacency, ChildGraph
 from discmahn.lineofsight import segment_clear
 from discmahn.search import best_first
 
-ON_OBSTACLE = "is on an obstacle"  # the same in every camera's view, so no other camera is asked
+# A camera holds its view with the obstacles grown by the clearance, so it cannot tell the two apart;
+# either is the same in every camera's view, so no other camera is asked.
+ON_OBSTACLE = "is on an obstacle or within the robot's clearance of one"
 
 
 def dijkstra(adjacency: Adjacency, source: int, targets: set[int] | None = None) -> tuple[dict[int, float], dict[int, int]]:

@@ -81,10 +81,14 @@ def open_query(network: Network, parent: ParentGraph, start: tuple[float, float]
     return link, s, g
 
 
-def check_query(free: np.ndarray, start: tuple[float, float], goal: tuple[float, float]) -> None:
-    """Bad queries on the whole map: outside it, on an obstacle, or in different free components.
+def check_query(free: np.ndarray, start: tuple[float, float], goal: tuple[float, float],
+                raw: np.ndarray | None = None, clearance: float = 0.0) -> None:
+    """Bad queries on the whole map: outside it, on an obstacle or inside the clearance kept from
+    one, or in different free components.
 
-    Components are 4-connected because the line-of-sight test never cuts a corner.
+    `free` is the occupancy the planners use (obstacles grown by `clearance`); `raw`, the map as
+    mapped, tells a point on an obstacle from one that is only too close to it, so the message
+    says which. Components are 4-connected because the line-of-sight test never cuts a corner.
     """
     h, w = free.shape
     cells = []
@@ -93,7 +97,12 @@ def check_query(free: np.ndarray, start: tuple[float, float], goal: tuple[float,
         if not (0 <= ix < w and 0 <= iy < h):
             raise PlanningError(f"{what} ({x:g}, {y:g}) is outside the {w}x{h} map")
         if not free[iy, ix]:
-            raise ObstacleError(f"{what} ({x:g}, {y:g}) {ON_OBSTACLE}")
+            if raw is None:
+                raise ObstacleError(f"{what} ({x:g}, {y:g}) {ON_OBSTACLE}")
+            if not raw[iy, ix]:
+                raise ObstacleError(f"{what} ({x:g}, {y:g}) is on an obstacle")
+            raise ObstacleError(f"{what} ({x:g}, {y:g}) is free but within the robot's {clearance:g} px "
+                                "clearance of an obstacle")
         cells.append((iy, ix))
     _, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
     if labels[cells[0]] != labels[cells[1]]:
