@@ -5,10 +5,13 @@ import argparse
 import json
 
 import cv2
+import numpy as np
 import pytest
 
 from discmahn.bench import scenarios
+from discmahn.clearance import corridor_clearance, corridor_half_widths
 from discmahn.errors import InputError, PlanningError
+from discmahn.lineofsight import inflate_obstacles
 from discmahn.planning import command
 
 
@@ -107,3 +110,57 @@ def test_graph_bench_json(capsys, shared_dir):
     assert row["max_pieces_per_area"] == 1 and row["solved_dastar"] == row["solved_cached"] == 1.0
     assert 0.92 <= row["mean_ratio_shortcut"] <= row["mean_ratio"] <= row["p95_ratio"]
     assert row["build_s"] > row["gng_s"] > 0
+
+
+def _widest_way_brute(free, start, goal):
+    """The largest d with start and goal 4-joined through pixels at least d from every obstacle
+    centre, by trying every distance that occurs (brute-force distances, plain flood fill)."""
+    obstacles = np.argwhere(~free)
+    ys, xs = np.mgrid[: free.shape[0], : free.shape[1]]
+    dist = np.sqrt(((ys[..., None] - obstacles[:, 0]) ** 2 + (xs[..., None] - obstacles[:, 1]) ** 2).min(axis=-1))
+    best = 0.0
+    for d in np.unique(dist[free]):
+        reach, todo = {start[::-1]}, [start[::-1]]
+        if dist[start[::-1]] < d:
+            continue
+        while todo:
+            y, x = todo.pop()
+            for q in ((y + 1, x), (y - 1, x), (y, x + 1), (y, x - 1)):
+                if 0 <= q[0] < free.shape[0] and 0 <= q[1] < free.shape[1] and q not in reach and dist[q] >= d:
+                    reach.add(q)
+                    todo.append(q)
+        if goal[::-1] in reach:
+            best = max(best, float(d))
+    return best
+
+
+def test_corridor_widths_are_the_widest_ways_narrowest_points():
+    free = np.zeros((22, 40), bool)
+    free[1:10, 1:39] = True  # a 9-pixel hall
+    free[10:14, 6:10] = True  # a 4-pixel corridor down to a second hall ...
+    free[10:12, 30:32] = True  # ... and a 2-pixel one beside it
+    free[14:21, 1:39] = True
+    free[3:6, 15:18] = False  # a pillar in the first hall
+    pairs = [((3, 5), (35, 5)), ((3, 5), (35, 17)), ((20, 18), (33, 3)), ((5, 5), (5, 5))]
+    got = corridor_half_widths(free, pairs)
+    assert got.tolist() == pytest.approx([_widest_way_brute(free, s, g) for s, g in pairs])
+    assert got[1] == 2.0  # through the 4-pixel corridor: 2 px from its walls' centres
+    assert corridor_clearance(free, pairs) == 1.5
+    safe = inflate_obstacles(free, 1.5)
+    labels = cv2.connectedComponents(safe.astype(np.uint8), connectivity=4)[1]
+    assert labels[5, 3] == labels[17, 35] != 0  # the robot still fits through
+    assert cv2.connectedComponents(inflate_obstacles(free, 2.0).astype(np.uint8), connectivity=4)[1][17, 35] != \
+        cv2.connectedComponents(inflate_obstacles(free, 2.0).astype(np.uint8), connectivity=4)[1][5, 3]
+
+
+def test_scenarios_at_the_corridor_clearance_all_keep_their_path(capsys, shared_dir):
+    d = shared_dir / "movingai"
+    argv = ["--movingai", str(d / "maze-32-32-4.map"), "--scen", str(d / "maze-32-32-4-random-1.scen"),
+            "--cell-px", "2", "--grid", "1x1", "--limit", "10", "--epochs", "2", "--json"]
+    assert run(scenarios, "scenarios", [*argv, "--clearance", "corridor"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["clearance"] == 0.5 and doc["feasible"] == doc["scenarios"] == 10
+    assert doc["planners"]["dastar"]["solved"] == 1.0
+    with pytest.raises(InputError, match="--clearance corridor measures the corridors of a --scen file"):
+        run(scenarios, "scenarios", ["--ros-map", str(shared_dir / "rosmaps" / "nav2_depot" / "depot.yaml"),
+                                     "--clearance", "corridor"])

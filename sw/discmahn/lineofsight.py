@@ -101,5 +101,11 @@ def inflate_obstacles(free: np.ndarray, radius_px: float) -> np.ndarray:
     """
     if radius_px <= 0 or free.all():
         return free.copy()
+    return obstacle_distance_sq(free) > radius_px * radius_px
+
+
+def obstacle_distance_sq(free: np.ndarray) -> np.ndarray:
+    """Per pixel, the squared distance from its centre to the nearest occupied pixel's centre
+    (an integer, exact; 0 on an obstacle): a pixel keeps a robot of radius r when it exceeds r^2."""
     dist = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return np.rint(dist.astype(np.float64) ** 2) > radius_px * radius_px
+    return np.rint(dist.astype(np.float64) ** 2)

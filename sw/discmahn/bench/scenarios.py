@@ -7,6 +7,8 @@ are the centres of their cells. Per planner, over the queries whose start and go
 area once obstacles grow by the clearance: the share solved, and the path length over the optimum
 (the scenario's 8-connected optimum times cell-px; for random pairs the exact 8-connected optimum
 on the grown pixel grid), before and after line-of-sight shortcutting on the grown map.
+`--clearance corridor` runs the scenarios at half the narrowest corridor they pass through
+(`clearance.corridor_clearance`), measured on the map, so every scenario with a path keeps one.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from discmahn import cliargs
+from discmahn.clearance import corridor_clearance
 from discmahn.console import print_table, progress_bar
 from discmahn.errors import InputError, PlanningError
 from discmahn.gng.params import GngParams
@@ -202,7 +205,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--cell-px", type=int, default=8, help="pixels per map cell")
     p.add_argument("--pairs", type=int, default=100, help="random pairs on a ROS map")
     grid, opts = CameraGrid(), MappingOptions()
-    p.add_argument("--clearance", type=cliargs.finite, default=opts.clearance, help="robot radius in px kept from obstacles")
+    p.add_argument("--clearance", type=clearance_arg, default=opts.clearance,
+                   help=f"robot radius in px kept from obstacles, or {CORRIDOR!r}: half the narrowest corridor "
+                        "the scenarios use (with --scen)")
     p.add_argument("--grid", type=cliargs.grid, default=(grid.rows, grid.cols), help="RxC cameras")
     p.add_argument("--view", type=cliargs.size, help="WxH of each view (default: sized to cover the map)")
     p.add_argument("--overlap", type=int, default=grid.overlap, help="pixels neighbouring views share")
@@ -212,6 +217,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="GNG seed, and the random pairs' seed")
     p.add_argument("--json", action="store_true", help="print one JSON document instead of tables")
     p.set_defaults(func=run)
+
+
+CORRIDOR = "corridor"  # --clearance measured from the scenarios (clearance.corridor_clearance)
+
+
+def clearance_arg(text: str) -> float | str:
+    """A finite clearance in pixels, or `CORRIDOR`."""
+    return CORRIDOR if text.strip().lower() == CORRIDOR else cliargs.finite(text)
+
+
+def scenario_pixels(scenarios: list[Scenario], cell_px: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """The pixel each scenario's start and goal fall on, as `scenario_queries` reads them."""
+    return [tuple((int(p[0]), int(p[1])) for p in (cell_centre(sc.start, cell_px), cell_centre(sc.goal, cell_px)))
+            for sc in scenarios]
 
 
 def map_cameras(free: np.ndarray, grid: tuple[int, int], view: tuple[int, int] | None, overlap: int,
@@ -243,12 +262,21 @@ def mapped_area(free: np.ndarray) -> np.ndarray:
 
 def run(args: argparse.Namespace) -> int:
     free = load_map(args)
-    opts = MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
-                          clearance=args.clearance)
-    safe, graphs = map_cameras(free, args.grid, args.view, args.overlap, opts, progress=not args.json)
+    scenarios = None
     if args.movingai is not None:
         cells = (free.shape[1] // args.cell_px, free.shape[0] // args.cell_px)
-        queries = scenario_queries(spread(load_scenarios(args.scen, cells), args.limit), args.cell_px, safe)
+        scenarios = spread(load_scenarios(args.scen, cells), args.limit)
+    clearance = args.clearance
+    if clearance == CORRIDOR:
+        if scenarios is None:
+            raise InputError(f"--clearance {CORRIDOR} measures the corridors of a --scen file's scenarios; "
+                             "give a number for random pairs")
+        clearance = corridor_clearance(free, scenario_pixels(scenarios, args.cell_px))
+    opts = MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
+                          clearance=clearance)
+    safe, graphs = map_cameras(free, args.grid, args.view, args.overlap, opts, progress=not args.json)
+    if scenarios is not None:
+        queries = scenario_queries(scenarios, args.cell_px, safe)
         name = f"{args.movingai.name}, {args.cell_px} px per cell"
     else:
         queries = random_queries(safe, args.pairs, args.seed)
@@ -257,12 +285,14 @@ def run(args: argparse.Namespace) -> int:
     with progress_bar(not args.json) as bar:
         task = bar.add_task("scenarios", total=len(queries)) if bar else None
         doc = evaluate(planners, safe, queries, (lambda: bar.advance(task)) if bar else (lambda: None))
+    doc = {"clearance": clearance, **doc}
     if args.json:
         print(json.dumps(doc))
         return 0
     cols = ("solved", "mean_ratio", "p95_ratio", "max_ratio", "mean_ratio_shortcut", "max_ratio_shortcut")
     print_table(f"{name}: {doc['feasible']} of {doc['scenarios']} queries with a path at clearance "
-                f"{args.clearance:g}, {args.grid[0]}x{args.grid[1]} cameras (length / optimum)",
+                f"{clearance:g}{' (half the narrowest corridor)' if args.clearance == CORRIDOR else ''}, "
+                f"{args.grid[0]}x{args.grid[1]} cameras (length / optimum)",
                 ["planner", "solved", "mean", "p95", "max", "mean shortcut", "max shortcut", "requests"],
                 [[planner, *[("-" if f[k] is None else f"{f[k]:.3f}") for k in cols],
                   "-" if f["requests"] is None else f"{f['requests']:.1f}"] for planner, f in doc["planners"].items()])
