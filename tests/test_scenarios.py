@@ -104,8 +104,10 @@ def test_graph_bench_json(capsys, shared_dir):
 
     yaml = shared_dir / "rosmaps" / "nav2_turtlebot3_world" / "turtlebot3_world.yaml"
     assert run(graphs, "graphs", ["--movingai", "--ros-map", str(yaml), "--pairs", "6", "--epochs", "3",
-                                  "--json"]) == 0
-    (row,) = json.loads(capsys.readouterr().out)["maps"]
+                                  "--nodes", "900", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    (row,) = doc["maps"]
+    assert doc["max_nodes"] == 100  # the 900 shared by 3x3 cameras
     assert row["map"] == "turtlebot3_world" and row["pairs"] == 6 and row["nodes"] > 0 and row["edges"] > 0
     assert row["max_pieces_per_area"] == 1 and row["solved_dastar"] == row["solved_cached"] == 1.0
     assert 0.92 <= row["mean_ratio_shortcut"] <= row["mean_ratio"] <= row["p95_ratio"]

@@ -46,7 +46,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--clearance", type=cliargs.finite, default=opts.clearance, help="robot radius in px kept from obstacles")
     p.add_argument("--pairs", type=int, default=50, help="random start/goal pairs per map")
     p.add_argument("--epochs", type=int, default=opts.epochs)
-    p.add_argument("--max-nodes", type=int, default=opts.params.max_nodes)
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--max-nodes", type=int, default=opts.params.max_nodes, help="GNG nodes per camera at most")
+    size.add_argument("--nodes", type=int, help="GNG nodes for the whole map, shared evenly by the cameras (to compare "
+                                              "with another generator at its node count)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
     p.set_defaults(func=run)
@@ -81,9 +84,18 @@ def gng_seconds(free: np.ndarray, grid: tuple[int, int], opts: MappingOptions) -
     return time.perf_counter() - began
 
 
+def per_camera_nodes(args: argparse.Namespace) -> int:
+    """--max-nodes, or --nodes shared by the cameras (at least the GNG's start nodes each)."""
+    if getattr(args, "nodes", None) is None:
+        return args.max_nodes
+    if args.nodes < 1:
+        raise InputError(f"--nodes must be at least 1, got {args.nodes}")
+    return max(GngParams().n_start_nodes, -(-args.nodes // (args.grid[0] * args.grid[1])))
+
+
 def measure(name: str, free: np.ndarray, args: argparse.Namespace) -> dict:
     """One map's row of the table (pieces/area: the most graph pieces any free area of any view holds)."""
-    opts = MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
+    opts = MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=per_camera_nodes(args)), seed=args.seed,
                           clearance=args.clearance)
     began = time.perf_counter()
     safe, graphs = map_cameras(free, args.grid, None, 20, opts, progress=False)
@@ -110,9 +122,11 @@ def _fmt(value: float | None) -> str:
 def run(args: argparse.Namespace) -> int:
     rows = [measure(name, free, args) for name, free in maps(args)]
     if args.json:
-        print(json.dumps({"clearance": args.clearance, "grid": list(args.grid), "maps": rows}))
+        print(json.dumps({"clearance": args.clearance, "grid": list(args.grid), "max_nodes": per_camera_nodes(args),
+                          "maps": rows}))
         return 0
-    print_table(f"waypoint graphs, {args.grid[0]}x{args.grid[1]} cameras, clearance {args.clearance:g} px, "
+    print_table(f"waypoint graphs, {args.grid[0]}x{args.grid[1]} cameras of at most {per_camera_nodes(args)} GNG nodes, "
+                f"clearance {args.clearance:g} px, "
                 f"{args.pairs} random pairs per map (D-A* length / 8-connected optimum)",
                 ["map", "nodes", "edges", "areas", "pieces/area", "D-A*", "cached", "mean", "p95", "mean sc", "p95 sc",
                  "build s", "build/GNG"],
