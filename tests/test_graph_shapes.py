@@ -238,3 +238,26 @@ def test_downscaled_samples_keep_a_one_pixel_passage():
     assert factor == 4.0 and free[back[:, 1], back[:, 0]].all()  # every sample on a free pixel
     on_passage = back[(back[:, 0] >= 50) & (back[:, 0] < 110)]
     assert len(on_passage) == 14 and (on_passage[:, 1] == 30).all()  # one per block wholly along it
+
+
+def test_sight_edges_join_each_waypoint_to_the_nearest_it_sees():
+    from discmahn.waypoints import add_sight_edges
+
+    free = np.ones((40, 60), bool)
+    free[10:30, 20:24] = False  # a wall the edges must not cross
+    rng = np.random.default_rng(3)
+    nodes = rng.uniform(0, 59, (120, 2))
+    nodes = nodes[[walk_clear(free, p, p) for p in nodes]]
+    k = 5
+    edges = add_sight_edges(nodes, np.array([[0, 1]]), free, k)
+    got = {tuple(e) for e in edges.tolist()}
+    assert (0, 1) in got  # the given edges stay
+    want = {(0, 1)}
+    for i, p in enumerate(nodes):
+        d = np.hypot(*(nodes - p).T)
+        d[i] = np.inf
+        for j in np.argsort(d, kind="stable")[:k]:
+            if walk_clear(free, p, nodes[j]):
+                want.add((min(i, j), max(i, j)))
+    assert got == want
+    assert all(walk_clear(free, nodes[i], nodes[j]) for i, j in got if (i, j) != (0, 1))
