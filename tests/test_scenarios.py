@@ -54,8 +54,11 @@ def test_scenario_bench_json(capsys, shared_dir):
     assert dastar["solved"] == flat["solved"]
     for f in doc["planners"].values():
         if f["solved"]:
-            # any-angle paths can beat the octile optimum by at most 1 - 1/1.0824
-            assert 0.92 <= f["mean_ratio_shortcut"] <= f["mean_ratio"]
+            # The scenario's optimum runs through cell centres (8-connected, no corner cutting); a path
+            # on the pixels may turn right at a wall's corner, which beats it by more than the
+            # 8-connected/any-angle factor of 1.0824 (0.91 here at 8 px per cell): only the order and
+            # a loose floor are checked, the paths' validity by the segment walks of test_graph_shapes.
+            assert 0.85 <= f["mean_ratio_shortcut"] <= f["mean_ratio"]
             assert f["max_ratio"] >= f["mean_ratio"]
 
 

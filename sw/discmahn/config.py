@@ -77,6 +77,7 @@ class MappingOptions:
     gng_scale: float | None = None  # None: views shrink to ~160 px across, as the paper's 25% of 640x480
     attach_k: int = 6  # waypoints each transition point joins (nearest it can see)
     sight_k: int = 16  # each waypoint is also joined to those of its k nearest it sees (0: GNG edges only)
+    corner_waypoints: bool = True  # a waypoint at every convex obstacle corner, where shortest routes turn
     min_component_px: int = 64  # free components at least this big get a waypoint
 
     def __post_init__(self) -> None:

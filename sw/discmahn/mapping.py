@@ -23,8 +23,8 @@ from discmahn.layout import Layout
 from discmahn.lineofsight import inflate_obstacles
 from discmahn.sources import compose, views_from_map
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, add_sight_edges, free_components, graph_components, join_pieces, point_free,
-    prune, seed_orphan_components, visible_waypoints,
+    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, free_components, graph_components, join_pieces,
+    point_free, prune, seed_orphan_components, visible_waypoints,
 )
 
 
@@ -105,6 +105,8 @@ def build_camera_graph(
     raw_nodes, raw_edges = train_waypoints(safe, opts, camera_seed(opts.seed, cam_id), backend, on_epoch)
     nodes, edges = prune(raw_nodes, raw_edges, safe)
     nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
+    if opts.corner_waypoints:
+        nodes = np.vstack([nodes.reshape(-1, 2), corner_waypoints(safe)])
     origin = np.array(cam.rect[:2], dtype=np.float64)
     local_points = [(t.point[0] - origin[0], t.point[1] - origin[1]) for t in transitions]
     # a transition point that no waypoint sees (a narrow gap) becomes a waypoint itself

@@ -227,6 +227,28 @@ def _pull(chain: np.ndarray, free: np.ndarray) -> list[int]:
     return keep
 
 
+def corner_waypoints(free: np.ndarray) -> np.ndarray:
+    """(x, y) of every free pixel at an obstacle's convex corner: diagonal to an occupied pixel whose
+    two sides toward it are free (local coordinates; beyond the view counts as occupied, so a view's
+    own edges make no corners).
+
+    Why: a shortest way round obstacles bends only at their convex corners, so waypoints there let
+    a route turn as tightly as the robot's clearance allows, where GNG nodes sit about half their
+    spacing from every wall: on two-cell maze corridors at 8 px per cell that gap alone costs 5 %.
+    """
+    h, w = free.shape
+    pad = np.pad(free, 1)
+    here = pad[1:-1, 1:-1]
+    found = np.zeros((h, w), dtype=bool)
+    for dy in (-1, 1):
+        for dx in (-1, 1):
+            diagonal = pad[1 + dy : h + 1 + dy, 1 + dx : w + 1 + dx]
+            side_x = pad[1:-1, 1 + dx : w + 1 + dx]
+            side_y = pad[1 + dy : h + 1 + dy, 1:-1]
+            found |= here & ~diagonal & side_x & side_y
+    return np.argwhere(found)[:, ::-1].astype(np.float64).reshape(-1, 2)
+
+
 def add_sight_edges(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray, k: int) -> np.ndarray:
     """The edges, plus one from every node to each of its `k` nearest nodes it sees in a straight
     line (local coordinates; exact cell walk, so every new edge is clear).
