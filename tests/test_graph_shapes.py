@@ -261,3 +261,29 @@ def test_sight_edges_join_each_waypoint_to_the_nearest_it_sees():
                 want.add((min(i, j), max(i, j)))
     assert got == want
     assert all(walk_clear(free, nodes[i], nodes[j]) for i, j in got if (i, j) != (0, 1))
+
+
+def test_corner_waypoints_sit_diagonal_to_convex_corners_only():
+    from discmahn.waypoints import corner_waypoints
+
+    free = np.ones((12, 16), bool)
+    free[4:7, 5:9] = False  # a block: four convex corners
+    free[0, :] = False  # a wall along the top edge: no corner of its own inside the view
+    got = {tuple(p) for p in corner_waypoints(free).astype(int).tolist()}
+    assert got == {(4, 3), (9, 3), (4, 7), (9, 7)}  # (x, y) diagonal to the block's corners
+
+
+def test_routes_through_two_cell_maze_corridors_stay_near_the_optimum(shared_dir):
+    """maze-128-128-2's corridors at 4 px per cell, where routes along the GNG's own edges ran 9 %
+    over the exact 8-connected optimum: sight edges and corner waypoints bring them under 5 %."""
+    from discmahn.bench.scenarios import evaluate, map_cameras, random_queries
+
+    free = occupancy.load_movingai(shared_dir / "movingai" / "maze-128-128-2.map", 4)[:200, :200]
+    means = {}
+    for name, opts in (("plain", MappingOptions(epochs=6, sight_k=0, corner_waypoints=False)),
+                       ("full", MappingOptions(epochs=6))):
+        safe, graphs = map_cameras(free, (1, 1), None, 20, opts, progress=False)
+        doc = evaluate(Planners.from_cameras(graphs), safe, random_queries(safe, 15, 1), names=("flat",))
+        assert doc["planners"]["flat"]["solved"] == 1.0
+        means[name] = doc["planners"]["flat"]["mean_ratio"]
+    assert means["full"] <= 1.05 < means["plain"], means
