@@ -96,6 +96,7 @@ class KernelModel:
         if lanes < 1 or lanes & (lanes - 1) or n_max % lanes or n_max & (n_max - 1):
             raise ValueError(f"lanes {lanes} and n_max {n_max} must be powers of two, lanes <= n_max")
         self.lanes, self.n_max, self.rows = lanes, n_max, n_max // lanes
+        self.tree_levels = lanes.bit_length() - 1  # one pipeline cycle per level of the lane tree
         self.x = np.zeros(n_max, np.int64)
         self.y = np.zeros(n_max, np.int64)
         self.e = np.zeros(n_max, np.int64)
@@ -161,7 +162,7 @@ class KernelModel:
         self.res_maxerr = merr if mfound else 0
         self.list_len = 0
         self.win_pend = False
-        cycles = rows + SPEC["SWEEP_PIPE"] + SPEC["SWEEP_OVERHEAD"]
+        cycles = rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["SWEEP_OVERHEAD"]
         if not search:
             return cycles
         if not found2:

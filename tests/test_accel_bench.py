@@ -43,7 +43,8 @@ def test_bench_accel_json(capsys, shared_dir):
     (row,) = doc["rows"]
     assert set(row) >= {"L", "N", "cycles_per_sample", "model_cycles_per_sample", "projected_us_per_sample",
                         "cpu_us_per_sample", "model_us_per_sample", "cpu_a9_us_per_sample"}
-    formula = math.ceil(37 / 4) + SPEC["SWEEP_PIPE"] + SPEC["SWEEP_OVERHEAD"] + SPEC["SQRT_CYCLES"] \
+    tree_levels = 2  # log2(L)
+    formula = math.ceil(37 / 4) + SPEC["SWEEP_PIPE"] + tree_levels + SPEC["SWEEP_OVERHEAD"] + SPEC["SQRT_CYCLES"] \
         + SPEC["SEARCH_EXTRA"]
     assert row["cycles_per_sample"] == row["model_cycles_per_sample"] == formula
     m = doc["mmio"]

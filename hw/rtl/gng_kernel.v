@@ -67,8 +67,13 @@ module gng_kernel #(
         end
     endgenerate
 
-    localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_SQRT = 4'd3, S_WADD = 4'd4,
-               S_NODE1 = 4'd5, S_NODE2 = 4'd6, S_CLEAR = 4'd7, S_DONE = 4'd8;
+    localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_SQRT = 4'd3, S_WADD1 = 4'd4,
+               S_WADD2 = 4'd5, S_NODE1 = 4'd6, S_NODE2 = 4'd7, S_CLEAR = 4'd8, S_DONE = 4'd9;
+    localparam DLO = (DW + 1) / 2;                   // the distance sum is added in two halves
+    localparam [KN-1:0] NEAR_NONE = {KN{1'b1}};     // neutral keys: no node, never chosen
+    localparam [KM-1:0] MAX_NONE = {KM{1'b0}};
+    localparam DRAIN_CYCLES = `GNG_SWEEP_PIPE + LB;  // last row read to the merged result
+    localparam DSH = `GNG_DSUM_BITS / 2;             // the distance sum is accumulated in two halves
 
     // ---------------------------------------------------------------- control state
     reg [3:0]     state;
@@ -77,9 +82,9 @@ module gng_kernel #(
     /* verilator lint_on UNUSEDSIGNAL */
     reg [CNTW-1:0] rd_row;
     reg [CNTW-1:0] last_row;
-    reg [1:0]     drain;
-    reg           s1_valid, s2_valid, s3_valid;
-    reg [ROWW-1:0] s1_row, s2_row;
+    reg [4:0]     drain;
+    reg           s1_valid, a_valid, b_valid, c_valid, d_valid, e_valid, f_valid;
+    reg [ROWW-1:0] s1_row, a_row, b_row, c_row, d_row, e_row, f_row;
     reg [`GNG_SAMPLE_BITS-1:0] prev_x, prev_y;
     reg           win_pend;
     reg [IW-1:0]  win_idx;
@@ -89,6 +94,15 @@ module gng_kernel #(
     reg [MEB-1:0] list_idx [0:LM-1];
     reg           list_k [0:LM-1];
     reg [4:0]     list_len;
+    // the winner's error += root, in two halves (low SW bits with carry, then the increment)
+    reg [EW-1:0]  e_sel_r;
+    reg [SW:0]    w_lo;
+    reg [EW-SW-1:0] w_hi;
+    reg           w_hi_ones;
+    reg           dcarry;
+    // rows a sweep covers, precomputed from n_active (stable a cycle before any start)
+    reg [`GNG_N_ACTIVE_BITS-1:0] nm1_r;
+    reg           nz_r, big_r;
 
     wire [2:0]  op = cmd_r[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS];
     wire        f_decay = cmd_r[`GNG_CMD_DECAY_BIT];
@@ -96,14 +110,14 @@ module gng_kernel #(
     wire [`GNG_SAMPLE_BITS-1:0] smp_x = cmd_r[`GNG_CMD_X_LSB +: `GNG_SAMPLE_BITS];
     wire [`GNG_SAMPLE_BITS-1:0] smp_y = cmd_r[`GNG_CMD_Y_LSB +: `GNG_SAMPLE_BITS];
     // one node's slot: the argument of WRITE/READ, or the winner while its error is updated
-    wire          win_phase = (state == S_SQRT) || (state == S_WADD);
+    wire          win_phase = (state == S_SQRT) || (state == S_WADD1) || (state == S_WADD2);
     wire [IW-1:0] node_sel = win_phase ? run1[IW-1:0] : arg0[IW-1:0];
     wire [ROWW-1:0] node_row;
     wire [LB > 0 ? LB-1 : 0:0] node_lane;
     generate
         if (LANES > 1) begin : g_split
             assign node_lane = node_sel[LB-1:0];
-            if (ROWS > 1) begin : g_rows
+            if (ROWS > 1) begin : f_rows
                 assign node_row = node_sel[IW-1:LB];
             end else begin : g_one_row
                 assign node_row = 1'b0;
@@ -114,40 +128,47 @@ module gng_kernel #(
         end
     endgenerate
 
-    // rows a sweep covers: ceil(clamp(n_active, 1, N_MAX) / LANES)
-    localparam NAW = `GNG_N_ACTIVE_BITS + 1;  // one bit more than N_ACTIVE, for the round-up sum
-    localparam [NAW-1:0] ONE = 1;
-    wire [NAW-1:0] n_clamped = (n_active == 0) ? ONE :
-                               ({1'b0, n_active} > N_MAX[NAW-1:0]) ? N_MAX[NAW-1:0] : {1'b0, n_active};
+    // rows a sweep covers: ceil(clamp(n_active, 1, N_MAX) / LANES), so the last row is
+    // (clamp(n_active, 1, N_MAX) - 1) / LANES
     /* verilator lint_off UNUSEDSIGNAL */
-    wire [NAW-1:0] rows_needed = (n_clamped + LANES[NAW-1:0] - ONE) >> LB;
-
+    wire [`GNG_N_ACTIVE_BITS-1:0] nm1_sh = nm1_r >> LB;
     /* verilator lint_on UNUSEDSIGNAL */
+    wire [CNTW-1:0] last_row_next = !nz_r ? {CNTW{1'b0}} :
+                                    big_r ? ROWS[CNTW-1:0] - 1'b1 : nm1_sh[CNTW-1:0];
 
     assign busy = (state != S_IDLE);
     assign list_count = list_len;
 
     // ---------------------------------------------------------------- per-lane datapath
+    // Every register-to-register path is at most 10 Xilinx cells (Yosys ltp after synth_xilinx): a 42-bit
+    // comparison is a LUT and four CARRY4s, so each cycle holds at most one comparison or one adder of up
+    // to ~24 bits, plus a mux or two. A row read in cycle c0 goes through:
+    //   A (c1): BRAM output; the marks' match; the move differences prev - q
+    //   B (c2): the move products (rate) and the decay product (DSPs)
+    //   C (c3): rounded move added, kill, decay chosen
+    //   D (c4): write-back of the row; difference to the new sample
+    //   E (c5): squares (DSPs)
+    //   F (c6): the two halves of dx^2 + dy^2
+    //   G (c7): carry into the upper half; the lane's keys
+    // then one cycle per level of the lane tree (log2 L), one for the root's comparison with the running
+    // result and one to merge it: the running result includes row c0 from cycle c0 + 10 + log2 L.
+    // The registers before and after each multiplier carry (* keep *): Yosys would otherwise pack them
+    // into the DSP48E1 (AREG/BREG/PREG), and ltp counts a DSP48E1 as one combinational cell whatever it
+    // holds, so the packed design would show paths that are in fact cut by registers.
     wire [LANES*KN-1:0] keys_near;
     wire [LANES*KM-1:0] keys_max;
     wire            rd_en = (state == S_SWEEP) || (state == S_NODE1) || (state == S_SQRT);
     wire [ROWW-1:0] rd_addr = (state == S_SWEEP) ? rd_row[ROWW-1:0] : node_row;
     wire [ROWW-1:0] wr_addr = (state == S_CLEAR) ? rd_row[ROWW-1:0] :
-                              node_path ? node_row : s1_row;
+                              node_path ? node_row : c_row;
     wire [LANES*CW-1:0] q_x_all, q_y_all;
     wire [LANES*EW-1:0] q_e_all;
     wire [LANES-1:0]    q_v_all;
-    // the node write path (WRITE, and the winner's error += sqrt), shared by all lanes
-    wire          node_path = (state == S_NODE1) || (state == S_WADD);
-    wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE) || (state == S_WADD && !skip);
-    wire [CW-1:0] sel_x = q_x_all[node_lane*CW +: CW];
-    wire [CW-1:0] sel_y = q_y_all[node_lane*CW +: CW];
-    wire [EW-1:0] sel_e = q_e_all[node_lane*EW +: EW];
-    wire [EW:0]   e_sum = {1'b0, sel_e} + {{(EW+1-SW){1'b0}}, root_r};
-    wire [CW-1:0] nw_x = (state == S_WADD) ? sel_x : arg1[CW-1:0];
-    wire [CW-1:0] nw_y = (state == S_WADD) ? sel_y : arg2[CW-1:0];
-    wire [EW-1:0] nw_e = (state == S_WADD) ? (e_sum[EW] ? {EW{1'b1}} : e_sum[EW-1:0]) : arg3[EW-1:0];
-    wire          nw_v = (state == S_WADD) ? 1'b1 : arg0[`GNG_ARG0_VALID_BIT];
+    // the node write path (WRITE, and the winner's error += sqrt), one lane at a time
+    wire          node_path = (state == S_NODE1) || (state == S_WADD2);
+    wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE) || (state == S_WADD2 && !skip);
+    wire [EW-SW-1:0] w_hi_inc = w_hi + {{(EW-SW-1){1'b0}}, w_lo[SW]};
+    wire [EW-1:0] w_sum = (w_hi_ones && w_lo[SW]) ? {EW{1'b1}} : {w_hi_inc, w_lo[SW-1:0]};
     // marks: the row part of each entry is compared once for all lanes
     wire [LM-1:0] row_hit;
     genvar r;
@@ -169,21 +190,16 @@ module gng_kernel #(
             wire [CW-1:0] q_x = q_d[CW-1:0];
             wire [CW-1:0] q_y = q_d[2*CW-1:CW];
             wire [EW-1:0] q_e = q_d[EW+2*CW-1:2*CW];
-            reg [CW-1:0] s2_x, s2_y;
-            reg [EW-1:0] s2_e;
-            reg          s2_v;
-            reg [KN-1:0] k_near;
-            reg [KM-1:0] k_max;
 
             localparam [31:0] G32 = g;
             /* verilator lint_off UNUSEDSIGNAL */
             wire [31:0] node1_w = ({{(32-ROWW){1'b0}}, s1_row} << LB) | G32;
-            wire [31:0] node2_w = ({{(32-ROWW){1'b0}}, s2_row} << LB) | G32;
+            wire [31:0] nodeg_w = ({{(32-ROWW){1'b0}}, f_row} << LB) | G32;
             /* verilator lint_on UNUSEDSIGNAL */
             wire [IW-1:0] node1 = node1_w[IW-1:0];
-            wire [IW-1:0] node2 = node2_w[IW-1:0];
+            wire [IW-1:0] nodeg = nodeg_w[IW-1:0];
 
-            // stage 1: pending operations on the row just read (row match shared by all lanes)
+            // stage A: pending operations on the row just read (row match shared by all lanes)
             reg is_n, is_k;
             integer k;
             always @* begin
@@ -197,32 +213,75 @@ module gng_kernel #(
                 end
             end
             wire is_w = win_pend && (node1 == win_idx);
-            wire moving = is_w || is_n;
-            wire [RW-1:0] rate = is_w ? rate_win : rate_neigh;
             wire signed [CW:0] dx1 = $signed({1'b0, prev_x, {FRAC{1'b0}}}) - $signed({1'b0, q_x});
             wire signed [CW:0] dy1 = $signed({1'b0, prev_y, {FRAC{1'b0}}}) - $signed({1'b0, q_y});
-            wire signed [CW+RW+1:0] px = dx1 * $signed({1'b0, rate}) + (1 <<< (RFRAC - 1));
-            wire signed [CW+RW+1:0] py = dy1 * $signed({1'b0, rate}) + (1 <<< (RFRAC - 1));
-            /* verilator lint_off UNUSEDSIGNAL */
-            wire signed [CW+RW+1:0] sx = px >>> RFRAC;
-            wire signed [CW+RW+1:0] sy = py >>> RFRAC;
-            /* verilator lint_on UNUSEDSIGNAL */
-            wire [CW-1:0] x1 = moving ? q_x + sx[CW-1:0] : q_x;
-            wire [CW-1:0] y1 = moving ? q_y + sy[CW-1:0] : q_y;
-            wire [EW-1:0] e1 = q_e;
-            /* verilator lint_off UNUSEDSIGNAL */
-            wire [EW+RW-1:0] e_prod = e1 * decay;
-            /* verilator lint_on UNUSEDSIGNAL */
-            wire [EW-1:0] e2 = is_k ? {EW{1'b0}} : (f_decay ? e_prod[RFRAC +: EW] : e1);
-            wire          v1 = q_v && !is_k;
+            (* keep *) reg signed [CW:0] a_dx, a_dy;  // keep: the registers around the multipliers
+            reg [CW-1:0] a_x, a_y;
+            (* keep *) reg [EW-1:0] a_e;              //   stay in the fabric (see the note above)
+            reg          a_v, a_w, a_mv, a_k;
+            always @(posedge clk) begin
+                a_dx <= dx1;
+                a_dy <= dy1;
+                a_x <= q_x;
+                a_y <= q_y;
+                a_e <= q_e;
+                a_v <= q_v;
+                a_w <= is_w;
+                a_mv <= is_w || is_n;
+                a_k <= is_k;
+            end
 
-            wire          we = (state == S_CLEAR) ||
-                               (node_we && node_lane == g) ||
-                               (s1_valid && state != S_CLEAR && !node_path);
-            wire [CW-1:0] wx = (state == S_CLEAR) ? COORD_ZERO : node_path ? nw_x : x1;
-            wire [CW-1:0] wy = (state == S_CLEAR) ? COORD_ZERO : node_path ? nw_y : y1;
-            wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : node_path ? nw_e : e2;
-            wire          wv = (state == S_CLEAR) ? 1'b0 : node_path ? nw_v : v1;
+            // stage B: products. t = (dx * rate) >> (RFRAC - 1), kept to CW + 1 bits: the rounded step
+            // (dx * rate + 2^(RFRAC-1)) >> RFRAC is (t + 1) >> 1, added in stage C as ({x, 1} + t) >> 1.
+            wire [RW-1:0] rate = a_w ? rate_win : rate_neigh;
+            /* verilator lint_off UNUSEDSIGNAL */
+            wire signed [CW+RW+1:0] px = a_dx * $signed({1'b0, rate});
+            wire signed [CW+RW+1:0] py = a_dy * $signed({1'b0, rate});
+            wire [EW+RW-1:0] e_prod = a_e * decay;
+            /* verilator lint_on UNUSEDSIGNAL */
+            (* keep *) reg [CW:0]   b_tx, b_ty;
+            reg [CW-1:0] b_x, b_y;
+            reg [EW-1:0] b_e;
+            (* keep *) reg [EW-1:0] b_ep;
+            reg          b_v, b_mv, b_k;
+            always @(posedge clk) begin
+                b_tx <= px[RFRAC-1 +: CW+1];
+                b_ty <= py[RFRAC-1 +: CW+1];
+                b_x <= a_x;
+                b_y <= a_y;
+                b_e <= a_e;
+                b_ep <= e_prod[RFRAC +: EW];
+                b_v <= a_v;
+                b_mv <= a_mv;
+                b_k <= a_k;
+            end
+
+            // stage C: moved coordinates, kill, decay
+            /* verilator lint_off UNUSEDSIGNAL */
+            wire [CW:0]  mx = {b_x, 1'b1} + b_tx;
+            wire [CW:0]  my = {b_y, 1'b1} + b_ty;
+            /* verilator lint_on UNUSEDSIGNAL */
+            reg [CW-1:0] c_x, c_y;
+            reg [EW-1:0] c_e;
+            reg          c_v;
+            always @(posedge clk) begin
+                c_x <= b_mv ? mx[CW:1] : b_x;
+                c_y <= b_mv ? my[CW:1] : b_y;
+                c_e <= b_k ? {EW{1'b0}} : (f_decay ? b_ep : b_e);
+                c_v <= b_v && !b_k;
+            end
+
+            // stage D: write-back, and the difference to the new sample
+            wire          we = (state == S_CLEAR) || (node_we && node_lane == g) ||
+                               (c_valid && state != S_CLEAR && !node_path);
+            wire [CW-1:0] wx = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg1[CW-1:0] :
+                               (state == S_WADD2) ? q_x : c_x;
+            wire [CW-1:0] wy = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg2[CW-1:0] :
+                               (state == S_WADD2) ? q_y : c_y;
+            wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : (state == S_NODE1) ? arg3[EW-1:0] :
+                                   (state == S_WADD2) ? w_sum : c_e;
+            wire          wv = (state == S_CLEAR) ? 1'b0 : (state == S_NODE1) ? arg0[`GNG_ARG0_VALID_BIT] :
+                               (state == S_WADD2) ? 1'b1 : c_v;
 
             always @(posedge clk) begin
                 if (we) begin
@@ -235,25 +294,52 @@ module gng_kernel #(
                 end
             end
 
-            // stage 2: squared distance to the new sample; stage-3 keys
-            wire signed [CW:0] dx2 = $signed({1'b0, smp_x, {FRAC{1'b0}}}) - $signed({1'b0, s2_x});
-            wire signed [CW:0] dy2 = $signed({1'b0, smp_y, {FRAC{1'b0}}}) - $signed({1'b0, s2_y});
-            /* verilator lint_off UNUSEDSIGNAL */
-            wire signed [2*CW+1:0] sq_x = dx2 * dx2;
-            wire signed [2*CW+1:0] sq_y = dy2 * dy2;
-            /* verilator lint_on UNUSEDSIGNAL */
-            wire [DW-1:0]   d2 = sq_x[DW-1:0] + sq_y[DW-1:0];
-
+            wire signed [CW:0] dx2 = $signed({1'b0, smp_x, {FRAC{1'b0}}}) - $signed({1'b0, c_x});
+            wire signed [CW:0] dy2 = $signed({1'b0, smp_y, {FRAC{1'b0}}}) - $signed({1'b0, c_y});
+            (* keep *) reg signed [CW:0] d_dx, d_dy;
+            reg [EW-1:0] d_e;
+            reg          d_v;
             always @(posedge clk) begin
-                if (s1_valid) begin
-                    s2_x <= x1;
-                    s2_y <= y1;
-                    s2_e <= e2;
-                    s2_v <= v1;
-                end
-                if (s2_valid) begin
-                    k_near <= {~s2_v, d2, node2};
-                    k_max <= {s2_v, s2_e, ~node2};
+                d_dx <= dx2;
+                d_dy <= dy2;
+                d_e <= c_e;
+                d_v <= c_v;
+            end
+
+            // stage E: squares
+            /* verilator lint_off UNUSEDSIGNAL */
+            wire signed [2*CW+1:0] sq_x = d_dx * d_dx;
+            wire signed [2*CW+1:0] sq_y = d_dy * d_dy;
+            /* verilator lint_on UNUSEDSIGNAL */
+            (* keep *) reg [DW-1:0] e_sx, e_sy;
+            reg [EW-1:0] e_e;
+            reg          e_v;
+            always @(posedge clk) begin
+                e_sx <= sq_x[DW-1:0];
+                e_sy <= sq_y[DW-1:0];
+                e_e <= d_e;
+                e_v <= d_v;
+            end
+
+            // stage F: the sum in two halves; stage G: the carry, and the keys (neutral when no row)
+            reg [DLO:0]      f_lo;
+            reg [DW-DLO-1:0] f_hi;
+            reg [EW-1:0]     f_e;
+            reg              f_v;
+            reg [KN-1:0]     k_near;
+            reg [KM-1:0]     k_max;
+            wire [DW-DLO-1:0] f_hi_c = f_hi + {{(DW-DLO-1){1'b0}}, f_lo[DLO]};
+            always @(posedge clk) begin
+                f_lo <= {1'b0, e_sx[DLO-1:0]} + {1'b0, e_sy[DLO-1:0]};
+                f_hi <= e_sx[DW-1:DLO] + e_sy[DW-1:DLO];
+                f_e <= e_e;
+                f_v <= e_v;
+                if (rst || !f_valid) begin
+                    k_near <= NEAR_NONE;
+                    k_max <= MAX_NONE;
+                end else begin
+                    k_near <= {~f_v, f_hi_c, f_lo[DLO-1:0], nodeg};
+                    k_max <= {f_v, f_e, ~nodeg};
                 end
             end
 
@@ -266,45 +352,85 @@ module gng_kernel #(
         end
     endgenerate
 
-    // ---------------------------------------------------------------- stage 3: lane reduction
+    // ---------------------------------------------------------------- lane tree and running merge
     // A heap-ordered tree: a left subtree always holds lower node indices than its right sibling, and
     // earlier rows lower ones than the current row, so comparing {invalid, dist2} (or {valid, error})
     // with ties going left gives the lowest index among equals without comparing indices.
-    // (one behavioural block rather than a net per tree node: Icarus simulates it several times faster)
-    reg [KN-1:0] t1 [0:2*LANES-2];
-    reg [KN-1:0] t2 [0:2*LANES-2];
-    reg [KM-1:0] tm [0:2*LANES-2];
+    // Each internal node h registers its two children's results and their three comparisons; its own
+    // result is then a mux of those registers, compared in the same cycle by its parent: one comparison
+    // per cycle and per level. (Behavioural arrays rather than a net per node: Icarus runs it faster.)
+    // Rows between sweeps carry neutral keys (NEAR_NONE, MAX_NONE), which never change a result.
+    localparam NODES = 2 * LANES - 1;
+    reg [KN-1:0] o1 [0:NODES-1];     // each node's nearest and second (combinational)
+    reg [KN-1:0] o2 [0:NODES-1];
+    reg [KM-1:0] om [0:NODES-1];     // each node's largest error (combinational)
+    reg [KN-1:0] ra1 [0:NODES-1];    // internal nodes: left child's pair, right child's pair
+    reg [KN-1:0] ra2 [0:NODES-1];
+    reg [KN-1:0] rb1 [0:NODES-1];
+    reg [KN-1:0] rb2 [0:NODES-1];
+    reg [2:0]    rc [0:NODES-1];     // {a1 <= b1, a2 <= b1, a1 <= b2}
+    reg [KM-1:0] rma [0:NODES-1];
+    reg [KM-1:0] rmb [0:NODES-1];
+    reg          rmc [0:NODES-1];    // ma >= mb
     integer h;
     always @* begin
-        for (h = 0; h < LANES; h = h + 1) begin
-            t1[LANES-1+h] = keys_near[h*KN +: KN];
-            t2[LANES-1+h] = {KN{1'b1}};
-            tm[LANES-1+h] = keys_max[h*KM +: KM];
-        end
-        for (h = LANES - 2; h >= 0; h = h - 1) begin
-            if (t1[2*h+1][KN-1:IW] <= t1[2*h+2][KN-1:IW]) begin
-                t1[h] = t1[2*h+1];
-                t2[h] = (t2[2*h+1][KN-1:IW] <= t1[2*h+2][KN-1:IW]) ? t2[2*h+1] : t1[2*h+2];
+        for (h = 0; h < NODES; h = h + 1) begin
+            if (h >= LANES - 1) begin
+                o1[h] = keys_near[(h - (LANES - 1))*KN +: KN];
+                o2[h] = NEAR_NONE;
+                om[h] = keys_max[(h - (LANES - 1))*KM +: KM];
             end else begin
-                t1[h] = t1[2*h+2];
-                t2[h] = (t1[2*h+1][KN-1:IW] <= t2[2*h+2][KN-1:IW]) ? t1[2*h+1] : t2[2*h+2];
+                o1[h] = rc[h][2] ? ra1[h] : rb1[h];
+                o2[h] = rc[h][2] ? (rc[h][1] ? ra2[h] : rb1[h]) : (rc[h][0] ? ra1[h] : rb2[h]);
+                om[h] = rmc[h] ? rma[h] : rmb[h];
             end
-            tm[h] = (tm[2*h+1][KM-1:IW] >= tm[2*h+2][KM-1:IW]) ? tm[2*h+1] : tm[2*h+2];
         end
     end
-    wire [KN-1:0] row1 = t1[0];
-    wire [KN-1:0] row2 = t2[0];
-    wire [KM-1:0] row_max = tm[0];
-    wire          run_left = run1[KN-1:IW] <= row1[KN-1:IW];
-    wire [KN-1:0] m1 = run_left ? run1 : row1;
-    wire [KN-1:0] m2 = run_left ? ((run2[KN-1:IW] <= row1[KN-1:IW]) ? run2 : row1)
-                                : ((run1[KN-1:IW] <= row2[KN-1:IW]) ? run1 : row2);
+    always @(posedge clk) begin
+        for (h = 0; h < LANES - 1; h = h + 1) begin
+            if (rst) begin
+                ra1[h] <= NEAR_NONE;
+                ra2[h] <= NEAR_NONE;
+                rb1[h] <= NEAR_NONE;
+                rb2[h] <= NEAR_NONE;
+                rc[h] <= 3'b111;
+                rma[h] <= MAX_NONE;
+                rmb[h] <= MAX_NONE;
+                rmc[h] <= 1'b1;
+            end else begin
+                ra1[h] <= o1[2*h+1];
+                ra2[h] <= o2[2*h+1];
+                rb1[h] <= o1[2*h+2];
+                rb2[h] <= o2[2*h+2];
+                rc[h] <= {o1[2*h+1][KN-1:IW] <= o1[2*h+2][KN-1:IW],
+                          o2[2*h+1][KN-1:IW] <= o1[2*h+2][KN-1:IW],
+                          o1[2*h+1][KN-1:IW] <= o2[2*h+2][KN-1:IW]};
+                rma[h] <= om[2*h+1];
+                rmb[h] <= om[2*h+2];
+                rmc[h] <= om[2*h+1][KM-1:IW] >= om[2*h+2][KM-1:IW];
+            end
+        end
+    end
+    wire [KN-1:0] root1 = o1[0];
+    wire [KN-1:0] root2 = o2[0];
+    wire [KM-1:0] rootm = om[0];
+    // running merge: run (left, earlier rows) against the root registered a cycle before, with the
+    // comparisons registered beside it (so the new run value is a mux, compared in the same cycle)
+    reg [KN-1:0] row1_r, row2_r;
+    reg [KM-1:0] rowm_r;
+    reg [2:0]    pc;                 // {run1 <= row1, run2 <= row1, run1 <= row2}
+    reg          pmc;                // run_max >= row_max
+    wire         run_clear = (state == S_IDLE) && start;
+    wire [KN-1:0] m1 = run_clear ? NEAR_NONE : pc[2] ? run1 : row1_r;
+    wire [KN-1:0] m2 = run_clear ? NEAR_NONE :
+                       pc[2] ? (pc[1] ? run2 : row1_r) : (pc[0] ? run1 : row2_r);
+    wire [KM-1:0] mm = run_clear ? MAX_NONE : pmc ? run_max : rowm_r;
 
     // ---------------------------------------------------------------- square root of the winner
     wire [DW-1:0] win_d2 = run1[IW +: DW];
     wire          found2 = !run2[KN-1];
     wire          skip = (win_d2 < min_dist2);
-    wire          finish = (state == S_DRAIN) && (drain == 2'd0);
+    wire          finish = (state == S_DRAIN) && (drain == 0);
     wire          sqrt_start = finish && f_search && found2;
     wire          sqrt_done;
     wire [SW-1:0] sqrt_root;
@@ -317,32 +443,53 @@ module gng_kernel #(
     integer p;
     wire [4:0] mark_count = {3'b000, mark_word[`GNG_MARK_COUNT_LSB +: 2]};
     always @(posedge clk) begin
+        nm1_r <= n_active - 1'b1;
+        nz_r <= (n_active != 0);
+        big_r <= ({1'b0, n_active} > N_MAX);
+        e_sel_r <= q_e_all[node_lane*EW +: EW];
+        row1_r <= root1;
+        row2_r <= root2;
+        rowm_r <= rootm;
+        run1 <= m1;
+        run2 <= m2;
+        run_max <= mm;
+        pc <= {m1[KN-1:IW] <= root1[KN-1:IW], m2[KN-1:IW] <= root1[KN-1:IW], m1[KN-1:IW] <= root2[KN-1:IW]};
+        pmc <= mm[KM-1:IW] >= rootm[KM-1:IW];
         done <= 1'b0;
         if (rst) begin
             state <= S_IDLE;
             cmd_r <= 32'd0;
             rd_row <= 0;
             last_row <= 0;
-            drain <= 2'd0;
+            drain <= 5'd0;
             s1_valid <= 1'b0;
-            s2_valid <= 1'b0;
-            s3_valid <= 1'b0;
+            a_valid <= 1'b0;
+            b_valid <= 1'b0;
+            c_valid <= 1'b0;
+            d_valid <= 1'b0;
+            e_valid <= 1'b0;
+            f_valid <= 1'b0;
             s1_row <= 0;
-            s2_row <= 0;
             prev_x <= 0;
             prev_y <= 0;
             win_pend <= 1'b0;
             win_idx <= 0;
             root_r <= 0;
-            run1 <= {KN{1'b1}};
-            run2 <= {KN{1'b1}};
-            run_max <= {KM{1'b0}};
+            row1_r <= NEAR_NONE;
+            row2_r <= NEAR_NONE;
+            rowm_r <= MAX_NONE;
+            run1 <= NEAR_NONE;
+            run2 <= NEAR_NONE;
+            run_max <= MAX_NONE;
+            pc <= 3'b111;
+            pmc <= 1'b1;
             list_len <= 5'd0;
             cycles <= 32'd0;
             res_win <= 32'd0;
             res_max <= 32'd0;
             res_maxerr <= 0;
             dsum <= 0;
+            dcarry <= 1'b0;
             res_x <= 0;
             res_y <= 0;
             res_err <= 0;
@@ -351,14 +498,18 @@ module gng_kernel #(
             if (busy) cycles <= cycles + 32'd1;
             s1_valid <= (state == S_SWEEP);
             s1_row <= rd_row[ROWW-1:0];
-            s2_valid <= s1_valid;
-            s2_row <= s1_row;
-            s3_valid <= s2_valid;
-            if (s3_valid) begin
-                run1 <= m1;
-                run2 <= m2;
-                if (row_max[KM-1:IW] > run_max[KM-1:IW]) run_max <= row_max;
-            end
+            a_valid <= s1_valid;
+            a_row <= s1_row;
+            b_valid <= a_valid;
+            b_row <= a_row;
+            c_valid <= b_valid;
+            c_row <= b_row;
+            d_valid <= c_valid;
+            d_row <= c_row;
+            e_valid <= d_valid;
+            e_row <= d_row;
+            f_valid <= e_valid;
+            f_row <= e_row;
             if (mark_push && state == S_IDLE) begin
                 /* verilator lint_off WIDTHEXPAND */
                 for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
@@ -375,10 +526,7 @@ module gng_kernel #(
                     cmd_r <= cmd;
                     cycles <= 32'd1;
                     rd_row <= 0;
-                    last_row <= rows_needed[CNTW-1:0] - 1'b1;
-                    run1 <= {KN{1'b1}};
-                    run2 <= {KN{1'b1}};
-                    run_max <= {KM{1'b0}};
+                    last_row <= last_row_next;
                     case (cmd[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS])
                         `GNG_OP_SWEEP: state <= S_SWEEP;
                         `GNG_OP_WRITE, `GNG_OP_READ: state <= S_NODE1;
@@ -390,12 +538,12 @@ module gng_kernel #(
                     rd_row <= rd_row + 1'b1;
                     if (rd_row == last_row) begin
                         state <= S_DRAIN;
-                        drain <= `GNG_SWEEP_PIPE;
+                        drain <= DRAIN_CYCLES[4:0];
                     end
                 end
                 S_DRAIN: begin
-                    if (drain != 2'd0) begin
-                        drain <= drain - 2'd1;
+                    if (drain != 5'd0) begin
+                        drain <= drain - 5'd1;
                     end else begin
                         res_max <= run_max[KM-1] ? {1'b1, {(31-IW){1'b0}}, ~run_max[IW-1:0]} : 32'd0;
                         res_maxerr <= run_max[KM-1] ? run_max[IW +: EW] : {EW{1'b0}};
@@ -409,7 +557,6 @@ module gng_kernel #(
                     end
                 end
                 S_SQRT: if (sqrt_done) begin
-                    dsum <= dsum + {{(`GNG_DSUM_BITS-SW){1'b0}}, sqrt_root};
                     root_r <= sqrt_root;
                     if (!skip) begin
                         win_pend <= 1'b1;
@@ -417,9 +564,19 @@ module gng_kernel #(
                         prev_x <= smp_x;
                         prev_y <= smp_y;
                     end
-                    state <= S_WADD;
+                    state <= S_WADD1;
                 end
-                S_WADD: state <= S_DONE;  // the winner's error += sqrt is written in this cycle
+                S_WADD1: begin
+                    w_lo <= {1'b0, e_sel_r[SW-1:0]} + {1'b0, root_r};
+                    w_hi <= e_sel_r[EW-1:SW];
+                    w_hi_ones <= &e_sel_r[EW-1:SW];
+                    {dcarry, dsum[DSH-1:0]} <= {1'b0, dsum[DSH-1:0]} + {{(DSH+1-SW){1'b0}}, root_r};
+                    state <= S_WADD2;
+                end
+                S_WADD2: begin  // the winner's error += sqrt is written in this cycle
+                    dsum[`GNG_DSUM_BITS-1:DSH] <= dsum[`GNG_DSUM_BITS-1:DSH] + {{(`GNG_DSUM_BITS-DSH-1){1'b0}}, dcarry};
+                    state <= S_DONE;
+                end
                 S_NODE1: state <= S_NODE2;
                 S_NODE2: begin
                     if (op == `GNG_OP_READ) begin

@@ -13,6 +13,7 @@ stated, overridable factor.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import re
 import shutil
@@ -38,6 +39,8 @@ from discmahn_models.spec import SPEC
 from discmahn_sim.model_mmio import ModelMmio
 
 ZYNQ_7020 = {"LUT": 53200, "FF": 106400, "DSP": 220, "BRAM36": 140}
+# Zynq UltraScale+ ZU3EG (DS891): 70,560 LUTs, 141,120 FFs, 360 DSP48E2, 216 BRAM36, no UltraRAM
+ZU3EG = {"LUT": 70560, "FF": 141120, "DSP": 360, "BRAM36": 216}
 RTL_SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"]
 SYNTH_DIR = REPO_ROOT / "build" / "synth"
 NEIGHBOURS_PER_SAMPLE = 6  # a 2-D GNG keeps about six edges per node
@@ -60,6 +63,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=100, help="samples per (L, N) through the RTL")
     p.add_argument("--sim", choices=["verilator", "icarus"], default="verilator")
     p.add_argument("--no-synth", action="store_true", help="skip Yosys and nextpnr")
+    p.add_argument("--synth-lanes", type=_int_list, default=[16, 32, 64], help="lane counts L synthesised")
+    p.add_argument("--synth-n-max", type=_int_list, default=[1024, 256], help="N_MAX values synthesised")
+    p.add_argument("--synth-family", type=lambda t: t.split(","), default=["xc7", "xcup"],
+                   help="synth_xilinx families: xc7 (Zynq-7020 budget), xcup (ZU3EG budget)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
@@ -82,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         driver = _driver_per_sample(samples, args.seed)
         host = _host_times(samples, args.nodes, args.seed, bar)
         cycles = _cycles(args, bar)
-        resources, fmax = ([], None) if args.no_synth else _synthesis(args.lanes, bar)
+        resources, fmax = ([], None) if args.no_synth else _synthesis(args, bar)
     mmio = _mmio_costs(driver, args)
     rows = [_row(lanes, n, rtl, model, host[n], mmio, args) for (lanes, n), (rtl, model) in sorted(cycles.items())]
     doc = {"rows": rows, "resources": resources, "clock_mhz": args.clock_mhz,
@@ -123,14 +130,17 @@ def _row(lanes: int, n: int, rtl: float, model: float, host: dict[str, float], m
 
 
 def _timing(resources: list[dict], clock_mhz: float) -> dict | None:
-    """Which clock the longest register-to-register path supports, and why."""
-    if not resources:
+    """Which clock the longest register-to-register path supports, and why (the xc7 runs: the Zynq-7020)."""
+    xc7 = [r for r in resources if r.get("family", "xc7") == "xc7"]
+    if not xc7:
         return None
-    longest = max(r["path_cells"] for r in resources)
-    worst = [r["L"] for r in resources if r["path_cells"] == longest]
+    longest = max(r["path_cells"] for r in xc7)
+    worst = sorted({r["L"] for r in xc7 if r["path_cells"] == longest})
     met = longest <= PATH_BOUND_CELLS
     why = (f"every register-to-register path has at most {PATH_BOUND_CELLS} cells (Yosys ltp after "
-           f"synth_xilinx), the bound taken for 100 MHz on the Zynq-7020" if met else
+           f"synth_xilinx -family xc7; the longest, {longest} cells, at L = {worst}), the bound taken for "
+           f"100 MHz on the Zynq-7020: one 42-bit comparison (a LUT and four CARRY4s) and a mux or two per "
+           f"cycle" if met else
            f"not shown: the longest register-to-register path has {longest} cells (L = {worst}), over the "
            f"{PATH_BOUND_CELLS} cells taken for 100 MHz; {clock_mhz:.0f} MHz is an assumption")
     return {"bound_cells": PATH_BOUND_CELLS, "longest_path_cells": longest, "bound_met": met,
@@ -241,14 +251,19 @@ def _cycles(args: argparse.Namespace, bar) -> dict[tuple[int, int], tuple[float,
     return out
 
 
-def _synthesis(lanes: list[int], bar) -> tuple[list[dict], dict | None]:
+def _synthesis(args: argparse.Namespace, bar) -> tuple[list[dict], dict | None]:
     for tool in ("yosys", "nextpnr-ice40"):
         if shutil.which(tool) is None:
             raise InputError(f"{tool} not found: install it with `apt-get install yosys nextpnr-ice40`")
-    task = bar.add_task("Yosys synth_xilinx", total=len(lanes) + 1) if bar else None
+    runs = [(family, n_max, lane) for family in args.synth_family for n_max in args.synth_n_max
+            for lane in args.synth_lanes if lane <= n_max]
+    task = bar.add_task("Yosys synth_xilinx", total=len(runs) + 1) if bar else None
     resources = []
-    for lane in lanes:
-        resources.append({"L": lane, **_xilinx(lane)})
+    for family, n_max, lane in runs:
+        device, budget = DEVICES[family]
+        r = _xilinx(lane, n_max, family)
+        resources.append({"L": lane, "N_MAX": n_max, "family": family, "device": device, **r,
+                          "fits": all(r[k] <= budget[k] for k in ("LUT", "FF", "DSP", "BRAM36"))})
         if bar:
             bar.advance(task)
     fmax = _ice40_fmax()
@@ -260,8 +275,8 @@ def _synthesis(lanes: list[int], bar) -> tuple[list[dict], dict | None]:
 def _cached(name: str, script: list[str], produce) -> dict:
     """Run a tool once per RTL revision; the result is kept in build/synth/<name>.json."""
     SYNTH_DIR.mkdir(parents=True, exist_ok=True)
-    key = "".join((REPO_ROOT / "hw" / "rtl" / f).read_text() for f in RTL_SOURCES + ["gng_spec.vh"])
-    key += "\n".join(script)
+    text = "".join((REPO_ROOT / "hw" / "rtl" / f).read_text() for f in RTL_SOURCES + ["gng_spec.vh"])
+    key = hashlib.sha256((text + "\n".join(script)).encode()).hexdigest()  # the RTL's and the script's hash
     cache = SYNTH_DIR / f"{name}.json"
     if cache.is_file():
         saved = json.loads(cache.read_text())
@@ -272,9 +287,9 @@ def _cached(name: str, script: list[str], produce) -> dict:
     return result
 
 
-def _yosys(script: list[str], log: Path) -> str:
+def _yosys(script: list[str], log: Path, sources: list[Path] | None = None) -> str:
     rtl = REPO_ROOT / "hw" / "rtl"
-    reads = [f"read_verilog -I{rtl} {rtl / f}" for f in RTL_SOURCES]
+    reads = [f"read_verilog -I{rtl} {f}" for f in (sources or [rtl / f for f in RTL_SOURCES])]
     proc = subprocess.run(["yosys", "-q", "-l", str(log), "-p", "; ".join(reads + script)],
                           capture_output=True, text=True, check=False)
     if proc.returncode != 0:
@@ -286,29 +301,44 @@ LUTRAM_LUTS = {"RAM32M": 4, "RAM64M": 4, "RAM32X1D": 2, "RAM64X1D": 2, "RAM128X1
                "RAM32X1S": 1, "RAM64X1S": 1, "RAM128X1S": 2, "SRL16E": 1, "SRLC32E": 1}
 
 
-def _xilinx(lanes: int) -> dict:
-    """Resources, then the longest register-to-register path of the flattened design: with the flip-flops
-    and block RAMs (whose outputs are registered) deleted, every path `ltp` finds starts and ends at a
-    register or a port. DSP48E1s are counted as one combinational cell each, whatever registers Yosys
-    packed into them. (`ltp -noff` cuts only Yosys' internal flip-flop types, not FDRE.)"""
-    script = [f"chparam -set LANES {lanes} gng_accel",
-              "synth_xilinx -top gng_accel -family xc7 -flatten -noiopad -noclkbuf",
-              "stat -tech xilinx", "delete t:FD* t:RAMB*", "ltp"]
+DEVICES = {"xc7": ("Zynq-7020", ZYNQ_7020), "xcup": ("ZU3EG", ZU3EG)}
 
-    def produce() -> dict:
-        text = _yosys(script, SYNTH_DIR / f"xilinx_L{lanes}.log")
-        stat = text[text.rfind("Printing statistics"):]
-        cells = {m[1]: int(m[2]) for m in re.finditer(r"^\s+(\w+)\s+(\d+)\s*$", stat, re.M)}
-        luts = sum(v for k, v in cells.items() if re.fullmatch(r"LUT\d", k))
-        luts += sum(cells.get(k, 0) * v for k, v in LUTRAM_LUTS.items())
-        ffs = sum(v for k, v in cells.items() if re.fullmatch(r"FD[A-Z]{2}", k))
-        bram = cells.get("RAMB36E1", 0) + cells.get("RAMB18E1", 0) / 2
-        paths = [int(n) for n in re.findall(r"Longest topological path in \S+ \(length=(\d+)\)", text)]
-        if not paths:
-            raise InputError(f"yosys ltp printed no path, see {SYNTH_DIR / f'xilinx_L{lanes}.log'}")
-        return {"LUT": luts, "FF": ffs, "DSP": cells.get("DSP48E1", 0), "BRAM36": bram, "path_cells": max(paths)}
 
-    return _cached(f"xilinx_L{lanes}", script, produce)
+def _xilinx(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
+    """Resources and the longest register-to-register path of gng_accel (cached per RTL revision)."""
+    name = f"xilinx_{family}_L{lanes}_N{n_max}"
+    script = xilinx_script("gng_accel", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_accel")
+    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log"))
+
+
+def xilinx_script(top: str, family: str = "xc7", chparam: str = "") -> list[str]:
+    """synth_xilinx, the statistics, then the longest register-to-register path of the flattened design:
+    with the flip-flops and block RAMs (whose outputs are registered) deleted, every path `ltp` finds
+    starts and ends at a register or a port. DSPs are counted as one combinational cell each, whatever
+    registers Yosys packed into them (the RTL keeps the registers around its multipliers in the fabric,
+    so none are packed). (`ltp -noff` cuts only Yosys' internal flip-flop types, not FDRE.)"""
+    return ([chparam] if chparam else []) + [
+        f"synth_xilinx -top {top} -family {family} -flatten -noiopad -noclkbuf",
+        "stat -tech xilinx", "delete t:FD* t:RAMB* t:URAM*", "ltp"]
+
+
+def xilinx_report(script: list[str], log: Path, sources: list[Path] | None = None) -> dict:
+    """Run a xilinx_script; LUTs (LUT RAM and shift registers in LUTs), FFs, DSPs, BRAM36, longest path."""
+    SYNTH_DIR.mkdir(parents=True, exist_ok=True)
+    text = _yosys(script, log, sources)
+    stat = text[text.rfind("Printing statistics"):]
+    cells = {m[1]: int(m[2]) for m in re.finditer(r"^\s+(\w+)\s+(\d+)\s*$", stat, re.M)}
+    luts = sum(v for k, v in cells.items() if re.fullmatch(r"LUT\d", k))
+    luts += sum(cells.get(k, 0) * v for k, v in LUTRAM_LUTS.items())
+    ffs = sum(v for k, v in cells.items() if re.fullmatch(r"FD[A-Z]{2}", k))
+    bram = sum(v for k, v in cells.items() if re.fullmatch(r"RAMB36E\d", k))
+    bram += sum(v for k, v in cells.items() if re.fullmatch(r"RAMB18E\d", k)) / 2
+    dsp = sum(v for k, v in cells.items() if re.fullmatch(r"DSP48E\d", k))
+    paths = [int(n) for n in re.findall(r"Longest topological path in \S+ \(length=(\d+)\)", text)]
+    if not paths:
+        raise InputError(f"yosys ltp printed no path, see {log}")
+    return {"LUT": luts, "FF": ffs, "DSP": dsp, "BRAM36": bram, "URAM": cells.get("URAM288", 0),
+            "path_cells": max(paths)}
 
 
 def _ice40_fmax() -> dict:
@@ -355,13 +385,18 @@ def _print(doc: dict) -> None:
                   f"{r['model_us_per_sample']:.2f}", f"{r['ratio_projected_to_cpu']:.2f}",
                   f"{r['ratio_projected_to_cpu_a9']:.2f}"] for r in doc["rows"]])
     print(f"cpu on the Cortex-A9: {doc['cpu_a9']['method']} ({doc['cpu_a9']['slowdown']:g}x)")
-    if doc["resources"]:
-        dev = ZYNQ_7020
-        print_table(f"Yosys synth_xilinx (N_MAX = {SPEC['N_MAX']}) against the Zynq-7020",
-                    ["L", "LUT", "FF", "DSP48E1", "BRAM36", "LUT share", "longest path (cells)"],
-                    [[r["L"], r["LUT"], r["FF"], r["DSP"], r["BRAM36"], f"{r['LUT'] / dev['LUT']:.1%}",
-                      r["path_cells"]] for r in doc["resources"]] +
-                    [["device", dev["LUT"], dev["FF"], dev["DSP"], dev["BRAM36"], "100%", ""]])
+    for family, (device, dev) in DEVICES.items():
+        rows = [r for r in doc["resources"] if r["family"] == family]
+        if not rows:
+            continue
+        print_table(f"Yosys synth_xilinx -family {family} against the {device}",
+                    ["L", "N_MAX", "LUT", "FF", "DSP", "BRAM36", "LUT share", "DSP share", "fits",
+                     "longest path (cells)"],
+                    [[r["L"], r["N_MAX"], r["LUT"], r["FF"], r["DSP"], r["BRAM36"], f"{r['LUT'] / dev['LUT']:.1%}",
+                      f"{r['DSP'] / dev['DSP']:.1%}", "yes" if r["fits"] else "no", r["path_cells"]]
+                     for r in rows] +
+                    [["device", "", dev["LUT"], dev["FF"], dev["DSP"], dev["BRAM36"], "100%", "100%", "", ""]])
+    if doc["timing"]:
         print(f"clock: {doc['timing']['reason']}")
     f = doc["fmax_ice40"]
     if f is not None:

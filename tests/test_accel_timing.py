@@ -1,0 +1,44 @@
+"""The timing bound of issue 10: Yosys `ltp` after `synth_xilinx -family xc7` finds no register-to-register
+path over PATH_BOUND_CELLS cells in gng_accel (one small lane count here; `bench accel` reports every L).
+The measurement itself is checked on a control design with a 64-bit adder between two registers, which
+it must find too long."""
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from discmahn.bench.accel import PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_report, xilinx_script
+
+pytestmark = pytest.mark.skipif(shutil.which("yosys") is None, reason="yosys is not installed")
+
+CONTROL = """
+`timescale 1ns / 1ps
+`default_nettype none
+module wide_add (input wire clk, input wire [63:0] a, input wire [63:0] b, output reg [63:0] s);
+    reg [63:0] ar, br;
+    always @(posedge clk) begin
+        ar <= a;
+        br <= b;
+        s <= ar + br;  // 64 bits: a LUT and 16 CARRY4s between two registers
+    end
+endmodule
+"""
+
+
+@pytest.mark.slow
+def test_gng_accel_meets_the_path_bound() -> None:
+    r = _xilinx(4)  # L = 4, N_MAX = 1024; cached in build/synth per RTL revision
+    assert r["path_cells"] <= PATH_BOUND_CELLS, f"longest path {r['path_cells']} cells, see {SYNTH_DIR}"
+    assert r["DSP"] > 0 and r["BRAM36"] > 0 and r["LUT"] > 0  # the design was synthesised, not emptied
+    timing = _timing([{"L": 4, "family": "xc7", **r}], 100.0)
+    assert timing["bound_met"] and timing["clock_supported_mhz"] == 100.0
+
+
+def test_the_measurement_sees_a_long_path(tmp_path) -> None:
+    src = tmp_path / "wide_add.v"
+    src.write_text(CONTROL)
+    r = xilinx_report(xilinx_script("wide_add"), tmp_path / "wide_add.log", [src])
+    assert r["path_cells"] > PATH_BOUND_CELLS and r["path_cells"] >= 16
+    timing = _timing([{"L": 1, "family": "xc7", **r}], 100.0)
+    assert not timing["bound_met"] and timing["clock_supported_mhz"] is None
