@@ -17,14 +17,16 @@ LANES = [1, 4, 16, 32]
 # `make sim` (GNG_SWEEP=full) runs every lane count on both simulators; `make test` gives each
 # simulator half of them, so every lane count and both simulators are still covered within the CI budget
 FULL = os.environ.get("GNG_SWEEP") == "full"
-SWEEP = [(sim, lanes) for sim in ("verilator", "icarus") for lanes in LANES
+SWEEP = [(sim, lanes, SPEC["N_MAX"]) for sim in ("verilator", "icarus") for lanes in LANES
          if FULL or (lanes in (1, 16)) == (sim == "icarus")]
+# a smaller node memory (N_MAX = 256: 4 rows at L = 64, the widest tree) on both simulators, in the full sweep
+SWEEP += [(sim, 64, 256) for sim in ("verilator", "icarus") if FULL]
 
 
-@pytest.mark.parametrize("sim, lanes", SWEEP)
-def test_gng_accel(sim: str, lanes: int) -> None:
-    params = {"LANES": lanes, "N_MAX": SPEC["N_MAX"]}
-    env = {"GNG_LANES": str(lanes), "GNG_N_MAX": str(SPEC["N_MAX"])}
+@pytest.mark.parametrize("sim, lanes, n_max", SWEEP)
+def test_gng_accel(sim: str, lanes: int, n_max: int) -> None:
+    params = {"LANES": lanes, "N_MAX": n_max}
+    env = {"GNG_LANES": str(lanes), "GNG_N_MAX": str(n_max)}
     results = simulator.run("gng_accel", sim, params, "tb_gng_accel", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
