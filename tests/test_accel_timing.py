@@ -42,3 +42,13 @@ def test_the_measurement_sees_a_long_path(tmp_path) -> None:
     assert r["path_cells"] > PATH_BOUND_CELLS and r["path_cells"] >= 16
     timing = _timing([{"L": 1, "family": "xc7", **r}], 100.0)
     assert not timing["bound_met"] and timing["clock_supported_mhz"] is None
+
+
+def test_the_clock_claim_rests_on_the_xc7_runs_only() -> None:
+    rows = [{"L": 16, "family": "xc7", "path_cells": 9}, {"L": 64, "family": "xcup", "path_cells": 30}]
+    timing = _timing(rows, 100.0)
+    assert timing["bound_met"] and timing["longest_path_cells"] == 9 and "L = [16]" in timing["reason"]
+    rows.append({"L": 64, "family": "xc7", "path_cells": 11})
+    timing = _timing(rows, 100.0)
+    assert not timing["bound_met"] and timing["clock_supported_mhz"] is None and "L = [64]" in timing["reason"]
+    assert _timing([], 100.0) is None

@@ -14,11 +14,12 @@ RTL = Path(__file__).resolve().parents[1] / "rtl"
 SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"]
 
 
-def _lint(lanes: int, n_max: int) -> subprocess.CompletedProcess:
+def _lint(lanes: int, n_max: int, top: str = "gng_accel", extra: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     env = simulator.simulator_env()
     simulator.check_simulator("verilator")
-    cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", f"-GLANES={lanes}", f"-GN_MAX={n_max}",
-           "--top-module", "gng_accel", *[str(RTL / f) for f in SOURCES]]
+    params = [f"-GLANES={lanes}"] if top == "gng_accel" else []
+    cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", *params, f"-GN_MAX={n_max}", *extra,
+           "--top-module", top, *[str(RTL / f) for f in simulator.SOURCES[top]]]
     return subprocess.run(cmd, capture_output=True, text=True, env=env)
 
 
@@ -34,4 +35,17 @@ def test_lint_clean(lanes: int) -> None:
 ])
 def test_bad_parameters_stop_elaboration(lanes: int, n_max: int, rule: str) -> None:
     done = _lint(lanes, n_max)
+    assert done.returncode != 0 and rule in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("n_max", [4, 16, SPEC["N_MAX"]])
+def test_adjacency_lint_clean(n_max: int) -> None:
+    done = _lint(0, n_max, "gng_adjacency")
+    assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("n_max, deg, rule", [(2, 8, "GNG_ADJ_N_MAX_must_be"), (24, 8, "GNG_ADJ_N_MAX_must_be"),
+                                              (16, 1, "GNG_ADJ_DEG_must_be"), (16, 17, "GNG_ADJ_DEG_must_be")])
+def test_adjacency_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
+    done = _lint(0, n_max, "gng_adjacency", (f"-GDEG={deg}",))
     assert done.returncode != 0 and rule in done.stderr, done.stderr

@@ -445,7 +445,7 @@ module gng_kernel #(
     always @(posedge clk) begin
         nm1_r <= n_active - 1'b1;
         nz_r <= (n_active != 0);
-        big_r <= ({1'b0, n_active} > N_MAX);
+        big_r <= (n_active > N_MAX[`GNG_N_ACTIVE_BITS-1:0]);
         e_sel_r <= q_e_all[node_lane*EW +: EW];
         row1_r <= root1;
         row2_r <= root2;

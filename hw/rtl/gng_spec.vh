@@ -13,9 +13,11 @@
 `define GNG_INDEX_BITS 15
 `define GNG_WORD_BITS 32
 `define GNG_N_ACTIVE_BITS 16
+`define GNG_AGE_BITS 8
 `define GNG_N_MAX 1024
 `define GNG_LIST_MAX 15
 `define GNG_MARKS_PER_WORD 3
+`define GNG_DEG_MAX 8
 `define GNG_SQRT_BITS_PER_CYCLE 1
 `define GNG_SWEEP_PIPE 9
 `define GNG_SWEEP_OVERHEAD 3
@@ -23,10 +25,15 @@
 `define GNG_NODE_OP_CYCLES 4
 `define GNG_CLEAR_OVERHEAD 2
 `define GNG_NOP_CYCLES 2
+`define GNG_ADJ_TASK_CYCLES 2
+`define GNG_ADJ_UPDATE_OVERHEAD 3
 `define GNG_OP_SWEEP 1
 `define GNG_OP_WRITE 2
 `define GNG_OP_READ 3
 `define GNG_OP_CLEAR 4
+`define GNG_ADJ_OP_UPDATE 1
+`define GNG_ADJ_OP_READ 2
+`define GNG_ADJ_OP_CLEAR 3
 `define GNG_REG_CTRL 0
 `define GNG_REG_CYCLES 4
 `define GNG_REG_CMD 8

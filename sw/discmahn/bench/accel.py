@@ -41,6 +41,7 @@ from discmahn_sim.model_mmio import ModelMmio
 ZYNQ_7020 = {"LUT": 53200, "FF": 106400, "DSP": 220, "BRAM36": 140}
 # Zynq UltraScale+ ZU3EG (DS891): 70,560 LUTs, 141,120 FFs, 360 DSP48E2, 216 BRAM36, no UltraRAM
 ZU3EG = {"LUT": 70560, "FF": 141120, "DSP": 360, "BRAM36": 216}
+DEVICES = {"xc7": ("Zynq-7020", ZYNQ_7020), "xcup": ("ZU3EG", ZU3EG)}  # synth_xilinx -family: budget
 RTL_SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"]
 SYNTH_DIR = REPO_ROOT / "build" / "synth"
 NEIGHBOURS_PER_SAMPLE = 6  # a 2-D GNG keeps about six edges per node
@@ -94,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
     rows = [_row(lanes, n, rtl, model, host[n], mmio, args) for (lanes, n), (rtl, model) in sorted(cycles.items())]
     doc = {"rows": rows, "resources": resources, "clock_mhz": args.clock_mhz,
            "timing": _timing(resources, args.clock_mhz), "mmio": mmio,
+           "devices": {fam: {"name": name, **budget} for fam, (name, budget) in DEVICES.items()},
            "cpu_a9": {"slowdown": args.a9_slowdown,
                       "method": "the cpu backend's time measured here times --a9-slowdown"},
            "fmax_ice40": fmax}
@@ -299,9 +301,6 @@ def _yosys(script: list[str], log: Path, sources: list[Path] | None = None) -> s
 
 LUTRAM_LUTS = {"RAM32M": 4, "RAM64M": 4, "RAM32X1D": 2, "RAM64X1D": 2, "RAM128X1D": 4, "RAM256X1S": 4,
                "RAM32X1S": 1, "RAM64X1S": 1, "RAM128X1S": 2, "SRL16E": 1, "SRLC32E": 1}
-
-
-DEVICES = {"xc7": ("Zynq-7020", ZYNQ_7020), "xcup": ("ZU3EG", ZU3EG)}
 
 
 def _xilinx(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
