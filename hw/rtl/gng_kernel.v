@@ -352,6 +352,28 @@ module gng_kernel #(
         end
     endgenerate
 
+    // ---------------------------------------------------------------- one lane's node
+    // READ results and the winner's error: an AND-OR select on the lane number registered a cycle
+    // before (node_sel is stable from the cycle before each use), so no index arithmetic or barrel
+    // shifter sits between registers
+    reg [LB > 0 ? LB-1 : 0:0] lane_r;
+    reg [CW-1:0] sel_x, sel_y;
+    reg [EW-1:0] sel_e;
+    reg          sel_v;
+    integer u;
+    always @* begin
+        sel_x = {CW{1'b0}};
+        sel_y = {CW{1'b0}};
+        sel_e = {EW{1'b0}};
+        sel_v = 1'b0;
+        for (u = 0; u < LANES; u = u + 1) begin
+            sel_x = sel_x | (q_x_all[u*CW +: CW] & {CW{LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]}});
+            sel_y = sel_y | (q_y_all[u*CW +: CW] & {CW{LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]}});
+            sel_e = sel_e | (q_e_all[u*EW +: EW] & {EW{LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]}});
+            sel_v = sel_v | (q_v_all[u] & (LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]));
+        end
+    end
+
     // ---------------------------------------------------------------- lane tree and running merge
     // A heap-ordered tree: a left subtree always holds lower node indices than its right sibling, and
     // earlier rows lower ones than the current row, so comparing {invalid, dist2} (or {valid, error})
@@ -446,7 +468,8 @@ module gng_kernel #(
         nm1_r <= n_active - 1'b1;
         nz_r <= (n_active != 0);
         big_r <= (n_active > N_MAX[`GNG_N_ACTIVE_BITS-1:0]);
-        e_sel_r <= q_e_all[node_lane*EW +: EW];
+        lane_r <= node_lane;
+        e_sel_r <= sel_e;
         row1_r <= root1;
         row2_r <= root2;
         rowm_r <= rootm;
@@ -475,6 +498,7 @@ module gng_kernel #(
             win_pend <= 1'b0;
             win_idx <= 0;
             root_r <= 0;
+            lane_r <= 0;
             row1_r <= NEAR_NONE;
             row2_r <= NEAR_NONE;
             rowm_r <= MAX_NONE;
@@ -580,10 +604,10 @@ module gng_kernel #(
                 S_NODE1: state <= S_NODE2;
                 S_NODE2: begin
                     if (op == `GNG_OP_READ) begin
-                        res_x <= q_x_all[node_lane*CW +: CW];
-                        res_y <= q_y_all[node_lane*CW +: CW];
-                        res_err <= q_e_all[node_lane*EW +: EW];
-                        res_valid <= q_v_all[node_lane];
+                        res_x <= sel_x;
+                        res_y <= sel_y;
+                        res_err <= sel_e;
+                        res_valid <= sel_v;
                     end
                     state <= S_DONE;
                 end
