@@ -166,7 +166,7 @@ module gng_kernel #(
     wire [LANES-1:0]    q_v_all;
     // the node write path (WRITE, and the winner's error += sqrt), one lane at a time
     wire          node_path = (state == S_NODE1) || (state == S_WADD2);
-    wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE) || (state == S_WADD2 && !skip);
+    wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE) || (state == S_WADD2 && !skip_r);
     wire [EW-SW-1:0] w_hi_inc = w_hi + {{(EW-SW-1){1'b0}}, w_lo[SW]};
     wire [EW-1:0] w_sum = (w_hi_ones && w_lo[SW]) ? {EW{1'b1}} : {w_hi_inc, w_lo[SW-1:0]};
     // marks: the row part of each entry is compared once for all lanes
@@ -452,6 +452,7 @@ module gng_kernel #(
     wire [DW-1:0] win_d2 = run1[IW +: DW];
     wire          found2 = !run2[KN-1];
     wire          skip = (win_d2 < min_dist2);
+    reg           skip_r;
     wire          finish = (state == S_DRAIN) && (drain == 0);
     wire          sqrt_start = finish && f_search && found2;
     wire          sqrt_done;
@@ -469,6 +470,7 @@ module gng_kernel #(
         nz_r <= (n_active != 0);
         big_r <= (n_active > N_MAX[`GNG_N_ACTIVE_BITS-1:0]);
         lane_r <= node_lane;
+        skip_r <= skip;  // run1 is final from the last drain cycle on: used in S_SQRT and S_WADD2
         e_sel_r <= sel_e;
         row1_r <= root1;
         row2_r <= root2;
@@ -499,6 +501,7 @@ module gng_kernel #(
             win_idx <= 0;
             root_r <= 0;
             lane_r <= 0;
+            skip_r <= 1'b0;
             row1_r <= NEAR_NONE;
             row2_r <= NEAR_NONE;
             rowm_r <= MAX_NONE;
@@ -582,7 +585,7 @@ module gng_kernel #(
                 end
                 S_SQRT: if (sqrt_done) begin
                     root_r <= sqrt_root;
-                    if (!skip) begin
+                    if (!skip_r) begin
                         win_pend <= 1'b1;
                         win_idx <= run1[IW-1:0];
                         prev_x <= smp_x;
