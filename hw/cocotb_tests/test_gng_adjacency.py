@@ -21,7 +21,9 @@ SWEEP = [(sim, n_max) for sim in ("verilator", "icarus") for n_max in (16, SPEC[
 @pytest.mark.parametrize("sim, n_max", SWEEP)
 def test_gng_adjacency(sim: str, n_max: int) -> None:
     params = {"N_MAX": n_max, "DEG": SPEC["DEG_MAX"]}
-    env = {"GNG_N_MAX": str(n_max), "GNG_DEG": str(SPEC["DEG_MAX"])}
+    # random commands: 600 in `make test` (the CI budget), 4,000 in the full sweep, GNG_TB_COMMANDS wins
+    commands = os.environ.get("GNG_TB_COMMANDS", "4000" if FULL else "600")
+    env = {"GNG_N_MAX": str(n_max), "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_COMMANDS": commands}
     results = simulator.run("gng_adjacency", sim, params, "tb_gng_adjacency", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
