@@ -187,3 +187,58 @@ def check_seed(seed: object) -> None:
 
 def _is_int(value: object) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class RobotOptions:
+    """The simulated AGVs (issue 9): body, marker, drive limits, tracking controller, fail-safe.
+
+    The marker is an ArUco 4x4 marker (6x6 cells with its black border) inscribed in the round
+    white body: 16 px across is 2.7 px per cell, which OpenCV's detector still finds in every
+    frame with sub-pixel corners; its corners lie 11.3 px from the centre, inside a 13 px body.
+    """
+
+    radius_px: float = 13.0  # round body; also what must stay clear of obstacles and other bodies
+    marker_px: int = 16  # side of the ArUco marker on top
+    dictionary: str = "DICT_4X4_50"  # OpenCV's predefined ArUco dictionary: marker ids 0..49
+    max_speed_px_s: float = 120.0
+    max_accel_px_s2: float = 240.0
+    max_turn_rad_s: float = 4.0
+    lookahead_px: float = 18.0  # pure pursuit's look-ahead distance
+    failsafe_s: float = 0.3  # a robot that hears nothing from its camera this long stops
+    substeps: int = 5  # physics steps per frame
+
+    def __post_init__(self) -> None:
+        for name in ("radius_px", "max_speed_px_s", "max_accel_px_s2", "max_turn_rad_s", "lookahead_px", "failsafe_s"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+        for name, low in (("marker_px", 8), ("substeps", 1)):
+            value = getattr(self, name)
+            if not _is_int(value) or value < low:
+                raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
+        if self.marker_px * math.sqrt(0.5) >= self.radius_px:
+            raise InputError(f"a {self.marker_px} px marker does not fit on a body of radius {self.radius_px} px")
+
+
+@dataclass(frozen=True)
+class TrafficOptions:
+    """How the cameras coordinate many robots (issue 9): the roadmap grid and the reservations."""
+
+    grid_px: int = 10  # roadmap nodes on this pitch; one plan step moves one node
+    node_margin_px: float = 2.0  # a node needs the robot radius plus this to the nearest obstacle
+    conflict_margin_px: float = 10.0  # two robots' nodes conflict closer than 2 radii plus this
+    corridor_px: float = 60.0  # the space-time search keeps within this of the D-A* route
+    max_expansions: int = 60000  # a space-time search gives up (retried later) past this
+    retry_s: float = 1.0  # a robot with no plan tries again after this
+    reach_px: float = 4.0  # a robot has reached a node this close to it
+
+    def __post_init__(self) -> None:
+        for name in ("grid_px", "max_expansions"):
+            value = getattr(self, name)
+            if not _is_int(value) or value < 1:
+                raise InputError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("node_margin_px", "conflict_margin_px", "corridor_px", "retry_s", "reach_px"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value >= 0):
+                raise InputError(f"{name} must be a finite number >= 0, got {value!r}")

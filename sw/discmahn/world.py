@@ -24,6 +24,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -215,9 +216,11 @@ class World:
                 free[y : y + h, x : x + w] = False
         return free
 
-    def render(self, rect: Rect, t: float, frame: int, stream: int = 0) -> np.ndarray:
+    def render(self, rect: Rect, t: float, frame: int, stream: int = 0,
+               overlay: Callable[[np.ndarray, Rect, np.ndarray], None] | None = None) -> np.ndarray:
         """The uint8 BGR frame of the view `rect` at time t; its sensor noise is seeded by the frame
-        number and the stream (one per camera), so two cameras never share noise."""
+        number and the stream (one per camera), so two cameras never share noise. `overlay(view,
+        rect, light)` draws more into the noiseless lit view first (the robots, `robots.body`)."""
         occupied, lit = self._scene(t)
         x0, y0, w, h = rect
         view = lit[y0 : y0 + h, x0 : x0 + w].copy()
@@ -225,6 +228,8 @@ class World:
             body = e.body(t) if e.moving else None
             if body is not None:
                 self._paste_mover(view, rect, body, self._looks[k])
+        if overlay is not None:
+            overlay(view, rect, self.light)
         return sensor_image(view, np.random.default_rng([self.seed, 2, frame, stream]))
 
     def _paste_mover(self, view: np.ndarray, rect: Rect, body: Rect, look: np.ndarray) -> None:
