@@ -204,12 +204,14 @@ class RobotOptions:
     max_speed_px_s: float = 120.0
     max_accel_px_s2: float = 240.0
     max_turn_rad_s: float = 4.0
-    lookahead_px: float = 18.0  # pure pursuit's look-ahead distance
+    lookahead_px: float = 12.0  # pure pursuit's shortest look-ahead (slow, in turns)
+    lookahead_s: float = 0.15  # ... and its look-ahead at speed: this many seconds of driving
     failsafe_s: float = 0.3  # a robot that hears nothing from its camera this long stops
     substeps: int = 5  # physics steps per frame
 
     def __post_init__(self) -> None:
-        for name in ("radius_px", "max_speed_px_s", "max_accel_px_s2", "max_turn_rad_s", "lookahead_px", "failsafe_s"):
+        for name in ("radius_px", "max_speed_px_s", "max_accel_px_s2", "max_turn_rad_s", "lookahead_px", "lookahead_s",
+                     "failsafe_s"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a finite number > 0, got {value!r}")
