@@ -26,9 +26,10 @@ from discmahn.robots.body import Pose
 
 SPIN_ANGLE = math.radians(80.0)  # aim further off than this: turn on the spot first
 TRACK_FACTOR = 1.6  # wheel track over the body radius
-TURN_GAIN = 5.0  # turn rate per radian between the heading and the aim
+TURN_GAIN = 7.0  # turn rate per radian between the heading and the aim
+ALIGN_POWER = 6  # the forward speed falls with this power of the cosine of the heading error
 ARRIVE_PX = 1.0  # this close to the end of its stretch the robot stops
-CORNER_SLOW = 0.8  # a right-angle turn is taken at a fifth of the top speed
+CORNER_SLOW = 1.2  # a 45 degree turn is taken at 40 % of the top speed, a right angle at 20 %
 CORNER_STEP_PX = 8.0  # the path ahead is checked for turns this often
 
 
@@ -111,7 +112,7 @@ def pursue(pose: Pose, path: np.ndarray, opts: RobotOptions, dt: float, speed: f
     v = min(opts.max_speed_px_s, math.sqrt(2.0 * opts.max_accel_px_s2 * max(0.0, stop - speed * dt)), stop / dt,
             corner_speed(path, k, f, min(left, opts.max_speed_px_s ** 2 / (2 * opts.max_accel_px_s2)), opts,
                          speed * dt))
-    return v * math.cos(alpha) ** 2, w
+    return v * math.cos(alpha) ** ALIGN_POWER, w
 
 
 def corner_speed(path: np.ndarray, k: int, f: float, ahead: float, opts: RobotOptions, lag: float) -> float:
@@ -151,7 +152,14 @@ class Agv:
     def hear(self, t: float, estimate: Pose, path: np.ndarray, dt: float) -> None:
         """The owning camera's message for this frame: the estimated pose and the path it may drive."""
         self.heard_at = t
-        self.command = pursue(estimate, path, self.opts, dt, self.motion.v) if len(path) else (0.0, 0.0)
+        if not len(path):
+            self.command = (0.0, 0.0)
+            return
+        # the command holds for the whole frame: steer from where the robot will be half-way through it
+        v, w = self.motion.v, self.motion.w
+        ahead = Pose(estimate.x + v * dt / 2 * math.cos(estimate.heading + w * dt / 4),
+                     estimate.y + v * dt / 2 * math.sin(estimate.heading + w * dt / 4), estimate.heading + w * dt / 2)
+        self.command = pursue(ahead, path, self.opts, dt, v)
 
     def step(self, t: float, dt: float) -> None:
         """Drive for one frame (dt), from time t, holding the command; stop if nothing was heard

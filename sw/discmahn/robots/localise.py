@@ -49,6 +49,9 @@ class MarkerFinder:
         # heading error of the sub-pixel corner search, whose window sees the next cell's edges
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_CONTOUR
         params.minDistanceToBorder = 1  # a marker inside an overlap lies a pixel or two from the view's edge
+        # read the bits from the marker resampled at 8 px a cell (4 by default): at under 3 camera
+        # pixels a cell, some sub-pixel phases of some markers otherwise read wrong every frame
+        params.perspectiveRemovePixelPerCell = 8
         self.detector = cv2.aruco.ArucoDetector(aruco_dictionary(opts.dictionary), params)
 
     def find(self, image: np.ndarray, origin: tuple[int, int], camera: int) -> list[Sighting]:

@@ -1,0 +1,453 @@
+"""The fleet in the loop: the hall rendered frame by frame with the robots in it, the cameras
+finding them, planning and ordering their traffic, the robots driving, the truth judging.
+
+Per frame (`Fleet.step`):
+1. the world renders, for each camera, only the windows it looks in (round the robots it
+   tracks), with the robots drawn into them; each camera finds the markers there (`localise`);
+2. for each robot its owning camera updates how far along its plan it has got, clears the
+   stretch ahead whose order allows it (`traffic.Traffic.blocker`) and no obstacle it reports
+   blocks, and sends the robot its pose and that stretch; a robot whose camera did not see it
+   this frame hears nothing (its fail-safe counts);
+3. robots that stand at the end of a leg of their task dwell, or get their next leg planned: a
+   D-A* route over the cameras' waypoint graphs (when the fleet has them), and a space-time plan
+   inside a corridor round it (on the whole roadmap when the corridor holds none);
+4. the waits are followed for a cycle (none is expected: see `traffic`), and one found is broken;
+5. the robots drive one frame on what they heard (`drive.Agv`);
+6. the truth judges: bodies that overlap, a body touching an obstacle, the cameras' pose errors.
+The cameras never read the truth; only the judge does.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from discmahn.config import RobotOptions, TrafficOptions
+from discmahn.errors import InputError, PlanningError
+from discmahn.layout import Layout, Rect
+from discmahn.occupancy import segment_view
+from discmahn.robots.body import Pose, RobotLook
+from discmahn.robots.drive import ARRIVE_PX, Agv, along
+from discmahn.robots.localise import Localiser, erase_robots
+from discmahn.robots.roadmap import Roadmap
+from discmahn.robots.traffic import Traffic, break_cycle, find_cycle
+from discmahn.sources import compose
+from discmahn.world import World
+
+DWELL_S = 2.0  # a robot stays this long where it picks
+GIVE_UP_S = 60.0  # a leg that finds no plan this long is reported impossible
+
+
+@dataclass
+class Task:
+    """Pick at one place, drop at another; the times are the simulator's seconds."""
+
+    id: int
+    robot: int
+    pick: tuple[float, float]
+    drop: tuple[float, float]
+    assigned: float | None = None
+    picked: float | None = None
+    done: float | None = None
+    impossible: str | None = None
+    free_flow_s: float = 0.0  # the robot alone on the paths it was given, at its own dynamics
+
+    def log(self) -> dict:
+        return {"id": self.id, "robot": self.robot, "pick": list(self.pick), "drop": list(self.drop),
+                "assigned": self.assigned, "picked": self.picked, "done": self.done, "impossible": self.impossible,
+                "free_flow_s": round(self.free_flow_s, 3)}
+
+
+@dataclass
+class RobotState:
+    """What the cameras keep of one robot's task."""
+
+    agv: Agv
+    tasks: list[Task] = field(default_factory=list)  # still to do, the current first
+    leg: str = "idle"  # idle, to_pick, picking, to_drop
+    dwell_until: float = 0.0
+    retry_at: float = 0.0
+    failing_since: float | None = None
+    cleared: int = 0  # the furthest visit of its plan it may drive to
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # the stretch it was sent
+    route: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # the D-A* route of its leg
+
+
+@dataclass
+class Judge:
+    """The simulator's ground truth on what happened."""
+
+    collisions: int = 0
+    touches: int = 0
+    errors_px: list[float] = field(default_factory=list)
+    errors_deg: list[float] = field(default_factory=list)
+    seen: int = 0
+    expected: int = 0
+    in_contact: set = field(default_factory=set)
+    touching: set = field(default_factory=set)
+    min_gap_px: float = math.inf
+    min_clearance_px: float = math.inf
+
+
+class Fleet:
+    """Robots, cameras and their traffic on one hall."""
+
+    def __init__(self, world: World, layout: Layout, starts: dict[int, Pose], robot: RobotOptions = RobotOptions(),
+                 traffic: TrafficOptions = TrafficOptions(), fps: float = 10.0, route_graphs=None,
+                 occupancy: np.ndarray | None = None) -> None:
+        self.world, self.layout, self.opts, self.topts, self.fps = world, layout, robot, traffic, fps
+        self.dt = 1.0 / fps
+        check_starts(starts, world.base, layout, robot)
+        self.look = RobotLook(robot)
+        self.robots = {m: RobotState(Agv(m, p, robot)) for m, p in starts.items()}
+        self.localiser = Localiser(layout, robot, fps)
+        self.frame, self.t = 0, 0.0
+        first = self.localiser.scan(self._render, 0.0)
+        missing = sorted(set(starts) - set(first.estimates))
+        if missing:
+            raise InputError(f"robot {missing[0]} is not seen by any camera at its start")
+        self.free = occupancy if occupancy is not None else self._first_map([s.pose for s in first.estimates.values()])
+        self.roadmap = Roadmap(self.free, layout, robot, traffic)
+        self.traffic = Traffic(self.roadmap, [c.id for c in layout.cameras], traffic)
+        self.planners = None
+        if route_graphs is not None:
+            from discmahn.planning.planners import Planners
+            from discmahn.graphfile import planning_occupancy
+
+            self.planners = Planners.from_cameras(route_graphs)
+            self.route_free = planning_occupancy(route_graphs, self.free.shape)
+        self.truth_clear = cv2.distanceTransform(np.pad(world.base, 1).astype(np.uint8), cv2.DIST_L2,
+                                                 cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+        for m, s in first.estimates.items():
+            node = self.roadmap.nearest(s.pose.x, s.pose.y)
+            if node is None:
+                raise InputError(f"robot {m} starts at ({s.pose.x:.0f}, {s.pose.y:.0f}), where the cameras see no room for it")
+            self.traffic.park(m, node, 0)
+        self.blocked: set[int] = set()  # nodes the cameras report blocked (transient obstacles)
+        self.judge = Judge()
+        self.deadlocks = 0
+        self.deadlocks_broken = 0
+        self.fallbacks = 0
+        self.handovers = 0
+        self.commands = 0
+        self.pixels = first.pixels
+        self.dastar_requests = 0
+        self.done: list[Task] = []
+        self.events: list[dict] = []
+        self.estimates = first.estimates
+        self.waits: dict[int, int] = {}
+
+    # --- the cameras' view ------------------------------------------------------------------
+    def _render(self, cam: int, rect: Rect) -> np.ndarray:
+        """Camera cam's image of the window rect now, with the robots near it drawn in."""
+        x0, y0, w, h = rect
+        r = self.opts.radius_px + 2
+        near = {m: s.agv.motion.pose for m, s in self.robots.items()
+                if x0 - r <= s.agv.motion.x <= x0 + w + r and y0 - r <= s.agv.motion.y <= y0 + h + r}
+        return self.world.render(rect, self.t, self.frame, cam, overlay=self.look.overlay(near))
+
+    def _first_map(self, found: list[Pose]) -> np.ndarray:
+        """Every camera segments its first frame with the robots erased first: those found in its
+        view, and those its neighbours found by its edges (a robot cut by the edge of a view
+        shows no whole marker there)."""
+        views = {}
+        r = self.opts.radius_px
+        for cam in self.layout.cameras:
+            x0, y0, w, h = cam.rect
+            mine = [p for p in found if x0 - r <= p.x <= x0 + w + r and y0 - r <= p.y <= y0 + h + r]
+            image = self._render(cam.id, cam.rect)
+            views[cam.id] = segment_view(erase_robots(image, cam.rect[:2], mine, r))[0]
+        return compose(views, self.layout)
+
+    # --- tasks ------------------------------------------------------------------------------
+    def assign(self, task: Task) -> None:
+        """Queue a task for its robot; one to or from a place no robot fits is impossible at once."""
+        state = self.robots.get(task.robot)
+        if state is None:
+            raise InputError(f"task {task.id} is for robot {task.robot}, which is not in the fleet")
+        state.tasks.append(task)
+
+    def _node_of(self, xy: tuple[float, float]) -> int | None:
+        return self.roadmap.nearest(*xy)
+
+    # --- one frame --------------------------------------------------------------------------
+    def step(self) -> None:
+        self.frame += 1
+        self.t = self.frame * self.dt
+        seen = self.localiser.step(self._render, self.t)
+        self.pixels += seen.pixels
+        self.handovers += len(seen.handovers)
+        self.estimates = seen.estimates
+        self._judge_localisation(seen.estimates)
+        self.waits = {}
+        heard = {m: s for m, s in seen.estimates.items() if s is not None and m in self.robots}
+        # where everyone has got, then new plans, then the stretches: so the waits of one frame
+        # all see the same progress and plans
+        for m, s in heard.items():
+            self._progress(m, self.robots[m], s.pose)
+        for m, s in heard.items():
+            self._tasks(m, self.robots[m], s.pose, self.localiser.tracks[m].owner)
+        for m, s in heard.items():
+            state = self.robots[m]
+            self._clear(m, state, self.localiser.tracks[m].owner)
+            state.agv.hear(self.t, s.pose, state.path, self.dt)
+            self.commands += 1
+        self._deadlocks()
+        for state in self.robots.values():
+            state.agv.step(self.t, self.dt)
+        self._judge_bodies()
+
+    def _progress(self, m: int, state: RobotState, pose: Pose) -> None:
+        """How far along its cleared stretch the robot has got (within reach of a node, or past it)."""
+        p = self.traffic.progress[m]
+        visits = self.traffic.plans[m].visits
+        if state.cleared <= p:
+            return
+        nodes = [visits[i].node for i in range(p, state.cleared + 1)]
+        pts = self.roadmap.points[nodes]
+        if len(pts) < 2:
+            return
+        k, f = along(pts, pose.x, pose.y)
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        at = float(seg[:k].sum() + f * seg[k])
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        d = [math.hypot(*(pts[i] - (pose.x, pose.y))) for i in range(len(pts))]
+        reached = [i for i in range(1, len(pts)) if arc[i] <= at + self.topts.reach_px and
+                   (d[i] <= self.topts.reach_px or arc[i] < at - self.topts.reach_px)]
+        if reached:
+            self.traffic.advance(m, p + max(reached))
+
+    def _clear(self, m: int, state: RobotState, owner: int) -> None:
+        """The stretch ahead the robot may drive: visits whose order allows them, unblocked."""
+        p = self.traffic.progress[m]
+        visits = self.traffic.plans[m].visits
+        ahead = self.opts.max_speed_px_s ** 2 / (2 * self.opts.max_accel_px_s2) + 2 * self.opts.lookahead_px
+        limit = p + int(math.ceil(ahead / self.topts.grid_px)) + 1
+        c = p
+        for i in range(p + 1, min(limit, len(visits) - 1) + 1):
+            v = visits[i]
+            if v.node in self.blocked or any(e in self.blocked for e in v.extra):
+                break
+            b = self.traffic.blocker(m, i, owner)
+            if b is not None:
+                if i == p + 1:  # stuck where it is: a wait (one further ahead only shortens its stretch)
+                    self.waits[m] = b
+                break
+            c = i
+        state.cleared = c
+        nodes = []
+        for i in range(p, c + 1):
+            if not nodes or nodes[-1] != visits[i].node:
+                nodes.append(visits[i].node)
+        state.path = self.roadmap.points[nodes]
+
+    def _tasks(self, m: int, state: RobotState, pose: Pose, owner: int) -> None:
+        """Legs of the robot's task: start one, dwell at the pick, finish at the drop."""
+        if not self.traffic.parked(m):
+            return
+        end = self.roadmap.points[self.traffic.current(m).node]
+        if math.hypot(end[0] - pose.x, end[1] - pose.y) > self.topts.reach_px + ARRIVE_PX:
+            return  # still driving onto its last node
+        if state.leg == "to_pick":
+            state.leg, state.dwell_until = "picking", self.t + DWELL_S
+            state.tasks[0].picked = self.t
+        elif state.leg == "to_drop":
+            task = state.tasks.pop(0)
+            task.done = self.t
+            self.done.append(task)
+            self.events.append({"t": round(self.t, 2), "kind": "task_done", "task": task.id, "robot": m})
+            state.leg = "idle"
+        if state.leg == "picking" and self.t >= state.dwell_until:
+            state.leg = "to_drop"
+            state.failing_since = None
+        if state.leg == "idle" and state.tasks:
+            state.leg, state.failing_since = "to_pick", None
+            state.tasks[0].assigned = self.t
+        if state.leg in ("to_pick", "to_drop") and self.t >= state.retry_at:
+            self._plan_leg(m, state, owner)
+
+    def _plan_leg(self, m: int, state: RobotState, owner: int) -> None:
+        task = state.tasks[0]
+        goal_xy = task.pick if state.leg == "to_pick" else task.drop
+        start = self.traffic.current(m).node
+        goal = self._node_of(goal_xy)
+        problem = None
+        if goal is None:
+            problem = f"({goal_xy[0]:g}, {goal_xy[1]:g}) is where the cameras see no room for a robot"
+        elif self.roadmap.component(goal) != self.roadmap.component(start):
+            problem = f"({goal_xy[0]:g}, {goal_xy[1]:g}) cannot be reached from where robot {m} is"
+        if problem is not None:
+            self._impossible(m, state, problem)
+            return
+        if goal == start:
+            state.leg = "picking" if state.leg == "to_pick" else state.leg
+            if state.leg == "picking":
+                task.picked, state.dwell_until = self.t, self.t + DWELL_S
+            else:
+                task.done = self.t
+                self.done.append(state.tasks.pop(0))
+                state.leg = "idle"
+            return
+        plan = None
+        corridor = self._corridor(state, start, goal)
+        if corridor is not None:
+            plan = self.traffic.plan(m, start, self.frame, goal, corridor)
+            self.fallbacks += plan is None
+        if plan is None:
+            plan = self.traffic.plan(m, start, self.frame, goal)
+        if plan is None:
+            state.failing_since = state.failing_since if state.failing_since is not None else self.t
+            state.retry_at = self.t + self.topts.retry_s
+            if self.t - state.failing_since > GIVE_UP_S:
+                self._impossible(m, state, f"no plan to ({goal_xy[0]:g}, {goal_xy[1]:g}) for {GIVE_UP_S:g} s")
+            return
+        self.traffic.commit(plan)
+        state.cleared, state.failing_since = 0, None
+        task.free_flow_s += free_flow_time([self.roadmap.points[v.node] for v in plan.visits], self.opts, self.dt,
+                                         self.topts.reach_px + ARRIVE_PX)
+        self.events.append({"t": round(self.t, 2), "kind": "plan", "robot": m, "leg": state.leg,
+                            "steps": len(plan.steps), "visits": len(plan.visits)})
+
+    def _corridor(self, state: RobotState, start: int, goal: int) -> np.ndarray | None:
+        """Nodes near the D-A* route between start and goal (None without route graphs)."""
+        if self.planners is None:
+            return None
+        a, b = self.roadmap.points[start], self.roadmap.points[goal]
+        try:
+            path = self.planners.plan("dastar", (float(a[0]), float(a[1])), (float(b[0]), float(b[1])))
+        except PlanningError:
+            return None
+        self.dastar_requests += path.requests
+        state.route = path.waypoints(self.route_free)
+        allowed = self.roadmap.near_path(state.route, self.topts.corridor_px)
+        allowed[[start, goal]] = True
+        return allowed
+
+    def _impossible(self, m: int, state: RobotState, problem: str) -> None:
+        task = state.tasks.pop(0)
+        task.impossible = problem
+        self.done.append(task)
+        self.events.append({"t": round(self.t, 2), "kind": "task_impossible", "task": task.id, "robot": m,
+                            "problem": problem})
+        state.leg = "idle"
+
+    def _deadlocks(self) -> None:
+        cycle = find_cycle(self.waits)
+        if cycle is None:
+            return
+        self.deadlocks += 1
+        at = {}
+        for r in self.robots:
+            pose = self.robots[r].agv.motion.pose if r not in self.estimates or self.estimates[r] is None \
+                else self.estimates[r].pose
+            at[r] = self.roadmap.nearest(pose.x, pose.y)
+            if at[r] is None:
+                at[r] = self.traffic.current(r).node
+        parked = break_cycle(self.traffic, cycle, at, self.frame)
+        for r in parked:
+            self.robots[r].cleared = 0
+            self.robots[r].retry_at = self.t
+        self.deadlocks_broken += 1
+        self.events.append({"t": round(self.t, 2), "kind": "deadlock", "cycle": cycle, "parked": parked})
+
+    # --- the judge --------------------------------------------------------------------------
+    def _judge_localisation(self, estimates: dict) -> None:
+        j = self.judge
+        for m, state in self.robots.items():
+            j.expected += 1
+            s = estimates.get(m)
+            if s is None:
+                continue
+            j.seen += 1
+            truth = state.agv.motion
+            j.errors_px.append(math.hypot(s.pose.x - truth.x, s.pose.y - truth.y))
+            j.errors_deg.append(abs(math.degrees((s.pose.heading - truth.heading + math.pi) % (2 * math.pi) - math.pi)))
+
+    def _judge_bodies(self) -> None:
+        j = self.judge
+        r = self.opts.radius_px
+        ids = sorted(self.robots)
+        xy = np.array([[self.robots[m].agv.motion.x, self.robots[m].agv.motion.y] for m in ids])
+        h, w = self.truth_clear.shape
+        for k, m in enumerate(ids):
+            x, y = xy[k]
+            ix, iy = int(np.clip(round(x), 0, w - 1)), int(np.clip(round(y), 0, h - 1))
+            clear = float(self.truth_clear[iy, ix]) - 0.5  # to the edge of the obstacle pixel
+            j.min_clearance_px = min(j.min_clearance_px, clear)
+            if clear < r and m not in j.touching:
+                j.touches += 1
+                j.touching.add(m)
+                self.events.append({"t": round(self.t, 2), "kind": "touch", "robot": m, "at": [round(x, 1), round(y, 1)]})
+            elif clear >= r:
+                j.touching.discard(m)
+        if len(ids) < 2:
+            return
+        d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+        iu = np.triu_indices(len(ids), 1)
+        j.min_gap_px = min(j.min_gap_px, float(d[iu].min()) - 2 * r)
+        for a, b in zip(*iu):
+            pair = (ids[a], ids[b])
+            if d[a, b] < 2 * r:
+                if pair not in j.in_contact:
+                    j.collisions += 1
+                    j.in_contact.add(pair)
+                    self.events.append({"t": round(self.t, 2), "kind": "collision", "robots": list(pair)})
+            else:
+                j.in_contact.discard(pair)
+
+    def busy(self) -> bool:
+        """Whether any robot still has a task."""
+        return any(s.tasks for s in self.robots.values())
+
+
+def free_flow_time(points: list[np.ndarray], opts: RobotOptions, dt: float, reach: float) -> float:
+    """The time the robot alone takes along the nodes of a plan (waits left out), from standing to
+    standing within `reach` of the end (as the fleet counts arriving), at its own dynamics and
+    controller on its true pose."""
+    pts = [points[0]]
+    for p in points[1:]:
+        if not np.allclose(p, pts[-1]):
+            pts.append(p)
+    path = np.array(pts, dtype=np.float64)
+    if len(path) < 2:
+        return 0.0
+    d = path[1] - path[0]
+    agv = Agv(0, Pose(float(path[0][0]), float(path[0][1]), math.atan2(d[1], d[0])), opts)
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    limit = 10.0 * length / opts.max_speed_px_s + 10.0
+    t = 0.0
+    while t < limit:
+        m = agv.motion
+        if math.hypot(m.x - path[-1][0], m.y - path[-1][1]) <= reach:
+            return t
+        agv.hear(t, m.pose, path, dt)
+        agv.step(t, dt)
+        t += dt
+    return t
+
+
+def check_starts(starts: dict[int, Pose], free: np.ndarray, layout: Layout, opts: RobotOptions) -> None:
+    """One-line errors for robots that cannot start: in an obstacle, outside every view, on top of
+    another, a marker id the dictionary does not have."""
+    from discmahn.robots.body import dictionary_size
+    from discmahn.robots.localise import Ownership
+
+    size = dictionary_size(opts.dictionary)
+    clear = cv2.distanceTransform(np.pad(free, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    own = Ownership(layout)
+    h, w = free.shape
+    for m, p in starts.items():
+        if not (0 <= m < size):
+            raise InputError(f"robot marker {m} is not in {opts.dictionary} (ids 0..{size - 1})")
+        if own.owner(p.x, p.y) is None:
+            raise InputError(f"robot {m} starts at ({p.x:g}, {p.y:g}), outside every camera's view")
+        ix, iy = int(round(p.x)), int(round(p.y))
+        if not (0 <= ix < w and 0 <= iy < h) or clear[iy, ix] - 0.5 < opts.radius_px:
+            raise InputError(f"robot {m} starts at ({p.x:g}, {p.y:g}), inside or against an obstacle")
+    ids = sorted(starts)
+    for i, a in enumerate(ids):
+        for b in ids[i + 1 :]:
+            if math.hypot(starts[a].x - starts[b].x, starts[a].y - starts[b].y) < 2 * opts.radius_px:
+                raise InputError(f"robots {a} and {b} start on top of each other")
