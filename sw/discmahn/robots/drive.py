@@ -11,8 +11,10 @@ degrees: it turns on the spot), so a sharp turn is taken slowly and cut little. 
 along are braked for in time (`corner_speed`). It holds a command for
 the whole frame; the physics (wheel speed and acceleration limits) run `substeps` steps a frame.
 
-Fail-safe: a robot that has heard nothing from its camera for `failsafe_s` (default 300 ms)
-brakes to a stop, and goes on as soon as it hears from a camera again.
+A frame without a message (the camera did not find the marker) the robot steers on its last
+estimate moved on by its wheel odometry (`coast`). Fail-safe: a robot that has heard nothing
+from its camera for `failsafe_s` (default 300 ms) brakes to a stop, and goes on as soon as it
+hears from a camera again.
 """
 from __future__ import annotations
 
@@ -148,10 +150,30 @@ class Agv:
         self.command = (0.0, 0.0)
         self.heard_at = -math.inf
         self.stopped_by_failsafe = False
+        self.estimate: Pose | None = None
+        self.path = np.zeros((0, 2))
+        self.odometry = self.motion.pose  # where its wheels said it was when it last heard
+
+    def coast(self, t: float, dt: float) -> None:
+        """A frame without a message (before the fail-safe): steer on the last estimate moved on by
+        the wheels' odometry since then, along the last stretch."""
+        if self.estimate is None or t - self.heard_at > self.opts.failsafe_s + 1e-9:
+            return
+        o, m, e = self.odometry, self.motion, self.estimate
+        turn = e.heading - o.heading
+        dx, dy = m.x - o.x, m.y - o.y
+        c, s = math.cos(turn), math.sin(turn)
+        self._steer(Pose(e.x + c * dx - s * dy, e.y + s * dx + c * dy, wrap(m.heading + turn)), dt)
 
     def hear(self, t: float, estimate: Pose, path: np.ndarray, dt: float) -> None:
         """The owning camera's message for this frame: the estimated pose and the path it may drive."""
         self.heard_at = t
+        self.estimate, self.path = estimate, path
+        self.odometry = self.motion.pose
+        self._steer(estimate, dt)
+
+    def _steer(self, estimate: Pose, dt: float) -> None:
+        path = self.path
         if not len(path):
             self.command = (0.0, 0.0)
             return

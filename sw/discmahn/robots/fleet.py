@@ -195,7 +195,9 @@ class Fleet:
             state.agv.hear(self.t, s.pose, state.path, self.dt)
             self.commands += 1
         self._deadlocks()
-        for state in self.robots.values():
+        for m, state in self.robots.items():
+            if m not in heard:
+                state.agv.coast(self.t, self.dt)
             state.agv.step(self.t, self.dt)
         self._judge_bodies()
 

@@ -2,8 +2,8 @@
 
 Each camera runs OpenCV's ArUco detector (sub-pixel corners) on its own image only: the marker's
 id names the robot, the mean of its four corners is the robot's centre (an overhead camera looks
-straight down, so the marker is not foreshortened) and the mean direction of its four edges (the
-two along its x axis, the two across it turned a quarter) the heading. A camera scans its whole view once at the start; after that it looks only in
+straight down, so the marker is not foreshortened) and the heading is read off the image gradients
+over the marker (`edge_heading`), the quarter turn chosen by the mean direction of its four edges. A camera scans its whole view once at the start; after that it looks only in
 a small window round where it last saw each robot it tracks, grown by the farthest a robot can
 drive in one frame, and scans the whole view again only when a robot is lost.
 
@@ -29,6 +29,7 @@ from discmahn.robots.body import Pose, aruco_dictionary
 
 LOST_FRAMES = 3  # a robot not seen in its window this many frames running is searched for in the whole view
 WINDOW_SLACK_PX = 6.0  # beyond the body and one frame's drive
+MARKER_GROW = 1.15  # the heading's gradients are read over the marker grown by this (its outer edges)
 
 
 @dataclass(frozen=True)
@@ -65,9 +66,36 @@ class MarkerFinder:
             centre = q.mean(axis=0)
             across = (q[3] - q[0]) + (q[2] - q[1])  # the marker's y axis, turned a quarter back below
             axis = (q[1] - q[0]) + (q[2] - q[3]) + np.array([across[1], -across[0]])
+            heading = edge_heading(image, q, math.atan2(axis[1], axis[0]))
             out.append(Sighting(int(marker), Pose(float(centre[0] + origin[0]), float(centre[1] + origin[1]),
-                                                  math.atan2(axis[1], axis[0])), camera))
+                                                  heading), camera))
         return out
+
+
+def edge_heading(image: np.ndarray, quad: np.ndarray, coarse: float) -> float:
+    """The heading refined from the image gradients over the marker: every edge of its cells runs
+    along or across its axes, so the gradient directions phi, weighted by their strength, give the
+    axes' angle modulo a quarter turn as atan2(sum w sin 4 phi, sum w cos 4 phi) / 4, from
+    hundreds of edge pixels rather than four corners (a tenth of the corners' error); the corners'
+    `coarse` heading picks the quarter."""
+    centre = quad.mean(axis=0)
+    grown = centre + (quad - centre) * MARKER_GROW
+    x0, y0 = np.floor(grown.min(axis=0)).astype(int) - 1
+    x1, y1 = np.ceil(grown.max(axis=0)).astype(int) + 2
+    h, w = image.shape[:2]
+    x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1), min(h, y1)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return coarse
+    part = image[y0:y1, x0:x1]
+    grey = (cv2.cvtColor(part, cv2.COLOR_BGR2GRAY) if part.ndim == 3 else part).astype(np.float32)
+    gx, gy = cv2.Scharr(grey, cv2.CV_32F, 1, 0), cv2.Scharr(grey, cv2.CV_32F, 0, 1)
+    mask = np.zeros(grey.shape, np.uint8)
+    cv2.fillConvexPoly(mask, np.rint((grown - (x0, y0)) * 16).astype(np.int32), 1, cv2.LINE_8, 4)
+    inside = mask.astype(bool)
+    weight = (gx * gx + gy * gy)[inside]
+    phi = np.arctan2(gy[inside], gx[inside])
+    angle = math.atan2(float((weight * np.sin(4 * phi)).sum()), float((weight * np.cos(4 * phi)).sum())) / 4
+    return coarse + (angle - coarse + math.pi / 4) % (math.pi / 2) - math.pi / 4
 
 
 class Ownership:

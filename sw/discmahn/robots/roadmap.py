@@ -1,5 +1,9 @@
 """The lattice the robots' traffic is planned on: nodes every `grid_px` where a robot fits.
 
+Inside the overlap strip between two views, the only moves are straight across it: a marker
+turned 45 degrees is 23 px across, more than a 20 px overlap, and would be seen whole by neither
+camera; crossing straight, it is seen whole by at least one of them all the way.
+
 A node is a lattice point whose distance to the nearest obstacle of the cameras' occupancy is at
 least the robot's radius plus `node_margin_px`; nodes join their 8 neighbours (a diagonal only
 when both nodes beside it are nodes too, so no corner is cut) when the midpoint of the move keeps
@@ -50,6 +54,7 @@ class Roadmap:
         self.index[iy, ix] = np.arange(len(iy))
         self.cells = np.stack([ix, iy], axis=1)
         self.points = np.stack([xs[ix], ys[iy]], axis=1).astype(np.float64)
+        self.strips = strips(layout)
         self.neighbours = self._moves(clear, need)
         self.owner = owners(layout, self.points)
         self.conflicts = self._conflicts()
@@ -78,6 +83,11 @@ class Roadmap:
                 ok &= (a >= 0) & (b >= 0)
             mid = (self.points + self.points[np.maximum(to, 0)]) / 2.0
             ok &= _sample(clear, mid[:, 0], mid[:, 1]) >= need
+            for (x0, y0, w, h), across in self.strips:
+                if (dy if across == "x" else dx) == 0:
+                    continue  # this move crosses the strip straight
+                for pts in (self.points, self.points[np.maximum(to, 0)]):
+                    ok &= ~((pts[:, 0] >= x0) & (pts[:, 0] < x0 + w) & (pts[:, 1] >= y0) & (pts[:, 1] < y0 + h))
             length = g * math.hypot(dx, dy)
             for n in np.nonzero(ok)[0]:
                 out[n].append((int(to[n]), length, (int(a[n]), int(b[n])) if dx and dy else ()))
@@ -165,6 +175,20 @@ class Roadmap:
         pts = np.rint((path - self.origin) / g * 16).astype(np.int32)
         cv2.polylines(canvas, [pts.reshape(-1, 1, 2)], False, 1, max(1, int(2 * width / g) + 1), cv2.LINE_8, shift=4)
         return canvas[self.cells[:, 1], self.cells[:, 0]].astype(bool)
+
+
+def strips(layout: Layout) -> list[tuple[tuple[int, int, int, int], str]]:
+    """The overlap strips between neighbouring views, each with the axis a robot crosses it along
+    ("x" for a strip between views side by side)."""
+    out = []
+    for cam in layout.cameras:
+        for nb in cam.neighbours:
+            if nb < cam.id:
+                continue
+            o = layout.overlap(cam.id, nb)
+            if o is not None:
+                out.append((o, "x" if o[2] < o[3] else "y"))
+    return out
 
 
 def owners(layout: Layout, points: np.ndarray) -> np.ndarray:
