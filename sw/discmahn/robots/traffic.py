@@ -1,7 +1,7 @@
 """Many robots at once: reservations in space and time, held by the cameras, and their order.
 
 Planning (prioritised, in the spirit of Velagapudi, Sycara and Scerri 2010). A robot's plan is a
-node of the roadmap per plan step (one frame), found by a space-time A* (`Traffic.plan`) that
+node of the roadmap per plan step (one frame), found by a space-time search (`Traffic.plan`) that
 avoids every reservation already made, so plans made earlier have priority over later ones.
 Each camera holds the reservations of the nodes it owns (`CameraTable`); a plan asks each camera
 its search touches (one request and reply each), then reserves in each camera it crosses; the
@@ -49,6 +49,7 @@ from discmahn.config import TrafficOptions
 from discmahn.robots.roadmap import STEP_COST, Roadmap
 
 FOREVER = 1 << 60
+EXTRA_WAIT = 50  # a diagonal move waits at most this many steps for the nodes beside it
 
 
 @dataclass
@@ -165,58 +166,96 @@ class Traffic:
     def plan(self, robot: int, start: int, t0: int, goal: int, allowed: np.ndarray | None = None) -> Plan | None:
         """The earliest space-time path from (start, t0) to goal that every reservation of the
         other robots allows and after which goal stays free for good; None when the search finds
-        none within `max_expansions`. Only through `allowed` nodes when given."""
+        none within `max_expansions`. Only through `allowed` nodes when given.
+
+        Safe-interval path planning (Phillips and Likhachev 2011): a search state is a node and
+        one of its runs of steps free of other robots, reached at the earliest step, so waiting
+        costs no states; a move leaves its node at any step of the node's interval."""
         rm = self.roadmap
         if self.table(goal).last_taken(goal, robot) == FOREVER:
             return None  # a robot is parked there: no plan until it leaves
         h = rm.distances(goal, allowed)
         if not math.isfinite(h[start]):
             return None
-        asked: set[int] = set()
-        states: list[tuple[int, int, int, tuple[int, ...]]] = [(start, t0, -1, ())]  # node, t, parent, extra
+        intervals: dict[int, list[tuple[int, int]]] = {}
+
+        def safe(v: int) -> list[tuple[int, int]]:
+            if v not in intervals:
+                intervals[v] = self._safe_intervals(robot, v, t0)
+            return intervals[v]
+
+        own = safe(start)
+        first = next(((a, b) for a, b in own if a <= t0 <= b), (t0, own[0][0] - 1 if own else FOREVER))
+        states: list[tuple[int, int, int, tuple[int, ...], tuple[int, int]]] = [(start, t0, -1, (), first)]
         heap = [(h[start], 0.0, 0)]  # (f, -g, state): ties go deepest first
-        seen = {(start, t0)}
-        horizon = t0 + int(3 * h[start] / STEP_COST) + 200
+        done: set[tuple[int, int]] = set()
         expansions = 0
+        found = None
         while heap and expansions < self.opts.max_expansions:
             _, neg_g, k = heapq.heappop(heap)
-            g = -neg_g
-            node, t, _, _ = states[k]
-            expansions += 1
-            asked.add(int(rm.owner[node]))
-            if node == goal and self.table(goal).last_taken(goal, robot) < t:
-                self.messages["plan"] += 2 * len(asked)
-                return self._plan_of(robot, states, k)
-            if t >= horizon:
+            node, t, _, _, (lo, hi) = states[k]
+            if (node, lo) in done:
                 continue
-            for v, length, extra in [(node, 0.0, ())] + rm.neighbours[node]:
-                if (v, t + 1) in seen or (allowed is not None and not allowed[v]):
+            done.add((node, lo))
+            expansions += 1
+            if node == goal and hi >= FOREVER:
+                found = k
+                break
+            g = -neg_g
+            for v, length, extra in rm.neighbours[node]:
+                if allowed is not None and not allowed[v]:
                     continue
-                if not self.free(robot, v, t + 1) or any(not self.free(robot, e, t) for e in extra):
-                    continue
-                seen.add((v, t + 1))
-                states.append((v, t + 1, k, extra))
-                ng = g + STEP_COST + length
-                heapq.heappush(heap, (ng + h[v], -ng, len(states) - 1))
-        self.messages["plan"] += 2 * len(asked)
-        return None
+                for c, d in safe(v):
+                    if c > hi + 1 or d < t + 1:
+                        continue
+                    arrive = max(t + 1, c)
+                    latest = min(hi + 1, d, arrive + EXTRA_WAIT)
+                    while arrive <= latest and any(not self.free(robot, e, arrive - 1) for e in extra):
+                        arrive += 1
+                    if arrive > latest or (v, c) in done:
+                        continue
+                    ng = g + STEP_COST * (arrive - t) + length
+                    states.append((v, arrive, k, extra, (c, d)))
+                    heapq.heappush(heap, (ng + h[v], -ng, len(states) - 1))
+        self.messages["plan"] += 2 * len({int(rm.owner[n]) for n in intervals})
+        return None if found is None else self._plan_from(robot, states, found)
 
-    def _plan_of(self, robot: int, states: list, k: int) -> Plan:
+    def _safe_intervals(self, robot: int, node: int, t0: int) -> list[tuple[int, int]]:
+        """The maximal runs of steps from t0 on when no other robot holds the node."""
+        table = self.table(node)
+        end = min((start for r, start in table.forever.get(node, {}).items() if r != robot), default=FOREVER)
+        taken = sorted(t for t, who in table.marks.get(node, {}).items() if t0 <= t < end and who - {robot})
+        out, lo = [], t0
+        for t in taken:
+            if t > lo:
+                out.append((lo, t - 1))
+            lo = max(lo, t + 1)
+        if lo < end:
+            out.append((lo, end - 1 if end < FOREVER else FOREVER))
+        return out
+
+    def _plan_from(self, robot: int, states: list, k: int) -> Plan:
+        """The plan of the search's chain of states: the robot waits on each node until it moves."""
         chain = []
         while k >= 0:
-            node, t, parent, extra = states[k]
-            chain.append((node, extra))
+            node, t, parent, extra, _ = states[k]
+            chain.append((node, t, extra))
             k = parent
         chain.reverse()
-        t0 = states[0][1]
+        t0 = chain[0][1]
+        steps: list[tuple[int, tuple[int, ...]]] = []
+        for i, (node, t, extra) in enumerate(chain):
+            steps.append((node, extra))
+            stay = chain[i + 1][1] - t - 1 if i + 1 < len(chain) else 0
+            steps.extend((node, ()) for _ in range(stay))
         visits: list[Visit] = []
-        for i, (node, extra) in enumerate(chain):
+        for i, (node, extra) in enumerate(steps):
             if visits and visits[-1].node == node:
                 visits[-1].end = t0 + i
             else:
                 visits.append(Visit(node, t0 + i, t0 + i, extra))
         visits[-1].end = FOREVER
-        return Plan(robot, visits, t0, chain)
+        return Plan(robot, visits, t0, steps)
 
     def commit(self, plan: Plan) -> None:
         """The plan's reservations made in every camera it crosses (the robot's old ones freed)."""
