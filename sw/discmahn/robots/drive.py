@@ -31,7 +31,7 @@ TRACK_FACTOR = 1.6  # wheel track over the body radius
 TURN_GAIN = 7.0  # turn rate per radian between the heading and the aim
 ALIGN_POWER = 6  # the forward speed falls with this power of the cosine of the heading error
 ARRIVE_PX = 1.0  # this close to the end of its stretch the robot stops
-CORNER_SLOW = 1.2  # a 45 degree turn is taken at 40 % of the top speed, a right angle at 20 %
+CORNER_SLOW = 1.6  # a turn of 45 degrees or more is taken at a fifth of the top speed
 CORNER_STEP_PX = 8.0  # the path ahead is checked for turns this often
 
 
@@ -121,12 +121,12 @@ def corner_speed(path: np.ndarray, k: int, f: float, ahead: float, opts: RobotOp
     """The speed from which the robot can still slow down for every turn within `ahead` px, with
     `lag` px driven before the next command.
 
-    A turn is the angle between the chords of one look-ahead before and after a point, so the
-    stairs of a grid path (pure pursuit drives them as a diagonal) are no turn, and a right angle
-    is. The speed allowed at a turn falls with its angle, so pure pursuit cuts it little.
+    A turn is the angle between the chords of `lookahead_px` before and after a point: a bend of
+    the plan, or a one-node jog to the next lane, which pure pursuit would otherwise overshoot
+    at speed. The speed allowed at a turn falls with its angle.
     """
     limit = opts.max_speed_px_s
-    look = lookahead(opts, opts.max_speed_px_s)
+    look = opts.lookahead_px
     d = 0.0
     while d <= ahead:
         back = aim_point(path, k, f, max(0.0, d - look))

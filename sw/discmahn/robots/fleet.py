@@ -138,6 +138,8 @@ class Fleet:
         self.events: list[dict] = []
         self.estimates = first.estimates
         self.waits: dict[int, int] = {}
+        self.dispatcher = None  # hands out tasks to idle robots until dispatch_until (tasks.Dispatcher)
+        self.dispatch_until = 0.0
 
     # --- the cameras' view ------------------------------------------------------------------
     def _render(self, cam: int, rect: Rect) -> np.ndarray:
@@ -264,11 +266,26 @@ class Fleet:
         if state.leg == "picking" and self.t >= state.dwell_until:
             state.leg = "to_drop"
             state.failing_since = None
+        if state.leg == "idle" and not state.tasks and self.dispatcher is not None and self.t < self.dispatch_until:
+            tid, pick, drop = self.dispatcher.next(m, self._taken(m))
+            state.tasks.append(Task(tid, m, pick, drop))
         if state.leg == "idle" and state.tasks:
             state.leg, state.failing_since = "to_pick", None
             state.tasks[0].assigned = self.t
         if state.leg in ("to_pick", "to_drop") and self.t >= state.retry_at:
             self._plan_leg(m, state, owner)
+
+    def _taken(self, m: int) -> list[tuple[float, float]]:
+        """Where the other robots stand and are going (no new task goes there)."""
+        out = []
+        for r, other in self.robots.items():
+            if r == m:
+                continue
+            out.append(tuple(self.roadmap.points[self.traffic.plans[r].visits[-1].node]))
+            out.append((other.agv.motion.x, other.agv.motion.y))
+            for task in other.tasks:
+                out += [task.pick, task.drop]
+        return out
 
     def _plan_leg(self, m: int, state: RobotState, owner: int) -> None:
         task = state.tasks[0]
@@ -402,6 +419,40 @@ class Fleet:
     def busy(self) -> bool:
         """Whether any robot still has a task."""
         return any(s.tasks for s in self.robots.values())
+
+    def run(self, seconds: float, drain_s: float, on_frame=None) -> None:
+        """Hand out tasks for `seconds`, then let the robots finish theirs for at most `drain_s`."""
+        self.dispatch_until = seconds
+        while self.t < seconds or (self.busy() and self.t < seconds + drain_s):
+            self.step()
+            if on_frame is not None:
+                on_frame(self)
+
+    def summary(self, seconds: float) -> dict:
+        """The run's outcome, judged by the truth (collisions, touches, localisation) and counted
+        from the tasks (done in the first `seconds`, never finished)."""
+        done = [t for t in self.done if t.done is not None]
+        in_window = [t for t in done if t.done <= seconds]
+        unfinished = sum(len(s.tasks) for s in self.robots.values())
+        ratios = [(t.done - t.assigned) / (t.free_flow_s + DWELL_S) for t in done if t.free_flow_s > 0]
+        inter = sum(self.traffic.messages.values()) + self.handovers + self.dastar_requests
+        j = self.judge
+        return {
+            "robots": len(self.robots), "simulated_s": round(self.t, 2), "tasks_done": len(in_window),
+            "tasks_per_hour": round(len(in_window) / seconds * 3600.0, 1),
+            "mean_task_ratio": round(float(np.mean(ratios)), 3) if ratios else None,
+            "collisions": j.collisions, "obstacle_touches": j.touches,
+            "deadlocks_detected": self.deadlocks, "deadlocks_broken": self.deadlocks_broken,
+            "unfinished": unfinished, "impossible": sum(t.impossible is not None for t in self.done),
+            "messages_per_task": round(inter / max(1, len(done)), 1),
+            "commands_per_task": round(self.commands / max(1, len(done)), 1),
+            "loc_err_p95_px": round(float(np.percentile(j.errors_px, 95)), 3) if j.errors_px else None,
+            "loc_err_p95_deg": round(float(np.percentile(j.errors_deg, 95)), 3) if j.errors_deg else None,
+            "detection_rate": round(j.seen / max(1, j.expected), 4), "handovers": self.handovers,
+            "min_gap_px": round(j.min_gap_px, 2) if math.isfinite(j.min_gap_px) else None,
+            "min_clearance_px": round(j.min_clearance_px, 2), "corridor_fallbacks": self.fallbacks,
+            "pixels_read_per_frame": round(self.pixels / max(1, self.frame)),
+        }
 
 
 def free_flow_time(points: list[np.ndarray], opts: RobotOptions, dt: float, reach: float) -> float:
