@@ -16,7 +16,7 @@ COMMANDS = ["discmahn.map_command", "discmahn.planning.command", "discmahn.netwo
             "discmahn.simulate"]
 BENCHES = [
     "discmahn.bench.gng", "discmahn.bench.accel", "discmahn.bench.dastar", "discmahn.bench.scenarios",
-    "discmahn.bench.graphs", "discmahn.bench.network", "discmahn.bench.dynamic",
+    "discmahn.bench.graphs", "discmahn.bench.network", "discmahn.bench.dynamic", "discmahn.bench.fleet",
 ]
 
 

@@ -228,7 +228,7 @@ class TrafficOptions:
     """How the cameras coordinate many robots (issue 9): the roadmap grid and the reservations."""
 
     grid_px: int = 10  # roadmap nodes on this pitch; one plan step moves one node
-    node_margin_px: float = 3.0  # a node needs the robot radius plus this to the nearest obstacle
+    node_margin_px: float = 4.0  # a node needs the robot radius plus this to the nearest obstacle
     conflict_margin_px: float = 10.0  # two robots' nodes conflict closer than 2 radii plus this
     corridor_px: float = 60.0  # the space-time search keeps within this of the D-A* route
     max_expansions: int = 60000  # a space-time search gives up (retried later) past this

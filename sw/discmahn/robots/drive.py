@@ -76,19 +76,24 @@ def remaining(path: np.ndarray, k: int, f: float) -> float:
     return float(seg[k] * (1.0 - f) + seg[k + 1 :].sum())
 
 
+def arcs(path: np.ndarray) -> np.ndarray:
+    """Arc length at each vertex of the polyline."""
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))]) if len(path) > 1 else np.zeros(1)
+
+
+def points_at(path: np.ndarray, arc: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The points of the polyline at arc lengths s (clipped to its ends)."""
+    s = np.clip(s, 0.0, arc[-1])
+    return np.stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])], axis=-1)
+
+
 def aim_point(path: np.ndarray, k: int, f: float, distance: float) -> np.ndarray:
     """The point `distance` further along the polyline from (segment k, fraction f), or its end."""
     if len(path) < 2:
         return path[-1]
-    p = path[k] + f * (path[k + 1] - path[k])
-    for j in range(k, len(path) - 1):
-        q = path[j + 1]
-        step = float(np.hypot(*(q - p)))
-        if step >= distance and step > 0.0:
-            return p + (q - p) * (distance / step)
-        distance -= step
-        p = q
-    return path[-1]
+    arc = arcs(path)
+    here = arc[k] + f * (arc[k + 1] - arc[k])
+    return points_at(path, arc, np.array([here + distance]))[0]
 
 
 def lookahead(opts: RobotOptions, speed: float) -> float:
@@ -125,20 +130,23 @@ def corner_speed(path: np.ndarray, k: int, f: float, ahead: float, opts: RobotOp
     the plan, or a one-node jog to the next lane, which pure pursuit would otherwise overshoot
     at speed. The speed allowed at a turn falls with its angle.
     """
-    limit = opts.max_speed_px_s
+    if len(path) < 2:
+        return opts.max_speed_px_s
+    arc = arcs(path)
+    here = arc[k] + f * (arc[k + 1] - arc[k])
     look = opts.lookahead_px
-    d = 0.0
-    while d <= ahead:
-        back = aim_point(path, k, f, max(0.0, d - look))
-        here = aim_point(path, k, f, d)
-        front = aim_point(path, k, f, d + look)
-        u, w = here - back, front - here
-        if np.hypot(*u) > 1e-6 and np.hypot(*w) > 1e-6:
-            turn = abs(wrap(math.atan2(w[1], w[0]) - math.atan2(u[1], u[0])))
-            v_turn = opts.max_speed_px_s * max(0.2, 1.0 - CORNER_SLOW * turn / (math.pi / 2))
-            limit = min(limit, math.sqrt(v_turn ** 2 + 2.0 * opts.max_accel_px_s2 * max(0.0, d - lag)))
-        d += CORNER_STEP_PX
-    return limit
+    d = np.arange(0.0, ahead + 1e-9, CORNER_STEP_PX)
+    back = points_at(path, arc, here + np.maximum(0.0, d - look))
+    at = points_at(path, arc, here + d)
+    front = points_at(path, arc, here + d + look)
+    u, w = at - back, front - at
+    valid = (np.hypot(*u.T) > 1e-6) & (np.hypot(*w.T) > 1e-6)
+    if not valid.any():
+        return opts.max_speed_px_s
+    turn = np.abs((np.arctan2(w[:, 1], w[:, 0]) - np.arctan2(u[:, 1], u[:, 0]) + math.pi) % (2 * math.pi) - math.pi)
+    v_turn = opts.max_speed_px_s * np.maximum(0.2, 1.0 - CORNER_SLOW * turn / (math.pi / 2))
+    limit = np.sqrt(v_turn ** 2 + 2.0 * opts.max_accel_px_s2 * np.maximum(0.0, d - lag))
+    return float(min(opts.max_speed_px_s, limit[valid].min()))
 
 
 class Agv:
@@ -202,9 +210,9 @@ class Agv:
             v_cmd = math.copysign(max(0.0, o.max_speed_px_s - abs(w_cmd) * half_track), v_cmd)
         dv = o.max_accel_px_s2 * h
         dw = o.max_accel_px_s2 / half_track * h
-        m.v += float(np.clip(v_cmd - m.v, -dv, dv))
-        m.w += float(np.clip(w_cmd - m.w, -dw, dw))
-        m.w = float(np.clip(m.w, -o.max_turn_rad_s, o.max_turn_rad_s))
+        m.v += min(dv, max(-dv, v_cmd - m.v))
+        m.w += min(dw, max(-dw, w_cmd - m.w))
+        m.w = min(o.max_turn_rad_s, max(-o.max_turn_rad_s, m.w))
         mid = m.heading + 0.5 * m.w * h
         m.x += m.v * math.cos(mid) * h
         m.y += m.v * math.sin(mid) * h

@@ -53,6 +53,7 @@ class MarkerFinder:
         # read the bits from the marker resampled at 8 px a cell (4 by default): at under 3 camera
         # pixels a cell, some sub-pixel phases of some markers otherwise read wrong every frame
         params.perspectiveRemovePixelPerCell = 8
+        params.adaptiveThreshWinSizeMax = 13  # thresholding windows past a marker's size find nothing more
         self.detector = cv2.aruco.ArucoDetector(aruco_dictionary(opts.dictionary), params)
 
     def find(self, image: np.ndarray, origin: tuple[int, int], camera: int) -> list[Sighting]:

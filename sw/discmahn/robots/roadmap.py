@@ -25,6 +25,7 @@ import math
 
 import cv2
 import numpy as np
+from numba import njit
 
 from discmahn.config import RobotOptions, TrafficOptions
 from discmahn.layout import Layout
@@ -59,6 +60,7 @@ class Roadmap:
         self.owner = owners(layout, self.points)
         self.conflicts = self._conflicts()
         self._components = None
+        self._csr = None
 
     def __len__(self) -> int:
         return len(self.points)
@@ -151,21 +153,14 @@ class Roadmap:
     def distances(self, goal: int, allowed: np.ndarray | None = None) -> np.ndarray:
         """Search cost from every node to `goal` (STEP_COST per move plus its px), inf where it
         cannot be reached; only through `allowed` nodes when given."""
-        dist = np.full(len(self.points), np.inf)
-        dist[goal] = 0.0
-        heap = [(0.0, goal)]
-        while heap:
-            d, u = heapq.heappop(heap)
-            if d > dist[u]:
-                continue
-            for v, length, _ in self.neighbours[u]:
-                if allowed is not None and not allowed[v]:
-                    continue
-                nd = d + STEP_COST + length
-                if nd < dist[v]:
-                    dist[v] = nd
-                    heapq.heappush(heap, (nd, v))
-        return dist
+        if self._csr is None:
+            indptr = np.zeros(len(self.points) + 1, dtype=np.int64)
+            indptr[1:] = np.cumsum([len(n) for n in self.neighbours])
+            to = np.array([v for n in self.neighbours for v, _, _ in n], dtype=np.int64)
+            cost = np.array([STEP_COST + length for n in self.neighbours for _, length, _ in n], dtype=np.float64)
+            self._csr = (indptr, to, cost)
+        ok = np.ones(len(self.points), dtype=np.bool_) if allowed is None else allowed.astype(np.bool_)
+        return _dijkstra(*self._csr, goal, ok)
 
     def near_path(self, path: np.ndarray, width: float) -> np.ndarray:
         """Nodes within `width` px of a polyline (global px): the corridor round a route."""
@@ -203,6 +198,28 @@ def owners(layout: Layout, points: np.ndarray) -> np.ndarray:
         take = inside & (d < best)
         best[take], out[take] = d[take], cam.id
     return out
+
+
+@njit(cache=True)
+def _dijkstra(indptr: np.ndarray, to: np.ndarray, cost: np.ndarray, goal: int, allowed: np.ndarray) -> np.ndarray:
+    """Costs to `goal` over the (symmetric) move graph in CSR form, through allowed nodes only."""
+    n = len(indptr) - 1
+    dist = np.full(n, np.inf)
+    dist[goal] = 0.0
+    heap = [(0.0, goal)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if d > dist[u]:
+            continue
+        for e in range(indptr[u], indptr[u + 1]):
+            v = to[e]
+            if not allowed[v]:
+                continue
+            nd = d + cost[e]
+            if nd < dist[v]:
+                dist[v] = nd
+                heapq.heappush(heap, (nd, v))
+    return dist
 
 
 def _sample(clear: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
