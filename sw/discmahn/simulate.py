@@ -31,6 +31,7 @@ from discmahn.livemap import LiveMap
 from discmahn.outputs import check_out_folder, fresh_folder
 from discmahn.planning.versioned import VersionedPlanners
 from discmahn.plots import camera_colour
+from discmahn.robots import command as robots
 from discmahn.world import World, load_events
 
 ROBOT_SPEED_PX_S = 120.0  # how fast the simulated robot drives
@@ -42,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     live, opts = LiveOptions(), MappingOptions()
     p = sub.add_parser("simulate", help="the built-in warehouse frame by frame, scripted events, the map kept live")
     p.add_argument("--builtin", action="store_true", required=True, help="the built-in warehouse (seeded)")
-    src = p.add_mutually_exclusive_group(required=True)
+    src = p.add_mutually_exclusive_group()
     src.add_argument("--events", type=Path, help="a TOML file of scripted events (see examples/events-*.toml)")
     src.add_argument("--frames", type=Path, help="a folder of whole-hall images (sorted by name) or a video file")
     p.add_argument("--fps", type=float, default=live.fps, help="frames per second")
@@ -52,10 +53,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=opts.seed)
     p.add_argument("--out", type=Path, default=Path("out/simulate"))
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    robots.add_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.robots is not None or args.robots_file is not None:
+        return robots.run(args)
+    if args.events is None and args.frames is None:
+        raise InputError("simulate needs --events, --frames or --robots")
     live = LiveOptions(fps=args.fps, persist_s=args.persist)
     opts = MappingOptions(epochs=args.epochs, seed=args.seed)
     check_out_folder(args.out)

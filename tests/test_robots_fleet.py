@@ -1,0 +1,136 @@
+"""The fleet in the loop on a small hall: tasks end, bodies never touch, the cameras' estimates
+are what the robots drive on, a blocked node is never entered, the fail-safe stops a robot its
+camera cannot see; bad robots and tasks are one-line errors or tasks reported impossible."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from discmahn.cli import main
+from discmahn.config import RobotOptions, TrafficOptions
+from discmahn.envgen import warehouse
+from discmahn.errors import InputError
+from discmahn.layout import builtin_layout
+from discmahn.robots.body import Pose
+from discmahn.robots.fleet import Fleet, Task
+from discmahn.robots.tasks import Dispatcher, random_starts, reachable, stations
+from discmahn.world import World
+
+ROBOT, TRAFFIC = RobotOptions(), TrafficOptions()
+
+
+@pytest.fixture(scope="module")
+def hall():
+    free = warehouse(1, 2, (320, 240), 20, seed=0)
+    return free, builtin_layout(1, 2, (320, 240), 20)
+
+
+def small_fleet(hall, n: int, seed: int = 0) -> tuple[Fleet, Dispatcher]:
+    free, layout = hall
+    picks, drops = stations(free, layout, ROBOT, TRAFFIC)
+    fleet = Fleet(World(free, [], seed), layout, random_starts(np.vstack([picks, drops]), n, ROBOT, TRAFFIC, seed),
+                  ROBOT, TRAFFIC)
+    points = reachable(np.vstack([picks, drops]), fleet.roadmap)
+    return fleet, Dispatcher(points, points, ROBOT, TRAFFIC, seed)
+
+
+def test_four_robots_end_their_tasks_apart(hall):
+    fleet, dispatcher = small_fleet(hall, 4)
+    taken = []
+    for k in range(8):
+        tid, pick, drop = dispatcher.next(k % 4, taken)
+        taken += [pick, drop]
+        fleet.assign(Task(tid, k % 4, pick, drop))
+    owners_ok = True
+    while fleet.busy() and fleet.t < 150.0:
+        fleet.step()
+        for m, track in fleet.localiser.tracks.items():
+            x, y = fleet.robots[m].agv.motion.x, fleet.robots[m].agv.motion.y
+            rect = fleet.layout.camera(track.owner).rect
+            owners_ok &= rect[0] - 1 <= x <= rect[0] + rect[2] and rect[1] - 1 <= y <= rect[1] + rect[3]
+    s = fleet.summary(fleet.t)
+    assert s["unfinished"] == 0 and s["impossible"] == 0 and s["tasks_done"] == 8
+    assert s["collisions"] == 0 and s["obstacle_touches"] == 0 and s["min_gap_px"] > 0
+    assert s["deadlocks_detected"] == 0
+    assert s["loc_err_p95_px"] <= 2.0 and s["loc_err_p95_deg"] <= 3.0 and s["detection_rate"] > 0.95
+    assert s["handovers"] >= 1 and owners_ok  # one owner at a time, a camera that sees the robot
+    assert 1.0 <= s["mean_task_ratio"] < 3.0
+
+
+def test_a_node_reported_blocked_is_never_entered(hall):
+    fleet, dispatcher = small_fleet(hall, 1, seed=2)
+    _, pick, drop = dispatcher.next(0, [])
+    fleet.assign(Task(0, 0, pick, drop))
+    fleet.step()
+    plan = fleet.traffic.plans[0]
+    ahead = [v.node for v in plan.visits[len(plan.visits) // 3 : len(plan.visits) // 3 + 3]]
+    fleet.blocked = set(ahead)
+    block_pts = fleet.roadmap.points[ahead]
+    closest = math.inf
+    for _ in range(150):
+        fleet.step()
+        m = fleet.robots[0].agv.motion
+        closest = min(closest, float(np.hypot(block_pts[:, 0] - m.x, block_pts[:, 1] - m.y).min()))
+    assert closest > TRAFFIC.grid_px / 2  # it stopped short of the blocked cells
+    assert fleet.busy()
+    fleet.blocked = set()
+    while fleet.busy() and fleet.t < 120.0:
+        fleet.step()
+    assert not fleet.busy() and fleet.judge.touches == 0
+
+
+def test_failsafe_stops_a_robot_no_camera_sees(hall):
+    fleet, dispatcher = small_fleet(hall, 1, seed=3)
+    _, pick, drop = dispatcher.next(0, [])
+    fleet.assign(Task(0, 0, pick, drop))
+    while fleet.robots[0].agv.motion.v < 30.0 and fleet.t < 30.0:
+        fleet.step()
+    assert fleet.robots[0].agv.motion.v >= 30.0
+    seen = fleet._render
+    fleet._render = lambda cam, rect: np.zeros((rect[3], rect[2], 3), np.uint8)  # every lens covered
+    xs = []
+    for _ in range(15):
+        fleet.step()
+        xs.append((fleet.robots[0].agv.motion.x, fleet.robots[0].agv.motion.y))
+    assert fleet.robots[0].agv.stopped_by_failsafe and fleet.robots[0].agv.motion.v == 0.0
+    assert np.ptp(np.array(xs[-5:]), axis=0).max() == 0.0
+    fleet._render = seen
+    while fleet.busy() and fleet.t < 120.0:
+        fleet.step()
+    assert not fleet.busy()
+
+
+def test_bad_starts_are_one_line_errors(hall):
+    free, layout = hall
+    world = World(free, [], 0)
+    with pytest.raises(InputError, match="inside or against an obstacle"):
+        Fleet(world, layout, {0: Pose(2.0, 2.0, 0.0)}, ROBOT, TRAFFIC)
+    with pytest.raises(InputError, match="outside every camera's view"):
+        Fleet(world, layout, {0: Pose(-50.0, 30.0, 0.0)}, ROBOT, TRAFFIC)
+    with pytest.raises(InputError, match="on top of each other"):
+        Fleet(world, layout, {0: Pose(35.0, 35.0, 0.0), 1: Pose(45.0, 35.0, 0.0)}, ROBOT, TRAFFIC)
+    with pytest.raises(InputError, match="not in DICT_4X4_50"):
+        Fleet(world, layout, {77: Pose(35.0, 35.0, 0.0)}, ROBOT, TRAFFIC)
+
+
+def test_a_task_to_an_unreachable_place_is_reported_impossible(hall):
+    fleet, _ = small_fleet(hall, 1, seed=4)
+    fleet.assign(Task(0, 0, (2.0, 2.0), (35.0, 35.0)))  # inside the wall
+    while fleet.busy() and fleet.t < 5.0:
+        fleet.step()
+    assert not fleet.busy()
+    assert fleet.done[0].impossible and "no room" in fleet.done[0].impossible
+
+
+def test_robots_file_errors(tmp_path, capsys):
+    shared = tmp_path / "shared.toml"
+    shared.write_text("[[robot]]\nmarker = 1\nat = [35.0, 35.0]\n[[robot]]\nmarker = 1\nat = [135.0, 35.0]\n")
+    stray = tmp_path / "stray.toml"
+    stray.write_text("[[robot]]\nmarker = 1\nat = [35.0, 35.0]\nspeed = 3\n")
+    for path, text in ((shared, "already another robot's"), (stray, "unknown field 'speed'"),
+                       (tmp_path / "none.toml", "no such robots file")):
+        code = main(["simulate", "--builtin", "--robots-file", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and text in err and err.startswith("discmahn-soc: error:")
