@@ -17,6 +17,7 @@ COMMANDS = ["discmahn.map_command", "discmahn.planning.command", "discmahn.netwo
 BENCHES = [
     "discmahn.bench.gng", "discmahn.bench.accel", "discmahn.bench.dastar", "discmahn.bench.scenarios",
     "discmahn.bench.graphs", "discmahn.bench.network", "discmahn.bench.dynamic", "discmahn.bench.fleet",
+    "discmahn.bench.mapf",
 ]
 
 

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
                  "msgs/task", "loc p95 px", "loc p95 deg", "wall/sim s"],
                 [[r["robots"], r["tasks_done"], r["tasks_per_hour"], r["mean_task_ratio"], r["collisions"],
                   r["obstacle_touches"], r["deadlocks_detected"], r["unfinished"], r["messages_per_task"],
-                  r["loc_err_p95_px"], r["loc_err_p95_deg"], r["wall_per_simulated_s"]] for r in runs])
+                  r["loc_err_p95_px"], r["loc_err_p95_deg"], r["wall_per_simulated_s"]] for r in runs], width=160)
     for k, ratio in scaling.items():
         print(f"{k} robots: {ratio} x ({k} x the single robot's tasks per hour); goal at {GOAL_SIZE}: >= {GOAL_SCALING}")
     return 0

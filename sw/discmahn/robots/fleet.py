@@ -54,6 +54,11 @@ class Task:
     impossible: str | None = None
     free_flow_s: float = 0.0  # the robot alone on the paths it was given, at its own dynamics
 
+    @property
+    def trip(self) -> bool:
+        """A task whose pick is its drop is one trip there, no dwell (a Moving AI agent's)."""
+        return self.pick == self.drop
+
     def log(self) -> dict:
         return {"id": self.id, "robot": self.robot, "pick": list(self.pick), "drop": list(self.drop),
                 "assigned": self.assigned, "picked": self.picked, "done": self.done, "impossible": self.impossible,
@@ -96,20 +101,27 @@ class Fleet:
 
     def __init__(self, world: World, layout: Layout, starts: dict[int, Pose], robot: RobotOptions = RobotOptions(),
                  traffic: TrafficOptions = TrafficOptions(), fps: float = 10.0, route_graphs=None,
-                 occupancy: np.ndarray | None = None) -> None:
+                 occupancy: np.ndarray | None = None, localiser=None, lattice_offset: float | None = None) -> None:
+        """`occupancy` is the map the cameras plan on (default: what they segment of their first
+        frames); `localiser` stands in for the cameras' marker detection (default: `Localiser`)."""
         self.world, self.layout, self.opts, self.topts, self.fps = world, layout, robot, traffic, fps
         self.dt = 1.0 / fps
         check_starts(starts, world.base, layout, robot)
         self.look = RobotLook(robot)
         self.robots = {m: RobotState(Agv(m, p, robot)) for m, p in starts.items()}
-        self.localiser = Localiser(layout, robot, fps)
+        self.localiser = localiser if localiser is not None else Localiser(layout, robot, fps)
+        if isinstance(self.localiser, TruthPoses):
+            self.localiser.poses = lambda: {m: st.agv.motion.pose for m, st in self.robots.items()}
         self.frame, self.t = 0, 0.0
+        # a plan step lasts as long as a lattice step takes at top speed, in whole frames
+        self.frames_per_step = max(1, int(round(traffic.grid_px / (robot.max_speed_px_s * self.dt))))
         first = self.localiser.scan(self._render, 0.0)
         missing = sorted(set(starts) - set(first.estimates))
         if missing:
             raise InputError(f"robot {missing[0]} is not seen by any camera at its start")
         self.free = occupancy if occupancy is not None else self._first_map([s.pose for s in first.estimates.values()])
-        self.roadmap = Roadmap(self.free, layout, robot, traffic)
+        self.roadmap = Roadmap(self.free, layout, robot, traffic, lattice_offset,
+                               straight_strips=not isinstance(self.localiser, TruthPoses))
         self.traffic = Traffic(self.roadmap, [c.id for c in layout.cameras], traffic)
         self.planners = None
         if route_graphs is not None:
@@ -173,6 +185,11 @@ class Fleet:
 
     def _node_of(self, xy: tuple[float, float]) -> int | None:
         return self.roadmap.nearest(*xy)
+
+    @property
+    def plan_step(self) -> int:
+        """The plan step now (plans count in lattice steps, the simulation in frames)."""
+        return self.frame // self.frames_per_step
 
     # --- one frame --------------------------------------------------------------------------
     def step(self) -> None:
@@ -254,7 +271,10 @@ class Fleet:
         end = self.roadmap.points[self.traffic.current(m).node]
         if math.hypot(end[0] - pose.x, end[1] - pose.y) > self.topts.reach_px + ARRIVE_PX:
             return  # still driving onto its last node
-        if state.leg == "to_pick":
+        if state.leg == "to_pick" and state.tasks[0].trip:
+            state.leg = "to_drop"  # a single trip: it ends where it picks
+            state.tasks[0].picked = self.t
+        elif state.leg == "to_pick":
             state.leg, state.dwell_until = "picking", self.t + DWELL_S
             state.tasks[0].picked = self.t
         elif state.leg == "to_drop":
@@ -312,10 +332,10 @@ class Fleet:
         plan = None
         corridor = self._corridor(state, start, goal)
         if corridor is not None:
-            plan = self.traffic.plan(m, start, self.frame, goal, corridor)
+            plan = self.traffic.plan(m, start, self.plan_step, goal, corridor)
             self.fallbacks += plan is None
         if plan is None:
-            plan = self.traffic.plan(m, start, self.frame, goal)
+            plan = self.traffic.plan(m, start, self.plan_step, goal)
         if plan is None:
             state.failing_since = state.failing_since if state.failing_since is not None else self.t
             state.retry_at = self.t + self.topts.retry_s
@@ -364,7 +384,7 @@ class Fleet:
             at[r] = self.roadmap.nearest(pose.x, pose.y)
             if at[r] is None:
                 at[r] = self.traffic.current(r).node
-        parked = break_cycle(self.traffic, cycle, at, self.frame)
+        parked = break_cycle(self.traffic, cycle, at, self.plan_step)
         for r in parked:
             self.robots[r].cleared = 0
             self.robots[r].retry_at = self.t
@@ -434,7 +454,8 @@ class Fleet:
         done = [t for t in self.done if t.done is not None]
         in_window = [t for t in done if t.done <= seconds]
         unfinished = sum(len(s.tasks) for s in self.robots.values())
-        ratios = [(t.done - t.assigned) / (t.free_flow_s + DWELL_S) for t in done if t.free_flow_s > 0]
+        ratios = [(t.done - t.assigned) / (t.free_flow_s + (0.0 if t.trip else DWELL_S)) for t in done
+                  if t.free_flow_s > 0]
         inter = sum(self.traffic.messages.values()) + self.handovers + self.dastar_requests
         j = self.judge
         return {
@@ -453,6 +474,46 @@ class Fleet:
             "min_clearance_px": round(j.min_clearance_px, 2), "corridor_fallbacks": self.fallbacks,
             "pixels_read_per_frame": round(self.pixels / max(1, self.frame)),
         }
+
+
+@dataclass
+class Floor:
+    """A hall known only by its free mask: nothing to render (with `TruthPoses`)."""
+
+    base: np.ndarray
+
+
+class TruthPoses:
+    """Robots located by the simulator's truth instead of by their markers, for runs whose robots
+    are too small for one (`bench mapf`: a robot 0.8 of a Moving AI cell across): the owner is
+    still the camera whose part holds the robot, handed over as it crosses."""
+
+    def __init__(self, layout: Layout) -> None:
+        from discmahn.robots.localise import Ownership, Track
+
+        self.ownership, self._track = Ownership(layout), Track
+        self.poses = dict  # the fleet sets this to its robots' true poses
+        self.tracks: dict = {}
+
+    def scan(self, render, t: float):
+        return self.step(render, t)
+
+    def step(self, render, t: float):
+        from discmahn.robots.localise import FrameSightings, Sighting
+
+        out = FrameSightings()
+        for m, pose in self.poses().items():
+            owner = self.ownership.owner(pose.x, pose.y)
+            track = self.tracks.get(m)
+            if track is None:
+                self.tracks[m] = track = self._track(owner, pose, seen_at=t)
+            elif owner is not None and owner != track.owner:
+                out.handovers.append((m, track.owner, owner))
+                track.owner = owner
+            track.pose = pose
+            out.estimates[m] = Sighting(m, pose, track.owner)
+            out.seen_by[m] = 1
+        return out
 
 
 def free_flow_time(points: list[np.ndarray], opts: RobotOptions, dt: float, reach: float) -> float:

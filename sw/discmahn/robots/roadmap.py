@@ -38,7 +38,7 @@ class Roadmap:
     """Lattice nodes (global px), their moves, owners and conflicts."""
 
     def __init__(self, free: np.ndarray, layout: Layout, robot: RobotOptions, traffic: TrafficOptions,
-                 offset: float | None = None) -> None:
+                 offset: float | None = None, straight_strips: bool = True) -> None:
         self.robot, self.traffic = robot, traffic
         g = traffic.grid_px
         o = g // 2 if offset is None else offset
@@ -55,7 +55,7 @@ class Roadmap:
         self.index[iy, ix] = np.arange(len(iy))
         self.cells = np.stack([ix, iy], axis=1)
         self.points = np.stack([xs[ix], ys[iy]], axis=1).astype(np.float64)
-        self.strips = strips(layout)
+        self.strips = strips(layout) if straight_strips else []
         self.neighbours = self._moves(clear, need)
         self.owner = owners(layout, self.points)
         self.conflicts = self._conflicts()

@@ -1,7 +1,7 @@
 """Many robots at once: reservations in space and time, held by the cameras, and their order.
 
 Planning (prioritised, in the spirit of Velagapudi, Sycara and Scerri 2010). A robot's plan is a
-node of the roadmap per plan step (one frame), found by a space-time search (`Traffic.plan`) that
+node of the roadmap per plan step (as long as a lattice step takes at top speed), found by a space-time search (`Traffic.plan`) that
 avoids every reservation already made, so plans made earlier have priority over later ones.
 Each camera holds the reservations of the nodes it owns (`CameraTable`); a plan asks each camera
 its search touches (one request and reply each), then reserves in each camera it crosses; the
