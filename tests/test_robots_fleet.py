@@ -60,25 +60,24 @@ def test_four_robots_end_their_tasks_apart(hall):
 
 
 def test_a_node_reported_blocked_is_never_entered(hall):
+    """Nodes on the robot's plan are reported blocked: it stops short of them, and once they stay
+    blocked it plans around them; it never enters them."""
     fleet, dispatcher = small_fleet(hall, 1, seed=2)
     _, pick, drop = dispatcher.next(0, [])
-    fleet.assign(Task(0, 0, pick, drop))
+    fleet.assign(Task(0, 0, pick, pick))  # one trip
     fleet.step()
     plan = fleet.traffic.plans[0]
     ahead = [v.node for v in plan.visits[len(plan.visits) // 3 : len(plan.visits) // 3 + 3]]
     fleet.blocked = set(ahead)
     block_pts = fleet.roadmap.points[ahead]
     closest = math.inf
-    for _ in range(150):
+    while fleet.busy() and fleet.t < 60.0:
         fleet.step()
         m = fleet.robots[0].agv.motion
         closest = min(closest, float(np.hypot(block_pts[:, 0] - m.x, block_pts[:, 1] - m.y).min()))
-    assert closest > TRAFFIC.grid_px / 2  # it stopped short of the blocked cells
-    assert fleet.busy()
-    fleet.blocked = set()
-    while fleet.busy() and fleet.t < 120.0:
-        fleet.step()
-    assert not fleet.busy() and fleet.judge.touches == 0
+    assert closest > TRAFFIC.grid_px / 2  # never in a blocked cell
+    assert any(e["kind"] == "blocked_replan" for e in fleet.events)
+    assert not fleet.busy() and fleet.done[0].done is not None and fleet.judge.touches == 0
 
 
 def test_failsafe_stops_a_robot_no_camera_sees(hall):
@@ -134,3 +133,23 @@ def test_robots_file_errors(tmp_path, capsys):
         code = main(["simulate", "--builtin", "--robots-file", str(path), "--out", str(tmp_path / "out"), "--quiet"])
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and text in err and err.startswith("discmahn-soc: error:")
+
+
+def test_robots_wait_for_a_person_crossing_their_way(hall):
+    """A person walks across the hall; the cameras see it (change detection on frames with the
+    robots erased), the robot waits for it and never touches it (the truth with the person)."""
+    from discmahn.world import Event
+
+    free, layout = hall
+    person = Event("person", 0.5, path=((330.0, 10.0), (330.0, 230.0)), speed=30.0)
+    world = World(free, [person], 0)
+    fleet = Fleet(world, layout, {0: Pose(45.0, 125.0, 0.0)}, ROBOT, TRAFFIC)
+    fleet.watch_obstacles()
+    fleet.assign(Task(0, 0, (585.0, 125.0), (585.0, 125.0)))  # one trip across
+    blocked_seen = 0
+    while fleet.busy() and fleet.t < 60.0:
+        fleet.step()
+        blocked_seen += bool(fleet.blocked)
+    assert not fleet.busy() and fleet.done[0].done is not None
+    assert blocked_seen > 10  # the person was seen, frame after frame
+    assert fleet.judge.touches == 0 and fleet.judge.collisions == 0

@@ -7,6 +7,10 @@ occupancy, each camera's view, each robot's body where the truth has it, the own
 estimate, the path it may drive now, the nodes it holds in the next seconds and its D-A* route)
 and `log.json` (tasks, plans, hand-overs, deadlocks, the summary) into a fresh folder.
 
+With `--events`, people, forklifts and pallets come and go as scripted; every camera then reads
+its whole frame each frame and reports what changed as blocked (`watch`): the robots wait for
+it and plan around what stays.
+
 A robots file (TOML):
 
     [[robot]]
@@ -61,21 +65,22 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give --robots or --robots-file, not both")
     robot, traffic = RobotOptions(), TrafficOptions()
     layout = builtin_layout()
-    free = warehouse(seed=args.seed)
+    starts, tasks = load_robots(args.robots_file) if args.robots_file is not None else (None, None)
+    if starts is None and args.robots < 1:
+        raise InputError(f"--robots must be at least 1, got {args.robots}")
+    if args.tasks is not None and args.tasks < 0:
+        raise InputError(f"--tasks must be >= 0, got {args.tasks}")
     events = load_events(args.events, layout.map_size) if args.events is not None else []
+    free = warehouse(seed=args.seed)
     world = World(free, events, args.seed)
     picks, drops = stations(free, layout, robot, traffic)
-    if args.robots_file is not None:
-        starts, tasks = load_robots(args.robots_file)
-    else:
-        if args.robots < 1:
-            raise InputError(f"--robots must be at least 1, got {args.robots}")
-        starts, tasks = random_starts(drops, args.robots, robot, traffic, args.seed), None
+    if starts is None:
+        starts = random_starts(drops, args.robots, robot, traffic, args.seed)
     fleet = Fleet(world, layout, starts, robot, traffic, fps=args.fps)
+    if events:
+        fleet.watch_obstacles()
     if tasks is None:
         n = 2 * len(starts) if args.tasks is None else args.tasks
-        if n < 0:
-            raise InputError(f"--tasks must be >= 0, got {n}")
         dispatcher = Dispatcher(reachable(picks, fleet.roadmap), reachable(drops, fleet.roadmap), robot, traffic,
                                 args.seed)
         taken = []

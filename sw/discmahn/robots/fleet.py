@@ -32,12 +32,13 @@ from discmahn.robots.body import Pose, RobotLook
 from discmahn.robots.drive import ARRIVE_PX, Agv, along
 from discmahn.robots.localise import Localiser, erase_robots
 from discmahn.robots.roadmap import Roadmap
-from discmahn.robots.traffic import Traffic, break_cycle, find_cycle
+from discmahn.robots.traffic import Traffic, break_cycle, find_cycle, park_cascade
 from discmahn.sources import compose
 from discmahn.world import World
 
 DWELL_S = 2.0  # a robot stays this long where it picks
 GIVE_UP_S = 60.0  # a leg that finds no plan this long is reported impossible
+BLOCK_REPLAN_S = 3.0  # a robot whose next node stays blocked this long plans around it
 
 
 @dataclass
@@ -76,6 +77,7 @@ class RobotState:
     retry_at: float = 0.0
     failing_since: float | None = None
     cleared: int = 0  # the furthest visit of its plan it may drive to
+    blocked_since: float | None = None  # since when its next node has been reported blocked
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # the stretch it was sent
     route: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # the D-A* route of its leg
 
@@ -105,6 +107,8 @@ class Fleet:
         """`occupancy` is the map the cameras plan on (default: what they segment of their first
         frames); `localiser` stands in for the cameras' marker detection (default: `Localiser`)."""
         self.world, self.layout, self.opts, self.topts, self.fps = world, layout, robot, traffic, fps
+        self._views: dict[int, np.ndarray] | None = None  # this frame's whole views, when watching
+        self.watch = None  # watch.ObstacleWatch, when the cameras watch for obstacles
         self.dt = 1.0 / fps
         check_starts(starts, world.base, layout, robot)
         self.look = RobotLook(robot)
@@ -130,8 +134,7 @@ class Fleet:
 
             self.planners = Planners.from_cameras(route_graphs)
             self.route_free = planning_occupancy(route_graphs, self.free.shape)
-        self.truth_clear = cv2.distanceTransform(np.pad(world.base, 1).astype(np.uint8), cv2.DIST_L2,
-                                                 cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+        self.truth_clear = clearance(world.base)
         for m, s in first.estimates.items():
             node = self.roadmap.nearest(s.pose.x, s.pose.y)
             if node is None:
@@ -155,8 +158,12 @@ class Fleet:
 
     # --- the cameras' view ------------------------------------------------------------------
     def _render(self, cam: int, rect: Rect) -> np.ndarray:
-        """Camera cam's image of the window rect now, with the robots near it drawn in."""
+        """Camera cam's image of the window rect now, with the robots near it drawn in (a crop of
+        its whole frame when the camera reads whole frames, to watch for obstacles)."""
         x0, y0, w, h = rect
+        if self._views is not None:
+            cx, cy = self.layout.camera(cam).rect[:2]
+            return self._views[cam][y0 - cy : y0 - cy + h, x0 - cx : x0 - cx + w]
         r = self.opts.radius_px + 2
         near = {m: s.agv.motion.pose for m, s in self.robots.items()
                 if x0 - r <= s.agv.motion.x <= x0 + w + r and y0 - r <= s.agv.motion.y <= y0 + h + r}
@@ -192,10 +199,27 @@ class Fleet:
         return self.frame // self.frames_per_step
 
     # --- one frame --------------------------------------------------------------------------
+    def watch_obstacles(self, live=None) -> None:
+        """From now on every camera reads its whole frame each frame and reports what blocks the
+        robots' way (`watch.ObstacleWatch`); the truth then judges against the world at each time."""
+        from discmahn.config import LiveOptions
+        from discmahn.robots.watch import ObstacleWatch
+
+        views = {c.id: self._render(c.id, c.rect) for c in self.layout.cameras}
+        poses = [tr.pose for tr in self.localiser.tracks.values()]
+        self.watch = ObstacleWatch(self.layout, views, poses, self.roadmap, self.opts, live or LiveOptions())
+
     def step(self) -> None:
         self.frame += 1
         self.t = self.frame * self.dt
+        if self.watch is not None:
+            self._views = None
+            self._views = {c.id: self._render(c.id, c.rect) for c in self.layout.cameras}
+            self.pixels += sum(v.shape[0] * v.shape[1] for v in self._views.values())
         seen = self.localiser.step(self._render, self.t)
+        if self.watch is not None:
+            self.blocked = self.watch.observe(self._views, [tr.pose for tr in self.localiser.tracks.values()], self.t)
+            self.truth_clear = clearance(self.world.truth(self.t))
         self.pixels += seen.pixels
         self.handovers += len(seen.handovers)
         self.estimates = seen.estimates
@@ -250,7 +274,12 @@ class Fleet:
         for i in range(p + 1, min(limit, len(visits) - 1) + 1):
             v = visits[i]
             if v.node in self.blocked or any(e in self.blocked for e in v.extra):
+                if i == p + 1 and self._blocked_ahead(m, state):
+                    self._clear(m, state, owner)  # parked where it stands: its one-node plan now
+                    return
                 break
+            if i == p + 1:
+                state.blocked_since = None
             b = self.traffic.blocker(m, i, owner)
             if b is not None:
                 if i == p + 1:  # stuck where it is: a wait (one further ahead only shortens its stretch)
@@ -263,6 +292,20 @@ class Fleet:
             if not nodes or nodes[-1] != visits[i].node:
                 nodes.append(visits[i].node)
         state.path = self.roadmap.points[nodes]
+
+    def _blocked_ahead(self, m: int, state: RobotState) -> bool:
+        """The robot's next node is reported blocked: it waits there; blocked for BLOCK_REPLAN_S,
+        it parks where it stands (so does every robot promised its place) and plans around.
+        Returns whether it was parked."""
+        if state.blocked_since is None:
+            state.blocked_since = self.t
+            return False
+        if self.t - state.blocked_since < BLOCK_REPLAN_S or state.leg not in ("to_pick", "to_drop"):
+            return False
+        parked = park_cascade(self.traffic, m, self._standing(), self.plan_step)
+        self._replan(parked)
+        self.events.append({"t": round(self.t, 2), "kind": "blocked_replan", "robot": m, "parked": parked})
+        return True
 
     def _tasks(self, m: int, state: RobotState, pose: Pose, owner: int) -> None:
         """Legs of the robot's task: start one, dwell at the pick, finish at the drop."""
@@ -302,7 +345,7 @@ class Fleet:
             if r == m:
                 continue
             out.append(tuple(self.roadmap.points[self.traffic.plans[r].visits[-1].node]))
-            out.append((other.agv.motion.x, other.agv.motion.y))
+            out.append((self.localiser.tracks[r].pose.x, self.localiser.tracks[r].pose.y))
             for task in other.tasks:
                 out += [task.pick, task.drop]
         return out
@@ -330,12 +373,17 @@ class Fleet:
                 state.leg = "idle"
             return
         plan = None
+        open_nodes = None
+        if self.blocked:
+            open_nodes = np.ones(len(self.roadmap), dtype=bool)
+            open_nodes[list(self.blocked)] = False
+            open_nodes[start] = True
         corridor = self._corridor(state, start, goal)
         if corridor is not None:
-            plan = self.traffic.plan(m, start, self.plan_step, goal, corridor)
+            plan = self.traffic.plan(m, start, self.plan_step, goal, corridor if open_nodes is None else corridor & open_nodes)
             self.fallbacks += plan is None
         if plan is None:
-            plan = self.traffic.plan(m, start, self.plan_step, goal)
+            plan = self.traffic.plan(m, start, self.plan_step, goal, open_nodes)
         if plan is None:
             state.failing_since = state.failing_since if state.failing_since is not None else self.t
             state.retry_at = self.t + self.topts.retry_s
@@ -377,19 +425,27 @@ class Fleet:
         if cycle is None:
             return
         self.deadlocks += 1
+        parked = break_cycle(self.traffic, cycle, self._standing(), self.plan_step)
+        self._replan(parked)
+        self.deadlocks_broken += 1
+        self.events.append({"t": round(self.t, 2), "kind": "deadlock", "cycle": cycle, "parked": parked})
+
+    def _standing(self) -> dict[int, int]:
+        """The node each robot stands on, from the cameras' last estimate of it."""
         at = {}
         for r in self.robots:
-            pose = self.robots[r].agv.motion.pose if r not in self.estimates or self.estimates[r] is None \
-                else self.estimates[r].pose
+            pose = self.localiser.tracks[r].pose
             at[r] = self.roadmap.nearest(pose.x, pose.y)
             if at[r] is None:
                 at[r] = self.traffic.current(r).node
-        parked = break_cycle(self.traffic, cycle, at, self.plan_step)
+        return at
+
+    def _replan(self, parked: list[int]) -> None:
+        """Robots parked where they stand plan their leg again at once."""
         for r in parked:
             self.robots[r].cleared = 0
             self.robots[r].retry_at = self.t
-        self.deadlocks_broken += 1
-        self.events.append({"t": round(self.t, 2), "kind": "deadlock", "cycle": cycle, "parked": parked})
+            self.robots[r].blocked_since = None
 
     # --- the judge --------------------------------------------------------------------------
     def _judge_localisation(self, estimates: dict) -> None:
@@ -516,6 +572,11 @@ class TruthPoses:
         return out
 
 
+def clearance(free: np.ndarray) -> np.ndarray:
+    """Distance (px) from every pixel to the nearest obstacle pixel (the hall's edge counts)."""
+    return cv2.distanceTransform(np.pad(free, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+
+
 def free_flow_time(points: list[np.ndarray], opts: RobotOptions, dt: float, reach: float) -> float:
     """The time the robot alone takes along the nodes of a plan (waits left out), from standing to
     standing within `reach` of the end (as the fleet counts arriving), at its own dynamics and
@@ -549,7 +610,7 @@ def check_starts(starts: dict[int, Pose], free: np.ndarray, layout: Layout, opts
     from discmahn.robots.localise import Ownership
 
     size = dictionary_size(opts.dictionary)
-    clear = cv2.distanceTransform(np.pad(free, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    clear = clearance(free)
     own = Ownership(layout)
     h, w = free.shape
     for m, p in starts.items():

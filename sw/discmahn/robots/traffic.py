@@ -325,19 +325,23 @@ def find_cycle(waits: dict[int, int]) -> list[int] | None:
 
 
 def break_cycle(traffic: Traffic, cycle: list[int], at: dict[int, int], t: int) -> list[int]:
-    """Break a cycle of waits: the robot with the latest plan parks where it stands (`at`: robot
-    -> the node it stands on), and so does every robot still holding a reservation that
-    conflicts with a parked robot's node. Returns the robots parked (to plan again)."""
-    victim = max(cycle, key=lambda r: (traffic.plans[r].made_at, r))
-    parked, todo = [], [victim]
+    """Break a cycle of waits: the robot in it with the latest plan parks where it stands (`at`:
+    robot -> the node it stands on), with `park_cascade`. Returns the robots parked."""
+    return park_cascade(traffic, max(cycle, key=lambda r: (traffic.plans[r].made_at, r)), at, t)
+
+
+def park_cascade(traffic: Traffic, first: int, at: dict[int, int], t: int) -> list[int]:
+    """Park a robot where it stands, and every robot still to come by a reservation in conflict
+    with a parked robot's node (and so on): none of them is then promised a place another stands
+    on. Returns the robots parked (to plan again from where they are)."""
+    parked, todo = [], [first]
     while todo:
         r = todo.pop()
         if r in parked:
             continue
         parked.append(r)
         traffic.park(r, at[r], t)
-        node = at[r]
-        for w in traffic.roadmap.conflicts[node]:
+        for w in traffic.roadmap.conflicts[at[r]]:
             for other, steps in traffic.table(int(w)).covers.get(int(w), {}).items():
                 if other not in parked and other in traffic.plans and steps and steps[-1] >= traffic.current(other).start \
                         and not traffic.parked(other):
