@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from discmahn.cli import main
-from discmahn.config import RobotOptions, TrafficOptions
+from discmahn.config import MappingOptions, RobotOptions, TrafficOptions
 from discmahn.envgen import warehouse
 from discmahn.errors import InputError
 from discmahn.layout import builtin_layout
@@ -27,17 +27,18 @@ def hall():
     return free, builtin_layout(1, 2, (320, 240), 20)
 
 
-def small_fleet(hall, n: int, seed: int = 0) -> tuple[Fleet, Dispatcher]:
+def small_fleet(hall, n: int, seed: int = 0, route: MappingOptions | None = None) -> tuple[Fleet, Dispatcher]:
     free, layout = hall
     picks, drops = stations(free, layout, ROBOT, TRAFFIC)
     fleet = Fleet(World(free, [], seed), layout, random_starts(np.vstack([picks, drops]), n, ROBOT, TRAFFIC, seed),
-                  ROBOT, TRAFFIC)
+                  ROBOT, TRAFFIC, route=route)
     points = reachable(np.vstack([picks, drops]), fleet.roadmap)
     return fleet, Dispatcher(points, points, ROBOT, TRAFFIC, seed)
 
 
 def test_four_robots_end_their_tasks_apart(hall):
-    fleet, dispatcher = small_fleet(hall, 4)
+    """Along D-A* routes over the cameras' own waypoint graphs, with reservations and their order."""
+    fleet, dispatcher = small_fleet(hall, 4, route=MappingOptions(epochs=4))
     taken = []
     for k in range(8):
         tid, pick, drop = dispatcher.next(k % 4, taken)
@@ -57,6 +58,8 @@ def test_four_robots_end_their_tasks_apart(hall):
     assert s["loc_err_p95_px"] <= 2.0 and s["loc_err_p95_deg"] <= 3.0 and s["detection_rate"] > 0.95
     assert s["handovers"] >= 1 and owners_ok  # one owner at a time, a camera that sees the robot
     assert 1.0 <= s["mean_task_ratio"] < 3.0
+    assert fleet.planners is not None and s["messages_per_task"] > 0
+    assert any(len(st.route) >= 2 for st in fleet.robots.values())  # legs went along D-A* routes
 
 
 def test_a_node_reported_blocked_is_never_entered(hall):

@@ -234,12 +234,13 @@ class TrafficOptions:
     max_expansions: int = 60000  # a space-time search gives up (retried later) past this
     retry_s: float = 1.0  # a robot with no plan tries again after this
     reach_px: float = 4.0  # a robot has reached a node this close to it
+    route_epochs: int = 6  # GNG epochs of the waypoint graphs the D-A* routes go over (0: no routes)
 
     def __post_init__(self) -> None:
-        for name in ("grid_px", "max_expansions"):
+        for name, low in (("grid_px", 1), ("max_expansions", 1), ("route_epochs", 0)):
             value = getattr(self, name)
-            if not _is_int(value) or value < 1:
-                raise InputError(f"{name} must be an integer >= 1, got {value!r}")
+            if not _is_int(value) or value < low:
+                raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
         for name in ("node_margin_px", "conflict_margin_px", "corridor_px", "retry_s", "reach_px"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value >= 0):

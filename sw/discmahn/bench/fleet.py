@@ -1,7 +1,8 @@
 """`discmahn-soc bench fleet`: many robots on the built-in warehouse, seen, driven and coordinated
 by the cameras, judged by the simulator's truth.
 
-For each fleet size: robots start at seeded drop stations and are handed random pick-and-drop
+For each fleet size: the cameras map their first frames (robots erased), with waypoint graphs
+for the D-A* routes (`TrafficOptions.route_epochs`); robots start at seeded drop stations and are handed random pick-and-drop
 tasks (`robots.tasks.Dispatcher`) for `--seconds` of simulated time (the simulation runs faster
 than real time, so a simulated hour is not waited for), then get `--drain` seconds to finish what
 they hold. Reported per size: tasks done in the window and per simulated hour, the mean task
@@ -21,6 +22,7 @@ from discmahn.console import print_table
 from discmahn.envgen import warehouse
 from discmahn.errors import InputError
 from discmahn.layout import builtin_layout
+from discmahn.robots.command import route_options
 from discmahn.robots.fleet import Fleet
 from discmahn.robots.tasks import Dispatcher, random_starts, reachable, stations
 from discmahn.world import World
@@ -59,7 +61,8 @@ def fleet_run(k: int, seconds: float, drain: float, seed: int, robot: RobotOptio
     world = World(free, [], seed)
     picks, drops = stations(free, layout, robot, traffic)
     began = time.perf_counter()
-    fleet = Fleet(world, layout, random_starts(drops, k, robot, traffic, seed), robot, traffic)
+    fleet = Fleet(world, layout, random_starts(drops, k, robot, traffic, seed), robot, traffic,
+                  route=route_options(traffic, seed))
     fleet.dispatcher = Dispatcher(reachable(picks, fleet.roadmap), reachable(drops, fleet.roadmap), robot, traffic,
                                   seed)
     fleet.run(seconds, drain)

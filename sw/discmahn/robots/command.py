@@ -34,7 +34,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from discmahn.config import RobotOptions, TrafficOptions, typed
+from discmahn.config import MappingOptions, RobotOptions, TrafficOptions, typed
 from discmahn.console import progress_bar
 from discmahn.envgen import warehouse
 from discmahn.errors import InputError
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     picks, drops = stations(free, layout, robot, traffic)
     if starts is None:
         starts = random_starts(drops, args.robots, robot, traffic, args.seed)
-    fleet = Fleet(world, layout, starts, robot, traffic, fps=args.fps)
+    fleet = Fleet(world, layout, starts, robot, traffic, fps=args.fps, route=route_options(traffic, args.seed))
     if events:
         fleet.watch_obstacles()
     if tasks is None:
@@ -99,6 +99,11 @@ def run(args: argparse.Namespace) -> int:
           f"{summary['collisions']} collisions, {summary['deadlocks_detected']} deadlocks in {summary['simulated_s']} s; "
           f"wrote {args.out / 'robots.mp4'} and {args.out / 'log.json'}")
     return 0
+
+
+def route_options(traffic: TrafficOptions, seed: int) -> MappingOptions | None:
+    """The mapping the D-A* routes go over (None: no routes, legs planned on the whole roadmap)."""
+    return MappingOptions(epochs=traffic.route_epochs, seed=seed) if traffic.route_epochs else None
 
 
 def simulate(fleet: Fleet, seconds: float, out: Path, progress: bool) -> dict:

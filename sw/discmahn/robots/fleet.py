@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from discmahn.config import RobotOptions, TrafficOptions
+from discmahn.config import MappingOptions, RobotOptions, TrafficOptions
 from discmahn.errors import InputError, PlanningError
 from discmahn.layout import Layout, Rect
 from discmahn.occupancy import segment_view
@@ -102,7 +102,7 @@ class Fleet:
     """Robots, cameras and their traffic on one hall."""
 
     def __init__(self, world: World, layout: Layout, starts: dict[int, Pose], robot: RobotOptions = RobotOptions(),
-                 traffic: TrafficOptions = TrafficOptions(), fps: float = 10.0, route_graphs=None,
+                 traffic: TrafficOptions = TrafficOptions(), fps: float = 10.0, route: MappingOptions | None = None,
                  occupancy: np.ndarray | None = None, localiser=None, lattice_offset: float | None = None) -> None:
         """`occupancy` is the map the cameras plan on (default: what they segment of their first
         frames); `localiser` stands in for the cameras' marker detection (default: `Localiser`)."""
@@ -123,17 +123,14 @@ class Fleet:
         missing = sorted(set(starts) - set(first.estimates))
         if missing:
             raise InputError(f"robot {missing[0]} is not seen by any camera at its start")
+        self.views: dict[int, np.ndarray] | None = None  # each camera's first occupancy view
         self.free = occupancy if occupancy is not None else self._first_map([s.pose for s in first.estimates.values()])
         self.roadmap = Roadmap(self.free, layout, robot, traffic, lattice_offset,
                                straight_strips=not isinstance(self.localiser, TruthPoses))
         self.traffic = Traffic(self.roadmap, [c.id for c in layout.cameras], traffic)
         self.planners = None
-        if route_graphs is not None:
-            from discmahn.planning.planners import Planners
-            from discmahn.graphfile import planning_occupancy
-
-            self.planners = Planners.from_cameras(route_graphs)
-            self.route_free = planning_occupancy(route_graphs, self.free.shape)
+        if route is not None and self.views is not None:
+            self._route_planners(route)
         self.truth_clear = clearance(world.base)
         for m, s in first.estimates.items():
             node = self.roadmap.nearest(s.pose.x, s.pose.y)
@@ -180,7 +177,21 @@ class Fleet:
             mine = [p for p in found if x0 - r <= p.x <= x0 + w + r and y0 - r <= p.y <= y0 + h + r]
             image = self._render(cam.id, cam.rect)
             views[cam.id] = segment_view(erase_robots(image, cam.rect[:2], mine, r))[0]
+        self.views = views
         return compose(views, self.layout)
+
+    def _route_planners(self, route: MappingOptions) -> None:
+        """The cameras' waypoint graphs of their first views, kept clear by the robot, and D-A*."""
+        from dataclasses import replace
+
+        from discmahn.graphfile import planning_occupancy
+        from discmahn.mapping import build_camera_graphs
+        from discmahn.planning.planners import Planners
+
+        opts = replace(route, clearance=self.opts.radius_px + self.topts.node_margin_px)
+        graphs, _, _ = build_camera_graphs(self.views, self.layout, opts)
+        self.planners = Planners.from_cameras(graphs)
+        self.route_free = planning_occupancy(graphs, self.free.shape)
 
     # --- tasks ------------------------------------------------------------------------------
     def assign(self, task: Task) -> None:
