@@ -14,6 +14,7 @@ def run_json(capsys, argv: list[str]) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_mapf_json_small_room(shared_dir, capsys):
     room = shared_dir / "movingai" / "room-32-32-4.map"
     scen = shared_dir / "movingai" / "room-32-32-4-random-1.scen"
@@ -26,6 +27,7 @@ def test_mapf_json_small_room(shared_dir, capsys):
     assert 0.98 <= r["soc_ratio"] < 1.6 and r["makespan_s"] > 0
 
 
+@pytest.mark.slow
 def test_fleet_json_shape(capsys):
     doc = run_json(capsys, ["bench", "fleet", "--robots", "2", "--seconds", "10", "--drain", "60", "--json"])
     (r,) = doc["runs"]

@@ -1,15 +1,17 @@
 """Many robots at once: reservations in space and time, held by the cameras, and their order.
 
 Planning (prioritised, in the spirit of Velagapudi, Sycara and Scerri 2010). A robot's plan is a
-node of the roadmap per plan step (as long as a lattice step takes at top speed), found by a space-time search (`Traffic.plan`) that
-avoids every reservation already made, so plans made earlier have priority over later ones.
+node of the roadmap per plan step (as long as a lattice step takes at top speed), found by a
+safe-interval search (`Traffic.plan`) that avoids every reservation already made, so plans made
+earlier have priority over later ones; the fleet keeps the search near the leg's D-A* route.
 Each camera holds the reservations of the nodes it owns (`CameraTable`); a plan asks each camera
 its search touches (one request and reply each), then reserves in each camera it crosses; the
 cameras whose parts meet at a transition point hold the crossing between them, each for its own
 nodes, so they agree it there. A robot standing on node u at step t reserves every node in
-conflict with u at steps t-1, t and t+1: no other robot may be there then, which leaves one
-step between one robot leaving a place and another entering it. A plan ends at its goal, kept
-for good (the robot parks there) until the robot's next plan from there.
+conflict with u at steps t-1, t and t+1 (a diagonal move, the two nodes beside it too, at the
+step it starts): no other robot may be there then, which leaves one step between one robot
+leaving a place and another entering it. A plan ends at its goal, kept for good (the robot parks
+there) until the robot's next plan from there.
 
 Execution (after Hoenig et al.'s action dependency graph, 2019). Robots never follow the clock:
 a robot may start for the next node of its plan only when every other robot that reserved a
@@ -17,14 +19,17 @@ conflicting node at an earlier step has moved past that step (`Traffic.blocker`)
 robot makes the others wait for it instead of meeting it.
 
 Why no robot is ever lost in a cycle of waits. Say robot A waits for B: A's next visit starts at
-planned step s_A and B still has a conflicting reservation at a step tau < s_A that it has not
-moved past, so B's own next visit starts at s_B <= tau + 1. The one-step gap makes reservations
-of conflicting nodes at least two steps apart, so tau + 1 < s_A and s_B < s_A. Along a chain of
-waits A -> B -> C -> ... the planned step of each waiting robot's next visit falls strictly; a
-cycle would need it to come back to where it started, so there is none. This holds whatever the
-delays, because it only uses planned steps, and across plans made at different times, because
-every plan avoids every reservation still held. A robot that cannot get a plan (its way closed
-by parked robots) stays parked and tries again every `retry_s`; it is no one's wait.
+planned step s_A, and B holds a reservation in conflict with it at a step tau < s_A that it has
+not moved past, so tau lies in B's current visit or a later one. Reservations of conflicting
+nodes are at least two steps apart (the one-step gap): if tau is in B's current visit, that whole
+visit ends before s_A - 1; if it is in a later visit, that visit starts no later than tau + 1 <
+s_A. Either way B's next visit starts at s_B < s_A. Along a chain of waits A -> B -> C -> ... the
+planned step of each waiting robot's next visit falls strictly; a cycle would need it to come
+back to where it started, so there is none. A parked robot waits for no one, so a chain ends
+there. This holds whatever the delays, because it only uses planned steps, and across plans made
+at different times, because every plan avoids every reservation still held. A robot that cannot
+get a plan (its way closed by parked robots) stays parked and tries again every `retry_s`; it is
+no one's wait.
 
 What could still close a cycle: a robot whose plan was dropped mid-way (a deadlock being broken,
 a camera reporting its way blocked for good) parks where it stands, on nodes others had been
