@@ -131,11 +131,16 @@ def test_robots_file_errors(tmp_path, capsys):
     shared.write_text("[[robot]]\nmarker = 1\nat = [35.0, 35.0]\n[[robot]]\nmarker = 1\nat = [135.0, 35.0]\n")
     stray = tmp_path / "stray.toml"
     stray.write_text("[[robot]]\nmarker = 1\nat = [35.0, 35.0]\nspeed = 3\n")
-    for path, text in ((shared, "already another robot's"), (stray, "unknown field 'speed'"),
-                       (tmp_path / "none.toml", "no such robots file")):
-        code = main(["simulate", "--builtin", "--robots-file", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+    out = ["--out", str(tmp_path / "out"), "--quiet"]
+    cases = [(["--robots-file", str(shared)], "already another robot's"), (["--robots-file", str(stray)], "unknown field"),
+             (["--robots-file", str(tmp_path / "none.toml")], "no such robots file"),
+             (["--robots", "0"], "--robots must be at least 1"), (["--robots", "2", "--tasks", "-1"], "--tasks must be"),
+             (["--robots", "2", "--fps", "0"], "fps must be"), (["--robots", "2", "--seconds", "-1"], "--seconds must be"),
+             (["--robots", "2", "--robots-file", str(stray)], "not both")]
+    for argv, text in cases:
+        code = main(["simulate", "--builtin"] + argv + out)
         err = capsys.readouterr().err
-        assert code == 2 and err.count("\n") == 1 and text in err and err.startswith("discmahn-soc: error:")
+        assert code == 2 and err.count("\n") == 1 and text in err and err.startswith("discmahn-soc: error:"), (argv, err)
 
 
 def test_robots_wait_for_a_person_crossing_their_way(hall):

@@ -34,7 +34,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from discmahn.config import MappingOptions, RobotOptions, TrafficOptions, typed
+from discmahn.config import LiveOptions, MappingOptions, RobotOptions, TrafficOptions, typed
 from discmahn.console import progress_bar
 from discmahn.envgen import warehouse
 from discmahn.errors import InputError
@@ -64,6 +64,9 @@ def run(args: argparse.Namespace) -> int:
     if args.robots is not None and args.robots_file is not None:
         raise InputError("give --robots or --robots-file, not both")
     robot, traffic = RobotOptions(), TrafficOptions()
+    LiveOptions(fps=args.fps)  # checks the frame rate
+    if args.seconds is not None and not (math.isfinite(args.seconds) and args.seconds > 0):
+        raise InputError(f"--seconds must be a number > 0, got {args.seconds}")
     layout = builtin_layout()
     starts, tasks = load_robots(args.robots_file) if args.robots_file is not None else (None, None)
     if starts is None and args.robots < 1:
