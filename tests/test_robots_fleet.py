@@ -161,3 +161,25 @@ def test_robots_wait_for_a_person_crossing_their_way(hall):
     assert not fleet.busy() and fleet.done[0].done is not None
     assert blocked_seen > 10  # the person was seen, frame after frame
     assert fleet.judge.touches == 0 and fleet.judge.collisions == 0
+
+
+def test_simulation_writes_a_video_and_a_log(hall, tmp_path):
+    import json
+
+    import cv2
+
+    from discmahn.robots.command import simulate
+
+    fleet, dispatcher = small_fleet(hall, 2, seed=5)
+    for k in range(2):
+        tid, pick, drop = dispatcher.next(k, [])
+        fleet.assign(Task(tid, k, pick, pick))
+    summary = simulate(fleet, 60.0, tmp_path, progress=False)
+    video = cv2.VideoCapture(str(tmp_path / "robots.mp4"))
+    frames = int(video.get(cv2.CAP_PROP_FRAME_COUNT))
+    video.release()
+    assert frames == fleet.frame and frames > 10
+    log = json.loads((tmp_path / "log.json").read_text())
+    assert log["summary"] == summary and summary["tasks_done"] == 2 and summary["collisions"] == 0
+    assert {t["id"] for t in log["tasks"]} == {0, 1} and all(t["done"] for t in log["tasks"])
+    assert any(e["kind"] == "plan" for e in log["events"])
