@@ -105,7 +105,10 @@ class Fleet:
                  traffic: TrafficOptions = TrafficOptions(), fps: float = 10.0, route: MappingOptions | None = None,
                  occupancy: np.ndarray | None = None, localiser=None, lattice_offset: float | None = None) -> None:
         """`occupancy` is the map the cameras plan on (default: what they segment of their first
-        frames); `localiser` stands in for the cameras' marker detection (default: `Localiser`)."""
+        frames); with `route`, the cameras also learn waypoint graphs of those views (the robot's
+        radius plus the node margin as the clearance) and every leg goes along a D-A* route over
+        them; `localiser` stands in for the cameras' marker detection (default: `Localiser`);
+        `lattice_offset` puts the roadmap's first node there (default: half a lattice step)."""
         self.world, self.layout, self.opts, self.topts, self.fps = world, layout, robot, traffic, fps
         self._views: dict[int, np.ndarray] | None = None  # this frame's whole views, when watching
         self.watch = None  # watch.ObstacleWatch, when the cameras watch for obstacles
@@ -195,14 +198,12 @@ class Fleet:
 
     # --- tasks ------------------------------------------------------------------------------
     def assign(self, task: Task) -> None:
-        """Queue a task for its robot; one to or from a place no robot fits is impossible at once."""
+        """Queue a task for its robot (a place no robot fits, or cannot reach, is reported
+        impossible when its leg is planned)."""
         state = self.robots.get(task.robot)
         if state is None:
             raise InputError(f"task {task.id} is for robot {task.robot}, which is not in the fleet")
         state.tasks.append(task)
-
-    def _node_of(self, xy: tuple[float, float]) -> int | None:
-        return self.roadmap.nearest(*xy)
 
     @property
     def plan_step(self) -> int:
@@ -365,7 +366,7 @@ class Fleet:
         task = state.tasks[0]
         goal_xy = task.pick if state.leg == "to_pick" else task.drop
         start = self.traffic.current(m).node
-        goal = self._node_of(goal_xy)
+        goal = self.roadmap.nearest(*goal_xy)
         problem = None
         if goal is None:
             problem = f"({goal_xy[0]:g}, {goal_xy[1]:g}) is where the cameras see no room for a robot"
