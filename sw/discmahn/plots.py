@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
+from discmahn.colours import camera_colour  # noqa: E402
 from discmahn.waypoints import CameraGraph  # noqa: E402
 
 
@@ -23,12 +24,6 @@ def _axes(free: np.ndarray, inches: float = 12.0):
     ax.set_ylim(h - 0.5, -0.5)
     ax.set_axis_off()
     return fig, ax
-
-
-def camera_colour(cam_id: int):
-    """tab10 without its grey, which would vanish into the floor."""
-    palette = [c for k, c in enumerate(plt.get_cmap("tab10").colors) if k != 7]
-    return palette[cam_id % len(palette)]
 
 
 def draw_graphs(ax, graphs: Sequence[CameraGraph], transitions: dict | None = None) -> None:

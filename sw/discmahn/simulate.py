@@ -20,6 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from discmahn.colours import camera_colour
 from discmahn.config import CameraGrid, LiveOptions, MappingOptions
 from discmahn.console import progress_bar
 from discmahn.envgen import warehouse
@@ -229,8 +230,6 @@ def _meets_box(a: np.ndarray, b: np.ndarray, rect: tuple[int, int, int, int]) ->
 
 
 def _bgr(cam_id: int) -> tuple[int, int, int]:
-    from discmahn.plots import camera_colour  # matplotlib: imported by the commands that draw, not by every command
-
     r, g, b = camera_colour(cam_id)
     return int(b * 255), int(g * 255), int(r * 255)
 

@@ -40,7 +40,7 @@ from discmahn.envgen import warehouse
 from discmahn.errors import InputError
 from discmahn.layout import builtin_layout
 from discmahn.outputs import check_out_folder, fresh_folder
-from discmahn.plots import camera_colour
+from discmahn.colours import camera_colour
 from discmahn.robots.body import Pose
 from discmahn.robots.fleet import Fleet, Task
 from discmahn.robots.tasks import Dispatcher, random_starts, reachable, stations
