@@ -31,8 +31,9 @@ demo: setup
 	$(SIMENV) $(VENV)/bin/discmahn-soc map --builtin --seed 0 --out $(OUT)
 	$(SIMENV) $(VENV)/bin/discmahn-soc plan --graph $(OUT) --start 30,30 --goal 1840,1360 --planner dastar --out $(OUT)/path.png
 
+# two workers (the machines have 2 cores); RTL and network tests each keep to one (conftest.py)
 test: setup
-	$(SIMENV) $(VPY) -m pytest -q
+	$(SIMENV) $(VPY) -m pytest -q -n 2 --dist loadgroup
 
 test-fast: setup
 	$(SIMENV) $(VPY) -m pytest -q -m "not sim and not network and not slow"

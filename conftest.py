@@ -2,7 +2,7 @@
 
 `sim`: the RTL benches under Icarus and Verilator (hw/cocotb_tests). `network`: real camera
 processes over Zenoh (tests/test_network*.py). `slow`: single tests that take tens of seconds
-(marked where they are defined). `make test` runs them all; `make test-fast` none of them.
+(marked where they are defined). `make test` runs them all, on two workers; `make test-fast` none of them.
 """
 from __future__ import annotations
 
@@ -13,10 +13,20 @@ import pytest
 ROOT = Path(__file__).resolve().parent
 
 
+# Tests that build or run the RTL share build/ (one build per configuration), and network tests start
+# camera processes on free ports: under `pytest -n 2 --dist loadgroup` (make test) each of these
+# groups runs on one worker, in order, while the other worker takes the rest.
+RTL_TESTS = {"test_accel.py", "test_accel_bench.py", "test_accel_timing.py", "test_driver.py"}
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         rel = Path(item.fspath).resolve().relative_to(ROOT)
         if rel.parts[:2] == ("hw", "cocotb_tests"):
             item.add_marker(pytest.mark.sim)
+            item.add_marker(pytest.mark.xdist_group("rtl"))
+        elif rel.name in RTL_TESTS:
+            item.add_marker(pytest.mark.xdist_group("rtl"))
         elif rel.name.startswith("test_network"):
             item.add_marker(pytest.mark.network)
+            item.add_marker(pytest.mark.xdist_group("network"))
