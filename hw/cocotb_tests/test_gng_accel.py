@@ -18,7 +18,7 @@ LANES = [1, 4, 16, 32]
 # simulator half of them, so every lane count and both simulators are still covered within the CI budget
 FULL = os.environ.get("GNG_SWEEP") == "full"
 SWEEP = [(sim, lanes, SPEC["N_MAX"]) for sim in ("verilator", "icarus") for lanes in LANES
-         if FULL or (lanes in (1, 16)) == (sim == "icarus")]
+         if FULL or (lanes in (1, 4)) == (sim == "icarus")]  # Icarus is the slower one: the small L
 # a smaller node memory (N_MAX = 256: 4 rows at L = 64, the widest tree) on both simulators, in the full sweep
 SWEEP += [(sim, 64, 256) for sim in ("verilator", "icarus") if FULL]
 
