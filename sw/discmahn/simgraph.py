@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from networkx.utils import UnionFind
 
 from discmahn.errors import InputError
 from discmahn.lineofsight import segment_clear
@@ -59,21 +60,14 @@ def _child_edges(points: np.ndarray, p: float, rng: np.random.Generator) -> np.n
     i, j = np.triu_indices(k, 1)
     chosen = rng.random(len(i)) < p
     edges = [(int(a), int(b)) for a, b in zip(i[chosen], j[chosen])]
-    root = list(range(k))
-
-    def find(a: int) -> int:
-        while root[a] != a:
-            root[a] = root[root[a]]
-            a = root[a]
-        return a
-
+    pieces = UnionFind(range(k))
     for a, b in edges:
-        root[find(a)] = find(b)
+        pieces.union(a, b)
     lengths = np.hypot(*(points[i] - points[j]).T)
-    for e in np.argsort(lengths, kind="stable"):
+    for e in np.argsort(lengths, kind="stable"):  # Kruskal: the shortest edge that joins two pieces
         a, b = int(i[e]), int(j[e])
-        if find(a) != find(b):
-            root[find(a)] = find(b)
+        if pieces[a] != pieces[b]:
+            pieces.union(a, b)
             edges.append((a, b))
     return np.array(sorted(edges), dtype=np.int64).reshape(-1, 2)
 

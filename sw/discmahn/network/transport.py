@@ -19,6 +19,7 @@ from urllib.parse import urlparse
 
 import zenoh
 
+from discmahn.config import NetworkOptions
 from discmahn.errors import (
     BusyError, DiscmahnError, InputError, InternalError, MalformedRequest, NetworkError, UnreachableError,
 )
@@ -30,7 +31,7 @@ from discmahn.planning.links import LinkStats, call_handler, decode, encode, err
 
 log = logging.getLogger("discmahn.network")
 Handler = Callable[[str, dict], dict]
-DEFAULT_TIMEOUT_S = 0.5
+DEFAULT_TIMEOUT_S = NetworkOptions.timeout_ms / 1000.0  # the layout's default, config.NetworkOptions
 # Reconnect to a lost peer within a second (Zenoh's default backs off to 4 s): a restarted camera
 # listens but does not dial sessions that only connect, such as robots and `network status`.
 CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
