@@ -116,7 +116,9 @@ def test_node_count_follows_the_papers_rule(paper_pixels):
     """Table 2's rule: one node every 100 updates, so |S_free|/100 more nodes per epoch until the cap."""
     counts = []
     GrowingNeuralGas(epochs=9, seed=1).fit(paper_pixels, on_epoch=lambda e, s, m: counts.append(len(s.weights)))
-    assert counts == [nodes_by_rule(len(paper_pixels), e) for e in range(1, 10)]
+    p = GngParams()
+    assert counts == [nodes_by_rule(len(paper_pixels), e, p.n_start_nodes, p.n_iter_before_neuron_added, p.max_nodes)
+                      for e in range(1, 10)]
     assert counts[-1] == 1000 and counts[0] == 2 + len(paper_pixels) // 100
 
 

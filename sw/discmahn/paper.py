@@ -42,7 +42,8 @@ def dastar_value(table: int, grid: int, connectivity: float) -> float | None:
     return DASTAR[table].get((grid, round(connectivity, 2)))
 
 
-def nodes_by_rule(free_pixels: int, epoch: int, n_start_nodes: int = 2, every: int = 100, max_nodes: int = 1000) -> int:
+def nodes_by_rule(free_pixels: int, epoch: int, n_start_nodes: int, every: int, max_nodes: int) -> int:
     """Nodes after `epoch` epochs when every sample is an update: NeuPy inserts one node every
-    `every` updates, so the count grows by |S_free| / every per epoch until the cap."""
+    `every` updates, so the count grows by |S_free| / every per epoch until the cap (the paper's
+    values are config.GngParams' defaults: 2 start nodes, a node every 100 updates, 1000 at most)."""
     return min(max_nodes, n_start_nodes + (free_pixels * epoch) // every)
