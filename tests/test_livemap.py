@@ -10,6 +10,7 @@ from test_graph_shapes import check_graphs, walk_clear
 
 from discmahn.config import LiveOptions, MappingOptions
 from discmahn.envgen import warehouse
+from discmahn.errors import PlanningError
 from discmahn.frames import Frame, simulated_frames
 from discmahn.gateways import camera_gateways, transitions_between
 from discmahn.layout import builtin_layout
@@ -17,6 +18,7 @@ from discmahn.livemap import LiveMap
 from discmahn.mapping import border_width
 from discmahn.occupancy import iou
 from discmahn.planning.planners import Planners
+from discmahn.planning.versioned import VersionedPlanners
 from discmahn.sources import compose
 from discmahn.world import Event, World
 
@@ -154,3 +156,28 @@ def test_repair_keeps_the_clearance():
         seen = hall_seen.copy()
         seen[y : y + h, x : x + w] = live.cameras[g.id].view  # inside its view, only its own occupancy
         check_graphs(seen, [g], opts.clearance)
+
+
+def test_a_border_closed_and_opened_again_takes_its_edge_out_of_p_and_back():
+    """Both passages between two cameras closed: no transition is left, so P's edge between them goes
+    on both sides (no path across); opened again, the transitions and the edge come back."""
+    layout = builtin_layout(1, 2, (320, 240), 20)
+    shut = [Event("close", 0.2, 1.0, rect=(290, 74, 40, 158)), Event("close", 0.2, 1.0, rect=(290, 8, 40, 42))]
+    world = World(warehouse(1, 2, (320, 240), 20, seed=0), shut, seed=0)
+    frames = simulated_frames(world, layout, fps=10, seconds=1.6)
+    live = LiveMap(layout, next(frames), OPTS, LIVE)
+    planners = VersionedPlanners()
+    ends = ((250.0, 150.0), (370.0, 150.0))
+    assert [g.neighbours for g in live.graphs] == [[1], [0]] and live.transitions[(0, 1)]
+    seen = []
+    for frame in frames:
+        live.step(frame)
+        linked = [list(g.neighbours) for g in live.graphs]
+        if not seen or seen[-1][0] != linked:
+            try:
+                planners.plan(live.graphs, live.versions, *ends)
+                found = True
+            except PlanningError:
+                found = False
+            seen.append((linked, bool(live.transitions[(0, 1)]), found))
+    assert seen == [([[1], [0]], True, True), ([[], []], False, False), ([[1], [0]], True, True)], seen

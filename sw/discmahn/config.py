@@ -124,9 +124,10 @@ class LiveOptions:
     relearn_epochs: int = 4  # epochs of the local GNG (more when the area needs more nodes)
     blank_std: float = 4.0  # a frame whose grey levels vary less than this is a covered or blinded camera
     stall_s: float = 5.0  # a frame source that delivers nothing this long has stalled
+    transient_ttl_s: float = 0.5  # a published transient obstacle lapses this long after its frame
 
     def __post_init__(self) -> None:
-        for name in ("fps", "change_level", "blank_std", "stall_s"):
+        for name in ("fps", "change_level", "blank_std", "stall_s", "transient_ttl_s"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a finite number > 0, got {value!r}")

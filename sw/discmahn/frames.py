@@ -13,7 +13,7 @@ import queue
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import cv2
 import numpy as np
@@ -55,18 +55,45 @@ def _views(image: np.ndarray, layout: Layout, index: int, t: float, name: str) -
     return Frame(index, t, {cam.id: np.ascontiguousarray(crop(image, cam.rect)) for cam in layout.cameras})
 
 
+def _own_view(image: np.ndarray, layout: Layout, cam_id: int, index: int, t: float, name: str) -> Frame:
+    """One camera's view from an image of its own view's size (what the camera itself records)
+    or of the whole hall (cut to its view: one folder can feed every camera), or the problem."""
+    cam = layout.camera(cam_id)
+    h, w = image.shape[:2]
+    if image.ndim == 2:
+        image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+    if (w, h) == cam.rect[2:]:
+        return Frame(index, t, {cam_id: np.ascontiguousarray(image)})
+    if (w, h) == layout.map_size:
+        return Frame(index, t, {cam_id: np.ascontiguousarray(crop(image, cam.rect))})
+    return Frame(index, t, problem=f"frame {index} ({name}) is {w}x{h} px, camera {cam_id}'s view is "
+                                   f"{cam.rect[2]}x{cam.rect[3]} and the hall {layout.map_size[0]}x{layout.map_size[1]}")
+
+
+def camera_frames(path: Path, layout: Layout, cam_id: int, fps: float) -> Iterator[Frame]:
+    """One camera's frames from a folder of images (timed at `fps`) or a video (timed by its own
+    rate), each image its own view or the whole hall; the source is checked at once."""
+    if path.is_dir():
+        return _read_files(image_files(path), layout, fps, lambda img, k, t, name: _own_view(img, layout, cam_id, k, t, name))
+    open_video(path).release()
+    return video_frames(path, layout, fps, lambda img, k, t, name: _own_view(img, layout, cam_id, k, t, name))
+
+
 def folder_frames(folder: Path, layout: Layout, fps: float) -> Iterator[Frame]:
     """The images of a folder, sorted by name, one frame each at `fps` (the folder is checked at once)."""
     return _read_files(image_files(folder), layout, fps)
 
 
-def _read_files(files: list[Path], layout: Layout, fps: float) -> Iterator[Frame]:
+Cut = Callable[[np.ndarray, int, float, str], Frame]  # (image, index, t, name) -> the frame it makes
+
+
+def _read_files(files: list[Path], layout: Layout, fps: float, cut: Cut | None = None) -> Iterator[Frame]:
     for k, path in enumerate(files):
         image = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if image is None:
             yield Frame(k, k / fps, problem=f"frame {k} ({path.name}) cannot be read as an image")
             continue
-        yield _views(image, layout, k, k / fps, path.name)
+        yield (cut or (lambda img, i, t, name: _views(img, layout, i, t, name)))(image, k, k / fps, path.name)
 
 
 def image_files(folder: Path) -> list[Path]:
@@ -79,9 +106,9 @@ def image_files(folder: Path) -> list[Path]:
     return files
 
 
-def video_frames(path: Path, layout: Layout, fallback_fps: float) -> Iterator[Frame]:
+def video_frames(path: Path, layout: Layout, fallback_fps: float, cut: Cut | None = None) -> Iterator[Frame]:
     """The frames of a video file (OpenCV VideoCapture), timed by the video's own rate (or
-    `fallback_fps` when the file does not say)."""
+    `fallback_fps` when the file does not say); `cut` makes each frame (default: every camera's view)."""
     capture = open_video(path)
     rate = capture.get(cv2.CAP_PROP_FPS) or fallback_fps
     try:
@@ -90,7 +117,7 @@ def video_frames(path: Path, layout: Layout, fallback_fps: float) -> Iterator[Fr
             ok, image = capture.read()
             if not ok:
                 return
-            yield _views(image, layout, k, k / rate, path.name)
+            yield (cut or (lambda img, i, t, name: _views(img, layout, i, t, name)))(image, k, k / rate, path.name)
             k += 1
     finally:
         capture.release()

@@ -145,32 +145,17 @@ class LiveMap:
         if image is None or image.shape[:2] != cam.view.shape:
             return {**base, "kind": "skipped", "problem": f"camera {cid}: no frame of its view's size"}
         cpu = time.process_time()
-        start = time.perf_counter()
-        det = cam.detector.observe(image, frame.t)
-        detect_ms = (time.perf_counter() - start) * 1000
-        if det.blank:
+        seen = observe_frame(cam, image, frame.t, self.live)
+        if seen.blank:
             return {**base, "kind": "blank", "problem": f"camera {cid}: the frame is blank (covered or blinded), "
                                                         "the map is kept"}
-        x0, y0 = cam.graph.subview[:2]
-        cam.transient = [(x + x0, y + y0, w, h) for x, y, w, h in det.transient]
-        if not det.ready.any():
+        if seen.rect is None:
             return None
         start = time.perf_counter()
-        new_view = segment_tiles(image, cam.view, cam.model, cam.detector, det.ready, det.moved,
-                                 self.live.seg_margin_px)
-        segment_ms = (time.perf_counter() - start) * 1000
-        cam.detector.accept(image, det.ready)
-        diff = new_view != cam.view
-        if not diff.any():
-            return None
-        cam.view = new_view
-        box = mask_box(diff)
-        start = time.perf_counter()
-        stats = self._occupancy_changed(cid, (box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]),
-                                        dirty, bumped)
+        stats = self._occupancy_changed(cid, seen.rect, dirty, bumped)
         repair_ms = (time.perf_counter() - start) * 1000
-        return {**base, "kind": "static", "rect": [box[0] + x0, box[1] + y0, box[2] - box[0], box[3] - box[1]],
-                "area_px": int(diff.sum()), "detect_ms": round(detect_ms, 3), "segment_ms": round(segment_ms, 3),
+        return {**base, "kind": "static", "rect": list(seen.rect), "area_px": seen.area_px,
+                "detect_ms": round(seen.detect_ms, 3), "segment_ms": round(seen.segment_ms, 3),
                 "repair_ms": round(repair_ms, 3), "cpu_ms": round((time.process_time() - cpu) * 1000, 3),
                 "transition_ms": 0.0, "transition_cpu_ms": 0.0, "transitions_changed": [], **stats}
 
@@ -247,17 +232,10 @@ class LiveMap:
 
     def _borders(self, cid: int, changed: np.ndarray, dirty: set) -> None:
         """Gateways again when the change reaches a border band; the pairs concerned go to `dirty`."""
-        cam_view = self.layout.camera(cid)
-        width = border_width(self.layout, cid, self.opts)
-        x0, y0 = cam_view.rect[:2]
-        hit = []
-        for nb in cam_view.neighbours:
-            bx, by, bw, bh = band(cam_view.rect, facing_side(cam_view.rect, self.layout.camera(nb).rect), width)
-            if changed[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw].any():
-                hit.append(nb)
+        hit = border_hits(self.layout, cid, self.opts, changed)
         if hit:
             cam = self.cameras[cid]
-            cam.gateways = camera_gateways(cam.graph.free, self.layout, cid, width)
+            cam.gateways = camera_gateways(cam.graph.free, self.layout, cid, border_width(self.layout, cid, self.opts))
             dirty.update((min(cid, nb), max(cid, nb)) for nb in hit)
 
     def _agree(self, dirty: set, bumped: set) -> list[str]:
@@ -265,6 +243,7 @@ class LiveMap:
         attaches its new list once (a camera in several pairs, as where four cameras meet, too)."""
         changed = []
         attach: set[int] = set()
+        pairs: set[tuple[int, int]] = set()
         for a, b in sorted(dirty):
             new = transitions_between(a, self.cameras[a].gateways[b], b, self.cameras[b].gateways[a],
                                       self.layout.overlap(a, b))
@@ -273,9 +252,15 @@ class LiveMap:
             self.transitions[(a, b)] = new
             changed.append(f"{a}-{b}")
             attach.update((a, b))
+            pairs.add((a, b))
         for cid in sorted(attach):
             cam = self.cameras[cid]
-            cam.graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
+            graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
+            # P's edge to a neighbour stands while the two share a transition point (both sides)
+            graph.neighbours = linked_neighbours(graph.neighbours, self.layout.camera(cid).neighbours,
+                                                 {tp.neighbour for tp in graph.transition_points},
+                                                 {b if a == cid else a for a, b in pairs if cid in (a, b)})
+            cam.graph = graph
             if cid not in bumped:
                 cam.version += 1
                 bumped.add(cid)
@@ -288,6 +273,86 @@ class LiveMap:
 
     def close(self) -> None:
         self.backend.close()
+
+
+
+@dataclass
+class Observation:
+    """What one frame did to one camera's occupancy: nothing, blank, or a change inside `rect`."""
+
+    blank: bool = False
+    rect: Rect | None = None  # global px of the pixels whose occupancy changed
+    area_px: int = 0
+    detect_ms: float = 0.0
+    segment_ms: float = 0.0
+
+
+def observe_frame(cam: LiveCamera, image: np.ndarray, t: float, live: LiveOptions) -> Observation:
+    """Steps 1 and 2 for one camera and frame (its own view, of its view's size): detect the
+    changed tiles, keep the transient ones as obstacles (`cam.transient`), segment the static ones
+    again and make them the camera's occupancy (`cam.view`) and reference. The caller repairs the
+    graph inside the returned rectangle: in process (LiveMap) or in the camera's own process."""
+    start = time.perf_counter()
+    det = cam.detector.observe(image, t)
+    detect_ms = (time.perf_counter() - start) * 1000
+    if det.blank:
+        return Observation(blank=True, detect_ms=detect_ms)
+    x0, y0 = cam.graph.subview[:2]
+    cam.transient = [(x + x0, y + y0, w, h) for x, y, w, h in det.transient]
+    if not det.ready.any():
+        return Observation(detect_ms=detect_ms)
+    start = time.perf_counter()
+    new_view = segment_tiles(image, cam.view, cam.model, cam.detector, det.ready, det.moved, live.seg_margin_px)
+    segment_ms = (time.perf_counter() - start) * 1000
+    cam.detector.accept(image, det.ready)
+    diff = new_view != cam.view
+    if not diff.any():
+        return Observation(detect_ms=detect_ms, segment_ms=segment_ms)
+    cam.view = new_view
+    bx0, by0, bx1, by1 = mask_box(diff)
+    return Observation(False, (bx0 + x0, by0 + y0, bx1 - bx0, by1 - by0), int(diff.sum()), detect_ms, segment_ms)
+
+
+def border_hits(layout: Layout, cid: int, opts: MappingOptions, changed: np.ndarray) -> list[int]:
+    """The neighbours whose border band (in camera cid's view) holds a pixel of `changed` (its
+    local mask of pixels whose planning state changed): the pairs to agree again."""
+    view = layout.camera(cid)
+    width = border_width(layout, cid, opts)
+    x0, y0 = view.rect[:2]
+    hit = []
+    for nb in view.neighbours:
+        bx, by, bw, bh = band(view.rect, facing_side(view.rect, layout.camera(nb).rect), width)
+        if changed[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw].any():
+            hit.append(nb)
+    return hit
+
+
+def own_planning_mask(view: np.ndarray, safe: np.ndarray, rect: Rect, origin: tuple[int, int],
+                      clearance: float) -> np.ndarray:
+    """A camera's planning mask `safe` with the part near `rect` (global) grown again from its own
+    view alone (a networked camera sees no neighbour's occupancy): the same as growing the whole
+    view, at the cost of the changed part and the clearance round it."""
+    if clearance <= 0:
+        return view.copy()
+    r = math.ceil(clearance)
+    h, w = view.shape
+    x, y, rw, rh = rect[0] - origin[0], rect[1] - origin[1], rect[2], rect[3]
+    ax, ay, bx, by = max(0, x - r), max(0, y - r), min(w, x + rw + r), min(h, y + rh + r)
+    ex, ey, fx, fy = max(0, ax - r), max(0, ay - r), min(w, bx + r), min(h, by + r)
+    out = safe.copy()
+    if ax < bx and ay < by:
+        grown = inflate_obstacles(view[ey:fy, ex:fx], clearance)
+        out[ay:by, ax:bx] = grown[ay - ey : by - ey, ax - ex : bx - ex]
+    return out
+
+
+def linked_neighbours(current: list[int], layout_neighbours: tuple[int, ...], sharing: set[int],
+                      agreed: set[int]) -> list[int]:
+    """A camera's edges in P after the pairs with `agreed` neighbours agreed again: a neighbour it
+    shares a transition point with (`sharing`) is linked, one of those pairs that shares none is
+    not; the other pairs keep what they had. In the layout's order."""
+    keep = set(current) - agreed | (sharing & agreed)
+    return [n for n in layout_neighbours if n in keep]
 
 
 def compile_kernels() -> None:

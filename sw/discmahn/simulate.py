@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from discmahn.colours import camera_colour
-from discmahn.config import CameraGrid, LiveOptions, MappingOptions
+from discmahn.config import CameraGrid, LiveOptions, MappingOptions, RobotOptions
 from discmahn.console import progress_bar
 from discmahn.envgen import warehouse
 from discmahn.errors import InputError, PlanningError
@@ -36,7 +36,6 @@ from discmahn.robots import command as robots
 from discmahn.video import FORMATS, VideoOut
 from discmahn.world import World, load_events
 
-ROBOT_SPEED_PX_S = 120.0  # how fast the simulated robot drives
 CORNER_PX = 30  # the robot patrols between points this far inside the hall's corners
 VIDEO_SCALE = 0.5  # the video is drawn at half the hall's resolution
 
@@ -208,7 +207,7 @@ class Robot:
 
     def drive(self, dt: float, livemap: LiveMap, t: float, log: list[dict]) -> None:
         """Move along the path for dt seconds; at the goal, turn round and plan the way back."""
-        step = ROBOT_SPEED_PX_S * dt
+        step = RobotOptions().max_speed_px_s * dt  # the fleet's drive limit (config.RobotOptions)
         while step > 0 and len(self.path):
             d = self.path[0] - self.at
             dist = float(np.hypot(*d))

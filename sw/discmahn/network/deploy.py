@@ -6,14 +6,20 @@ The layout TOML (see layout.load_layout) may carry three more tables, all option
                | "image" (path); relative paths are relative to the layout file
     [mapping]  epochs, max_nodes, seed, border, clearance, gng_scale
     [network]  timeout_ms (500), startup_timeout_s (120), allow_remote (false)
+    [live]     fps, persist_s, tile_px, change_level, change_min_px, seg_margin_px, relearn_margin_px,
+               relearn_epochs, blank_std, stall_s, transient_ttl_s (config.LiveOptions): how a camera
+               that watches frames keeps its map current
     [tls]      ca, robot_certificate, robot_key: files made by `network certs`; with it every
                [[camera]] names its `certificate` and `key`, and every endpoint is tls/...
 
 Every camera needs an `endpoint` ("tls/127.0.0.1:PORT", or "tcp/..." for quick local use without
-authentication); cameras connect to each other's. Every field is type-checked.
+authentication); cameras connect to each other's. A camera may name `frames`, a folder of images or
+a video (relative to the layout file), which `network up` hands it: it then maps its first frame and
+keeps watching. Every field is type-checked.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +30,7 @@ from discmahn.errors import InputError
 from discmahn.gng import GngParams
 from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
-from discmahn.config import MappingOptions, NetworkOptions, default_of, read_toml, typed
+from discmahn.config import LiveOptions, MappingOptions, NetworkOptions, default_of, read_toml, typed
 from discmahn.sources import Source, camera_view, source_from_table
 from discmahn.network.security import Identity, access_control, camera_name, robot_name
 from discmahn.network.messages import MAX_TTL_MS
@@ -58,6 +64,8 @@ class Deployment:
     startup_timeout_s: float
     allow_remote: bool
     security: Security | None = None  # None: plain TCP
+    live: LiveOptions = LiveOptions()
+    frames: dict[int, Path] | None = None  # camera id -> its frame source, for the cameras that name one
 
     @property
     def site(self) -> str:
@@ -119,7 +127,27 @@ def load_deployment(path: str | Path) -> Deployment:
     timeout = _positive(path, "timeout_ms", network("timeout_ms", float), MAX_TTL_MS) / 1000.0
     startup = _positive(path, "startup_timeout_s", network("startup_timeout_s", float), MAX_STARTUP_S)
     source = source_from_table(_table(path, doc, "source"), path.parent, path)
-    return Deployment(path, layout, source, opts, timeout, startup, allow_remote, _security(path, doc, layout))
+    return Deployment(path, layout, source, opts, timeout, startup, allow_remote, _security(path, doc, layout),
+                      _live(path, _table(path, doc, "live")), _frames(path, doc))
+
+
+def _live(path: Path, table: dict) -> LiveOptions:
+    """The [live] table: every key a LiveOptions field of its type (checked there as in simulate)."""
+    fields = {f.name: f.type for f in dataclasses.fields(LiveOptions)}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        raise InputError(f"{path}: [live] has no key {unknown[0]!r} (keys: {', '.join(fields)})")
+    kinds = {"float": float, "int": int}
+    return LiveOptions(**{k: typed(table, k, kinds[fields[k]], None, f"{path}: [live]") for k in table})
+
+
+def _frames(path: Path, doc: dict) -> dict[int, Path]:
+    out = {}
+    for c in doc["camera"]:
+        name = typed(c, "frames", str, None, f"{path}: camera {c['id']}")
+        if name is not None:
+            out[int(c["id"])] = Path(name) if Path(name).is_absolute() else path.parent / name
+    return out
 
 
 def _table(path: Path, doc: dict, name: str) -> dict:

@@ -101,11 +101,52 @@ class Plan(_Strict):
     avoid: Ids = []  # cameras the robot found unreachable: planned around for this query only
 
 
+Pixels = Annotated[int, msgspec.Meta(ge=0, le=1 << 30)]
+Rect = tuple[Annotated[int, msgspec.Meta(ge=0, le=1 << 24)], Annotated[int, msgspec.Meta(ge=0, le=1 << 24)],
+             Annotated[int, msgspec.Meta(gt=0, le=1 << 24)], Annotated[int, msgspec.Meta(gt=0, le=1 << 24)]]
+Stamp = Annotated[int, msgspec.Meta(ge=0, le=1 << 62)]  # wall-clock nanoseconds
+
+
+class GatewayItem(_Strict):
+    side: Annotated[str, msgspec.Meta(max_length=16)]
+    rect: Rect
+    pixels: Pixels
+
+
+class Agree(_Strict):
+    """A camera whose border changed (or that starts) sends its gateways toward the receiver, stamped
+    with when it computed them; both then run transitions_between on the same two lists."""
+
+    neighbour: CamId
+    stamp: Stamp
+    gateways: Annotated[list[GatewayItem], msgspec.Meta(max_length=MAX_ITEMS)]
+
+
+class MapUpdate(_Strict):
+    """What a camera publishes on its map key whenever its map changes (and answers to map_state):
+    its graph's version, the rectangle that changed, its transient obstacles (global px) until
+    `stamp` + `expires_ms`, the neighbours it shares transition points with (its edges in P) and
+    its transition points."""
+
+    v: Literal[1]
+    camera: CamId
+    version: Annotated[int, msgspec.Meta(ge=0, le=1 << 62)]
+    stamp: Stamp
+    links: Ids
+    transitions: Annotated[list[tuple[Key, Coord, Coord]], msgspec.Meta(max_length=MAX_ITEMS)] = []
+    rect: Rect | None = None
+    transient: Annotated[list[Rect], msgspec.Meta(max_length=MAX_ITEMS)] = []
+    expires_ms: Annotated[int, msgspec.Meta(ge=0, le=MAX_TTL_MS)] = 0
+    added: Index = 0
+    removed: Index = 0
+
+
 REQUESTS: dict[str, type[msgspec.Struct]] = {
     "snap": Snap, "crossing": Crossing, "point_costs": PointCosts, "local_cost": Leg, "local_path": Leg,
     "greedy_step": GreedyStep, "border_table": Empty, "gateways": GatewaysRequest, "ping": Empty, "plan": Plan,
+    "agree": Agree, "map_state": Empty,
 }
-ROBOT_KINDS = frozenset({"plan", "ping"})  # what a robot may ask; the rest is between cameras
+ROBOT_KINDS = frozenset({"plan", "ping", "map_state"})  # what a robot may ask; the rest is between cameras
 
 
 # ---- replies ----------------------------------------------------------------------------------
@@ -170,6 +211,18 @@ class GatewaysReply(_Reply):
     gateways: Annotated[list[Gateway], msgspec.Meta(max_length=MAX_ITEMS)]
 
 
+class AgreeReply(_Reply):
+    stamp: Stamp
+    gateways: Annotated[list[Gateway], msgspec.Meta(max_length=MAX_ITEMS)]
+
+
+class MapStateReply(_Reply):
+    """A camera's own map state and the latest it holds of every other camera (a restarted camera
+    catches up from these)."""
+
+    maps: Annotated[list[MapUpdate], msgspec.Meta(max_length=MAX_ITEMS)]
+
+
 class PingReply(_Reply):
     id: CamId
     ready: bool
@@ -191,7 +244,7 @@ class PlanReply(_Reply):
 REPLIES: dict[str, type[msgspec.Struct]] = {
     "snap": SnapReply, "crossing": CrossingReply, "point_costs": PointCostsReply, "local_cost": CostReply,
     "local_path": PathReply, "greedy_step": GreedyReply, "border_table": BorderReply,
-    "gateways": GatewaysReply, "ping": PingReply, "plan": PlanReply,
+    "gateways": GatewaysReply, "ping": PingReply, "plan": PlanReply, "agree": AgreeReply, "map_state": MapStateReply,
 }
 
 
@@ -248,9 +301,29 @@ def decode_request(data: bytes, schemas: dict[str, type[msgspec.Struct]]) -> tup
         raise MalformedMessage(f"{req.kind} payload: {exc}") from None
     except RecursionError:
         raise MalformedMessage(f"{req.kind} payload is nested too deeply") from None
-    if isinstance(payload, GatewaysRequest) and payload.neighbour != req.from_:
+    if isinstance(payload, (GatewaysRequest, Agree)) and payload.neighbour != req.from_:
         raise MalformedMessage(f"camera {req.from_} asked for the gateways toward camera {payload.neighbour}")
     return req.kind, req.from_, req.ttl_ms, msgspec.to_builtins(payload)
+
+
+def encode_map(update: dict) -> bytes:
+    return encode({**update, "v": VERSION})
+
+
+def decode_map(data: bytes, camera: int) -> dict:
+    """A map update published on camera `camera`'s key (access control proves who may publish
+    there), checked against its schema; MalformedMessage when it is not one, or names another camera."""
+    if len(data) > MAX_MESSAGE_BYTES:
+        raise MalformedMessage(f"message of {len(data)} bytes exceeds the {MAX_MESSAGE_BYTES}-byte limit")
+    try:
+        update = msgspec.json.decode(data, type=MapUpdate)
+    except msgspec.DecodeError as exc:
+        raise MalformedMessage(f"not a version-{VERSION} map update ({exc})") from None
+    except RecursionError:
+        raise MalformedMessage("map update is nested too deeply") from None
+    if update.camera != camera:
+        raise MalformedMessage(f"map update of camera {update.camera} published on camera {camera}'s key")
+    return msgspec.to_builtins(update)
 
 
 def decode_reply(data: bytes, kind: str | None = None) -> dict:

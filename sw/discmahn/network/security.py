@@ -5,7 +5,8 @@ Every camera and every robot client holds a certificate signed by the site's CA 
 common name is the identity Zenoh's access control matches: only camera I (`cam-I.<site>`) may
 declare `cam/I/from/*` (answer requests to camera I), reply on it and declare `alive/I`; camera J
 may ask only on the keys that end in `from/J`, and a robot (`robot.<site>`) only on `from/robot`, so
-the asker's name in a key is proven, not claimed. Every session applies these rules to what it
+the asker's name in a key is proven, not claimed. Only camera I may publish on `cam/I/map` (its map
+updates); every member of the site may subscribe to them. Every session applies these rules to what it
 receives, so an impostor's declaration never reaches the routing tables of an honest peer.
 """
 from __future__ import annotations
@@ -20,8 +21,8 @@ from discmahn.errors import InputError
 
 CERT_DAYS = 825  # validity of the site CA and of every certificate it signs
 ASK_MESSAGES = ["query"]
-WATCH_MESSAGES = ["liveliness_query", "declare_liveliness_subscriber"]
-SERVE_MESSAGES = ["declare_queryable", "reply", "liveliness_token"]
+WATCH_MESSAGES = ["liveliness_query", "declare_liveliness_subscriber", "declare_subscriber"]
+SERVE_MESSAGES = ["declare_queryable", "reply", "liveliness_token", "put"]
 
 
 def camera_name(site: str, cam_id: int) -> str:
@@ -77,7 +78,7 @@ def access_control(site: str, cam_ids: list[int]) -> dict:
     rules = [{"id": "send", "permission": "allow", "flows": ["egress"],
               "messages": ASK_MESSAGES + WATCH_MESSAGES + SERVE_MESSAGES, "key_exprs": [f"{base}/**"]},
              {"id": "watch", "permission": "allow", "flows": ["ingress"], "messages": WATCH_MESSAGES,
-              "key_exprs": [f"{base}/alive/*"]},
+              "key_exprs": [f"{base}/alive/*", f"{base}/cam/*/map"]},
              {"id": "ask-robot", "permission": "allow", "flows": ["ingress"], "messages": ASK_MESSAGES,
               "key_exprs": [f"{base}/cam/*/from/robot"]}]
     everyone = [camera_name(site, i) for i in cam_ids] + [robot_name(site)]
@@ -89,7 +90,7 @@ def access_control(site: str, cam_ids: list[int]) -> dict:
         rules += [{"id": f"ask-{i}", "permission": "allow", "flows": ["ingress"], "messages": ASK_MESSAGES,
                    "key_exprs": [f"{base}/cam/*/from/{i}"]},
                   {"id": f"serve-{i}", "permission": "allow", "flows": ["ingress"], "messages": SERVE_MESSAGES,
-                   "key_exprs": [f"{base}/cam/{i}/from/*", f"{base}/alive/{i}"]}]
+                   "key_exprs": [f"{base}/cam/{i}/from/*", f"{base}/alive/{i}", f"{base}/cam/{i}/map"]}]
         subjects.append({"id": f"cam-{i}", "cert_common_names": [camera_name(site, i)]})
         policies.append({"id": f"camera-{i}", "rules": [f"ask-{i}", f"serve-{i}"], "subjects": [f"cam-{i}"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,

@@ -1,0 +1,178 @@
+"""The living map over the network: real camera processes on loopback, one of them watching a folder
+of frames in which the lower aisle between the two cameras gets closed. A robot's plan across the
+border afterwards routes round it over the re-agreed transition points (the camera without frames
+agrees again too), bad frames and bad messages leave the cameras serving, and a camera that
+restarts catches up with its neighbour's map."""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from netutil import write_deployment
+
+from discmahn.cli import main
+from discmahn.envgen import warehouse
+from discmahn.errors import DiscmahnError
+from discmahn.layout import builtin_layout
+from discmahn.lineofsight import segment_clear
+from discmahn.network.deploy import load_deployment
+from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
+from discmahn.network.messages import ROBOT
+from discmahn.network.transport import ZenohLink
+from discmahn.world import Event, World
+
+LAYOUT = builtin_layout(1, 2, (320, 240), 20)  # cameras 0 and 1 share the strip x = 300..319
+CLOSED = (290, 74, 40, 158)  # from the middle shelf down to the wall, across the shared strip
+START, GOAL = (250.0, 150.0), (370.0, 150.0)  # either side of it: 120 px apart, round it far more
+FPS, FRAMES = 10, 20  # 2 s of frames; the aisle closes at 0.5 s and is static 0.3 s later
+
+
+def _frames(folder: Path) -> Path:
+    """The rendered hall at FPS, then a frame of the wrong size, a blank one and an unreadable one."""
+    folder.mkdir()
+    world = World(warehouse(1, 2, (320, 240), 20, seed=0), [Event("close", 0.5, rect=CLOSED)], seed=0)
+    size = LAYOUT.map_size
+    for k in range(FRAMES):
+        cv2.imwrite(str(folder / f"f{k:03d}.png"), world.render((0, 0, *size), k / FPS, k, 0))
+    cv2.imwrite(str(folder / f"f{FRAMES:03d}.png"), np.zeros((50, 60, 3), np.uint8))
+    cv2.imwrite(str(folder / f"f{FRAMES + 1:03d}.png"), np.zeros((size[1], size[0], 3), np.uint8))
+    (folder / f"f{FRAMES + 2:03d}.png").write_bytes(b"not an image")
+    return folder
+
+
+def _layout(tmp: Path, frames: Path) -> Path:
+    first = tmp / "hall0.png"
+    first.write_bytes((frames / "f000.png").read_bytes())
+    tables = (f'[source]\nkind = "image"\npath = "{first}"\n\n[mapping]\nepochs = 4\n\n'
+              "[network]\ntimeout_ms = 500\nstartup_timeout_s = 120\n\n[live]\npersist_s = 0.3\nfps = 10.0")
+    path = write_deployment(tmp / "live.toml", LAYOUT, f"l{os.getpid()}{tmp.name[-6:]}", tables)
+    text = path.read_text().replace("id = 1\n", f'id = 1\nframes = "{frames}"\n', 1)
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def live_net(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("live")
+    dep = load_deployment(_layout(tmp, _frames(tmp / "frames")))
+    assert dep.frames == {1: tmp / "frames"}
+    folder = run_dir(dep, str(tmp / "run"))
+    network_up(dep, folder)
+    try:
+        deadline = time.monotonic() + 30
+        while "frames ended" not in _log(folder, 1):
+            assert time.monotonic() < deadline, _log(folder, 1)
+            time.sleep(0.2)
+        yield dep, folder
+    finally:
+        network_down(dep, folder)
+
+
+def _log(folder: Path, cam: int) -> str:
+    return (folder / f"cam{cam}.log").read_text()
+
+
+def _state(dep, cam: int) -> dict[int, dict]:
+    """Camera cam's map_state answer: every camera's latest update it holds, by camera."""
+    session, peers = observer(dep)
+    try:
+        peers.wait_for(lambda alive: cam in alive, 2.0)
+        maps = ZenohLink(session, dep.site, ROBOT, timeout=dep.timeout_s).request(cam, "map_state", {})["maps"]
+        return {m["camera"]: m for m in maps}
+    finally:
+        peers.close()
+        session.close()
+
+
+def _crosses(path: list, rect: tuple[int, int, int, int]) -> bool:
+    """Whether the polyline touches a pixel of rect (the exact cell walk on the hall)."""
+    x, y, w, h = rect
+    free = np.ones(LAYOUT.map_size[::-1], dtype=bool)
+    free[y : y + h, x : x + w] = False
+    return any(not segment_clear(free, *a, *b) for a, b in zip(path, path[1:]))
+
+
+@pytest.mark.network
+def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
+    dep, folder = live_net
+    ours, theirs = _state(dep, 0), _state(dep, 1)
+    assert ours[0]["version"] >= 1 and theirs[1]["version"] >= 1  # camera 0 has no frames: it agreed again
+    assert ours[0]["transitions"] == theirs[1]["transitions"] != []
+    for _, x, y in ours[0]["transitions"]:  # the lower aisle's transition went, the upper one stayed
+        assert not (CLOSED[0] <= x < CLOSED[0] + CLOSED[2] and CLOSED[1] <= y < CLOSED[1] + CLOSED[3])
+    assert ours[1]["version"] == theirs[1]["version"]  # camera 0 heard camera 1's update
+    reply = robot_query(dep, START, GOAL, "dastar")
+    assert not _crosses(reply["path"], CLOSED)
+    assert reply["length"] > 2 * np.hypot(GOAL[0] - START[0], GOAL[1] - START[1])
+    crossing = [p for p, t in zip(reply["path"], reply["transition"]) if t]
+    assert crossing and all([round(x, 3), round(y, 3)] in [[round(a, 3), round(b, 3)] for _, a, b in
+                                                           ours[0]["transitions"]] for x, y in crossing)
+    ms = [float(v) for v in re.findall(r"frame to graph ([0-9.]+) ms", _log(folder, 1))]
+    assert ms, _log(folder, 1)
+    print(f"frame to updated graph on camera 1: {', '.join(f'{v:.0f}' for v in ms)} ms")
+
+
+@pytest.mark.network
+def test_bad_frames_and_bad_messages_leave_the_cameras_serving(live_net):
+    dep, folder = live_net
+    text = _log(folder, 1)
+    assert "is 60x50 px" in text and "cannot be read as an image" in text and "is blank" in text
+    version = _state(dep, 1)[1]["version"]
+    session, peers = observer(dep)
+    try:
+        for junk in (b"not json", b'{"v": 1, "camera": 0, "version": 9, "stamp": 0, "links": []}',
+                     b'{"v": 1, "camera": 1, "version": -1, "stamp": 0, "links": []}'):
+            session.put(f"discmahn/{dep.site}/cam/1/map", junk)
+        with pytest.raises(DiscmahnError, match="malformed request"):  # robots may not agree borders
+            ZenohLink(session, dep.site, ROBOT, timeout=dep.timeout_s).request(
+                0, "agree", {"neighbour": -1, "stamp": 0, "gateways": []})
+        as_camera = ZenohLink(session, dep.site, 1, timeout=dep.timeout_s)  # plain TCP: anyone may say so
+        with pytest.raises(DiscmahnError, match="agree payload"):
+            as_camera.request(0, "agree", {"neighbour": 1, "stamp": 0,
+                                           "gateways": [{"side": "east", "rect": [300, 0, -5, 10], "pixels": 3}]})
+    finally:
+        peers.close()
+        session.close()
+    deadline = time.monotonic() + 5
+    while "dropped a malformed map update" not in _log(folder, 0):
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    assert _state(dep, 0)[1]["version"] == version  # the forged versions did not stick
+    assert not _crosses(robot_query(dep, START, GOAL, "dastar")["path"], CLOSED)
+
+
+@pytest.mark.network
+def test_a_restarted_camera_catches_up_with_its_neighbour(live_net):
+    dep, folder = live_net
+    before = _state(dep, 1)[1]
+    pid = read_pids(folder)[0]
+    os.kill(pid, signal.SIGKILL)
+    deadline = time.monotonic() + 5
+    while 0 in read_pids(folder):
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    network_up(dep, folder)  # starts only camera 0: from its source, which never saw the aisle close
+    after = _state(dep, 0)
+    assert after[1]["version"] == before["version"] >= 1  # caught up: camera 1 published nothing since
+    assert after[0]["transitions"] == before["transitions"]
+    assert "caught up" in _log(folder, 0).rsplit("camera 0 mapped", 1)[1]
+    assert not _crosses(robot_query(dep, START, GOAL, "dastar")["path"], CLOSED)
+
+
+def test_camera_frames_that_cannot_be_used_are_the_one_line_error(tmp_path, capsys):
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    cv2.imwrite(str(frames / "a.png"), np.full((100, 100, 3), 128, np.uint8))
+    layout = _layout(tmp_path, _frames(tmp_path / "good"))
+    (tmp_path / "junk.mp4").write_bytes(b"no video")
+    for bad, why in ((frames, "is 100x100 px"), (tmp_path / "none.mp4", "no such video file"),
+                     (tmp_path / "junk.mp4", "cannot read it as a video")):
+        assert main(["camera", "--id", "0", "--layout", str(layout), "--frames", str(bad)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("discmahn-soc: error:") and why in err[0], err
