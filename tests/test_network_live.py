@@ -8,12 +8,14 @@ from __future__ import annotations
 import os
 import re
 import signal
+import threading
 import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+import zenoh
 from netutil import write_deployment
 
 from discmahn.cli import main
@@ -22,21 +24,25 @@ from discmahn.errors import DiscmahnError
 from discmahn.layout import builtin_layout
 from discmahn.lineofsight import segment_clear
 from discmahn.network.deploy import load_deployment
-from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
-from discmahn.network.messages import ROBOT
+from discmahn.network.living import map_key
+from discmahn.network.manage import (
+    network_down, network_up, observer, plan_request, read_pids, robot_query, run_dir,
+)
+from discmahn.network.messages import ROBOT, decode_map
 from discmahn.network.transport import ZenohLink
 from discmahn.world import Event, World
 
 LAYOUT = builtin_layout(1, 2, (320, 240), 20)  # cameras 0 and 1 share the strip x = 300..319
 CLOSED = (290, 74, 40, 158)  # from the middle shelf down to the wall, across the shared strip
 START, GOAL = (250.0, 150.0), (370.0, 150.0)  # either side of it: 120 px apart, round it far more
-FPS, FRAMES = 10, 20  # 2 s of frames; the aisle closes at 0.5 s and is static 0.3 s later
+FPS, FRAMES, AT = 10, 30, 2.0  # 3 s of frames; the aisle closes at 2 s and is static PERSIST later
+PERSIST = 0.5
 
 
 def _frames(folder: Path) -> Path:
     """The rendered hall at FPS, then a frame of the wrong size, a blank one and an unreadable one."""
     folder.mkdir()
-    world = World(warehouse(1, 2, (320, 240), 20, seed=0), [Event("close", 0.5, rect=CLOSED)], seed=0)
+    world = World(warehouse(1, 2, (320, 240), 20, seed=0), [Event("close", AT, rect=CLOSED)], seed=0)
     size = LAYOUT.map_size
     for k in range(FRAMES):
         cv2.imwrite(str(folder / f"f{k:03d}.png"), world.render((0, 0, *size), k / FPS, k, 0))
@@ -50,7 +56,8 @@ def _layout(tmp: Path, frames: Path) -> Path:
     first = tmp / "hall0.png"
     first.write_bytes((frames / "f000.png").read_bytes())
     tables = (f'[source]\nkind = "image"\npath = "{first}"\n\n[mapping]\nepochs = 4\n\n'
-              "[network]\ntimeout_ms = 500\nstartup_timeout_s = 120\n\n[live]\npersist_s = 0.3\nfps = 10.0")
+              "[network]\ntimeout_ms = 500\nstartup_timeout_s = 120\n\n"
+              f"[live]\npersist_s = {PERSIST}\nfps = {FPS:.1f}")
     path = write_deployment(tmp / "live.toml", LAYOUT, f"l{os.getpid()}{tmp.name[-6:]}", tables)
     text = path.read_text().replace("id = 1\n", f'id = 1\nframes = "{frames}"\n', 1)
     path.write_text(text)
@@ -63,15 +70,44 @@ def live_net(tmp_path_factory):
     dep = load_deployment(_layout(tmp, _frames(tmp / "frames")))
     assert dep.frames == {1: tmp / "frames"}
     folder = run_dir(dep, str(tmp / "run"))
-    network_up(dep, folder)
+    session, peers = observer(dep)  # a robot listening to camera 1's map from before it starts
+    replans: list = []
+    listener = threading.Thread(target=_replan, args=(session, peers, dep, replans), daemon=True)
     try:
+        listener.start()
+        network_up(dep, folder)
         deadline = time.monotonic() + 30
         while "frames ended" not in _log(folder, 1):
             assert time.monotonic() < deadline, _log(folder, 1)
             time.sleep(0.2)
-        yield dep, folder
+        listener.join(timeout=5)
+        yield dep, folder, replans
     finally:
         network_down(dep, folder)
+        peers.close()
+        session.close()
+
+
+def _replan(session, peers, dep, replans: list) -> None:
+    """A robot that plans again as soon as camera 1 publishes an obstacle over the aisle: the time
+    from the frame that showed it (the update's stamp) to the answer, and the answer."""
+    try:
+        subscriber = session.declare_subscriber(map_key(dep.site, 1))  # held: dropped, it would undeclare
+        for sample in subscriber:
+            update = decode_map(sample.payload.to_bytes(), 1)
+            if any(_meets(r, CLOSED) for r in update["transient"]):
+                try:
+                    reply = plan_request(session, dep, peers, START, GOAL, "dastar")
+                except DiscmahnError as exc:
+                    reply = exc  # the test says what went wrong
+                replans.append((time.time() - update["stamp"] / 1e9, update, reply))
+                return
+    except zenoh.ZError:
+        return  # the session closed first
+
+
+def _meets(a, b) -> bool:
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
 
 
 def _log(folder: Path, cam: int) -> str:
@@ -99,8 +135,23 @@ def _crosses(path: list, rect: tuple[int, int, int, int]) -> bool:
 
 
 @pytest.mark.network
+def test_a_robot_replans_round_an_obstacle_while_it_is_transient(live_net):
+    """The first frame that shows the aisle closing publishes it as a transient obstacle; a plan
+    asked then routes round it (the cells are blocked while the obstacle lasts), well before the
+    change is static and the graph repaired."""
+    dep, folder, replans = live_net
+    assert replans, "camera 1 never published the closing aisle as a transient obstacle"
+    latency, update, reply = replans[0]
+    assert isinstance(reply, dict), reply
+    assert update["version"] == 0 and update["expires_ms"] > 0  # not yet in the graph
+    assert not _crosses(reply["path"], CLOSED)
+    assert latency < PERSIST
+    print(f"blocking frame to a robot's new path (transient obstacle): {latency * 1000:.0f} ms")
+
+
+@pytest.mark.network
 def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
-    dep, folder = live_net
+    dep, folder, _ = live_net
     ours, theirs = _state(dep, 0), _state(dep, 1)
     assert ours[0]["version"] >= 1 and theirs[1]["version"] >= 1  # camera 0 has no frames: it agreed again
     assert ours[0]["transitions"] == theirs[1]["transitions"] != []
@@ -120,7 +171,7 @@ def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
 
 @pytest.mark.network
 def test_bad_frames_and_bad_messages_leave_the_cameras_serving(live_net):
-    dep, folder = live_net
+    dep, folder, _ = live_net
     text = _log(folder, 1)
     assert "is 60x50 px" in text and "cannot be read as an image" in text and "is blank" in text
     version = _state(dep, 1)[1]["version"]
@@ -149,7 +200,7 @@ def test_bad_frames_and_bad_messages_leave_the_cameras_serving(live_net):
 
 @pytest.mark.network
 def test_a_restarted_camera_catches_up_with_its_neighbour(live_net):
-    dep, folder = live_net
+    dep, folder, _ = live_net
     before = _state(dep, 1)[1]
     pid = read_pids(folder)[0]
     os.kill(pid, signal.SIGKILL)

@@ -40,7 +40,7 @@ from discmahn.lineofsight import segment_clear
 from discmahn.livemap import LiveCamera, border_hits, compile_kernels, observe_frame, own_planning_mask
 from discmahn.mapping import border_width, camera_seed
 from discmahn.network.deploy import Deployment
-from discmahn.network.messages import VERSION, decode_map, encode_map
+from discmahn.network.messages import VERSION, decode_map, encode_map, full_map
 from discmahn.network.transport import RateLimitedLog, ZenohLink
 from discmahn.occupancy import FloorModel, segment_view
 from discmahn.repair import attach_transition_points, repair_graph
@@ -138,6 +138,7 @@ class LivingMap:
         self.warn = RateLimitedLog(log)
         self.backend = make_backend("cpu") if image is not None else None
         self.last_rect: Rect | None = None
+        self.taken_ns = 0  # wall-clock time the last frame that changed the map was taken
         self.counts = (0, 0)  # waypoints added and removed by the last repair
         self.frame_ms: list[float] = []  # frame to updated graph, per static change (for the log)
         self._repairs = 0
@@ -182,17 +183,20 @@ class LivingMap:
         """Transient obstacles inside our view now: our own and the peers' that have not lapsed."""
         now = time.time()
         x0, y0, w, h = self.graph.subview
-        with self.lock:
-            rects = list(self.cam.transient)
+        with self.lock:  # ours lapse as the peers' do, should the frames stop coming
+            ttl = self.dep.live.transient_ttl_s
+            rects = list(self.cam.transient) if now <= self.taken_ns / 1e9 + ttl else []
             for peer in self.peers.values():
                 rects += [r for r in peer.transient(now)
                           if r[0] < x0 + w and x0 < r[0] + r[2] and r[1] < y0 + h and y0 < r[1] + r[3]]
         return sorted(set(rects))
 
     def update(self) -> dict:
-        """Our MapUpdate as published and answered to map_state."""
+        """Our MapUpdate as published and answered to map_state: stamped with when the frame that
+        made it was taken (its transient obstacles lapse from then), or now when none did."""
         with self.lock:
-            return {"v": VERSION, "camera": self.id, "version": self.version, "stamp": time.time_ns(), "links": self.links(),
+            stamp = self.taken_ns or time.time_ns()
+            return {"v": VERSION, "camera": self.id, "version": self.version, "stamp": stamp, "links": self.links(),
                     "transitions": [[t.key, float(t.point[0]), float(t.point[1])] for t in self.all_transitions()],
                     "rect": None if self.last_rect is None else list(self.last_rect),
                     "transient": [list(r) for r in self.cam.transient],
@@ -254,7 +258,7 @@ class LivingMap:
             except DiscmahnError as exc:
                 log.warning("camera %d: no map state from camera %d (%s)", self.id, cam, exc)
                 continue
-            for update in maps:
+            for update in map(full_map, maps):
                 if update["camera"] != self.id and (update["camera"] == cam or update["camera"] not in cameras):
                     newer += self.take(update)  # a camera that is up speaks for itself
         return newer
@@ -293,6 +297,7 @@ class LivingMap:
         log.info("camera %d agreed %d transition point(s) with camera %d again (version %d)",
                  self.id, len(new), nb, self.version)
         self.changed()
+        self.publish()
         return True
 
     def agree_with(self, link: ZenohLink, nb: int) -> bool:
@@ -326,7 +331,7 @@ class LivingMap:
     def step(self, frame: Frame, link: ZenohLink) -> None:
         """One frame: detect, segment, repair; agree the borders it reached; publish what changed.
         A frame that cannot be used, or a blank one, changes nothing (a warning)."""
-        taken = time.perf_counter()
+        taken, taken_ns = time.perf_counter(), time.time_ns()
         if frame.problem is not None:  # logged once a period per kind of problem (a broken source repeats it)
             kind = "frame of the wrong size" if " px, " in frame.problem else "bad frame"
             self.warn.warning(kind, f"camera {self.id}: {frame.problem}; the map is kept")
@@ -340,8 +345,9 @@ class LivingMap:
                                                  "blinded); no update, the map is kept")
                 return
             hits = self._repair(seen.rect) if seen.rect is not None else None
-        if hits is None and self.cam.transient == before:
+        if hits is None and self.cam.transient == before and not before:
             return
+        self.taken_ns = taken_ns  # transient obstacles still there are published again: their expiry moves on
         if hits is not None:
             for nb in hits:
                 try:

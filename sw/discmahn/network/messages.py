@@ -323,7 +323,12 @@ def decode_map(data: bytes, camera: int) -> dict:
         raise MalformedMessage("map update is nested too deeply") from None
     if update.camera != camera:
         raise MalformedMessage(f"map update of camera {update.camera} published on camera {camera}'s key")
-    return msgspec.to_builtins(update)
+    return msgspec.structs.asdict(update)  # every field, the defaults too
+
+
+def full_map(update: dict) -> dict:
+    """A map update of a checked map_state reply with every field (those left at their defaults too)."""
+    return msgspec.structs.asdict(msgspec.convert(update, MapUpdate, strict=True))
 
 
 def decode_reply(data: bytes, kind: str | None = None) -> dict:
