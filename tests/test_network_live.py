@@ -134,7 +134,6 @@ def _crosses(path: list, rect: tuple[int, int, int, int]) -> bool:
     return any(not segment_clear(free, *a, *b) for a, b in zip(path, path[1:]))
 
 
-@pytest.mark.network
 def test_a_robot_replans_round_an_obstacle_while_it_is_transient(live_net):
     """The first frame that shows the aisle closing publishes it as a transient obstacle; a plan
     asked then routes round it (the cells are blocked while the obstacle lasts), well before the
@@ -149,7 +148,6 @@ def test_a_robot_replans_round_an_obstacle_while_it_is_transient(live_net):
     print(f"blocking frame to a robot's new path (transient obstacle): {latency * 1000:.0f} ms")
 
 
-@pytest.mark.network
 def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
     dep, folder, _ = live_net
     ours, theirs = _state(dep, 0), _state(dep, 1)
@@ -169,7 +167,6 @@ def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
     print(f"frame to updated graph on camera 1: {', '.join(f'{v:.0f}' for v in ms)} ms")
 
 
-@pytest.mark.network
 def test_bad_frames_and_bad_messages_leave_the_cameras_serving(live_net):
     dep, folder, _ = live_net
     text = _log(folder, 1)
@@ -198,7 +195,6 @@ def test_bad_frames_and_bad_messages_leave_the_cameras_serving(live_net):
     assert not _crosses(robot_query(dep, START, GOAL, "dastar")["path"], CLOSED)
 
 
-@pytest.mark.network
 def test_a_restarted_camera_catches_up_with_its_neighbour(live_net):
     dep, folder, _ = live_net
     before = _state(dep, 1)[1]

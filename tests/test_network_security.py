@@ -20,7 +20,8 @@ from discmahn.cli import main
 from discmahn.errors import InputError, NetworkError, PlanningError
 from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
-from discmahn.network.messages import ACK, decode_reply, encode_request
+from discmahn.network.living import map_key
+from discmahn.network.messages import ACK, ROBOT, decode_reply, encode_map, encode_request
 from discmahn.network.security import Identity, make_certificates
 from discmahn.network.transport import ZenohLink, rpc_key
 
@@ -169,3 +170,35 @@ def test_a_certificate_for_someone_else_is_refused(tls_net, tmp_path):
     swapped.write_text(text)
     with pytest.raises(InputError, match="certificate is for 'cam-0"):
         load_deployment(swapped).open_session(1)
+
+
+def test_only_camera_i_may_publish_camera_is_map_updates(tls_net):
+    """A robot's certificate publishing on cam/1/map is dropped by access control; camera 1's own
+    identity is heard there (so the check is not passing because nothing is heard at all)."""
+    dep, _, _ = tls_net
+
+    def update(version: int) -> bytes:
+        return encode_map({"camera": 1, "version": version, "stamp": time.time_ns(), "links": [0]})
+
+    def heard_by_camera_0() -> int:
+        session, peers = observer(dep)
+        try:
+            peers.wait_for(lambda alive: 0 in alive, 2.0)
+            maps = ZenohLink(session, dep.site, ROBOT, timeout=2.0).request(0, "map_state", {})["maps"]
+            return next((m["version"] for m in maps if m["camera"] == 1), -1)
+        finally:
+            peers.close()
+            session.close()
+
+    for who, version in ((None, 1000), (1, 1001)):
+        session, peers = observer(dep) if who is None else (_camera_client(dep, who), None)
+        try:
+            deadline = time.monotonic() + 4
+            while time.monotonic() < deadline and heard_by_camera_0() != version:
+                session.put(map_key(dep.site, 1), update(version))
+                time.sleep(0.3)
+        finally:
+            if peers is not None:
+                peers.close()
+            session.close()
+        assert (heard_by_camera_0() == version) == (who == 1), who
