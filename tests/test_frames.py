@@ -1,15 +1,18 @@
-"""Frame sources that stall (frames.stall_guard) and the GIF video (video.VideoOut)."""
+"""Frame sources that stall (frames.stall_guard), one camera's frames (frames.camera_frames) and the
+GIF video (video.VideoOut)."""
 from __future__ import annotations
 
 import threading
 import time
 
+import cv2
 import numpy as np
 import pytest
 from PIL import Image
 
 from discmahn.errors import InputError
-from discmahn.frames import Frame, StalledSource, stall_guard
+from discmahn.frames import Frame, StalledSource, camera_frames, stall_guard
+from discmahn.layout import builtin_layout
 from discmahn.video import VideoOut
 
 
@@ -88,3 +91,28 @@ def test_simulate_ends_a_stalled_run_with_the_maps_it_had(tmp_path):
     assert log["updates"][-1]["kind"] == "stalled" and log["summary"]["versions"] == {"0": 0, "1": 0, "2": 0, "3": 0}
     with Image.open(tmp_path / "simulation.gif") as gif:
         assert gif.n_frames == 3
+
+
+def test_one_camera_reads_its_own_view_or_the_whole_hall(tmp_path):
+    """camera_frames (the networked camera's --frames): an image of the camera's view is its view,
+    one of the hall is cut to it, any other size is a frame with a problem; a video likewise."""
+    layout = builtin_layout(1, 2, (64, 48), 8)  # camera 1 sees x = 56..119 of a 120x48 hall
+    rng = np.random.default_rng(0)
+    hall = rng.integers(0, 256, (48, 120, 3), dtype=np.uint8)
+    own = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    for name, image in (("a.png", hall), ("b.png", own), ("c.png", hall[:, :100])):
+        cv2.imwrite(str(tmp_path / name), image)
+    got = list(camera_frames(tmp_path, layout, 1, 10.0))
+    assert [f.t for f in got] == [0.0, 0.1, 0.2]
+    assert np.array_equal(got[0].views[1], hall[:, 56:]) and np.array_equal(got[1].views[1], own)
+    assert got[2].views == {} and "is 100x48 px, camera 1's view is 64x48" in got[2].problem
+    video = tmp_path / "v.avi"
+    out = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 5.0, (64, 48))
+    for _ in range(3):
+        out.write(own)
+    out.release()
+    frames = list(camera_frames(video, layout, 0, 10.0))
+    assert [f.t for f in frames] == [0.0, 0.2, 0.4] and all(f.views[0].shape == (48, 64, 3) for f in frames)
+    (tmp_path / "bad.avi").write_bytes(b"not a video")
+    with pytest.raises(InputError, match="cannot read it as a video"):
+        camera_frames(tmp_path / "bad.avi", layout, 0, 10.0)

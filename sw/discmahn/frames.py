@@ -73,10 +73,13 @@ def _own_view(image: np.ndarray, layout: Layout, cam_id: int, index: int, t: flo
 def camera_frames(path: Path, layout: Layout, cam_id: int, fps: float) -> Iterator[Frame]:
     """One camera's frames from a folder of images (timed at `fps`) or a video (timed by its own
     rate), each image its own view or the whole hall; the source is checked at once."""
+    def cut(image: np.ndarray, index: int, t: float, name: str) -> Frame:
+        return _own_view(image, layout, cam_id, index, t, name)
+
     if path.is_dir():
-        return _read_files(image_files(path), layout, fps, lambda img, k, t, name: _own_view(img, layout, cam_id, k, t, name))
-    open_video(path).release()
-    return video_frames(path, layout, fps, lambda img, k, t, name: _own_view(img, layout, cam_id, k, t, name))
+        return _read_files(image_files(path), layout, fps, cut)
+    open_video(path).release()  # checked now, so a bad file fails before any work
+    return video_frames(path, layout, fps, cut)
 
 
 def folder_frames(folder: Path, layout: Layout, fps: float) -> Iterator[Frame]:
@@ -87,13 +90,19 @@ def folder_frames(folder: Path, layout: Layout, fps: float) -> Iterator[Frame]:
 Cut = Callable[[np.ndarray, int, float, str], Frame]  # (image, index, t, name) -> the frame it makes
 
 
+def _hall_cut(layout: Layout) -> Cut:
+    """Every camera's view cut from a whole-hall image (the default of the readers below)."""
+    return lambda image, index, t, name: _views(image, layout, index, t, name)
+
+
 def _read_files(files: list[Path], layout: Layout, fps: float, cut: Cut | None = None) -> Iterator[Frame]:
+    cut = cut or _hall_cut(layout)
     for k, path in enumerate(files):
         image = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if image is None:
             yield Frame(k, k / fps, problem=f"frame {k} ({path.name}) cannot be read as an image")
             continue
-        yield (cut or (lambda img, i, t, name: _views(img, layout, i, t, name)))(image, k, k / fps, path.name)
+        yield cut(image, k, k / fps, path.name)
 
 
 def image_files(folder: Path) -> list[Path]:
@@ -109,6 +118,7 @@ def image_files(folder: Path) -> list[Path]:
 def video_frames(path: Path, layout: Layout, fallback_fps: float, cut: Cut | None = None) -> Iterator[Frame]:
     """The frames of a video file (OpenCV VideoCapture), timed by the video's own rate (or
     `fallback_fps` when the file does not say); `cut` makes each frame (default: every camera's view)."""
+    cut = cut or _hall_cut(layout)
     capture = open_video(path)
     rate = capture.get(cv2.CAP_PROP_FPS) or fallback_fps
     try:
@@ -117,7 +127,7 @@ def video_frames(path: Path, layout: Layout, fallback_fps: float, cut: Cut | Non
             ok, image = capture.read()
             if not ok:
                 return
-            yield (cut or (lambda img, i, t, name: _views(img, layout, i, t, name)))(image, k, k / rate, path.name)
+            yield cut(image, k, k / rate, path.name)
             k += 1
     finally:
         capture.release()
