@@ -83,10 +83,11 @@ class NetworkCamera:
             transitions += pairs[nb]
         graph, stats = build_camera_graph(self.id, self.view, self.dep.layout, transitions, self.dep.mapping,
                                           make_backend("cpu"), safe_local=self.safe)
-        self.map = LivingMap(self.dep, self.id, self.session, graph, self.view, pairs, self.gateways,
-                             self._map_changed, self.image, self.model)
-        self.map.stamp, self.map.theirs = self.stamp, stamps
-        graph.neighbours = self.map.links()  # P's edges: the pairs that share a transition point
+        living = LivingMap(self.dep, self.id, self.session, graph, self.view, pairs, self.gateways,
+                           self._map_changed, self.image, self.model)
+        living.stamp, living.theirs = self.stamp, stamps  # what we agreed on (requests see it from now on)
+        graph.neighbours = living.links()  # P's edges: the pairs that share a transition point
+        self.map = living
         self.refresh()
         log.info("camera %d mapped: %s", self.id, stats)
         self.token = self.session.liveliness().declare_token(alive_key(self.dep.site, self.id))
