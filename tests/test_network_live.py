@@ -35,8 +35,8 @@ from discmahn.world import Event, World
 LAYOUT = builtin_layout(1, 2, (320, 240), 20)  # cameras 0 and 1 share the strip x = 300..319
 CLOSED = (290, 74, 40, 158)  # from the middle shelf down to the wall, across the shared strip
 START, GOAL = (250.0, 150.0), (370.0, 150.0)  # either side of it: 120 px apart, round it far more
-FPS, FRAMES, AT = 10, 30, 2.0  # 3 s of frames; the aisle closes at 2 s and is static PERSIST later
-PERSIST = 0.5
+FPS, FRAMES, AT = 10, 35, 2.0  # 3.5 s of frames; the aisle closes at 2 s and is static PERSIST later
+PERSIST = 1.0
 
 
 def _frames(folder: Path) -> Path:
@@ -144,7 +144,7 @@ def test_a_robot_replans_round_an_obstacle_while_it_is_transient(live_net):
     assert isinstance(reply, dict), reply
     assert update["version"] == 0 and update["expires_ms"] > 0  # not yet in the graph
     assert not _crosses(reply["path"], CLOSED)
-    assert latency < PERSIST
+    assert [1, 0] in reply["versions"]  # planned before camera 1's graph changed: the cells were blocked
     print(f"blocking frame to a robot's new path (transient obstacle): {latency * 1000:.0f} ms")
 
 
@@ -158,6 +158,7 @@ def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
     assert ours[1]["version"] == theirs[1]["version"]  # camera 0 heard camera 1's update
     reply = robot_query(dep, START, GOAL, "dastar")
     assert not _crosses(reply["path"], CLOSED)
+    assert sorted(map(tuple, reply["versions"])) == [(0, ours[0]["version"]), (1, theirs[1]["version"])]
     assert reply["length"] > 2 * np.hypot(GOAL[0] - START[0], GOAL[1] - START[1])
     crossing = [p for p, t in zip(reply["path"], reply["transition"]) if t]
     assert crossing and all([round(x, 3), round(y, 3)] in [[round(a, 3), round(b, 3)] for _, a, b in

@@ -125,13 +125,18 @@ class LiveMap:
                 log.append(entry)
         if dirty:
             start, cpu = time.perf_counter(), time.process_time()
-            changed = self._agree(dirty, bumped)
-            ms = (time.perf_counter() - start) * 1000
-            cpu_ms = (time.process_time() - cpu) * 1000
+            changed, attach = self._agree(dirty, bumped)
+            serial = (time.perf_counter() - start) * 1000
+            serial_cpu = (time.process_time() - cpu) * 1000
+            # each camera attaches its own points on its own hardware, as it repairs its own graph:
+            # the agreement costs the pairs' transitions_between plus the slowest camera's attaching
+            ms = serial - sum(a for a, _ in attach.values()) + max((a for a, _ in attach.values()), default=0.0)
+            cpu_ms = serial_cpu - sum(c for _, c in attach.values()) + max((c for _, c in attach.values()), default=0.0)
             for entry in log:
                 if entry["kind"] == "static":
                     entry["transition_ms"] = round(ms, 3)
                     entry["transition_cpu_ms"] = round(cpu_ms, 3)
+                    entry["transition_serial_ms"] = round(serial, 3)
                     entry["transitions_changed"] = changed
         for entry in log:
             if entry["kind"] == "static":
@@ -157,7 +162,8 @@ class LiveMap:
         return {**base, "kind": "static", "rect": list(seen.rect), "area_px": seen.area_px,
                 "detect_ms": round(seen.detect_ms, 3), "segment_ms": round(seen.segment_ms, 3),
                 "repair_ms": round(repair_ms, 3), "cpu_ms": round((time.process_time() - cpu) * 1000, 3),
-                "transition_ms": 0.0, "transition_cpu_ms": 0.0, "transitions_changed": [], **stats}
+                "transition_ms": 0.0, "transition_cpu_ms": 0.0, "transition_serial_ms": 0.0, "transitions_changed": [],
+                **stats}
 
     def _occupancy_changed(self, cid: int, rect: Rect, dirty: set, bumped: set) -> dict:
         """Camera cid's own occupancy changed inside `rect` (global): refresh the composed hall,
@@ -238,10 +244,12 @@ class LiveMap:
             cam.gateways = camera_gateways(cam.graph.free, self.layout, cid, border_width(self.layout, cid, self.opts))
             dirty.update((min(cid, nb), max(cid, nb)) for nb in hit)
 
-    def _agree(self, dirty: set, bumped: set) -> list[str]:
+    def _agree(self, dirty: set, bumped: set) -> tuple[list[str], dict[int, tuple[float, float]]]:
         """Each dirty pair agrees its transitions again; every camera of a changed pair then
-        attaches its new list once (a camera in several pairs, as where four cameras meet, too)."""
+        attaches its new list once (a camera in several pairs, as where four cameras meet, too).
+        Returns the pairs that changed and each attaching camera's wall and CPU ms."""
         changed = []
+        times: dict[int, tuple[float, float]] = {}
         attach: set[int] = set()
         pairs: set[tuple[int, int]] = set()
         for a, b in sorted(dirty):
@@ -254,6 +262,7 @@ class LiveMap:
             attach.update((a, b))
             pairs.add((a, b))
         for cid in sorted(attach):
+            start, cpu = time.perf_counter(), time.process_time()
             cam = self.cameras[cid]
             graph = attach_transition_points(cam.graph, self._points_of(cid), self.opts)
             # P's edge to a neighbour stands while the two share a transition point (both sides)
@@ -264,7 +273,8 @@ class LiveMap:
             if cid not in bumped:
                 cam.version += 1
                 bumped.add(cid)
-        return changed
+            times[cid] = ((time.perf_counter() - start) * 1000, (time.process_time() - cpu) * 1000)
+        return changed, times
 
     def _points_of(self, cid: int) -> list[TransitionPoint]:
         """Camera cid's transition points, in the pipeline's order (pair by pair)."""

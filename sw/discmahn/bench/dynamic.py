@@ -10,8 +10,10 @@ same occupancy; the graph is checked, and D-A* paths over seeded start/goal pair
 those on the rebuilt graphs.
 
 Cameras run in parallel on their own hardware, so an event's time is its slowest camera's
-(detection + segmentation + repair) plus the transition agreement; a rebuild's is its slowest
-camera's. So OpenCV runs on one thread here, as one camera's core would (on this shared 2-core
+(detection + segmentation + repair) plus the transition agreement (the pairs' transitions_between,
+then the slowest camera's attaching of its new points: each camera attaches its own, as in the
+networked camera; `transition_serial_ms` is the agreement done camera after camera, as this one
+process does it); a rebuild's is its slowest camera's. So OpenCV runs on one thread here, as one camera's core would (on this shared 2-core
 machine its worker threads also wait for each other: labelling a 640x480 view took 19 ms with
 them and 5 ms without). The persistence wait (`persist_s`) is set to 0 here: it is a wait, not work.
 Times are wall-clock; `cpu_ms` is the same update in CPU time of this process (what an idle core
@@ -148,6 +150,7 @@ def measure(livemap: LiveMap, robots: VersionedPlanners, frame: Frame, statics: 
         "segmentation_ms": round(max(e["segment_ms"] for e in statics), 3),
         "repair_ms": round(max(e["repair_ms"] for e in statics), 3),
         "transition_ms": round(transition_ms, 3),
+        "transition_serial_ms": round(statics[0]["transition_serial_ms"], 3),
         "total_ms": round(max(per_cam) + transition_ms, 3),
         "cpu_ms": round(cpu_ms, 3), "rebuild_cpu_ms": round(rebuild_cpu_ms, 3),
         "cpu_speedup": round(rebuild_cpu_ms / max(1e-6, cpu_ms), 1),

@@ -180,7 +180,8 @@ class NetworkCamera:
                 continue
             return {"path": path.points.tolist(), "transition": path.transition.tolist(),
                     "length": polyline_length(path.points), "cost": path.cost, "cameras": path.cameras,
-                    "requests": path.requests, "bytes": path.bytes, "planner": name, "asked": self.id}
+                    "requests": path.requests, "bytes": path.bytes, "planner": name, "asked": self.id,
+                    "versions": self.map.versions(path.cameras)}
         raise AssertionError("unreachable")
 
     def _alive_parent(self, start: tuple[float, float], goal: tuple[float, float], avoid: set[int]) -> ParentGraph:

@@ -179,6 +179,12 @@ class LivingMap:
         return ParentGraph(base.subviews, {c: tuple(n for n in ns if n in links[c] and c in links.get(n, ()))
                                            for c, ns in base.neighbours.items()})
 
+    def versions(self, cameras: list[int]) -> list[list[int]]:
+        """[camera, version] of each camera as we know it now (-1: none heard from it yet)."""
+        with self.lock:
+            known = {c: p.version for c, p in self.peers.items()} | {self.id: self.version}
+        return [[c, known.get(c, -1)] for c in dict.fromkeys(cameras)]
+
     def blocked_now(self) -> list[Rect]:
         """Transient obstacles inside our view now: our own and the peers' that have not lapsed."""
         now = time.time()

@@ -239,6 +239,9 @@ class PlanReply(_Reply):
     bytes: Annotated[int, msgspec.Meta(ge=0)]
     planner: str
     asked: CamId
+    # the map version of each camera on the path as the asked camera knew it (its own, the peers'
+    # last published): a robot that hears a newer update of one of them knows its path is stale
+    versions: Annotated[list[tuple[CamId, Annotated[int, msgspec.Meta(ge=-1)]]], msgspec.Meta(max_length=MAX_ITEMS)] = []
 
 
 REPLIES: dict[str, type[msgspec.Struct]] = {
