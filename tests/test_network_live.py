@@ -224,3 +224,38 @@ def test_camera_frames_that_cannot_be_used_are_the_one_line_error(tmp_path, caps
         assert main(["camera", "--id", "0", "--layout", str(layout), "--frames", str(bad)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("discmahn-soc: error:") and why in err[0], err
+
+
+def test_both_passages_closed_take_the_edge_out_of_p_on_both_sides_and_back(tmp_path):
+    """Both cameras watch the hall; both passages between them close for a while, then open again:
+    while closed neither camera links the other in P and a plan across has no path; opened, the
+    transitions and the edge come back on both sides and the plan goes through."""
+    shut = [Event("close", 0.5, 4.0, rect=CLOSED), Event("close", 0.5, 4.0, rect=(290, 8, 40, 42))]
+    world = World(warehouse(1, 2, (320, 240), 20, seed=0), shut, seed=0)
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k in range(55):  # closed for good from 1.5 s (PERSIST later), open for good from 5 s
+        cv2.imwrite(str(frames / f"f{k:03d}.png"), world.render((0, 0, *LAYOUT.map_size), k / FPS, k, 0))
+    path = _layout(tmp_path, frames)
+    path.write_text(path.read_text().replace("id = 0\n", f'id = 0\nframes = "{frames}"\n', 1))
+    dep = load_deployment(path)
+    folder = run_dir(dep, str(tmp_path / "run"))
+    network_up(dep, folder)
+    try:
+        def links() -> tuple[list[int], list[int]]:
+            return _state(dep, 0)[0]["links"], _state(dep, 1)[1]["links"]
+
+        assert links() == ([1], [0])
+        deadline = time.monotonic() + 20
+        while links() != ([], []):
+            assert time.monotonic() < deadline, (_log(folder, 0), _log(folder, 1))
+            time.sleep(0.1)
+        with pytest.raises(DiscmahnError, match="no path"):
+            robot_query(dep, START, GOAL, "dastar")
+        while links() != ([1], [0]):
+            assert time.monotonic() < deadline, (_log(folder, 0), _log(folder, 1))
+            time.sleep(0.1)
+        reply = robot_query(dep, START, GOAL, "dastar")
+        assert reply["length"] < 2 * np.hypot(GOAL[0] - START[0], GOAL[1] - START[1])  # straight through again
+    finally:
+        network_down(dep, folder)
