@@ -93,7 +93,16 @@ def blocked(graph: CameraGraph, rects: list[Rect], clearance: float) -> CameraGr
             free[ay:by, ax:bx] = False
     origin = np.array([x0, y0], dtype=np.float64)
     local = graph.waypoints - origin
-    keep = np.array([segment_clear(free, *local[i], *local[j]) for i, j in graph.edges], dtype=bool)
+    keep = np.ones(len(graph.edges), dtype=bool)
+    if len(graph.edges):  # only the edges whose box meets a blocked rectangle are walked
+        a, b = local[graph.edges[:, 0]], local[graph.edges[:, 1]]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        near = np.zeros(len(graph.edges), dtype=bool)
+        for x, y, rw, rh in rects:
+            bx0, by0, bx1, by1 = x - x0 - r - 1, y - y0 - r - 1, x - x0 + rw + r + 1, y - y0 + rh + r + 1
+            near |= (lo[:, 0] <= bx1) & (hi[:, 0] >= bx0) & (lo[:, 1] <= by1) & (hi[:, 1] >= by0)
+        for k in np.nonzero(near)[0]:
+            keep[k] = segment_clear(free, *a[k], *b[k])
     tps = [TransitionPoint(tp.key, tp.neighbour, tp.point,
                            [a for a in tp.attached if segment_clear(free, tp.point[0] - x0, tp.point[1] - y0, *local[a])])
            for tp in graph.transition_points]
@@ -251,7 +260,8 @@ class LivingMap:
             if old is not None and (old.version, old.update["stamp"]) >= (update["version"], update["stamp"]):
                 return False
             self.peers[cam] = PeerMap(update)
-        self.changed()
+        if old is None or old.update["links"] != update["links"]:
+            self.changed()  # P moved; its transient obstacles reach the agent through blocked_now
         return True
 
     def catch_up(self, link: ZenohLink, cameras: set[int]) -> int:
