@@ -163,9 +163,9 @@ def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
     crossing = [p for p, t in zip(reply["path"], reply["transition"]) if t]
     assert crossing and all([round(x, 3), round(y, 3)] in [[round(a, 3), round(b, 3)] for _, a, b in
                                                            ours[0]["transitions"]] for x, y in crossing)
-    ms = [float(v) for v in re.findall(r"frame to graph ([0-9.]+) ms", _log(folder, 1))]
-    assert ms, _log(folder, 1)
-    print(f"frame to updated graph on camera 1: {', '.join(f'{v:.0f}' for v in ms)} ms")
+    lines = re.findall(r"frame to graph .*", _log(folder, 1))
+    assert lines, _log(folder, 1)
+    print("camera 1:", "; ".join(lines))
 
 
 def test_bad_frames_and_bad_messages_leave_the_cameras_serving(live_net):

@@ -364,6 +364,7 @@ class LivingMap:
         if hits is None and self.cam.transient == before and not before:
             return
         self.taken_ns = taken_ns  # transient obstacles still there are published again: their expiry moves on
+        repaired = time.perf_counter()
         if hits is not None:
             for nb in hits:
                 try:
@@ -373,7 +374,9 @@ class LivingMap:
             ms = (time.perf_counter() - taken) * 1000
             self.frame_ms.append(ms)
             log.info("camera %d: frame %d changed %s: version %d, %d waypoint(s) added, %d removed, "
-                     "frame to graph %.1f ms", self.id, frame.index, seen.rect, self.version, *self.counts, ms)
+                     "frame to graph %.1f ms (detection %.1f, segmentation %.1f, repair %.1f, agreement %.1f)",
+                     self.id, frame.index, seen.rect, self.version, *self.counts, ms, seen.detect_ms, seen.segment_ms,
+                     (repaired - taken) * 1000 - seen.detect_ms - seen.segment_ms, (time.perf_counter() - repaired) * 1000)
         self.changed()
         self.publish()
 
