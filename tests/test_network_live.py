@@ -5,6 +5,7 @@ agrees again too), bad frames and bad messages leave the cameras serving, and a 
 restarts catches up with its neighbour's map."""
 from __future__ import annotations
 
+import logging
 import os
 import re
 import signal
@@ -21,15 +22,18 @@ from netutil import write_deployment
 from discmahn.cli import main
 from discmahn.envgen import warehouse
 from discmahn.errors import DiscmahnError
+from discmahn.gateways import camera_gateways
+from discmahn.gng.backends import make_backend
 from discmahn.layout import builtin_layout
-from discmahn.lineofsight import segment_clear
+from discmahn.lineofsight import inflate_obstacles, segment_clear
+from discmahn.mapping import border_width, build_camera_graph
 from discmahn.network.deploy import load_deployment
-from discmahn.network.living import map_key
+from discmahn.network.living import LivingMap, first_frame, map_key
 from discmahn.network.manage import (
     network_down, network_up, observer, plan_request, read_pids, robot_query, run_dir,
 )
 from discmahn.network.messages import ROBOT, decode_map
-from discmahn.network.transport import ZenohLink
+from discmahn.network.transport import ZenohLink, open_session
 from discmahn.world import Event, World
 
 LAYOUT = builtin_layout(1, 2, (320, 240), 20)  # cameras 0 and 1 share the strip x = 300..319
@@ -259,3 +263,38 @@ def test_both_passages_closed_take_the_edge_out_of_p_on_both_sides_and_back(tmp_
         assert reply["length"] < 2 * np.hypot(GOAL[0] - START[0], GOAL[1] - START[1])  # straight through again
     finally:
         network_down(dep, folder)
+
+
+def test_a_stalled_frame_source_leaves_the_camera_its_map(tmp_path, caplog):
+    """A source that stops delivering (here: after two frames) is a warning after `stall_s`; the
+    frame thread ends and the camera's map and state stay as they were."""
+    frames = _frames(tmp_path / "frames")
+    path = _layout(tmp_path, frames)
+    path.write_text(path.read_text().replace("[live]\n", "[live]\nstall_s = 0.3\n"))
+    dep = load_deployment(path)
+    source, image, model, view = first_frame(dep, 1)
+    safe = inflate_obstacles(view, dep.mapping.clearance)
+    gateways = camera_gateways(safe, dep.layout, 1, border_width(dep.layout, 1, dep.mapping))
+    backend = make_backend("cpu")
+    graph, _ = build_camera_graph(1, view, dep.layout, [], dep.mapping, backend, safe_local=safe)
+    backend.close()
+    release = threading.Event()
+
+    def stalling():
+        yield next(source)
+        yield next(source)
+        release.wait()
+
+    session = open_session([], [])
+    living = LivingMap(dep, 1, session, graph, view, {0: []}, gateways, lambda: None, image, model)
+    try:
+        with caplog.at_level(logging.WARNING, logger="discmahn.camera"):
+            living.watch(stalling(), ZenohLink(session, dep.site, 1, timeout=0.2))
+            living._threads[-1].join(timeout=10)
+        assert not living._threads[-1].is_alive()
+        assert "delivered nothing for 0.3 s after frame 2" in caplog.text
+        assert living.version == 0 and living.state()["maps"][0]["camera"] == 1
+    finally:
+        release.set()
+        living.close()
+        session.close()
