@@ -155,12 +155,12 @@ def test_a_camera_may_not_claim_another_askers_key(tls_net):
 
 def _camera_client(dep, cam: int) -> zenoh.Session:
     """A session with camera `cam`'s identity that listens nowhere (the real camera keeps its port)."""
-    from discmahn.network.security import access_control
+    from discmahn.network.security import access_control, with_map_updates
     from discmahn.network.transport import open_session
 
-    identity = dep.security.identity(cam)
+    identity, ids = dep.security.identity(cam), [c.id for c in dep.layout.cameras]
     return open_session([], dep.endpoints(), False, identity.tls_config(),
-                        access_control(dep.site, [c.id for c in dep.layout.cameras]))
+                        with_map_updates(access_control(dep.site, ids), dep.site, ids))
 
 
 def test_a_certificate_for_someone_else_is_refused(tls_net, tmp_path):

@@ -17,9 +17,7 @@ import logging
 import signal
 import threading
 import time
-
 from pathlib import Path
-
 
 from discmahn.errors import InputError, MalformedRequest, NetworkError, PlanningError, UnreachableError
 from discmahn.gateways import camera_gateways, transitions_between

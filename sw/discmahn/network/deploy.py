@@ -32,7 +32,7 @@ from discmahn.hierarchy import ParentGraph
 from discmahn.layout import Layout, load_layout
 from discmahn.config import LiveOptions, MappingOptions, NetworkOptions, default_of, read_toml, typed
 from discmahn.sources import Source, camera_view, source_from_table
-from discmahn.network.security import Identity, access_control, camera_name, robot_name
+from discmahn.network.security import Identity, access_control, camera_name, robot_name, with_map_updates
 from discmahn.network.messages import MAX_TTL_MS
 from discmahn.network.transport import check_endpoint, open_session
 
@@ -85,10 +85,10 @@ class Deployment:
         others = [e for e in self.endpoints() if e not in mine]
         if self.security is None:
             return open_session(mine, others, self.allow_remote)
-        identity = self.security.identity(cam_id)
+        identity, ids = self.security.identity(cam_id), [c.id for c in self.layout.cameras]
         identity.check_common_name(robot_name(self.site) if cam_id is None else camera_name(self.site, cam_id))
         return open_session(mine, others, self.allow_remote, identity.tls_config(),
-                            access_control(self.site, [c.id for c in self.layout.cameras]))
+                            with_map_updates(access_control(self.site, ids), self.site, ids))
 
     def parent(self) -> ParentGraph:
         """P, which every camera holds: views and neighbours straight from the layout."""

@@ -21,8 +21,8 @@ from discmahn.errors import InputError
 
 CERT_DAYS = 825  # validity of the site CA and of every certificate it signs
 ASK_MESSAGES = ["query"]
-WATCH_MESSAGES = ["liveliness_query", "declare_liveliness_subscriber", "declare_subscriber"]
-SERVE_MESSAGES = ["declare_queryable", "reply", "liveliness_token", "put"]
+WATCH_MESSAGES = ["liveliness_query", "declare_liveliness_subscriber"]
+SERVE_MESSAGES = ["declare_queryable", "reply", "liveliness_token"]
 
 
 def camera_name(site: str, cam_id: int) -> str:
@@ -78,7 +78,7 @@ def access_control(site: str, cam_ids: list[int]) -> dict:
     rules = [{"id": "send", "permission": "allow", "flows": ["egress"],
               "messages": ASK_MESSAGES + WATCH_MESSAGES + SERVE_MESSAGES, "key_exprs": [f"{base}/**"]},
              {"id": "watch", "permission": "allow", "flows": ["ingress"], "messages": WATCH_MESSAGES,
-              "key_exprs": [f"{base}/alive/*", f"{base}/cam/*/map"]},
+              "key_exprs": [f"{base}/alive/*"]},
              {"id": "ask-robot", "permission": "allow", "flows": ["ingress"], "messages": ASK_MESSAGES,
               "key_exprs": [f"{base}/cam/*/from/robot"]}]
     everyone = [camera_name(site, i) for i in cam_ids] + [robot_name(site)]
@@ -90,7 +90,7 @@ def access_control(site: str, cam_ids: list[int]) -> dict:
         rules += [{"id": f"ask-{i}", "permission": "allow", "flows": ["ingress"], "messages": ASK_MESSAGES,
                    "key_exprs": [f"{base}/cam/*/from/{i}"]},
                   {"id": f"serve-{i}", "permission": "allow", "flows": ["ingress"], "messages": SERVE_MESSAGES,
-                   "key_exprs": [f"{base}/cam/{i}/from/*", f"{base}/alive/{i}", f"{base}/cam/{i}/map"]}]
+                   "key_exprs": [f"{base}/cam/{i}/from/*", f"{base}/alive/{i}"]}]
         subjects.append({"id": f"cam-{i}", "cert_common_names": [camera_name(site, i)]})
         policies.append({"id": f"camera-{i}", "rules": [f"ask-{i}", f"serve-{i}"], "subjects": [f"cam-{i}"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
@@ -169,3 +169,22 @@ def _write(out: Path, stem: str, key, cert) -> Path:
     cert_path = out / f"{stem}.pem"
     cert_path.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
     return cert_path
+
+
+# ---- the living map's updates -------------------------------------------------------------------
+
+def with_map_updates(acl: dict, site: str, cam_ids: list[int]) -> dict:
+    """`acl` (access_control's) with the rules of the map updates (network/living.py): every member
+    of the site may subscribe to `cam/*/map` and send there, and a session takes a publication on
+    `cam/I/map` only from camera I's certificate."""
+    base = f"discmahn/{site}"
+    rules = [{"id": "maps-send", "permission": "allow", "flows": ["egress"], "messages": ["put", "declare_subscriber"],
+              "key_exprs": [f"{base}/cam/*/map"]},
+             {"id": "maps-hear", "permission": "allow", "flows": ["ingress"], "messages": ["declare_subscriber"],
+              "key_exprs": [f"{base}/cam/*/map"]}]
+    policies = [{"id": "maps", "rules": ["maps-send", "maps-hear"], "subjects": ["site"]}]
+    for i in cam_ids:
+        rules.append({"id": f"map-{i}", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+                      "key_exprs": [f"{base}/cam/{i}/map"]})
+        policies.append({"id": f"map-{i}", "rules": [f"map-{i}"], "subjects": [f"cam-{i}"]})
+    return {**acl, "rules": acl["rules"] + rules, "policies": acl["policies"] + policies}
