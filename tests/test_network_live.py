@@ -5,10 +5,13 @@ agrees again too), bad frames and bad messages leave the cameras serving, and a 
 restarts catches up with its neighbour's map."""
 from __future__ import annotations
 
+import json
 import logging
 import os
 import re
 import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -16,7 +19,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import zenoh
 from netutil import write_deployment
 
 from discmahn.cli import main
@@ -28,12 +30,10 @@ from discmahn.layout import builtin_layout
 from discmahn.lineofsight import inflate_obstacles, segment_clear
 from discmahn.mapping import border_width, build_camera_graph
 from discmahn.network.deploy import load_deployment
-from discmahn.network.living import LivingMap, first_frame, map_key
-from discmahn.network.manage import (
-    network_down, network_up, observer, plan_request, read_pids, robot_query, run_dir,
-)
-from discmahn.network.messages import ROBOT, decode_map
-from discmahn.network.transport import ZenohLink, open_session
+from discmahn.network.living import LivingMap, first_frame
+from discmahn.network.manage import follow, network_down, network_up, observer, read_pids, robot_query, run_dir
+from discmahn.network.messages import ROBOT
+from discmahn.network.transport import ZenohLink, map_key, open_session
 from discmahn.world import Event, World
 
 LAYOUT = builtin_layout(1, 2, (320, 240), 20)  # cameras 0 and 1 share the strip x = 300..319
@@ -74,44 +74,21 @@ def live_net(tmp_path_factory):
     dep = load_deployment(_layout(tmp, _frames(tmp / "frames")))
     assert dep.frames == {1: tmp / "frames"}
     folder = run_dir(dep, str(tmp / "run"))
-    session, peers = observer(dep)  # a robot listening to camera 1's map from before it starts
-    replans: list = []
-    listener = threading.Thread(target=_replan, args=(session, peers, dep, replans), daemon=True)
+    lines: list = []  # what a robot following the map (robot --follow) prints, from before the cameras start
+    stop = threading.Event()
+    robot = threading.Thread(target=follow, args=(dep, START, GOAL, "dastar", lines.append, stop), daemon=True)
     try:
-        listener.start()
+        robot.start()
         network_up(dep, folder)
         deadline = time.monotonic() + 30
         while "frames ended" not in _log(folder, 1):
             assert time.monotonic() < deadline, _log(folder, 1)
             time.sleep(0.2)
-        listener.join(timeout=5)
-        yield dep, folder, replans
+        yield dep, folder, lines
     finally:
+        stop.set()
+        robot.join(timeout=5)
         network_down(dep, folder)
-        peers.close()
-        session.close()
-
-
-def _replan(session, peers, dep, replans: list) -> None:
-    """A robot that plans again as soon as camera 1 publishes an obstacle over the aisle: the time
-    from the frame that showed it (the update's stamp) to the answer, and the answer."""
-    try:
-        subscriber = session.declare_subscriber(map_key(dep.site, 1))  # held: dropped, it would undeclare
-        for sample in subscriber:
-            update = decode_map(sample.payload.to_bytes(), 1)
-            if any(_meets(r, CLOSED) for r in update["transient"]):
-                try:
-                    reply = plan_request(session, dep, peers, START, GOAL, "dastar")
-                except DiscmahnError as exc:
-                    reply = exc  # the test says what went wrong
-                replans.append((time.time() - update["stamp"] / 1e9, update, reply))
-                return
-    except zenoh.ZError:
-        return  # the session closed first
-
-
-def _meets(a, b) -> bool:
-    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
 
 
 def _log(folder: Path, cam: int) -> str:
@@ -139,17 +116,19 @@ def _crosses(path: list, rect: tuple[int, int, int, int]) -> bool:
 
 
 def test_a_robot_replans_round_an_obstacle_while_it_is_transient(live_net):
-    """The first frame that shows the aisle closing publishes it as a transient obstacle; a plan
-    asked then routes round it (the cells are blocked while the obstacle lasts), well before the
-    change is static and the graph repaired."""
-    dep, folder, replans = live_net
-    assert replans, "camera 1 never published the closing aisle as a transient obstacle"
-    latency, update, reply = replans[0]
-    assert isinstance(reply, dict), reply
-    assert update["version"] == 0 and update["expires_ms"] > 0  # not yet in the graph
-    assert not _crosses(reply["path"], CLOSED)
-    assert [1, 0] in reply["versions"]  # planned before camera 1's graph changed: the cells were blocked
-    print(f"blocking frame to a robot's new path (transient obstacle): {latency * 1000:.0f} ms")
+    """A robot following the map (`robot --follow`) first goes straight through the lower aisle;
+    the first frame that shows the aisle closing publishes it as a transient obstacle, and the
+    robot's new path routes round it (the cells are blocked while the obstacle lasts), before the
+    change is static and camera 1's graph repaired."""
+    dep, folder, lines = live_net
+    paths = [line for line in lines if "path" in line]
+    assert paths and _crosses(paths[0]["path"], CLOSED), lines  # the way before the aisle closed
+    changed = [line for line in paths if "frame_ms" in line and not _crosses(line["path"], CLOSED)]
+    assert changed, lines
+    first = changed[0]
+    assert [1, 0] in first["versions"]  # planned before camera 1's graph changed: the cells were blocked
+    assert all(not _crosses(line["path"], CLOSED) for line in paths[paths.index(first):])
+    print(f"blocking frame to a following robot's new path (transient obstacle): {first['frame_ms']:.0f} ms")
 
 
 def test_a_closed_aisle_is_routed_round_over_reagreed_transitions(live_net):
@@ -181,7 +160,7 @@ def test_bad_frames_and_bad_messages_leave_the_cameras_serving(live_net):
     try:
         for junk in (b"not json", b'{"v": 1, "camera": 0, "version": 9, "stamp": 0, "links": []}',
                      b'{"v": 1, "camera": 1, "version": -1, "stamp": 0, "links": []}'):
-            session.put(f"discmahn/{dep.site}/cam/1/map", junk)
+            session.put(map_key(dep.site, 1), junk)
         with pytest.raises(DiscmahnError, match="malformed request"):  # robots may not agree borders
             ZenohLink(session, dep.site, ROBOT, timeout=dep.timeout_s).request(
                 0, "agree", {"neighbour": -1, "stamp": 0, "gateways": []})
@@ -298,3 +277,19 @@ def test_a_stalled_frame_source_leaves_the_camera_its_map(tmp_path, caplog):
         release.set()
         living.close()
         session.close()
+
+
+def test_robot_follow_prints_json_lines_until_interrupted(live_net, capsys):
+    dep, _, _ = live_net
+    cmd = [sys.executable, "-m", "discmahn.cli", "robot", "--layout", str(dep.path), "--follow",
+           "--at", f"{START[0]:g},{START[1]:g}", "--to", f"{GOAL[0]:g},{GOAL[1]:g}"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        line = json.loads(proc.stdout.readline())
+        assert line["why"] == "start" and not _crosses(line["path"], CLOSED), line
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=10) == 0
+    assert main(["robot", "--layout", str(dep.path), "--follow", "--at", "9999,9999", "--to", "1,1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("discmahn-soc: error:") and "outside every camera's view" in err[-1]

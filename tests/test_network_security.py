@@ -20,10 +20,9 @@ from discmahn.cli import main
 from discmahn.errors import InputError, NetworkError, PlanningError
 from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
-from discmahn.network.living import map_key
 from discmahn.network.messages import ACK, ROBOT, decode_reply, encode_map, encode_request
 from discmahn.network.security import Identity, make_certificates
-from discmahn.network.transport import ZenohLink, rpc_key
+from discmahn.network.transport import ZenohLink, map_key, rpc_key
 
 IMPOSTOR = Path(__file__).with_name("net_impostor.py")
 

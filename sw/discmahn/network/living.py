@@ -41,17 +41,12 @@ from discmahn.livemap import LiveCamera, border_hits, compile_kernels, observe_f
 from discmahn.mapping import border_width, camera_seed
 from discmahn.network.deploy import Deployment
 from discmahn.network.messages import VERSION, decode_map, encode_map, full_map
-from discmahn.network.transport import RateLimitedLog, ZenohLink
+from discmahn.network.transport import RateLimitedLog, ZenohLink, map_key
 from discmahn.occupancy import FloorModel, segment_view
 from discmahn.repair import attach_transition_points, repair_graph
 from discmahn.waypoints import CameraGraph, TransitionPoint
 
 log = logging.getLogger("discmahn.camera")
-
-
-def map_key(site: str, cam_id: int | str = "*") -> str:
-    """Where camera `cam_id` publishes its map updates."""
-    return f"discmahn/{site}/cam/{cam_id}/map"
 
 
 def gateways_message(gws: list[Gateway]) -> list[dict]:

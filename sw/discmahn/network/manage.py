@@ -10,24 +10,30 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import queue
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
+from typing import Callable
+
+import numpy as np
 
 from discmahn import cliargs
-from discmahn.errors import InputError, NetworkError, UnreachableError
+from discmahn.errors import InputError, MalformedRequest, NetworkError, PlanningError, UnreachableError
 from discmahn.layout import load_layout
 from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
-from discmahn.network.messages import ROBOT
+from discmahn.network.messages import ROBOT, decode_map
 from discmahn.network.security import make_certificates
-from discmahn.network.transport import PeerTracker, ZenohLink, alive_key, cam_of_key
+from discmahn.network.transport import PeerTracker, ZenohLink, alive_key, cam_of_key, map_key
 from discmahn.planning.planners import DECENTRALISED
 from discmahn.planning.query import asking_camera
 
 ROBOT_TIMEOUT_S = 10.0  # a whole D-A* query: many requests, each with its own timeout
+FOLLOW_QUEUE = 256  # map updates a following robot holds before it drops the newest
 
 
 def run_dir(dep: Deployment, override: str | None) -> Path:
@@ -236,6 +242,84 @@ def plan_request(session, dep: Deployment, peers: PeerTracker, at: tuple[float, 
             # suspected or gone now, so the next round asks another camera or fails
 
 
+def follow(dep: Deployment, at: tuple[float, float], to: tuple[float, float], planner: str,
+           emit: Callable[[dict], None], stop: threading.Event) -> None:
+    """A robot that keeps its session open (`robot --follow`): its path, then a new one whenever a
+    camera's map update (discmahn/<site>/cam/*/map) touches it, until `stop` is set.
+
+    An update touches the path when its changed rectangle or one of its transient obstacles, grown
+    by the clearance, meets a leg of the path, or when the camera's edges in P changed; after an
+    answer of no path, every update that changes something is a reason to ask again. Each path
+    that differs from the last is emitted ({"t", "why", "path", "length", "cameras", "versions"},
+    with "frame_ms": from the frame that showed the change to this path), a failure as {"t",
+    "why", "error"}. The robot stays at `at`: it does not drive (robots/ does)."""
+    if not dep.parent().cameras_seeing(*at):
+        raise InputError(f"robot position {at[0]:g},{at[1]:g} is outside every camera's view")
+    session, peers = observer(dep)
+    updates: queue.Queue = queue.Queue(maxsize=FOLLOW_QUEUE)
+
+    def heard(sample) -> None:  # runs in Zenoh's thread: hand on, never block there
+        try:
+            updates.put_nowait((str(sample.key_expr), sample.payload.to_bytes()))
+        except queue.Full:
+            pass  # a flood: the next update that matters replans anyway
+
+    subscriber = session.declare_subscriber(map_key(dep.site), heard)
+    wanted = set(dep.parent().cameras_seeing(*at)) | set(dep.parent().cameras_seeing(*to))
+    last: dict | None = None
+    links: dict[int, list[int]] = {}
+
+    def ask(why: str, stamp: int | None) -> None:
+        nonlocal last
+        try:
+            reply = plan_request(session, dep, peers, at, to, planner)
+            line = {k: reply[k] for k in ("path", "length", "cameras", "versions") if k in reply}
+        except (PlanningError, NetworkError) as exc:
+            line = {"error": str(exc)}
+        if last is not None and {k: v for k, v in line.items() if k != "versions"} == \
+                {k: v for k, v in last.items() if k != "versions"}:
+            return
+        last = line
+        extra = {} if stamp is None else {"frame_ms": round((time.time_ns() - stamp) / 1e6, 1)}
+        emit({"t": round(time.time(), 3), "why": why, **line, **extra})
+
+    try:
+        peers.wait_for(lambda alive: wanted <= alive, dep.startup_timeout_s)
+        ask("start", None)
+        while not stop.is_set():
+            try:
+                key, data = updates.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            try:
+                cam = int(key.rsplit("/", 2)[-2])
+                update = decode_map(data, cam)
+            except (ValueError, MalformedRequest):
+                continue  # not a map update: whoever sent it, it changes nothing here
+            moved = links.get(cam, update["links"]) != update["links"]
+            links[cam] = update["links"]
+            if moved or "error" in last or _touches(last["path"], update, dep.mapping.clearance):
+                ask(f"camera {cam} changed (version {update['version']})", update["stamp"])
+    finally:
+        subscriber.undeclare()
+        peers.close()
+        session.close()
+
+
+def _touches(path: list, update: dict, clearance: float) -> bool:
+    """Whether a rectangle of the update (its change, its transient obstacles), grown by the
+    clearance and a pixel, meets the box of a leg of the path."""
+    rects = [update["rect"]] if update["rect"] is not None else []
+    rects += update["transient"]
+    if not rects or len(path) < 2:
+        return False
+    pts = np.asarray(path, dtype=np.float64)
+    lo, hi = np.minimum(pts[:-1], pts[1:]), np.maximum(pts[:-1], pts[1:])
+    g = clearance + 1
+    return any(((lo[:, 0] <= x + w + g) & (hi[:, 0] >= x - g) & (lo[:, 1] <= y + h + g) & (hi[:, 1] >= y - g)).any()
+               for x, y, w, h in rects)
+
+
 # ---- commands ------------------------------------------------------------------------------
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -257,6 +341,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     rob.add_argument("--to", type=cliargs.point, required=True, help="X,Y in global pixels")
     rob.add_argument("--planner", choices=DECENTRALISED, default="dastar")
     rob.add_argument("--json", action="store_true")
+    rob.add_argument("--follow", action="store_true",
+                     help="keep listening to the cameras' map updates and print each new path as a JSON line "
+                          "(until interrupted)")
     rob.set_defaults(func=run_robot)
 
 
@@ -299,6 +386,12 @@ def certificate_lines(where: Path, cam_ids: list[int]) -> str:
 
 def run_robot(args: argparse.Namespace) -> int:
     dep = load_deployment(args.layout)
+    if args.follow:
+        stop = threading.Event()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: stop.set())
+        follow(dep, args.at, args.to, args.planner, lambda line: print(json.dumps(line), flush=True), stop)
+        return 0
     reply = robot_query(dep, args.at, args.to, args.planner)
     doc = {k: reply[k] for k in ("path", "length", "cameras", "requests")}
     if args.json:

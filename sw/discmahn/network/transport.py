@@ -2,7 +2,8 @@
 
 Key space per deployment (`site`): `discmahn/<site>/cam/<id>/from/<asker>` carries requests to
 camera `id` from camera `asker` (or `robot`), so access control can prove who asks (security.py);
-`discmahn/<site>/alive/<id>` is a camera's liveliness token. Sessions are peers with explicit
+`discmahn/<site>/alive/<id>` is a camera's liveliness token, `discmahn/<site>/cam/<id>/map` carries
+its map updates. Sessions are peers with explicit
 endpoints and multicast scouting off. Queries are served from our own threads (blocking in a Zenoh
 callback can deadlock), from bounded queues, and every request has a timeout.
 """
@@ -52,6 +53,11 @@ def rpc_key(site: str, cam_id: int, asker: int | str = "*") -> str:
 
 def alive_key(site: str, cam_id: int | str = "*") -> str:
     return f"discmahn/{site}/alive/{cam_id}"
+
+
+def map_key(site: str, cam_id: int | str = "*") -> str:
+    """Where camera `cam_id` publishes its map updates (network/living.py)."""
+    return f"discmahn/{site}/cam/{cam_id}/map"
 
 
 def check_endpoint(endpoint: str, allow_remote: bool = False) -> str:
