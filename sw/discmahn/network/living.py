@@ -144,7 +144,6 @@ class LivingMap:
         self.last_rect: Rect | None = None
         self.taken_ns = 0  # wall-clock time the last frame that changed the map was taken
         self.counts = (0, 0)  # waypoints added and removed by the last repair
-        self.frame_ms: list[float] = []  # frame to updated graph, per static change (for the log)
         self._repairs = 0
         self._stop = threading.Event()
         self.publisher = session.declare_publisher(map_key(dep.site, cam_id))
@@ -367,7 +366,6 @@ class LivingMap:
                 except DiscmahnError as exc:  # it agrees with us when it comes back (its start-up)
                     log.warning("camera %d: could not agree again with camera %d (%s)", self.id, nb, exc)
             ms = (time.perf_counter() - taken) * 1000
-            self.frame_ms.append(ms)
             log.info("camera %d: frame %d changed %s: version %d, %d waypoint(s) added, %d removed, "
                      "frame to graph %.1f ms (detection %.1f, segmentation %.1f, repair %.1f, agreement %.1f)",
                      self.id, frame.index, seen.rect, self.version, *self.counts, ms, seen.detect_ms, seen.segment_ms,
