@@ -20,9 +20,9 @@ from discmahn.cli import main
 from discmahn.errors import InputError, NetworkError, PlanningError
 from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir
-from discmahn.network.messages import ACK, decode_reply, encode_request
+from discmahn.network.messages import ACK, ROBOT, decode_reply, encode_map, encode_request
 from discmahn.network.security import Identity, make_certificates
-from discmahn.network.transport import ZenohLink, rpc_key
+from discmahn.network.transport import ZenohLink, map_key, rpc_key
 
 IMPOSTOR = Path(__file__).with_name("net_impostor.py")
 
@@ -154,12 +154,12 @@ def test_a_camera_may_not_claim_another_askers_key(tls_net):
 
 def _camera_client(dep, cam: int) -> zenoh.Session:
     """A session with camera `cam`'s identity that listens nowhere (the real camera keeps its port)."""
-    from discmahn.network.security import access_control
+    from discmahn.network.security import access_control, with_map_updates
     from discmahn.network.transport import open_session
 
-    identity = dep.security.identity(cam)
+    identity, ids = dep.security.identity(cam), [c.id for c in dep.layout.cameras]
     return open_session([], dep.endpoints(), False, identity.tls_config(),
-                        access_control(dep.site, [c.id for c in dep.layout.cameras]))
+                        with_map_updates(access_control(dep.site, ids), dep.site, ids))
 
 
 def test_a_certificate_for_someone_else_is_refused(tls_net, tmp_path):
@@ -169,3 +169,35 @@ def test_a_certificate_for_someone_else_is_refused(tls_net, tmp_path):
     swapped.write_text(text)
     with pytest.raises(InputError, match="certificate is for 'cam-0"):
         load_deployment(swapped).open_session(1)
+
+
+def test_only_camera_i_may_publish_camera_is_map_updates(tls_net):
+    """A robot's certificate publishing on cam/1/map is dropped by access control; camera 1's own
+    identity is heard there (so the check is not passing because nothing is heard at all)."""
+    dep, _, _ = tls_net
+
+    def update(version: int) -> bytes:
+        return encode_map({"camera": 1, "version": version, "stamp": time.time_ns(), "links": [0]})
+
+    def heard_by_camera_0() -> int:
+        session, peers = observer(dep)
+        try:
+            peers.wait_for(lambda alive: 0 in alive, 2.0)
+            maps = ZenohLink(session, dep.site, ROBOT, timeout=2.0).request(0, "map_state", {})["maps"]
+            return next((m["version"] for m in maps if m["camera"] == 1), -1)
+        finally:
+            peers.close()
+            session.close()
+
+    for who, version in ((None, 1000), (1, 1001)):
+        session, peers = observer(dep) if who is None else (_camera_client(dep, who), None)
+        try:
+            deadline = time.monotonic() + 4
+            while time.monotonic() < deadline and heard_by_camera_0() != version:
+                session.put(map_key(dep.site, 1), update(version))
+                time.sleep(0.3)
+        finally:
+            if peers is not None:
+                peers.close()
+            session.close()
+        assert (heard_by_camera_0() == version) == (who == 1), who

@@ -5,7 +5,8 @@ Every camera and every robot client holds a certificate signed by the site's CA 
 common name is the identity Zenoh's access control matches: only camera I (`cam-I.<site>`) may
 declare `cam/I/from/*` (answer requests to camera I), reply on it and declare `alive/I`; camera J
 may ask only on the keys that end in `from/J`, and a robot (`robot.<site>`) only on `from/robot`, so
-the asker's name in a key is proven, not claimed. Every session applies these rules to what it
+the asker's name in a key is proven, not claimed. Only camera I may publish on `cam/I/map` (its map
+updates); every member of the site may subscribe to them. Every session applies these rules to what it
 receives, so an impostor's declaration never reaches the routing tables of an honest peer.
 """
 from __future__ import annotations
@@ -168,3 +169,22 @@ def _write(out: Path, stem: str, key, cert) -> Path:
     cert_path = out / f"{stem}.pem"
     cert_path.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
     return cert_path
+
+
+# ---- the living map's updates -------------------------------------------------------------------
+
+def with_map_updates(acl: dict, site: str, cam_ids: list[int]) -> dict:
+    """`acl` (access_control's) with the rules of the map updates (network/living.py): every member
+    of the site may subscribe to `cam/*/map` and send there, and a session takes a publication on
+    `cam/I/map` only from camera I's certificate."""
+    base = f"discmahn/{site}"
+    rules = [{"id": "maps-send", "permission": "allow", "flows": ["egress"], "messages": ["put", "declare_subscriber"],
+              "key_exprs": [f"{base}/cam/*/map"]},
+             {"id": "maps-hear", "permission": "allow", "flows": ["ingress"], "messages": ["declare_subscriber"],
+              "key_exprs": [f"{base}/cam/*/map"]}]
+    policies = [{"id": "maps", "rules": ["maps-send", "maps-hear"], "subjects": ["site"]}]
+    for i in cam_ids:
+        rules.append({"id": f"map-{i}", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+                      "key_exprs": [f"{base}/cam/{i}/map"]})
+        policies.append({"id": f"map-{i}", "rules": [f"map-{i}"], "subjects": [f"cam-{i}"]})
+    return {**acl, "rules": acl["rules"] + rules, "policies": acl["policies"] + policies}
