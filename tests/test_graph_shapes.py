@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from discmahn import occupancy
+from discmahn.bench.scenarios import random_pairs
 from discmahn.cli import main
 from discmahn.errors import InputError, PlanningError
 from discmahn.gateways import camera_gateways, transitions_between
@@ -107,19 +108,6 @@ def check_graphs(free: np.ndarray, graphs, clearance: float) -> list[int]:
     return pieces
 
 
-def pairs_in_areas(free: np.ndarray, n: int, seed: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """n random start/goal pairs of free pixels in one area of the whole (grown) map."""
-    labels = areas(free)
-    ys, xs = np.nonzero(labels)
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        i, j = rng.integers(len(xs), size=2)
-        if labels[ys[i], xs[i]] == labels[ys[j], xs[j]]:
-            out.append(((float(xs[i]), float(ys[i])), (float(xs[j]), float(ys[j]))))
-    return out
-
-
 def check_paths(free: np.ndarray, graphs, clearance: float, n: int = 12, planners=("dastar", "cached")) -> None:
     """Property 3: every pair whose start and goal share a free area is solved, and every segment of
     the path as driven and as shortcut keeps the clearance."""
@@ -127,7 +115,7 @@ def check_paths(free: np.ndarray, graphs, clearance: float, n: int = 12, planner
 
     safe = grown(free, clearance)
     plan = Planners.from_cameras(graphs)
-    for start, goal in pairs_in_areas(safe, n, seed=1):
+    for start, goal in random_pairs(safe, n, seed=1):
         for name in planners:
             path = plan.plan(name, start, goal)
             driven = path.waypoints(safe)

@@ -79,19 +79,21 @@ class MappingOptions:
     gng_scale: float | None = None  # None: views shrink to ~160 px across, as the paper's 25% of 640x480
     attach_k: int = 6  # waypoints each transition point joins (nearest it can see)
     sight_k: int = 16  # each waypoint is also joined to those of its k nearest it sees (0: GNG edges only)
-    corner_waypoints: bool = True  # a waypoint at every convex obstacle corner, where shortest routes turn
+    corner_waypoints: bool = True  # a waypoint at convex obstacle corners, where shortest routes turn
+    corner_spacing: int = 3  # ... no two of them closer than this (px, Chebyshev; 1: every corner)
     min_component_px: int = 64  # free components at least this big get a waypoint
 
     def __post_init__(self) -> None:
         """Refuse bad options at once, before any view is rendered or segmented."""
         self.params.check()
         check_seed(self.seed)
-        for name in ("epochs", "border", "attach_k", "sight_k", "min_component_px"):
+        for name in ("epochs", "border", "attach_k", "sight_k", "corner_spacing", "min_component_px"):
             value = getattr(self, name)
             if value is not None and not _is_int(value):
                 raise InputError(f"{name} must be an integer, got {value!r}")
         for name, value, low in (("epochs", self.epochs, 0), ("border", self.border, 1),
                                  ("attach_k", self.attach_k, 1), ("sight_k", self.sight_k, 0),
+                                 ("corner_spacing", self.corner_spacing, 1),
                                  ("min_component_px", self.min_component_px, 1)):
             if value is not None and value < low:
                 raise InputError(f"{name} must be at least {low}, got {value}")

@@ -47,6 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-nodes", type=int, default=opts.params.max_nodes)
     p.add_argument("--gng-scale", type=cliargs.finite, help="train GNG on this downscale of each view "
                    "(default: longer side ~160 px, the paper's 25%% of 640x480)")
+    cliargs.graph_shape_flags(p, opts)
     p.add_argument("--seed", type=int, default=opts.seed)
     p.add_argument("--backend", choices=["cpu", "model", "rtl"], default="cpu")
     p.add_argument("--out", type=Path, default=Path("out/map"))
@@ -71,7 +72,8 @@ def source_of(args: argparse.Namespace) -> Source:
 def options_of(args: argparse.Namespace) -> MappingOptions:
     return MappingOptions(
         epochs=args.epochs, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
-        border=args.border, clearance=args.clearance, gng_scale=args.gng_scale,
+        border=args.border, clearance=args.clearance, gng_scale=args.gng_scale, sight_k=args.sight_k,
+        corner_waypoints=args.corner_waypoints, corner_spacing=args.corner_spacing,
     )
 
 

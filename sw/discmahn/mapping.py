@@ -7,6 +7,7 @@ command (`map_command`) writes the result through `graphfile`.
 """
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import cv2
@@ -65,6 +66,23 @@ def gng_samples(free_local: np.ndarray, scale: float | None) -> tuple[np.ndarray
     return (picked + 0.5) / factor - 0.5, factor
 
 
+GROWTH_ROUNDS = 4  # GNG training stops after this many times the updates it needs to grow every node
+
+
+def training_epochs(opts: MappingOptions, samples: int) -> int:
+    """The epochs one view trains for: `opts.epochs`, or fewer when GROWTH_ROUNDS times the updates
+    that grow every node (max_nodes x n_iter_before_neuron_added) fit in fewer passes.
+
+    Why: a node is added every n_iter_before_neuron_added updates, so once the nodes are all there
+    further passes only settle them, and a small node budget (a few tens per view, to compare with
+    another generator at its node count) is grown and settled long before 20 epochs of a view's
+    samples: training it that long was most of the build. The paper's own case (1000 nodes on a
+    160x120 view, 12,576 samples) needs 32 passes by this rule, so it keeps its 20.
+    """
+    grow = opts.params.max_nodes * opts.params.n_iter_before_neuron_added
+    return min(opts.epochs, max(1, math.ceil(GROWTH_ROUNDS * grow / max(1, samples))))
+
+
 def train_waypoints(
     free_local: np.ndarray, opts: MappingOptions, seed: int, backend: Backend,
     on_epoch: Callable[[int], None] | None = None,
@@ -78,7 +96,7 @@ def train_waypoints(
         samples, factor = gng_samples(free_local, 1.0)
     if len(samples) < need:
         return samples.reshape(-1, 2), np.zeros((0, 2), dtype=np.int64)
-    gng = GrowingNeuralGas(opts.params, epochs=opts.epochs, seed=seed, backend=backend)
+    gng = GrowingNeuralGas(opts.params, epochs=training_epochs(opts, len(samples)), seed=seed, backend=backend)
     gng.fit(samples, on_epoch=(lambda e, s, m: on_epoch(e)) if on_epoch else None)
     nodes = (gng.nodes_ + 0.5) * factor - 0.5
     return nodes, gng.edges_.astype(np.int64)
@@ -106,15 +124,20 @@ def build_camera_graph(
     nodes, edges = prune(raw_nodes, raw_edges, safe)
     nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
     if opts.corner_waypoints:
-        nodes = np.vstack([nodes.reshape(-1, 2), corner_waypoints(safe)])
+        nodes = np.vstack([nodes.reshape(-1, 2), corner_waypoints(safe, opts.corner_spacing)])
     origin = np.array(cam.rect[:2], dtype=np.float64)
     local_points = [(t.point[0] - origin[0], t.point[1] - origin[1]) for t in transitions]
     # a transition point that no waypoint sees (a narrow gap) becomes a waypoint itself
     unseen = [p for p in local_points if point_free(safe, *p) and not visible_waypoints(nodes, safe, *p, k=1)]
     if unseen:
         nodes = np.vstack([nodes.reshape(-1, 2), np.array(unseen)])
-    nodes, edges = join_pieces(nodes, edges, safe)
+    # sight edges before the join too: corner waypoints have no GNG edges, and joined alone each
+    # would be a piece of its own, walked to along the grid with waypoints at every turn
     edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
+    before = len(nodes)
+    nodes, edges = join_pieces(nodes, edges, safe)
+    if len(nodes) > before:
+        edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
     tps = []
     for t, local in zip(transitions, local_points):
         attached = visible_waypoints(nodes, safe, *local, k=opts.attach_k)

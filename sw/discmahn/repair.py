@@ -6,10 +6,12 @@ The mapping pipeline's steps, each run on the changed part only (local view coor
    every node elsewhere stays where it was; a freed region that held no node grows one from scratch;
 2. relearned nodes and edges are pruned against the new occupancy (`prune`: the exact cell walk),
    and so is every old edge whose box meets the changed pixels;
+   the region's corner waypoints (`corner_waypoints`) join the relearned nodes;
 3. orphan seeding (`seed_orphan_components`), transition points no waypoint sees become
    waypoints, and `join_pieces` on a window round the change (the region, the ends of every edge
    that went, the new waypoints); should any free area still hold more than one graph piece (a
-   piece cut off beyond the window), `join_pieces` runs on the whole view;
+   piece cut off beyond the window), `join_pieces` runs on the whole view; then the window's
+   sight edges (`add_sight_edges`);
 4. transition points near the change, or whose waypoints went, are attached again.
 """
 from __future__ import annotations
@@ -27,8 +29,8 @@ from discmahn.gng.backends import Backend
 from discmahn.lineofsight import segment_clear
 from discmahn.mapping import auto_scale, gng_samples
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, join_pieces, point_free, prune, seed_orphan_components,
-    visible_waypoints,
+    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, join_pieces, point_free, prune,
+    seed_orphan_components, visible_waypoints,
 )
 
 Box = tuple[int, int, int, int]  # x0, y0, x1, y1 (exclusive), local pixels
@@ -65,6 +67,8 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     fresh, fresh_edges = _relearn(nodes[inside], _edges_within(graph.edges, inside), safe, region, rbox,
                                   density, opts, live, backend, seed)
     fresh, fresh_edges = prune(fresh, fresh_edges, safe)
+    if opts.corner_waypoints:
+        fresh = np.vstack([fresh.reshape(-1, 2), _corners_in(safe, region, rbox, opts.corner_spacing)])
     all_nodes = np.vstack([nodes[keep], fresh]).reshape(-1, 2)
     all_edges = np.vstack([kept_edges, fresh_edges + len(keep)]).reshape(-1, 2).astype(np.int64)
     n_before_extra = len(all_nodes)
@@ -82,6 +86,7 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     full = not areas.one_piece_each(all_nodes, all_edges)
     if full:
         all_nodes, all_edges = join_pieces(all_nodes, all_edges, safe)
+    all_edges = _sight_in(all_nodes, all_edges, safe, window, opts.sight_k)
     tps = _reattach(graph.transition_points, remap, origin, all_nodes, safe, window, opts.attach_k)
     new = CameraGraph(graph.id, graph.subview, graph.neighbours, all_nodes + origin, _canonical(all_edges), tps,
                       safe.copy())
@@ -206,6 +211,27 @@ def _relearn(start: np.ndarray, start_edges: np.ndarray, safe: np.ndarray, regio
         gng.fit(samples)
     nodes = (gng.nodes_ + 0.5) * factor - 0.5 + np.array([x0, y0])
     return nodes, gng.edges_.astype(np.int64)
+
+
+def _corners_in(safe: np.ndarray, region: np.ndarray, rbox: Box, spacing: int) -> np.ndarray:
+    """The corner waypoints (`corner_waypoints`) of the relearned region, view coordinates: the
+    nodes there went with the rest of the region's, so the repaired area turns as tightly as at
+    start-up."""
+    x0, y0, x1, y1 = rbox
+    corners = corner_waypoints(safe[y0:y1, x0:x1], spacing) + np.array([x0, y0])
+    return corners[_inside(corners, region)] if len(corners) else corners
+
+
+def _sight_in(nodes: np.ndarray, edges: np.ndarray, safe: np.ndarray, window: Box, k: int) -> np.ndarray:
+    """The edges plus `add_sight_edges` among the nodes inside the window (the repaired area and
+    its surroundings), so new waypoints join those they see as at start-up."""
+    x0, y0, x1, y1 = window
+    inside = (nodes[:, 0] >= x0) & (nodes[:, 0] <= x1 - 1) & (nodes[:, 1] >= y0) & (nodes[:, 1] <= y1 - 1)
+    ids = np.nonzero(inside)[0]
+    if len(ids) < 2 or k < 1:
+        return edges
+    seen = add_sight_edges(nodes[ids] - np.array([x0, y0]), np.zeros((0, 2), dtype=np.int64), safe[y0:y1, x0:x1], k)
+    return np.vstack([edges.reshape(-1, 2), ids[seen].reshape(-1, 2)]).astype(np.int64)
 
 
 def _unseen_transition_points(nodes: np.ndarray, tps: list[TransitionPoint], origin: np.ndarray,

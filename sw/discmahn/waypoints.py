@@ -230,14 +230,23 @@ def _pull(chain: np.ndarray, free: np.ndarray) -> list[int]:
     return keep
 
 
-def corner_waypoints(free: np.ndarray) -> np.ndarray:
-    """(x, y) of every free pixel at an obstacle's convex corner: diagonal to an occupied pixel whose
-    two sides toward it are free (local coordinates; beyond the view counts as occupied, so a view's
-    own edges make no corners).
+CORNER_SHARPNESS_PX = 3  # a corner's sharpness: the free share of the (2r+1)^2 pixels round it
+
+
+def corner_waypoints(free: np.ndarray, spacing: int = 1) -> np.ndarray:
+    """(x, y) of free pixels at obstacles' convex corners: diagonal to an occupied pixel whose two
+    sides toward it are free (local coordinates; beyond the view counts as occupied, so a view's
+    own edges make no corners), no two closer than `spacing` px (Chebyshev), the sharpest kept.
 
     Why: a shortest way round obstacles bends only at their convex corners, so waypoints there let
     a route turn as tightly as the robot's clearance allows, where GNG nodes sit about half their
     spacing from every wall: on two-cell maze corridors at 8 px per cell that gap alone costs 5 %.
+    Why a spacing: a grown speck or pillar is a digital disc with a corner every pixel or two, and
+    a noisy scan wall a staircase of them; a route wrapping round it bends within a pixel or two of
+    one kept corner either way, so spacing them out keeps the routes and drops most of the nodes
+    (the ROS maps at clearance 3 and spacing 3: 45 % fewer corners). Sharpest first (the most free
+    pixels round it: a pillar's or a wall end's tip before a step of a staircase), because that is
+    where routes wrap tightest.
     """
     h, w = free.shape
     pad = np.pad(free, 1)
@@ -249,7 +258,38 @@ def corner_waypoints(free: np.ndarray) -> np.ndarray:
             side_x = pad[1:-1, 1 + dx : w + 1 + dx]
             side_y = pad[1 + dy : h + 1 + dy, 1:-1]
             found |= here & ~diagonal & side_x & side_y
-    return np.argwhere(found)[:, ::-1].astype(np.float64).reshape(-1, 2)
+    pts = np.argwhere(found)[:, ::-1].reshape(-1, 2)
+    if spacing > 1 and len(pts) > 1:
+        side = 2 * CORNER_SHARPNESS_PX + 1
+        sharp = cv2.boxFilter(free.astype(np.float32), -1, (side, side), borderType=cv2.BORDER_CONSTANT)
+        order = np.lexsort((np.arange(len(pts)), -sharp[pts[:, 1], pts[:, 0]]))  # sharpest, then raster order
+        pts = pts[np.sort(_spaced(pts.astype(np.int64), order.astype(np.int64), spacing, h, w))]
+    return pts.astype(np.float64).reshape(-1, 2)
+
+
+@njit(cache=True)
+def _spaced(pts: np.ndarray, order: np.ndarray, spacing: int, h: int, w: int) -> np.ndarray:
+    """Indices of the points kept in `order` when each must be `spacing` px (Chebyshev) from every
+    point kept before it."""
+    taken = np.zeros((h, w), dtype=np.bool_)
+    keep = np.empty(len(order), dtype=np.int64)
+    found = 0
+    r = spacing - 1
+    for i in order:
+        x, y = pts[i, 0], pts[i, 1]
+        clear = True
+        for yy in range(max(0, y - r), min(h, y + r + 1)):
+            for xx in range(max(0, x - r), min(w, x + r + 1)):
+                if taken[yy, xx]:
+                    clear = False
+                    break
+            if not clear:
+                break
+        if clear:
+            taken[y, x] = True
+            keep[found] = i
+            found += 1
+    return keep[:found]
 
 
 def add_sight_edges(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray, k: int) -> np.ndarray:

@@ -29,6 +29,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 
+from discmahn.bench.scenarios import random_pairs
 from discmahn.config import LiveOptions, MappingOptions
 from discmahn.console import print_table, progress_bar
 from discmahn.envgen import warehouse
@@ -203,19 +204,6 @@ def valid(livemap: LiveMap) -> bool:
         if mine != theirs:
             return False
     return True
-
-
-def random_pairs(free: np.ndarray, n: int, seed: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """n seeded start/goal pairs of free pixels in the same 4-connected free area."""
-    _, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4)
-    ys, xs = np.nonzero(free)
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        i, j = rng.integers(len(xs), size=2)
-        if labels[ys[i], xs[i]] == labels[ys[j], xs[j]]:
-            out.append(((float(xs[i]), float(ys[i])), (float(xs[j]), float(ys[j]))))
-    return out
 
 
 def compare_paths(robots: VersionedPlanners, livemap: LiveMap, rebuilt: list[CameraGraph], pairs: int,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from discmahn.gng.backends import make_backend
 from discmahn.layout import grid_layout
 from discmahn.clearance import grown_views
 from discmahn.config import CameraGrid, MappingOptions
-from discmahn.mapping import camera_seed, gng_samples
+from discmahn.mapping import camera_seed, gng_samples, training_epochs
 from discmahn.sources import compose, views_from_map
 from discmahn.occupancy import load_movingai, load_ros_map
 from discmahn.paths import shared_data
@@ -46,10 +47,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--clearance", type=cliargs.finite, default=opts.clearance, help="robot radius in px kept from obstacles")
     p.add_argument("--pairs", type=int, default=50, help="random start/goal pairs per map")
     p.add_argument("--epochs", type=int, default=opts.epochs)
+    cliargs.graph_shape_flags(p, opts)
     size = p.add_mutually_exclusive_group()
     size.add_argument("--max-nodes", type=int, default=opts.params.max_nodes, help="GNG nodes per camera at most")
-    size.add_argument("--nodes", type=int, help="GNG nodes for the whole map, shared evenly by the cameras (to compare "
-                                              "with another generator at its node count)")
+    size.add_argument("--nodes", type=int, help="waypoints for the whole map at most: a tenth of them GNG nodes, "
+                                              "the corner spacing the finest that fits (to compare with another "
+                                              "generator at its node count)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
     p.set_defaults(func=run)
@@ -79,32 +82,58 @@ def gng_seconds(free: np.ndarray, grid: tuple[int, int], opts: MappingOptions) -
     for cam in layout.cameras:
         samples, _ = gng_samples(views[cam.id], opts.gng_scale)
         if len(samples) >= opts.params.n_start_nodes:
-            GrowingNeuralGas(opts.params, epochs=opts.epochs, seed=camera_seed(opts.seed, cam.id),
+            GrowingNeuralGas(opts.params, epochs=training_epochs(opts, len(samples)), seed=camera_seed(opts.seed, cam.id),
                              backend=backend).fit(samples)
     return time.perf_counter() - began
 
 
-def per_camera_nodes(args: argparse.Namespace) -> int:
-    """--max-nodes, or --nodes shared by the cameras (at least the GNG's start nodes each)."""
+GNG_SHARE = 0.1  # with --nodes, the GNG's share of the waypoints; corners and joins make the rest
+MAX_CORNER_SPACING = 16  # with --nodes, the coarsest corner spacing tried
+
+
+def node_budget(args: argparse.Namespace, free: np.ndarray) -> tuple[int, int]:
+    """GNG nodes per camera and the corner spacing: --max-nodes and --corner-spacing, or for --nodes
+    (waypoints for the whole map) GNG_SHARE of them shared evenly by the cameras (at least the
+    GNG's start nodes each) and the finest spacing from --corner-spacing up whose graphs (built
+    untimed) hold at most --nodes waypoints (the coarsest tried when none does).
+
+    Why so: at a small budget the corner waypoints and the waypoints the join puts at the turns
+    round obstacles are where routes bend, and GNG nodes in the open only cover the floor, so most
+    of the budget goes to corners; the join's count is only known once it ran, hence the trials.
+    """
     if getattr(args, "nodes", None) is None:
-        return args.max_nodes
+        return args.max_nodes, args.corner_spacing
     if args.nodes < 1:
         raise InputError(f"--nodes must be at least 1, got {args.nodes}")
-    return max(GngParams().n_start_nodes, -(-args.nodes // (args.grid[0] * args.grid[1])))
+    gng = max(GngParams().n_start_nodes, math.ceil(GNG_SHARE * args.nodes / (args.grid[0] * args.grid[1])))
+    if not args.corner_waypoints:
+        return gng, args.corner_spacing
+    for spacing in range(args.corner_spacing, max(args.corner_spacing, MAX_CORNER_SPACING) + 1):
+        _, graphs = map_cameras(free, args.grid, None, 20, mapping_options(args, gng, spacing), progress=False)
+        if sum(len(g.waypoints) for g in graphs) <= args.nodes:
+            break
+    return gng, spacing
+
+
+def mapping_options(args: argparse.Namespace, gng_nodes: int, spacing: int) -> MappingOptions:
+    return MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=gng_nodes), seed=args.seed,
+                          clearance=args.clearance, sight_k=args.sight_k, corner_waypoints=args.corner_waypoints,
+                          corner_spacing=spacing)
 
 
 def measure(name: str, free: np.ndarray, args: argparse.Namespace) -> dict:
     """One map's row of the table (pieces/area: the most graph pieces any free area of any view holds)."""
-    opts = MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=per_camera_nodes(args)), seed=args.seed,
-                          clearance=args.clearance)
+    gng_nodes, spacing = node_budget(args, free)
+    opts = mapping_options(args, gng_nodes, spacing)
     began = time.perf_counter()
-    safe, graphs = map_cameras(free, args.grid, None, 20, opts, progress=False)
+    safe, graphs = map_cameras(free, args.grid, None, 20, opts, progress=False)  # (compiled code warmed in run)
     build = time.perf_counter() - began
     pieces = [p for g in graphs for p in pieces_per_area(g, opts.min_component_px)]
     doc = evaluate(Planners.from_cameras(graphs), safe, random_queries(safe, args.pairs, args.seed), names=PLANNERS)
     dastar = doc["planners"]["dastar"]
     return {
-        "map": name, "size": [int(free.shape[1]), int(free.shape[0])],
+        "map": name, "size": [int(free.shape[1]), int(free.shape[0])], "gng_nodes_per_camera": gng_nodes,
+        "corner_spacing": spacing,
         "nodes": sum(len(g.waypoints) for g in graphs), "edges": sum(len(g.edges) for g in graphs),
         "free_areas": len(pieces), "max_pieces_per_area": max(pieces, default=0),
         "mean_pieces_per_area": float(np.mean(pieces)) if pieces else 0.0,
@@ -119,13 +148,26 @@ def _fmt(value: float | None) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
+def warm_up(args: argparse.Namespace) -> None:
+    """One untimed build of a small room with a pillar, so the first map's build time does not carry
+    the loading of numba's compiled functions (as a comparison with another tool warms its JIT too)."""
+    room = np.ones((48, 48), dtype=bool)
+    room[20:28, 20:28] = False
+    opts = MappingOptions(epochs=1, clearance=min(args.clearance, 2.0), sight_k=args.sight_k,
+                          corner_waypoints=args.corner_waypoints, corner_spacing=args.corner_spacing)
+    map_cameras(room, (2, 2), None, 8, opts, progress=False)
+
+
 def run(args: argparse.Namespace) -> int:
-    rows = [measure(name, free, args) for name, free in maps(args)]
+    named = maps(args)
+    warm_up(args)
+    rows = [measure(name, free, args) for name, free in named]
     if args.json:
-        print(json.dumps({"clearance": args.clearance, "grid": list(args.grid), "max_nodes": per_camera_nodes(args),
-                          "maps": rows}))
+        print(json.dumps({"clearance": args.clearance, "grid": list(args.grid), "nodes": args.nodes,
+                          "max_nodes": args.max_nodes if args.nodes is None else None, "maps": rows}))
         return 0
-    print_table(f"waypoint graphs, {args.grid[0]}x{args.grid[1]} cameras of at most {per_camera_nodes(args)} GNG nodes, "
+    size = f"at most {args.max_nodes} GNG nodes" if args.nodes is None else f"{args.nodes} waypoints per map"
+    print_table(f"waypoint graphs, {args.grid[0]}x{args.grid[1]} cameras, {size}, "
                 f"clearance {args.clearance:g} px, "
                 f"{args.pairs} random pairs per map (D-A* length / 8-connected optimum)",
                 ["map", "nodes", "edges", "areas", "pieces/area", "D-A*", "cached", "mean", "p95", "mean sc", "p95 sc",
@@ -133,5 +175,5 @@ def run(args: argparse.Namespace) -> int:
                 [[r["map"], r["nodes"], r["edges"], r["free_areas"], r["max_pieces_per_area"],
                   *(_fmt(r[k]) for k in ("solved_dastar", "solved_cached", "mean_ratio", "p95_ratio",
                                          "mean_ratio_shortcut", "p95_ratio_shortcut")),
-                  f"{r['build_s']:.1f}", f"{r['build_s'] / max(r['gng_s'], 1e-9):.2f}"] for r in rows], width=160)
+                  f"{r['build_s']:.2f}", f"{r['build_s'] / max(r['gng_s'], 1e-9):.2f}"] for r in rows], width=160)
     return 0

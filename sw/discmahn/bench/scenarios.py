@@ -107,25 +107,31 @@ def scenario_queries(scenarios: list[Scenario], cell_px: int, safe: np.ndarray) 
     return out
 
 
-def random_queries(safe: np.ndarray, pairs: int, seed: int) -> list[Query]:
-    """`pairs` random start and goal pixels in one free area of `safe`, each with its exact
-    8-connected optimum on the pixel grid (`octile_distance`)."""
-    labels = area_labels(safe)
-    grid = np.ascontiguousarray(safe, dtype=np.bool_)
+def random_pairs(free: np.ndarray, n: int, seed: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """n seeded random start and goal pixels (x, y) in one 4-connected free area of `free` (fewer
+    when 100 n draws do not find them): the one sampler of random queries that the benches and the
+    tests share."""
+    labels = area_labels(free)
     ys, xs = np.nonzero(labels)
     if len(xs) == 0:
         raise InputError("no free pixel to draw random pairs from")
     rng = np.random.default_rng(seed)
-    out: list[Query] = []
-    for _ in range(100 * pairs):
-        if len(out) == pairs:
+    out = []
+    for _ in range(100 * n):
+        if len(out) == n:
             break
         i, j = rng.integers(len(xs), size=2)
-        if labels[ys[i], xs[i]] != labels[ys[j], xs[j]]:
-            continue
-        best = octile_distance(grid, int(xs[i]), int(ys[i]), int(xs[j]), int(ys[j]))
-        out.append(((float(xs[i]), float(ys[i])), (float(xs[j]), float(ys[j])), best))
+        if labels[ys[i], xs[i]] == labels[ys[j], xs[j]]:
+            out.append(((float(xs[i]), float(ys[i])), (float(xs[j]), float(ys[j]))))
     return out
+
+
+def random_queries(safe: np.ndarray, pairs: int, seed: int) -> list[Query]:
+    """`pairs` random start and goal pixels in one free area of `safe` (`random_pairs`), each with
+    its exact 8-connected optimum on the pixel grid (`octile_distance`)."""
+    grid = np.ascontiguousarray(safe, dtype=np.bool_)
+    return [(s, g, octile_distance(grid, int(s[0]), int(s[1]), int(g[0]), int(g[1])))
+            for s, g in random_pairs(safe, pairs, seed)]
 
 
 @njit(cache=True)
