@@ -261,6 +261,32 @@ def test_corner_waypoints_sit_diagonal_to_convex_corners_only():
     assert got == {(4, 3), (9, 3), (4, 7), (9, 7)}  # (x, y) diagonal to the block's corners
 
 
+def test_corner_spacing_keeps_corners_apart_and_the_sharpest():
+    from discmahn.waypoints import corner_waypoints
+
+    free = np.ones((30, 40), bool)
+    free[10:20, 8:10] = False  # a thin wall: sharp tips top and bottom
+    free[12:15, 25:28] = False  # a small block
+    every = corner_waypoints(free)
+    spaced = corner_waypoints(free, spacing=5)
+    assert {tuple(p) for p in spaced.tolist()} <= {tuple(p) for p in every.tolist()}
+    d = np.abs(spaced[:, None, :] - spaced[None, :, :]).max(axis=2)
+    assert (d[~np.eye(len(spaced), dtype=bool)] >= 5).all()
+    assert len(spaced) < len(every)
+
+
+def test_every_free_pixel_sees_a_waypoint_once_blind_spots_are_covered():
+    from discmahn.waypoints import cover_blind_spots
+
+    free = np.ones((22, 22), bool)
+    free[:15, 11] = False  # a wall hanging from the top: the far side's top is out of sight of (3, 3)
+    free[18, 4:20] = False  # and a low shelf with nooks under it
+    nodes = cover_blind_spots(np.array([[3.0, 3.0]]), free)
+    assert len(nodes) > 1 and all(free[int(y), int(x)] for x, y in nodes)
+    for y, x in np.argwhere(free):
+        assert any(walk_clear(free, (x, y), tuple(p)) for p in nodes), (x, y)
+
+
 def test_routes_through_two_cell_maze_corridors_stay_near_the_optimum(shared_dir):
     """maze-128-128-2's corridors at 4 px per cell, where routes along the GNG's own edges ran 9 %
     over the exact 8-connected optimum: sight edges and corner waypoints bring them under 5 %."""

@@ -24,8 +24,8 @@ from discmahn.layout import Layout
 from discmahn.lineofsight import inflate_obstacles
 from discmahn.sources import compose, views_from_map
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, free_components, graph_components, join_pieces,
-    point_free, prune, seed_orphan_components, visible_waypoints,
+    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, free_components, graph_components,
+    join_pieces, point_free, prune, seed_orphan_components, visible_waypoints,
 )
 
 
@@ -131,6 +131,7 @@ def build_camera_graph(
     unseen = [p for p in local_points if point_free(safe, *p) and not visible_waypoints(nodes, safe, *p, k=1)]
     if unseen:
         nodes = np.vstack([nodes.reshape(-1, 2), np.array(unseen)])
+    nodes = cover_blind_spots(nodes, safe)
     # sight edges before the join too: corner waypoints have no GNG edges, and joined alone each
     # would be a piece of its own, walked to along the grid with waypoints at every turn
     edges = add_sight_edges(nodes, edges, safe, opts.sight_k)

@@ -11,7 +11,8 @@ The mapping pipeline's steps, each run on the changed part only (local view coor
    waypoints, and `join_pieces` on a window round the change (the region, the ends of every edge
    that went, the new waypoints); should any free area still hold more than one graph piece (a
    piece cut off beyond the window), `join_pieces` runs on the whole view; then the window's
-   sight edges (`add_sight_edges`);
+   sight edges (`add_sight_edges`); before the join, the window's pixels that no waypoint sees get
+   waypoints (`cover_blind_spots`);
 4. transition points near the change, or whose waypoints went, are attached again.
 """
 from __future__ import annotations
@@ -29,7 +30,7 @@ from discmahn.gng.backends import Backend
 from discmahn.lineofsight import segment_clear
 from discmahn.mapping import auto_scale, gng_samples
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, join_pieces, point_free, prune,
+    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, join_pieces, point_free, prune,
     seed_orphan_components, visible_waypoints,
 )
 
@@ -82,6 +83,7 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     ends = nodes[graph.edges[cut].ravel()] if cut.any() else np.zeros((0, 2))
     window = _grow(_union(rbox, _points_box(np.vstack([ends, all_nodes[n_before_extra:]]))),
                    live.relearn_margin_px, safe.shape)
+    all_nodes = _cover_in(all_nodes, safe, window)
     all_nodes, all_edges = _join_in(all_nodes, all_edges, safe, window)
     full = not areas.one_piece_each(all_nodes, all_edges)
     if full:
@@ -220,6 +222,17 @@ def _corners_in(safe: np.ndarray, region: np.ndarray, rbox: Box, spacing: int) -
     x0, y0, x1, y1 = rbox
     corners = corner_waypoints(safe[y0:y1, x0:x1], spacing) + np.array([x0, y0])
     return corners[_inside(corners, region)] if len(corners) else corners
+
+
+def _cover_in(nodes: np.ndarray, safe: np.ndarray, window: Box) -> np.ndarray:
+    """The nodes plus `cover_blind_spots`' waypoints for the window's pixels that no node inside it sees."""
+    x0, y0, x1, y1 = window
+    inside = (nodes[:, 0] >= x0) & (nodes[:, 0] <= x1 - 1) & (nodes[:, 1] >= y0) & (nodes[:, 1] <= y1 - 1)
+    ids = np.nonzero(inside)[0]
+    if len(ids) == 0:
+        return nodes
+    covered = cover_blind_spots(nodes[ids] - np.array([x0, y0]), safe[y0:y1, x0:x1])
+    return np.vstack([nodes, covered[len(ids):] + np.array([x0, y0])])
 
 
 def _sight_in(nodes: np.ndarray, edges: np.ndarray, safe: np.ndarray, window: Box, k: int) -> np.ndarray:

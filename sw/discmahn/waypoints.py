@@ -366,6 +366,61 @@ def _seen_pairs(free: np.ndarray, pts: np.ndarray, near: np.ndarray) -> np.ndarr
     return out[:found]
 
 
+COVER_NEAREST = 16  # a pixel that does not see its nearest waypoint by the grid tries this many by distance
+
+
+def cover_blind_spots(nodes: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """The nodes, plus a waypoint at free pixels no node sees in a straight line until every free
+    pixel of an area that holds a node sees one (local coordinates; exact cell walk).
+
+    Why: a start or goal snaps to the nearest waypoint it sees, so a pixel that sees none cannot be
+    planned from, however well the graph is joined; with the GNG's thousand nodes per view that
+    never happened, but at a budget of a few hundred waypoints for a whole map a nook behind a
+    shelf's end can be seen by none (1 query in 200 on the AWS warehouse). Each pixel first tries
+    the node whose grid search reaches it first, then its COVER_NEAREST nearest; the blind pixels
+    left are covered greedily in raster order, each new waypoint covering every blind pixel it sees.
+    """
+    if len(nodes) == 0:
+        return nodes
+    grid = np.ascontiguousarray(free, dtype=np.bool_)
+    px = np.rint(nodes).astype(np.int64)
+    seed, _, _ = _grow_from_nodes(grid, px[:, 0], px[:, 1])
+    extra = _cover(grid, np.ascontiguousarray(nodes, dtype=np.float64), seed, COVER_NEAREST)
+    return np.vstack([nodes.reshape(-1, 2), extra]) if len(extra) else nodes
+
+
+@njit(cache=True)
+def _cover(free: np.ndarray, nodes: np.ndarray, seed: np.ndarray, k: int) -> np.ndarray:
+    h, w = free.shape
+    blind = []
+    for y in range(h):
+        for x in range(w):
+            s = seed[y, x]
+            if s < 0 or segment_clear(free, float(x), float(y), nodes[s, 0], nodes[s, 1]):
+                continue
+            d = (nodes[:, 0] - x) ** 2 + (nodes[:, 1] - y) ** 2
+            seen = False
+            for i in np.argsort(d)[:k]:
+                if segment_clear(free, float(x), float(y), nodes[i, 0], nodes[i, 1]):
+                    seen = True
+                    break
+            if not seen:
+                blind.append((x, y))
+    added = np.empty((len(blind), 2), dtype=np.float64)
+    covered = np.zeros(len(blind), dtype=np.bool_)
+    n = 0
+    for a in range(len(blind)):
+        if covered[a]:
+            continue
+        ax, ay = blind[a]
+        added[n, 0], added[n, 1] = ax, ay
+        n += 1
+        for b in range(a + 1, len(blind)):
+            if not covered[b] and segment_clear(free, float(ax), float(ay), float(blind[b][0]), float(blind[b][1])):
+                covered[b] = True
+    return added[:n]
+
+
 def seed_orphan_components(nodes: np.ndarray, free: np.ndarray, min_pixels: int) -> np.ndarray:
     """Add a node at the most interior pixel of every free component of at least `min_pixels`
     that holds no node, so no sizeable free area is left unreachable by the graph."""

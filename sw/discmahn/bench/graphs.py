@@ -93,9 +93,9 @@ MAX_CORNER_SPACING = 16  # with --nodes, the coarsest corner spacing tried
 
 def node_budget(args: argparse.Namespace, free: np.ndarray) -> tuple[int, int]:
     """GNG nodes per camera and the corner spacing: --max-nodes and --corner-spacing, or for --nodes
-    (waypoints for the whole map) GNG_SHARE of them shared evenly by the cameras (at least the
-    GNG's start nodes each) and the finest spacing from --corner-spacing up whose graphs (built
-    untimed) hold at most --nodes waypoints (the coarsest tried when none does).
+    (waypoints for the whole map) the finest spacing from --corner-spacing up whose graphs (built
+    untimed) hold at most --nodes waypoints with GNG_SHARE of them shared evenly by the cameras'
+    GNGs, or else with the GNG's start nodes only (the coarsest tried when none fits).
 
     Why so: at a small budget the corner waypoints and the waypoints the join puts at the turns
     round obstacles are where routes bend, and GNG nodes in the open only cover the floor, so most
@@ -108,11 +108,13 @@ def node_budget(args: argparse.Namespace, free: np.ndarray) -> tuple[int, int]:
     gng = max(GngParams().n_start_nodes, math.ceil(GNG_SHARE * args.nodes / (args.grid[0] * args.grid[1])))
     if not args.corner_waypoints:
         return gng, args.corner_spacing
+    least = GngParams().n_start_nodes
     for spacing in range(args.corner_spacing, max(args.corner_spacing, MAX_CORNER_SPACING) + 1):
-        _, graphs = map_cameras(free, args.grid, None, 20, mapping_options(args, gng, spacing), progress=False)
-        if sum(len(g.waypoints) for g in graphs) <= args.nodes:
-            break
-    return gng, spacing
+        for nodes in dict.fromkeys((gng, least)):  # the GNG's share, else its fewest, before coarser corners
+            _, graphs = map_cameras(free, args.grid, None, 20, mapping_options(args, nodes, spacing), progress=False)
+            if sum(len(g.waypoints) for g in graphs) <= args.nodes:
+                return nodes, spacing
+    return least, spacing
 
 
 def mapping_options(args: argparse.Namespace, gng_nodes: int, spacing: int) -> MappingOptions:
