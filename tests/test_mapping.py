@@ -166,3 +166,28 @@ def test_clearance_keeps_the_robot_radius(tmp_path, shared_dir):
     for g in graphs:
         for x, y in g.waypoints:
             assert depth[int(round(y)), int(round(x))] > 3.0 - 1e-6, (g.id, x, y)
+
+
+def test_graph_shape_flags_reach_the_mapping_options():
+    from discmahn.cli import build_parser
+    from discmahn.config import MappingOptions
+    from discmahn.map_command import options_of
+
+    parse = build_parser().parse_args
+    default = options_of(parse(["map", "--builtin"]))
+    assert (default.sight_k, default.corner_waypoints, default.corner_spacing) == \
+        (MappingOptions().sight_k, MappingOptions().corner_waypoints, MappingOptions().corner_spacing)
+    opts = options_of(parse(["map", "--builtin", "--sight-k", "0", "--no-corner-waypoints", "--corner-spacing", "5"]))
+    assert (opts.sight_k, opts.corner_waypoints, opts.corner_spacing) == (0, False, 5)
+    bench = parse(["bench", "graphs", "--sight-k", "4", "--corner-spacing", "2"])
+    assert (bench.sight_k, bench.corner_waypoints, bench.corner_spacing) == (4, MappingOptions().corner_waypoints, 2)
+
+
+def test_training_stops_once_the_nodes_are_grown_and_settled():
+    from discmahn.config import GngParams, MappingOptions
+    from discmahn.mapping import GROWTH_ROUNDS, training_epochs
+
+    assert training_epochs(MappingOptions(), 12576) == 20  # the paper's 1000 nodes on 160x120: all 20 epochs
+    small = MappingOptions(params=GngParams(max_nodes=30))
+    assert training_epochs(small, 3000) == GROWTH_ROUNDS * 30 * 100 // 3000 == 4
+    assert training_epochs(small, 10 ** 6) == 1 and training_epochs(MappingOptions(epochs=2), 100) == 2
