@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from discmahn import occupancy
+from discmahn.bench.scenarios import random_pairs
 from discmahn.cli import main
 from discmahn.errors import InputError, PlanningError
 from discmahn.gateways import camera_gateways, transitions_between
@@ -107,19 +108,6 @@ def check_graphs(free: np.ndarray, graphs, clearance: float) -> list[int]:
     return pieces
 
 
-def pairs_in_areas(free: np.ndarray, n: int, seed: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """n random start/goal pairs of free pixels in one area of the whole (grown) map."""
-    labels = areas(free)
-    ys, xs = np.nonzero(labels)
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        i, j = rng.integers(len(xs), size=2)
-        if labels[ys[i], xs[i]] == labels[ys[j], xs[j]]:
-            out.append(((float(xs[i]), float(ys[i])), (float(xs[j]), float(ys[j]))))
-    return out
-
-
 def check_paths(free: np.ndarray, graphs, clearance: float, n: int = 12, planners=("dastar", "cached")) -> None:
     """Property 3: every pair whose start and goal share a free area is solved, and every segment of
     the path as driven and as shortcut keeps the clearance."""
@@ -127,7 +115,7 @@ def check_paths(free: np.ndarray, graphs, clearance: float, n: int = 12, planner
 
     safe = grown(free, clearance)
     plan = Planners.from_cameras(graphs)
-    for start, goal in pairs_in_areas(safe, n, seed=1):
+    for start, goal in random_pairs(safe, n, seed=1):
         for name in planners:
             path = plan.plan(name, start, goal)
             driven = path.waypoints(safe)
@@ -271,6 +259,32 @@ def test_corner_waypoints_sit_diagonal_to_convex_corners_only():
     free[0, :] = False  # a wall along the top edge: no corner of its own inside the view
     got = {tuple(p) for p in corner_waypoints(free).astype(int).tolist()}
     assert got == {(4, 3), (9, 3), (4, 7), (9, 7)}  # (x, y) diagonal to the block's corners
+
+
+def test_corner_spacing_keeps_corners_apart_and_the_sharpest():
+    from discmahn.waypoints import corner_waypoints
+
+    free = np.ones((30, 40), bool)
+    free[10:20, 8:10] = False  # a thin wall: sharp tips top and bottom
+    free[12:15, 25:28] = False  # a small block
+    every = corner_waypoints(free)
+    spaced = corner_waypoints(free, spacing=5)
+    assert {tuple(p) for p in spaced.tolist()} <= {tuple(p) for p in every.tolist()}
+    d = np.abs(spaced[:, None, :] - spaced[None, :, :]).max(axis=2)
+    assert (d[~np.eye(len(spaced), dtype=bool)] >= 5).all()
+    assert len(spaced) < len(every)
+
+
+def test_every_free_pixel_sees_a_waypoint_once_blind_spots_are_covered():
+    from discmahn.waypoints import cover_blind_spots
+
+    free = np.ones((22, 22), bool)
+    free[:15, 11] = False  # a wall hanging from the top: the far side's top is out of sight of (3, 3)
+    free[18, 4:20] = False  # and a low shelf with nooks under it
+    nodes = cover_blind_spots(np.array([[3.0, 3.0]]), free)
+    assert len(nodes) > 1 and all(free[int(y), int(x)] for x, y in nodes)
+    for y, x in np.argwhere(free):
+        assert any(walk_clear(free, (x, y), tuple(p)) for p in nodes), (x, y)
 
 
 def test_routes_through_two_cell_maze_corridors_stay_near_the_optimum(shared_dir):
