@@ -185,9 +185,22 @@ def test_graph_shape_flags_reach_the_mapping_options():
 
 def test_training_stops_once_the_nodes_are_grown_and_settled():
     from discmahn.config import GngParams, MappingOptions
-    from discmahn.mapping import GROWTH_ROUNDS, training_epochs
+    from discmahn.mapping import training_epochs
 
     assert training_epochs(MappingOptions(), 12576) == 20  # the paper's 1000 nodes on 160x120: all 20 epochs
     small = MappingOptions(params=GngParams(max_nodes=30))
-    assert training_epochs(small, 3000) == GROWTH_ROUNDS * 30 * 100 // 3000 == 4
+    assert training_epochs(small, 3000) == MappingOptions().growth_rounds * 30 * 100 // 3000 == 4
     assert training_epochs(small, 10 ** 6) == 1 and training_epochs(MappingOptions(epochs=2), 100) == 2
+
+
+def test_growth_rounds_zero_trains_every_epoch(tmp_path, capsys):
+    """`--growth-rounds 0` keeps the epochs asked for: a small node budget on a large view trains
+    all of them (and the default ends early)."""
+    from discmahn.config import GngParams, MappingOptions
+    from discmahn.mapping import training_epochs
+
+    small = MappingOptions(params=GngParams(max_nodes=30), growth_rounds=0)
+    assert training_epochs(small, 10 ** 6) == small.epochs == 20
+    assert main(["map", "--builtin", "--ground-truth", "--epochs", "1", "--growth-rounds", "-1", "--quiet",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "growth_rounds must be at least 0" in capsys.readouterr().err

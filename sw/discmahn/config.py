@@ -72,6 +72,7 @@ class MappingOptions:
     """Everything that shapes the graphs besides the map and the layout."""
 
     epochs: int = 20  # the paper's Tables 1 and 2 run 20 epochs
+    growth_rounds: int = 4  # ... or fewer: training ends after this many times the updates that grow every node (0: all)
     params: GngParams = field(default_factory=GngParams)
     seed: int = 0
     border: int | None = None  # None: as wide as each overlap
@@ -87,11 +88,11 @@ class MappingOptions:
         """Refuse bad options at once, before any view is rendered or segmented."""
         self.params.check()
         check_seed(self.seed)
-        for name in ("epochs", "border", "attach_k", "sight_k", "corner_spacing", "min_component_px"):
+        for name in ("epochs", "growth_rounds", "border", "attach_k", "sight_k", "corner_spacing", "min_component_px"):
             value = getattr(self, name)
             if value is not None and not _is_int(value):
                 raise InputError(f"{name} must be an integer, got {value!r}")
-        for name, value, low in (("epochs", self.epochs, 0), ("border", self.border, 1),
+        for name, value, low in (("epochs", self.epochs, 0), ("growth_rounds", self.growth_rounds, 0), ("border", self.border, 1),
                                  ("attach_k", self.attach_k, 1), ("sight_k", self.sight_k, 0),
                                  ("corner_spacing", self.corner_spacing, 1),
                                  ("min_component_px", self.min_component_px, 1)):

@@ -44,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--clearance", type=cliargs.finite, default=opts.clearance,
                    help="robot radius in px kept from obstacles")
     p.add_argument("--epochs", type=int, default=opts.epochs)
+    p.add_argument("--growth-rounds", type=int, default=opts.growth_rounds,
+                   help="end training early, after this many times the updates that grow every node (0: all epochs)")
     p.add_argument("--max-nodes", type=int, default=opts.params.max_nodes)
     p.add_argument("--gng-scale", type=cliargs.finite, help="train GNG on this downscale of each view "
                    "(default: longer side ~160 px, the paper's 25%% of 640x480)")
@@ -71,7 +73,7 @@ def source_of(args: argparse.Namespace) -> Source:
 
 def options_of(args: argparse.Namespace) -> MappingOptions:
     return MappingOptions(
-        epochs=args.epochs, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
+        epochs=args.epochs, growth_rounds=args.growth_rounds, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
         border=args.border, clearance=args.clearance, gng_scale=args.gng_scale, sight_k=args.sight_k,
         corner_waypoints=args.corner_waypoints, corner_spacing=args.corner_spacing,
     )

@@ -66,12 +66,12 @@ def gng_samples(free_local: np.ndarray, scale: float | None) -> tuple[np.ndarray
     return (picked + 0.5) / factor - 0.5, factor
 
 
-GROWTH_ROUNDS = 4  # GNG training stops after this many times the updates it needs to grow every node
 
 
 def training_epochs(opts: MappingOptions, samples: int) -> int:
-    """The epochs one view trains for: `opts.epochs`, or fewer when GROWTH_ROUNDS times the updates
-    that grow every node (max_nodes x n_iter_before_neuron_added) fit in fewer passes.
+    """The epochs one view trains for: `opts.epochs`, or fewer when `opts.growth_rounds` times the
+    updates that grow every node (max_nodes x n_iter_before_neuron_added) fit in fewer passes
+    (growth_rounds 0: always `opts.epochs`).
 
     Why: a node is added every n_iter_before_neuron_added updates, so once the nodes are all there
     further passes only settle them, and a small node budget (a few tens per view, to compare with
@@ -80,7 +80,9 @@ def training_epochs(opts: MappingOptions, samples: int) -> int:
     160x120 view, 12,576 samples) needs 32 passes by this rule, so it keeps its 20.
     """
     grow = opts.params.max_nodes * opts.params.n_iter_before_neuron_added
-    return min(opts.epochs, max(1, math.ceil(GROWTH_ROUNDS * grow / max(1, samples))))
+    if opts.growth_rounds == 0:
+        return opts.epochs
+    return min(opts.epochs, max(1, math.ceil(opts.growth_rounds * grow / max(1, samples))))
 
 
 def train_waypoints(
@@ -178,6 +180,8 @@ def build_camera_graphs(
                     cam.id, views[cam.id], layout, mine, opts, kernel,
                     (lambda e, task=task: bar.update(task, completed=e)) if bar else None, safe_views[cam.id],
                 )
+                if bar:  # training may end before opts.epochs (training_epochs)
+                    bar.update(task, completed=opts.epochs)
                 graphs.append(g)
                 stats.append(s)
     finally:
