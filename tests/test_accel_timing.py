@@ -1,5 +1,6 @@
 """The timing bound of issue 10: Yosys `ltp` after `synth_xilinx -family xc7` finds no register-to-register
-path over PATH_BOUND_CELLS cells in gng_accel (one small lane count here; `bench accel` reports every L).
+path over PATH_BOUND_CELLS cells in gng_accel (one small lane count here; `bench accel` reports every L) and
+in the whole-loop design's built piece, gng_adjacency (the on-chip edge rows), at N_MAX = 1024.
 The measurement itself is checked on a control design with a 64-bit adder between two registers, which
 it must find too long."""
 from __future__ import annotations
@@ -8,7 +9,8 @@ import shutil
 
 import pytest
 
-from discmahn.bench.accel import PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_report, xilinx_script
+from discmahn.bench.accel import (PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_edges, xilinx_report,
+                                  xilinx_script)
 
 pytestmark = pytest.mark.skipif(shutil.which("yosys") is None, reason="yosys is not installed")
 
@@ -33,6 +35,15 @@ def test_gng_accel_meets_the_path_bound() -> None:
     assert r["DSP"] > 0 and r["BRAM36"] > 0 and r["LUT"] > 0  # the design was synthesised, not emptied
     timing = _timing([{"L": 4, "family": "xc7", **r}], 100.0)
     assert timing["bound_met"] and timing["clock_supported_mhz"] == 100.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("top", ["gng_adjacency"])
+def test_the_edge_pieces_meet_the_path_bound(top: str) -> None:
+    r = xilinx_edges(top)  # N_MAX = 1024, DEG_MAX from the spec; cached in build/synth per RTL revision
+    assert r["path_cells"] <= PATH_BOUND_CELLS, f"{top}: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
+    assert r["BRAM36"] > 0 and r["LUT"] > 0  # the rows stayed in block RAM, the logic was not emptied
+    assert r["DSP"] == 0  # every entry select is one-hot: no index times width left for a multiplier
 
 
 def test_the_measurement_sees_a_long_path(tmp_path) -> None:

@@ -10,7 +10,7 @@
 //   4. every node that lost its last edge is reported (res_iso), in tsk order.
 // The tasks after row a: one per entry of a's old row (the neighbour's copy updated or removed), the
 // new edge in b's row, the edge b's row dropped (if any): DEG + 2 tasks of ADJ_TASK_CYCLES each, so an
-// update takes a constant 2 * (DEG + 2) + ADJ_UPDATE_OVERHEAD cycles from start to done.
+// update takes a constant ADJ_TASK_CYCLES * (DEG + 2) + ADJ_UPDATE_OVERHEAD cycles from start to done.
 // READ(a): row a in res_*. CLEAR: every row empty, N_MAX + 2 cycles. Other opcodes: 2 cycles.
 // Reset clears the registers, not the rows (block RAM): clear first.
 `timescale 1ns / 1ps
@@ -53,22 +53,24 @@ module gng_adjacency #(
         end
     endgenerate
 
-    localparam S_IDLE = 3'd0, S_ROWA = 3'd1, S_TREAD = 3'd2, S_TMOD = 3'd3, S_CLEAR = 3'd4, S_DONE = 3'd5,
-               S_READ = 3'd6;
+    localparam [3:0] S_IDLE = 4'd0, S_A1 = 4'd1, S_A2 = 4'd2, S_A3 = 4'd3, S_TREAD = 4'd4, S_T1 = 4'd5,
+                     S_T2 = 4'd6, S_CLEAR = 4'd7, S_DONE = 4'd8, S_READ = 4'd9;
     localparam K_NONE = 2'd0, K_SET = 2'd1, K_REMOVE = 2'd2, K_INSERT = 2'd3;
 
-    reg [2:0]     state;
+    reg [3:0]     state;
+    reg [1:0]     op_r;                    // the command's opcode, taken at start (op may change after)
     reg [IW-1:0]  a_r, b_r;
     reg [AW-1:0]  max_r;
+    reg           max_top;                 // max_age == AGE_TOP: saturated edges are kept
     reg [IW-1:0]  addr;
     reg [TW-1:0]  tsk;
-    // the tsk list, filled when row a is written
+    // the task list, filled when row a is written
     reg [1:0]     t_kind [0:TASKS-1];
     reg [IW-1:0]  t_node [0:TASKS-1];
     reg [AW-1:0]  t_age [0:TASKS-1];
 
     (* ram_style = "block" *) reg [DEG*EB-1:0] mem [0:N_MAX-1];
-    reg [DEG*EB-1:0] q;
+    reg [DEG*EB-1:0] q;                    // the row read; stable until the next read (S_IDLE, S_TREAD)
     wire          rd = (state == S_IDLE && start) || (state == S_TREAD);
     wire [IW-1:0] rd_addr = (state == S_IDLE) ? node_a : t_node[tsk];
     reg           we;
@@ -81,89 +83,78 @@ module gng_adjacency #(
 
     assign busy = (state != S_IDLE);
 
-    // ---------------------------------------------------------------- row a: age, refresh, prune, insert
+    // The row steps are cut into registered stages so that no register-to-register path exceeds the
+    // timing bound (issue 10: 10 cells after synth_xilinx): stage 1 the per-entry matches, the
+    // saturating age increments and the age comparisons; stage 2 the pairwise "entry j beats entry k"
+    // comparisons of the oldest-entry search and the keep bits; stage 3 (combinational, into the
+    // registered write) the one-hot free and oldest entries and the new row. Every entry select is
+    // one-hot (an AND-OR), never an index times the entry width.
+    integer j, k;
+
+    // ---------------------------------------------------------------- row a, stage 1 (q = row a)
+    reg [DEG-1:0]    s1_match, s1_lt, s1_sat;
+    reg [AW-1:0]     s1_g1 [0:DEG-1];          // the entry's age after the update (0 for (a, b))
+    // ---------------------------------------------------------------- row a, stage 2
+    reg [DEG-1:0]    s2_keep;
+    reg              s2_found;
+    reg [DEG*DEG-1:0] s2_beats;                // [j*DEG + k]: entry j is older than k (ties: lower j)
+    // ---------------------------------------------------------------- row a, stage 3 (combinational)
+    reg [DEG-1:0]    a_free_oh, a_old_oh, a_slot_oh;
+    reg              a_have_free, a_drop_any;
     reg [DEG*EB-1:0] new_a;
-    reg [DEG-1:0]    keep;
-    reg [AW-1:0]     g1 [0:DEG-1];
-    reg              found, have_free, drop_any;
-    integer          free_j, old_j;
-    reg [AW-1:0]     old_age;
-    integer j;
+    reg [1:0]        a_kind [0:DEG-1];
     always @* begin
-        found = 1'b0;
+        a_have_free = ~&s2_keep;
         for (j = 0; j < DEG; j = j + 1) begin
-            if (q[j*EB + EB-1] && q[j*EB + AW +: IW] == b_r) begin
-                g1[j] = {AW{1'b0}};
-                found = 1'b1;
-            end else begin
-                g1[j] = (q[j*EB +: AW] == AGE_TOP) ? AGE_TOP : q[j*EB +: AW] + 1'b1;
-            end
-            keep[j] = q[j*EB + EB-1] && (g1[j] <= max_r);
-        end
-        have_free = 1'b0;
-        free_j = 0;
-        for (j = DEG - 1; j >= 0; j = j - 1) begin
-            if (!keep[j]) begin
-                have_free = 1'b1;
-                free_j = j;
+            a_free_oh[j] = !s2_keep[j];
+            a_old_oh[j] = 1'b1;
+            for (k = 0; k < DEG; k = k + 1) begin
+                if (k < j) a_free_oh[j] = a_free_oh[j] & s2_keep[k];
+                if (k != j) a_old_oh[j] = a_old_oh[j] & s2_beats[j*DEG + k];
             end
         end
-        old_j = 0;
-        old_age = g1[0];
-        for (j = 1; j < DEG; j = j + 1) begin
-            if (g1[j] > old_age) begin
-                old_j = j;
-                old_age = g1[j];
-            end
-        end
-        drop_any = !found && !have_free;
-        new_a = {DEG*EB{1'b0}};
+        a_drop_any = !s2_found && !a_have_free;
+        a_slot_oh = s2_found ? {DEG{1'b0}} : (a_have_free ? a_free_oh : a_old_oh);
         for (j = 0; j < DEG; j = j + 1) begin
-            if (keep[j]) new_a[j*EB +: EB] = {1'b1, q[j*EB + AW +: IW], g1[j]};
+            if (a_slot_oh[j]) new_a[j*EB +: EB] = {1'b1, b_r, {AW{1'b0}}};
+            else if (s2_keep[j]) new_a[j*EB +: EB] = {1'b1, q[j*EB + AW +: IW], s1_g1[j]};
+            else new_a[j*EB +: EB] = {EB{1'b0}};
+            a_kind[j] = !q[j*EB + EB-1] ? K_NONE :
+                        (s2_keep[j] && !(a_drop_any && a_old_oh[j])) ? K_SET : K_REMOVE;
         end
-        if (!found) new_a[(have_free ? free_j : old_j)*EB +: EB] = {1'b1, b_r, {AW{1'b0}}};
     end
 
-    // ---------------------------------------------------------------- a neighbour's row: one tsk
-    wire [1:0]    kind = t_kind[tsk];
-    // the node whose entry a task changes: a, except in the last task (b's dropped edge leaves x's row)
-    wire [IW-1:0] other = (tsk == TASKS - 1) ? b_r : a_r;
+    // ---------------------------------------------------------------- a neighbour's row: one task
+    reg [1:0]     c_kind;                  // the task's kind, node, age and the node whose entry it changes
+    reg [IW-1:0]  c_node, c_other;
+    reg [AW-1:0]  c_age;
+    // stage 1 (q = the task's row)
+    reg [DEG-1:0] n_match, n_free_oh;
+    reg           n_have_free;
+    reg [DEG*DEG-1:0] n_beats;
+    // stage 2 (combinational, into the registered write)
+    reg [DEG-1:0] n_old_oh, n_slot_oh;
     reg [DEG*EB-1:0] new_n;
-    reg           t_free, n_empty;
-    integer       t_free_j, t_old_j;
-    reg [AW-1:0]  t_old_age;
-    integer i;
+    reg           n_empty;
+    reg [IW-1:0]  dropped_b;               // the edge b's full row gives up
     always @* begin
+        for (j = 0; j < DEG; j = j + 1) begin
+            n_old_oh[j] = 1'b1;
+            for (k = 0; k < DEG; k = k + 1)
+                if (k != j) n_old_oh[j] = n_old_oh[j] & n_beats[j*DEG + k];
+        end
+        n_slot_oh = (c_kind != K_INSERT) ? {DEG{1'b0}} : (n_have_free ? n_free_oh : n_old_oh);
         new_n = q;
-        for (i = 0; i < DEG; i = i + 1) begin
-            if (q[i*EB + EB-1] && q[i*EB + AW +: IW] == other && kind != K_INSERT) begin
-                if (kind == K_SET) new_n[i*EB +: AW] = t_age[tsk];
-                else new_n[i*EB + EB-1] = 1'b0;
-            end
-        end
-        t_free = 1'b0;
-        t_free_j = 0;
-        for (i = DEG - 1; i >= 0; i = i - 1) begin
-            if (!q[i*EB + EB-1]) begin
-                t_free = 1'b1;
-                t_free_j = i;
-            end
-        end
-        t_old_j = 0;
-        t_old_age = q[AW-1:0];
-        for (i = 1; i < DEG; i = i + 1) begin
-            if (q[i*EB +: AW] > t_old_age) begin
-                t_old_j = i;
-                t_old_age = q[i*EB +: AW];
-            end
-        end
-        if (kind == K_INSERT) new_n[(t_free ? t_free_j : t_old_j)*EB +: EB] = {1'b1, a_r, {AW{1'b0}}};
+        dropped_b = {IW{1'b0}};
         n_empty = 1'b1;
-        for (i = 0; i < DEG; i = i + 1) begin
-            if (new_n[i*EB + EB-1]) n_empty = 1'b0;
+        for (j = 0; j < DEG; j = j + 1) begin
+            if (n_slot_oh[j]) new_n[j*EB +: EB] = {1'b1, a_r, {AW{1'b0}}};
+            else if (n_match[j] && c_kind == K_SET) new_n[j*EB +: AW] = c_age;
+            else if (n_match[j] && c_kind == K_REMOVE) new_n[j*EB + EB-1] = 1'b0;
+            if (n_old_oh[j]) dropped_b = dropped_b | q[j*EB + AW +: IW];
+            if (new_n[j*EB + EB-1]) n_empty = 1'b0;
         end
     end
-    wire [IW-1:0] dropped_b = q[t_old_j*EB + AW +: IW];  // the edge b's full row gives up
 
     // ---------------------------------------------------------------- sequencing
     integer t;
@@ -173,9 +164,11 @@ module gng_adjacency #(
         if (rst) begin
             state <= S_IDLE;
             cycles <= 16'd0;
+            op_r <= 2'd0;
             a_r <= 0;
             b_r <= 0;
             max_r <= 0;
+            max_top <= 1'b0;
             addr <= 0;
             tsk <= 0;
             res_valid <= 0;
@@ -183,41 +176,66 @@ module gng_adjacency #(
             res_age <= 0;
             res_iso <= 0;
             res_iso_node <= 0;
+            c_kind <= K_NONE;
             for (t = 0; t < TASKS; t = t + 1) t_kind[t] <= K_NONE;
         end else begin
             if (busy) cycles <= cycles + 16'd1;
             case (state)
                 S_IDLE: if (start) begin
                     cycles <= 16'd1;
+                    op_r <= op;
                     a_r <= node_a;
                     b_r <= node_b;
                     max_r <= max_age;
+                    max_top <= &max_age;
                     addr <= 0;
                     tsk <= 0;
                     case (op)
                         `GNG_ADJ_OP_UPDATE: begin
                             res_iso <= 0;
                             res_iso_node <= 0;
-                            state <= S_ROWA;
+                            state <= S_A1;
                         end
                         `GNG_ADJ_OP_READ: state <= S_READ;
                         `GNG_ADJ_OP_CLEAR: state <= S_CLEAR;
                         default: state <= S_DONE;
                     endcase
                 end
-                S_ROWA: begin  // q = row a: write its new value, list the tasks
+                S_A1: begin  // q = row a
+                    for (j = 0; j < DEG; j = j + 1) begin
+                        s1_match[j] <= q[j*EB + EB-1] && q[j*EB + AW +: IW] == b_r;
+                        s1_sat[j] <= &q[j*EB +: AW];
+                        s1_lt[j] <= q[j*EB +: AW] < max_r;
+                        if (q[j*EB + EB-1] && q[j*EB + AW +: IW] == b_r) s1_g1[j] <= {AW{1'b0}};
+                        else s1_g1[j] <= (&q[j*EB +: AW]) ? AGE_TOP : q[j*EB +: AW] + 1'b1;
+                    end
+                    state <= S_A2;
+                end
+                S_A2: begin
+                    // kept: valid and (the edge (a, b), or g1 <= max_age: age < max_age, or saturated
+                    // under max_age = AGE_TOP)
+                    for (j = 0; j < DEG; j = j + 1) begin
+                        s2_keep[j] <= q[j*EB + EB-1] && (s1_match[j] || s1_lt[j] || (s1_sat[j] && max_top));
+                        for (k = 0; k < DEG; k = k + 1)
+                            s2_beats[j*DEG + k] <= (j < k) ? s1_g1[j] >= s1_g1[k] : s1_g1[j] > s1_g1[k];
+                    end
+                    s2_found <= |s1_match;
+                    state <= S_A3;
+                end
+                S_A3: begin  // write row a's new value, list the tasks
                     we <= 1'b1;
                     wr_addr <= a_r;
                     wr_data <= new_a;
                     for (t = 0; t < DEG; t = t + 1) begin
                         t_node[t] <= q[t*EB + AW +: IW];
-                        t_age[t] <= g1[t];
-                        t_kind[t] <= !q[t*EB + EB-1] ? K_NONE :
-                                     (keep[t] && !(drop_any && old_j == t)) ? K_SET : K_REMOVE;
+                        t_age[t] <= s1_g1[t];
+                        t_kind[t] <= a_kind[t];
                     end
                     t_node[DEG] <= b_r;
                     t_age[DEG] <= {AW{1'b0}};
-                    t_kind[DEG] <= found ? K_NONE : K_INSERT;
+                    t_kind[DEG] <= s2_found ? K_NONE : K_INSERT;
+                    t_node[DEG+1] <= {IW{1'b0}};
+                    t_age[DEG+1] <= {AW{1'b0}};
                     t_kind[DEG+1] <= K_NONE;
                     for (t = 0; t < DEG; t = t + 1) begin
                         res_valid[t] <= new_a[t*EB + EB-1];
@@ -226,17 +244,43 @@ module gng_adjacency #(
                     end
                     state <= S_TREAD;
                 end
-                S_TREAD: state <= S_TMOD;  // the tsk's row is read in this cycle
-                S_TMOD: begin
-                    if (kind != K_NONE) begin
-                        we <= 1'b1;
-                        wr_addr <= t_node[tsk];
-                        wr_data <= new_n;
-                        if (n_empty) begin
-                            res_iso[tsk] <= 1'b1;
-                            res_iso_node[tsk*IW +: IW] <= t_node[tsk];
+                S_TREAD: begin  // the task's row is read in this cycle
+                    c_kind <= t_kind[tsk];
+                    c_node <= t_node[tsk];
+                    c_age <= t_age[tsk];
+                    // the node whose entry a task changes: a, except in the last task (b's dropped
+                    // edge leaves that neighbour's row)
+                    c_other <= (tsk == TASKS - 1) ? b_r : a_r;
+                    state <= S_T1;
+                end
+                S_T1: begin  // q = the task's row
+                    for (j = 0; j < DEG; j = j + 1) begin
+                        n_match[j] <= q[j*EB + EB-1] && q[j*EB + AW +: IW] == c_other;
+                        n_free_oh[j] <= !q[j*EB + EB-1];
+                        for (k = 0; k < DEG; k = k + 1) begin
+                            if (k < j && !q[k*EB + EB-1]) n_free_oh[j] <= 1'b0;
+                            n_beats[j*DEG + k] <= (j < k) ? q[j*EB +: AW] >= q[k*EB +: AW]
+                                                          : q[j*EB +: AW] > q[k*EB +: AW];
                         end
-                        if (kind == K_INSERT && !t_free) begin
+                    end
+                    n_have_free <= 1'b0;
+                    for (j = 0; j < DEG; j = j + 1)
+                        if (!q[j*EB + EB-1]) n_have_free <= 1'b1;
+                    state <= S_T2;
+                end
+                S_T2: begin
+                    if (c_kind != K_NONE) begin
+                        we <= 1'b1;
+                        wr_addr <= c_node;
+                        wr_data <= new_n;
+                        // constant indices: a variable part-select would put tsk * IW into the path
+                        for (t = 0; t < TASKS; t = t + 1) begin
+                            if (n_empty && tsk == t[TW-1:0]) begin
+                                res_iso[t] <= 1'b1;
+                                res_iso_node[t*IW +: IW] <= c_node;
+                            end
+                        end
+                        if (c_kind == K_INSERT && !n_have_free) begin
                             // b's row was full: the dropped edge (b, x) leaves x's row too
                             t_kind[DEG+1] <= K_REMOVE;
                             t_node[DEG+1] <= dropped_b;
@@ -257,7 +301,7 @@ module gng_adjacency #(
                     if (addr == {IW{1'b1}}) state <= S_DONE;
                 end
                 default: begin  // S_DONE
-                    if (op == `GNG_ADJ_OP_READ) begin
+                    if (op_r == `GNG_ADJ_OP_READ) begin
                         for (t = 0; t < DEG; t = t + 1) begin
                             res_valid[t] <= q[t*EB + EB-1];
                             res_nb[t*IW +: IW] <= q[t*EB + AW +: IW];

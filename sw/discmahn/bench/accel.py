@@ -274,10 +274,10 @@ def _synthesis(args: argparse.Namespace, bar) -> tuple[list[dict], dict | None]:
     return resources, fmax
 
 
-def _cached(name: str, script: list[str], produce) -> dict:
-    """Run a tool once per RTL revision; the result is kept in build/synth/<name>.json."""
+def _cached(name: str, script: list[str], produce, files: list[str] = RTL_SOURCES) -> dict:
+    """Run a tool once per revision of the RTL `files`; the result is kept in build/synth/<name>.json."""
     SYNTH_DIR.mkdir(parents=True, exist_ok=True)
-    text = "".join((REPO_ROOT / "hw" / "rtl" / f).read_text() for f in RTL_SOURCES + ["gng_spec.vh"])
+    text = "".join((REPO_ROOT / "hw" / "rtl" / f).read_text() for f in files + ["gng_spec.vh"])
     key = hashlib.sha256((text + "\n".join(script)).encode()).hexdigest()  # the RTL's and the script's hash
     cache = SYNTH_DIR / f"{name}.json"
     if cache.is_file():
@@ -308,6 +308,19 @@ def _xilinx(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict
     name = f"xilinx_{family}_L{lanes}_N{n_max}"
     script = xilinx_script("gng_accel", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_accel")
     return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log"))
+
+
+EDGE_SOURCES = {"gng_adjacency": ["gng_adjacency.v"]}
+
+
+def xilinx_edges(top: str = "gng_adjacency", n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
+    """Resources and the longest register-to-register path of the whole-loop design's built pieces
+    (gng_adjacency, the on-chip edge rows), not yet in gng_accel; cached per revision of their RTL."""
+    name = f"xilinx_{family}_{top}_N{n_max}"
+    script = xilinx_script(top, family, f"chparam -set N_MAX {n_max} {top}")
+    sources = [REPO_ROOT / "hw" / "rtl" / f for f in EDGE_SOURCES[top]]
+    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources),
+                   EDGE_SOURCES[top])
 
 
 def xilinx_script(top: str, family: str = "xc7", chparam: str = "") -> list[str]:
