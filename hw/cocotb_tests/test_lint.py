@@ -49,3 +49,16 @@ def test_adjacency_lint_clean(n_max: int) -> None:
 def test_adjacency_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
     done = _lint(0, n_max, "gng_adjacency", (f"-GDEG={deg}",))
     assert done.returncode != 0 and rule in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("n_max", [4, 16, SPEC["N_MAX"]])
+def test_update_engine_lint_clean(n_max: int) -> None:
+    done = _lint(0, n_max, "gng_update")
+    assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("n_max, deg, rule", [(2, 8, "GNG_UPD_N_MAX_must_be"), (2048, 8, "GNG_UPD_N_MAX_must_be"),
+                                              (16, 1, "GNG_UPD_DEG_must_be"), (16, 17, "GNG_UPD_DEG_must_be")])
+def test_update_engine_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
+    done = _lint(0, n_max, "gng_update", (f"-GDEG={deg}",))
+    assert done.returncode != 0 and rule in done.stderr, done.stderr
