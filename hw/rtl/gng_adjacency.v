@@ -9,8 +9,10 @@
 //      the float GNG), and the dropped edge leaves the other endpoint's row too;
 //   4. every node that lost its last edge is reported (res_iso), in tsk order.
 // The tasks after row a: one per entry of a's old row (the neighbour's copy updated or removed), the
-// new edge in b's row, the edge b's row dropped (if any): DEG + 2 tasks of ADJ_TASK_CYCLES each, so an
-// update takes a constant ADJ_TASK_CYCLES * (DEG + 2) + ADJ_UPDATE_OVERHEAD cycles from start to done.
+// new edge in b's row, the edge b's row dropped (if any): DEG + 2 tasks, issued one a cycle and each
+// read, compared and written in a 3-stage pipeline (the first DEG + 1 rows are all different; the last
+// is issued once the b-row task has named its node), so an update takes a constant
+// ADJ_TASK_CYCLES * (DEG + 2) + ADJ_UPDATE_OVERHEAD cycles from start to done.
 // READ(a): row a in res_*. CLEAR: every row empty, N_MAX + 2 cycles. Other opcodes: 2 cycles.
 // Reset clears the registers, not the rows (block RAM): clear first.
 `timescale 1ns / 1ps
@@ -53,8 +55,9 @@ module gng_adjacency #(
         end
     endgenerate
 
-    localparam [3:0] S_IDLE = 4'd0, S_A1 = 4'd1, S_A2 = 4'd2, S_A3 = 4'd3, S_TREAD = 4'd4, S_T1 = 4'd5,
-                     S_T2 = 4'd6, S_CLEAR = 4'd7, S_DONE = 4'd8, S_READ = 4'd9;
+    localparam [3:0] S_IDLE = 4'd0, S_A1 = 4'd1, S_A2 = 4'd2, S_A3 = 4'd3, S_TASKS = 4'd4, S_W1 = 4'd5,
+                     S_W2 = 4'd6, S_LAST = 4'd7, S_L1 = 4'd8, S_L2 = 4'd9, S_CLEAR = 4'd10, S_DONE = 4'd11,
+                     S_READ = 4'd12;
     localparam K_NONE = 2'd0, K_SET = 2'd1, K_REMOVE = 2'd2, K_INSERT = 2'd3;
 
     reg [3:0]     state;
@@ -70,8 +73,11 @@ module gng_adjacency #(
     reg [AW-1:0]  t_age [0:TASKS-1];
 
     (* ram_style = "block" *) reg [DEG*EB-1:0] mem [0:N_MAX-1];
-    reg [DEG*EB-1:0] q;                    // the row read; stable until the next read (S_IDLE, S_TREAD)
-    wire          rd = (state == S_IDLE && start) || (state == S_TREAD);
+    reg [DEG*EB-1:0] q;                    // the row read; row a stays until the tasks' reads start
+    // a task's row is read when it is issued: one task a cycle for the first DEG + 1 (their rows are all
+    // different), the last (the edge b's full row dropped) after the b-row task has named its node
+    wire          issue = (state == S_TASKS) || (state == S_LAST);
+    wire          rd = (state == S_IDLE && start) || issue;
     wire [IW-1:0] rd_addr = (state == S_IDLE) ? node_a : t_node[tsk];
     reg           we;
     reg [IW-1:0]  wr_addr;
@@ -125,14 +131,19 @@ module gng_adjacency #(
     end
 
     // ---------------------------------------------------------------- a neighbour's row: one task
-    reg [1:0]     c_kind;                  // the task's kind, node, age and the node whose entry it changes
-    reg [IW-1:0]  c_node, c_other;
-    reg [AW-1:0]  c_age;
-    // stage 1 (q = the task's row)
+    // A task moves through three stages, one a cycle: issue (its row read; its kind, node and age
+    // taken), p1 (q = the row: matches, free-entry priority, pairwise age comparisons), p2 (the row
+    // modified and written, isolation reported).
+    reg           p1_v, p2_v;
+    reg [1:0]     p1_kind, p2_kind;
+    reg [IW-1:0]  p1_node, p2_node, p1_other;   // other: the node whose entry the task changes
+    reg [AW-1:0]  p1_age, p2_age;
+    reg [TW-1:0]  p1_tsk, p2_tsk;
+    reg [DEG*EB-1:0] q2;                   // the row, one stage on
     reg [DEG-1:0] n_match, n_free_oh;
     reg           n_have_free;
     reg [DEG*DEG-1:0] n_beats;
-    // stage 2 (combinational, into the registered write)
+    // p2 (combinational, into the registered write)
     reg [DEG-1:0] n_old_oh, n_slot_oh;
     reg [DEG*EB-1:0] new_n;
     reg           n_empty;
@@ -143,17 +154,46 @@ module gng_adjacency #(
             for (k = 0; k < DEG; k = k + 1)
                 if (k != j) n_old_oh[j] = n_old_oh[j] & n_beats[j*DEG + k];
         end
-        n_slot_oh = (c_kind != K_INSERT) ? {DEG{1'b0}} : (n_have_free ? n_free_oh : n_old_oh);
-        new_n = q;
+        n_slot_oh = (p2_kind != K_INSERT) ? {DEG{1'b0}} : (n_have_free ? n_free_oh : n_old_oh);
+        new_n = q2;
         dropped_b = {IW{1'b0}};
         n_empty = 1'b1;
         for (j = 0; j < DEG; j = j + 1) begin
             if (n_slot_oh[j]) new_n[j*EB +: EB] = {1'b1, a_r, {AW{1'b0}}};
-            else if (n_match[j] && c_kind == K_SET) new_n[j*EB +: AW] = c_age;
-            else if (n_match[j] && c_kind == K_REMOVE) new_n[j*EB + EB-1] = 1'b0;
-            if (n_old_oh[j]) dropped_b = dropped_b | q[j*EB + AW +: IW];
+            else if (n_match[j] && p2_kind == K_SET) new_n[j*EB +: AW] = p2_age;
+            else if (n_match[j] && p2_kind == K_REMOVE) new_n[j*EB + EB-1] = 1'b0;
+            if (n_old_oh[j]) dropped_b = dropped_b | q2[j*EB + AW +: IW];
             if (new_n[j*EB + EB-1]) n_empty = 1'b0;
         end
+    end
+
+    always @(posedge clk) begin
+        // issue -> p1
+        p1_v <= issue && !rst;
+        p1_kind <= t_kind[tsk];
+        p1_node <= t_node[tsk];
+        p1_age <= t_age[tsk];
+        p1_tsk <= tsk;
+        // the last task removes b from the dropped node's row; the others change a's entry
+        p1_other <= (tsk == TASKS - 1) ? b_r : a_r;
+        // p1 -> p2 (q = the task's row)
+        p2_v <= p1_v && !rst;
+        p2_kind <= p1_kind;
+        p2_node <= p1_node;
+        p2_age <= p1_age;
+        p2_tsk <= p1_tsk;
+        q2 <= q;
+        for (j = 0; j < DEG; j = j + 1) begin
+            n_match[j] <= q[j*EB + EB-1] && q[j*EB + AW +: IW] == p1_other;
+            n_free_oh[j] <= !q[j*EB + EB-1];
+            for (k = 0; k < DEG; k = k + 1) begin
+                if (k < j && !q[k*EB + EB-1]) n_free_oh[j] <= 1'b0;
+                n_beats[j*DEG + k] <= (j < k) ? q[j*EB +: AW] >= q[k*EB +: AW] : q[j*EB +: AW] > q[k*EB +: AW];
+            end
+        end
+        n_have_free <= 1'b0;
+        for (j = 0; j < DEG; j = j + 1)
+            if (!q[j*EB + EB-1]) n_have_free <= 1'b1;
     end
 
     // ---------------------------------------------------------------- sequencing
@@ -176,10 +216,26 @@ module gng_adjacency #(
             res_age <= 0;
             res_iso <= 0;
             res_iso_node <= 0;
-            c_kind <= K_NONE;
             for (t = 0; t < TASKS; t = t + 1) t_kind[t] <= K_NONE;
         end else begin
             if (busy) cycles <= cycles + 16'd1;
+            if (p2_v && p2_kind != K_NONE) begin  // a task's p2: its row written
+                we <= 1'b1;
+                wr_addr <= p2_node;
+                wr_data <= new_n;
+                // constant indices: a variable part-select would put tsk * IW into the path
+                for (t = 0; t < TASKS; t = t + 1) begin
+                    if (n_empty && p2_tsk == t[TW-1:0]) begin
+                        res_iso[t] <= 1'b1;
+                        res_iso_node[t*IW +: IW] <= p2_node;
+                    end
+                end
+                if (p2_kind == K_INSERT && !n_have_free) begin
+                    // b's row was full: the dropped edge (b, x) leaves x's row too
+                    t_kind[DEG+1] <= K_REMOVE;
+                    t_node[DEG+1] <= dropped_b;
+                end
+            end
             case (state)
                 S_IDLE: if (start) begin
                     cycles <= 16'd1;
@@ -242,56 +298,19 @@ module gng_adjacency #(
                         res_nb[t*IW +: IW] <= new_a[t*EB + AW +: IW];
                         res_age[t*AW +: AW] <= new_a[t*EB +: AW];
                     end
-                    state <= S_TREAD;
+                    state <= S_TASKS;
                 end
-                S_TREAD: begin  // the task's row is read in this cycle
-                    c_kind <= t_kind[tsk];
-                    c_node <= t_node[tsk];
-                    c_age <= t_age[tsk];
-                    // the node whose entry a task changes: a, except in the last task (b's dropped
-                    // edge leaves that neighbour's row)
-                    c_other <= (tsk == TASKS - 1) ? b_r : a_r;
-                    state <= S_T1;
+                S_TASKS: begin  // task tsk issued
+                    if (tsk == DEG) begin
+                        tsk <= DEG + 1;
+                        state <= S_W1;
+                    end else tsk <= tsk + 1'b1;
                 end
-                S_T1: begin  // q = the task's row
-                    for (j = 0; j < DEG; j = j + 1) begin
-                        n_match[j] <= q[j*EB + EB-1] && q[j*EB + AW +: IW] == c_other;
-                        n_free_oh[j] <= !q[j*EB + EB-1];
-                        for (k = 0; k < DEG; k = k + 1) begin
-                            if (k < j && !q[k*EB + EB-1]) n_free_oh[j] <= 1'b0;
-                            n_beats[j*DEG + k] <= (j < k) ? q[j*EB +: AW] >= q[k*EB +: AW]
-                                                          : q[j*EB +: AW] > q[k*EB +: AW];
-                        end
-                    end
-                    n_have_free <= 1'b0;
-                    for (j = 0; j < DEG; j = j + 1)
-                        if (!q[j*EB + EB-1]) n_have_free <= 1'b1;
-                    state <= S_T2;
-                end
-                S_T2: begin
-                    if (c_kind != K_NONE) begin
-                        we <= 1'b1;
-                        wr_addr <= c_node;
-                        wr_data <= new_n;
-                        // constant indices: a variable part-select would put tsk * IW into the path
-                        for (t = 0; t < TASKS; t = t + 1) begin
-                            if (n_empty && tsk == t[TW-1:0]) begin
-                                res_iso[t] <= 1'b1;
-                                res_iso_node[t*IW +: IW] <= c_node;
-                            end
-                        end
-                        if (c_kind == K_INSERT && !n_have_free) begin
-                            // b's row was full: the dropped edge (b, x) leaves x's row too
-                            t_kind[DEG+1] <= K_REMOVE;
-                            t_node[DEG+1] <= dropped_b;
-                        end
-                    end
-                    if (tsk == TASKS - 1) state <= S_DONE;
-                    else begin
-                        tsk <= tsk + 1'b1;
-                        state <= S_TREAD;
-                    end
-                end
+                S_W1: state <= S_W2;      // the b-row task in p1
+                S_W2: state <= S_LAST;    // the b-row task in p2: names the node its full row dropped
+                S_LAST: state <= S_L1;    // the last task issued
+                S_L1: state <= S_L2;
+                S_L2: state <= S_DONE;    // the last task written
                 S_READ: state <= S_DONE;  // (the row was read at start; latched in S_DONE)
                 S_CLEAR: begin
                     we <= 1'b1;
