@@ -34,13 +34,12 @@ def _pauses(rng: random.Random, share: float):
 
 
 class Harness:
+    """The engine's own ports: clear, irq_ack, max_age and cycles driven and read directly.
+    (tb_gng_update_axil's subclass goes through the AXI4-Lite register file instead.)"""
+
     def __init__(self, dut, seed: int, pause_share: float = 0.3):
         self.dut = dut
-        dut.rst.value = 1
-        dut.clear.value = 0
-        dut.irq_ack.value = 0
-        dut.max_age.value = 0
-        Clock(dut.clk, 10, unit="ns").start()
+        self._control_init()
         for name in ("s_axis", "m_axis"):
             logging.getLogger(f"cocotb.{dut._name}.{name}").setLevel(logging.WARNING)
         # byte_size 32: one stream word per list element (the ports have no TKEEP)
@@ -51,6 +50,36 @@ class Harness:
         self.model = UpdateEngineModel(N_MAX, DEG)
         self.cover = {"iso": 0, "reused": 0, "drop_a": 0, "drop_b": 0, "saturated": 0}
         self.epochs = 0
+
+    def _control_init(self) -> None:
+        self.dut.rst.value = 1
+        self.dut.clear.value = 0
+        self.dut.irq_ack.value = 0
+        self.dut.max_age.value = 0
+        Clock(self.dut.clk, 10, unit="ns").start()
+
+    async def set_max_age(self, value: int) -> None:
+        self.dut.max_age.value = value
+
+    async def pulse_clear(self) -> None:
+        await FallingEdge(self.dut.clk)
+        self.dut.clear.value = 1
+        await FallingEdge(self.dut.clk)
+        self.dut.clear.value = 0
+
+    async def busy(self) -> bool:
+        return bool(int(self.dut.busy.value))
+
+    async def cycles(self) -> int:
+        return int(self.dut.cycles.value)
+
+    async def irq(self) -> bool:
+        return bool(int(self.dut.irq.value))
+
+    async def ack_irq(self) -> None:
+        self.dut.irq_ack.value = 1
+        await FallingEdge(self.dut.clk)
+        self.dut.irq_ack.value = 0
 
     def pauses(self, share: float) -> None:
         """Fresh seeded pause patterns on TVALID (source) and TREADY (sink); 0 switches them off."""
@@ -70,15 +99,12 @@ class Harness:
         self.model.reset()
 
     async def clear(self) -> None:
-        await FallingEdge(self.dut.clk)
-        self.dut.clear.value = 1
-        await FallingEdge(self.dut.clk)
-        self.dut.clear.value = 0
-        while int(self.dut.busy.value):
+        await self.pulse_clear()
+        while await self.busy():
             await FallingEdge(self.dut.clk)
         self.model.clear()
-        assert int(self.dut.cycles.value) == self.model.cycles, \
-            f"clear: cycles {int(self.dut.cycles.value)} != model {self.model.cycles}"
+        got = await self.cycles()
+        assert got == self.model.cycles, f"clear: cycles {got} != model {self.model.cycles}"
 
     def _cover(self, a: int, b: int, freed: set[int]) -> None:
         adj = self.model.adj
@@ -92,7 +118,7 @@ class Harness:
     async def epoch(self, pairs: list[tuple[int, int]], max_age: int) -> list[int]:
         """One epoch through RTL and model; every output word, the cycles and irq compared."""
         self.epochs += 1
-        self.dut.max_age.value = max_age
+        await self.set_max_age(max_age)
         await self.source.send(AxiStreamFrame([pair_word(a, b) for a, b in pairs]))
         want: list[int] | None = None
         freed: set[int] = set()
@@ -112,21 +138,19 @@ class Harness:
         if any(age == AGE_TOP for *_, age in self.model.edges()):
             self.cover["saturated"] += 1
         await FallingEdge(self.dut.clk)
-        assert not int(self.dut.busy.value), f"{ctx}: busy after END"
-        assert int(self.dut.cycles.value) == self.model.cycles, \
-            f"{ctx}: cycles {int(self.dut.cycles.value)} != model {self.model.cycles}"
-        assert int(self.dut.irq.value) == 1, f"{ctx}: no irq"
+        assert not await self.busy(), f"{ctx}: busy after END"
+        cycles = await self.cycles()
+        assert cycles == self.model.cycles, f"{ctx}: cycles {cycles} != model {self.model.cycles}"
+        assert await self.irq(), f"{ctx}: no irq"
         await FallingEdge(self.dut.clk)
-        assert int(self.dut.irq.value) == 1, f"{ctx}: irq not held"
-        self.dut.irq_ack.value = 1
-        await FallingEdge(self.dut.clk)
-        self.dut.irq_ack.value = 0
-        assert int(self.dut.irq.value) == 0, f"{ctx}: irq not acknowledged"
+        assert await self.irq(), f"{ctx}: irq not held"
+        await self.ack_irq()
+        assert not await self.irq(), f"{ctx}: irq not acknowledged"
         return got
 
 
-async def _start(dut, seed: int, pause_share: float = 0.3) -> Harness:
-    h = Harness(dut, seed, pause_share)
+async def _start(dut, seed: int, pause_share: float = 0.3, harness: type[Harness] = Harness) -> Harness:
+    h = harness(dut, seed, pause_share)
     await h.reset()
     await h.clear()
     return h
@@ -144,20 +168,24 @@ def _pairs(rng: random.Random, nodes: int, count: int, same_share: float = 0.0) 
     return out
 
 
-@cocotb.test()
-async def random_epochs(dut) -> None:
-    h = await _start(dut, 21)
+async def random_epochs_on(h: Harness, n_pairs: int) -> None:
+    """Random epochs back to back; shared with tb_gng_update_axil."""
     rng = random.Random(5)
     # dense (the degree limit), sparse with small max_age (pruning, isolation, reuse), the whole table;
     # four epochs per phase, back to back without a clear
     phases = [(min(DEG + 8, N_MAX), lambda: rng.randrange(20, 256)),
               (min(6, N_MAX), lambda: rng.randrange(0, 4)),
               (N_MAX, lambda: rng.randrange(0, 256))]
-    per_epoch = max(1, N_PAIRS // (4 * len(phases)))
+    per_epoch = max(1, n_pairs // (4 * len(phases)))
     for nodes, max_age in phases:
         for _ in range(4):
             await h.epoch(_pairs(rng, nodes, per_epoch, same_share=0.02), max_age())
     assert h.cover["drop_a"] and h.cover["drop_b"] and h.cover["iso"] and h.cover["reused"], h.cover
+
+
+@cocotb.test()
+async def random_epochs(dut) -> None:
+    await random_epochs_on(await _start(dut, 21), N_PAIRS)
 
 
 @cocotb.test()
@@ -180,19 +208,24 @@ async def degree_limit_n2_and_saturation(dut) -> None:
     await h.epoch([(3, 5), (1, 2)], 10)  # the isolated nodes come back
 
 
-@cocotb.test()
-async def reset_mid_epoch(dut) -> None:
-    h = await _start(dut, 23)
+async def reset_mid_epoch_on(h: Harness) -> None:
+    """A reset with pairs in flight; shared with tb_gng_update_axil."""
+    dut = h.dut
     rng = random.Random(9)
     await h.epoch(_pairs(rng, min(12, N_MAX), 40), 30)
-    h.dut.max_age.value = 30
+    await h.set_max_age(30)
     await h.source.send(AxiStreamFrame([pair_word(a, b) for a, b in _pairs(rng, min(12, N_MAX), 40)]))
     await ClockCycles(dut.clk, 300)  # some pairs in, one update in flight
     await h.reset()
-    assert not int(dut.busy.value) and not int(dut.irq.value) and int(dut.cycles.value) == 0
+    assert not await h.busy() and not await h.irq() and await h.cycles() == 0
     await h.clear()  # the rows are not reset: clear, then the model and the RTL agree again
     await h.epoch(_pairs(rng, min(12, N_MAX), 40), 30)
     await h.epoch(_pairs(rng, min(12, N_MAX), 40), 30)
+
+
+@cocotb.test()
+async def reset_mid_epoch(dut) -> None:
+    await reset_mid_epoch_on(await _start(dut, 23))
 
 
 @cocotb.test()
@@ -205,5 +238,5 @@ async def cycles_do_not_depend_on_pauses(dut) -> None:
         await h.reset()
         await h.clear()
         await h.epoch(pairs, 3)
-        counts.append(int(dut.cycles.value))
+        counts.append(await h.cycles())
     assert counts[0] == counts[1] == h.model.cycles, counts

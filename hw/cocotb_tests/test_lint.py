@@ -52,8 +52,9 @@ def test_adjacency_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: s
 
 
 @pytest.mark.parametrize("n_max", [4, 16, SPEC["N_MAX"]])
-def test_update_engine_lint_clean(n_max: int) -> None:
-    done = _lint(0, n_max, "gng_update")
+@pytest.mark.parametrize("top", ["gng_update", "gng_update_axil"])
+def test_update_engine_lint_clean(n_max: int, top: str) -> None:
+    done = _lint(0, n_max, top)
     assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
 
 
