@@ -152,3 +152,42 @@ def test_more_neighbours_than_the_mark_list(shared_dir):
     assert SPEC["LIST_MAX"] < 20
     assert np.abs(fixed.weights - cpu.weights).max() < 0.01
     assert np.array_equal(fixed.edges, cpu.edges)
+
+
+def test_edge_engine_buffers_round_trip_through_the_model():
+    """The epoch's input buffer drives the update engine's model; decoding its output frame gives back
+    the model's edge table and the nodes it isolated, in order."""
+    from discmahn_driver.edges import decode_frame, pair_buffer
+    from discmahn_models.update import ISO_WORD, UpdateEngineModel
+
+    n_max = 64
+    rng = np.random.default_rng(3)
+    winners = rng.integers(0, 12, 400)
+    seconds = (winners + rng.integers(1, 12, 400)) % 12  # never equal to the winner
+    buf = pair_buffer(winners, seconds, n_max)
+    model = UpdateEngineModel(n_max)
+    model.clear()
+    frame = None
+    for k, word in enumerate(buf):
+        frame = model.pair(int(word), 2, k == len(buf) - 1)
+    out = decode_frame(np.asarray(frame, dtype=np.uint32))
+    assert set(out.edges) == model.edges() and len(out.edges) == len(model.edges()) > 0
+    isolated = [w & 0xFFFF for w in frame if w >> SPEC["UPD_TAG_LSB"] == ISO_WORD >> SPEC["UPD_TAG_LSB"]]
+    assert out.freed == isolated and len(out.freed) > 0  # max_age 2 over 12 nodes isolates some
+
+
+def test_edge_engine_bad_pairs_and_bad_frames_are_refused():
+    from discmahn_driver.edges import decode_frame, pair_buffer
+    from discmahn_driver.errors import DeviceError
+    from discmahn_models.update import END_WORD, edge_word
+
+    with pytest.raises(DriverInputError, match="second 64 is outside 0..63"):
+        pair_buffer(np.array([1, 2]), np.array([3, 64]), 64)
+    with pytest.raises(DriverInputError, match="must be equal"):
+        pair_buffer(np.array([1, 2]), np.array([3]), 64)
+    good = [edge_word(1, 5, 7), END_WORD | 1]
+    assert decode_frame(good).edges == [(1, 5, 7)]
+    for bad, why in (([edge_word(1, 5, 7)], "no END"), ([edge_word(1, 5, 7), END_WORD | 2], "END counts 2"),
+                     ([END_WORD, edge_word(1, 5, 7)], "END at word 0"), ([0, END_WORD], "no known tag")):
+        with pytest.raises(DeviceError, match=why):
+            decode_frame(bad)
