@@ -1,7 +1,7 @@
 """The timing bound of issue 10: Yosys `ltp` after `synth_xilinx -family xc7` finds no register-to-register
 path over PATH_BOUND_CELLS cells in gng_accel (one small lane count here; `bench accel` reports every L) and
-in the whole-loop design's built pieces, gng_adjacency (the on-chip edge rows), gng_update (the streaming
-update engine) and gng_update_axil (the engine with its AXI4-Lite register file), at N_MAX = 1024.
+in the whole-loop design's built pieces: gng_adjacency (the on-chip edge rows) and gng_update_axil (the
+streaming update engine with its AXI4-Lite register file, which holds gng_update), at N_MAX = 1024.
 The measurement itself is checked on a control design with a 64-bit adder between two registers, which
 it must find too long."""
 from __future__ import annotations
@@ -39,7 +39,10 @@ def test_gng_accel_meets_the_path_bound() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("top", ["gng_adjacency", "gng_update", "gng_update_axil"])
+# gng_update_axil holds gng_update and gng_adjacency (flattened: their paths are its paths); the
+# adjacency is also synthesised alone, as the piece the whole loop will share. (About a minute and a
+# half each on a loaded machine, cached per RTL revision.)
+@pytest.mark.parametrize("top", ["gng_adjacency", "gng_update_axil"])
 def test_the_edge_pieces_meet_the_path_bound(top: str) -> None:
     r = xilinx_edges(top)  # N_MAX = 1024, DEG_MAX from the spec; cached in build/synth per RTL revision
     assert r["path_cells"] <= PATH_BOUND_CELLS, f"{top}: longest path {r['path_cells']} cells, see {SYNTH_DIR}"

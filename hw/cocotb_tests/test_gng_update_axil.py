@@ -1,6 +1,6 @@
 """pytest entry: the gng_update_axil bench (the update engine behind its AXI4-Lite register file).
-`make test` runs N_MAX = 16 under Icarus and N_MAX = 1024 under Verilator; `GNG_SWEEP=full` runs both
-sizes on both simulators, with more pairs."""
+`make test` runs N_MAX = 16 under Icarus; `GNG_SWEEP=full` runs both sizes on both simulators, with more
+pairs."""
 from __future__ import annotations
 
 import os
@@ -14,16 +14,17 @@ from discmahn_models.spec import SPEC
 
 HERE = Path(__file__).resolve().parent
 FULL = os.environ.get("GNG_SWEEP") == "full"
+# `make test` (the CI budget): Icarus at N_MAX = 16 only (the engine's own bench runs Verilator at 1024)
 SWEEP = [(sim, n_max) for sim in ("verilator", "icarus") for n_max in (16, SPEC["N_MAX"])
-         if FULL or (n_max == 16) == (sim == "icarus")]
+         if FULL or (sim, n_max) == ("icarus", 16)]
 
 
 @pytest.mark.sim
 @pytest.mark.parametrize("sim, n_max", SWEEP)
 def test_gng_update_axil(sim: str, n_max: int) -> None:
     params = {"N_MAX": n_max, "DEG": SPEC["DEG_MAX"]}
-    # random pairs: 300 under Verilator and 120 under Icarus in `make test` (the register accesses add
-    # little; the engine's own bench carries the long random runs), 4,000 in the full sweep
+    # random pairs: 120 in `make test` (the engine's own bench carries the long random runs), 4,000 in
+    # the full sweep (300 for Verilator otherwise); GNG_TB_PAIRS wins
     pairs = os.environ.get("GNG_TB_PAIRS", "4000" if FULL else "300" if sim == "verilator" else "120")
     env = {"GNG_N_MAX": str(n_max), "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_PAIRS": pairs}
     results = simulator.run("gng_update_axil", sim, params, "tb_gng_update_axil", HERE, extra_env=env,
