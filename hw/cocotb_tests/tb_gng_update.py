@@ -171,10 +171,12 @@ def _pairs(rng: random.Random, nodes: int, count: int, same_share: float = 0.0) 
 async def random_epochs_on(h: Harness, n_pairs: int) -> None:
     """Random epochs back to back; shared with tb_gng_update_axil."""
     rng = random.Random(5)
-    # dense (the degree limit), sparse with small max_age (pruning, isolation, reuse), the whole table;
-    # four epochs per phase, back to back without a clear
+    # dense (the degree limit), sparse with max_age 0, 1, 2, 3 in turn (pruning, isolation, reuse: max_age
+    # 0 leaves the winner one edge, so its other neighbours lose theirs), the whole table; four epochs per
+    # phase, back to back without a clear
+    sparse_ages = iter(range(4))
     phases = [(min(DEG + 8, N_MAX), lambda: rng.randrange(20, 256)),
-              (min(6, N_MAX), lambda: rng.randrange(0, 4)),
+              (min(6, N_MAX), lambda: next(sparse_ages)),
               (N_MAX, lambda: rng.randrange(0, 256))]
     per_epoch = max(1, n_pairs // (4 * len(phases)))
     for nodes, max_age in phases:
