@@ -28,19 +28,25 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import tomllib
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from discmahn.config import LiveOptions, MappingOptions, RobotOptions, TrafficOptions, typed
+from discmahn.colours import camera_colour
+from discmahn.config import (
+    LiveOptions,
+    MappingOptions,
+    RobotOptions,
+    TrafficOptions,
+    read_toml,
+    typed,
+)
 from discmahn.console import progress_bar
 from discmahn.envgen import warehouse
 from discmahn.errors import InputError
 from discmahn.layout import builtin_layout
 from discmahn.outputs import check_out_folder, fresh_folder
-from discmahn.colours import camera_colour
 from discmahn.robots.body import Pose
 from discmahn.robots.fleet import Fleet, Task
 from discmahn.robots.tasks import Dispatcher, random_starts, reachable, stations
@@ -163,15 +169,15 @@ def draw(fleet: Fleet, backdrop: np.ndarray) -> np.ndarray:
         if len(state.path) > 1:
             cv2.polylines(image, [np.rint(state.path).astype(np.int32)], False, colour, 3, cv2.LINE_AA)
         mo = state.agv.motion
-        centre = (int(round(mo.x)), int(round(mo.y)))
+        centre = (round(mo.x), round(mo.y))
         cv2.circle(image, centre, int(fleet.opts.radius_px), colour, 2, cv2.LINE_AA)
-        tip = (int(round(mo.x + fleet.opts.radius_px * math.cos(mo.heading))),
-               int(round(mo.y + fleet.opts.radius_px * math.sin(mo.heading))))
+        tip = (round(mo.x + fleet.opts.radius_px * math.cos(mo.heading)),
+               round(mo.y + fleet.opts.radius_px * math.sin(mo.heading)))
         cv2.line(image, centre, tip, colour, 2, cv2.LINE_AA)
         s = fleet.estimates.get(m)
         if s is not None:
             c = _bgr(camera_colour(s.camera))
-            x, y = int(round(s.pose.x)), int(round(s.pose.y))
+            x, y = round(s.pose.x), round(s.pose.y)
             cv2.drawMarker(image, (x, y), c, cv2.MARKER_CROSS, 12, 2)
     cv2.putText(image, f"t = {fleet.t:5.1f} s  done {sum(t.done is not None for t in fleet.done)}",
                 (30, image.shape[0] - 30), cv2.FONT_HERSHEY_SIMPLEX, 1.4, (20, 20, 20), 3)
@@ -185,14 +191,7 @@ def _bgr(rgb) -> tuple[int, int, int]:
 
 def load_robots(path: Path) -> tuple[dict[int, Pose], list[Task]]:
     """The robots and tasks of a robots file, every field checked (one-line InputError)."""
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such robots file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read it ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    doc = read_toml(path, "robots")
     unknown = sorted(set(doc) - {"robot", "task"})
     if unknown:
         raise InputError(f"{path}: unknown top-level fields {unknown} (a robots file has [[robot]] and [[task]] tables)")
