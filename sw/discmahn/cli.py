@@ -13,7 +13,7 @@ from discmahn.errors import DiscmahnError
 
 # module path of each top-level command and of each `bench` subcommand
 COMMANDS = ["discmahn.map_command", "discmahn.planning.command", "discmahn.network.camera", "discmahn.network.manage",
-            "discmahn.simulate"]
+            "discmahn.simulate", "discmahn.robots.client"]
 BENCHES = [
     "discmahn.bench.gng", "discmahn.bench.accel", "discmahn.bench.dastar", "discmahn.bench.scenarios",
     "discmahn.bench.graphs", "discmahn.bench.network", "discmahn.bench.dynamic", "discmahn.bench.fleet",

@@ -37,6 +37,9 @@ from discmahn.planning.planners import decentralised_planner
 log = logging.getLogger("discmahn.camera")
 
 SCHEMAS = {kind: REQUESTS[kind] for kind in CameraAgent.KINDS | {"gateways", "ping", "plan", "agree", "map_state"}}
+# Services composed into every camera by a command outside network/ (robots.net adds its traffic):
+# each is made with the camera once it has mapped (it may `serve` more kinds) and closed with it.
+EXTENSIONS: list = []
 
 
 class NetworkCamera:
@@ -66,6 +69,8 @@ class NetworkCamera:
         self.peers = PeerTracker(self.session, dep.site, cam_id, dep.timeout_s)
         self.server = RpcServer(self.session, dep.site, cam_id, self.handle, SCHEMAS, nested_kinds={"plan"})
         self.token = None
+        self.extra: dict = {}  # request kind -> handler, of the composed services
+        self.extensions: list = []
 
     # --- startup ---------------------------------------------------------------------------
 
@@ -88,6 +93,7 @@ class NetworkCamera:
         self.map = living
         self.refresh()
         log.info("camera %d mapped: %s", self.id, stats)
+        self.extensions = [make(self) for make in EXTENSIONS]
         self.token = self.session.liveliness().declare_token(alive_key(self.dep.site, self.id))
         self.peers.wait_for(lambda alive: len(alive) > 1, min(1.0, self.dep.timeout_s))
         newer = self.map.catch_up(ZenohLink(self.session, self.dep.site, self.id, timeout=self.dep.timeout_s,
@@ -98,6 +104,11 @@ class NetworkCamera:
         if self.frames is not None:
             self.map.watch(self.frames, ZenohLink(self.session, self.dep.site, self.id, timeout=self.dep.timeout_s,
                                                   peers=self.peers))
+
+    def serve(self, kinds: dict, handler) -> None:
+        """Answer more request kinds (a composed service's), checked against their schemas like the rest."""
+        self.extra.update(dict.fromkeys(kinds, handler))
+        self.server.schemas.update(kinds)
 
     def _fetch_gateways(self, link: ZenohLink, nb: int, deadline: float) -> tuple[int, list]:
         """A neighbour's gateways toward us (and their stamp), sending it ours: an `agree` request,
@@ -128,6 +139,8 @@ class NetworkCamera:
             # still mapping: our start-up agrees with it from the gateways it answers us
             return {"stamp": self.stamp, "gateways": gateways_message(self.gateways[nb])} if kind == "agree" else \
                 {"gateways": gateways_message(self.gateways[nb])}
+        if kind in self.extra:
+            return self.extra[kind](kind, payload)
         if self.map is None:
             raise NetworkError(f"camera {self.id} is still mapping")
         if kind == "map_state":
@@ -195,6 +208,8 @@ class NetworkCamera:
         return self.parent.restricted(alive) if dead else self.parent
 
     def close(self) -> None:
+        for ext in self.extensions:
+            ext.close()
         if self.token is not None:
             self.token.undeclare()
         self.server.close()

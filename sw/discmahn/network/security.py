@@ -23,6 +23,8 @@ CERT_DAYS = 825  # validity of the site CA and of every certificate it signs
 ASK_MESSAGES = ["query"]
 WATCH_MESSAGES = ["liveliness_query", "declare_liveliness_subscriber"]
 SERVE_MESSAGES = ["declare_queryable", "reply", "liveliness_token"]
+# robots in the loop (robots.net): robots put their `body` and `goal`, cameras the `command`; anyone hears
+SAY_MESSAGES, HEAR_MESSAGES = ["put"], ["declare_subscriber"]
 
 
 def camera_name(site: str, cam_id: int) -> str:
@@ -76,7 +78,14 @@ def access_control(site: str, cam_ids: list[int]) -> dict:
     Rules apply to what a session receives; what it sends is its own and is allowed."""
     base = f"discmahn/{site}"
     rules = [{"id": "send", "permission": "allow", "flows": ["egress"],
-              "messages": ASK_MESSAGES + WATCH_MESSAGES + SERVE_MESSAGES, "key_exprs": [f"{base}/**"]},
+              "messages": ASK_MESSAGES + WATCH_MESSAGES + SERVE_MESSAGES + SAY_MESSAGES + HEAR_MESSAGES,
+              "key_exprs": [f"{base}/**"]},
+             {"id": "hear", "permission": "allow", "flows": ["ingress"], "messages": HEAR_MESSAGES,
+              "key_exprs": [f"{base}/robot/*/*"]},
+             {"id": "robot-say", "permission": "allow", "flows": ["ingress"], "messages": SAY_MESSAGES,
+              "key_exprs": [f"{base}/robot/*/body", f"{base}/robot/*/goal"]},
+             {"id": "camera-say", "permission": "allow", "flows": ["ingress"], "messages": SAY_MESSAGES,
+              "key_exprs": [f"{base}/robot/*/command"]},
              {"id": "watch", "permission": "allow", "flows": ["ingress"], "messages": WATCH_MESSAGES,
               "key_exprs": [f"{base}/alive/*"]},
              {"id": "ask-robot", "permission": "allow", "flows": ["ingress"], "messages": ASK_MESSAGES,
@@ -84,15 +93,16 @@ def access_control(site: str, cam_ids: list[int]) -> dict:
     everyone = [camera_name(site, i) for i in cam_ids] + [robot_name(site)]
     subjects = [{"id": "site", "cert_common_names": everyone},
                 {"id": "robot", "cert_common_names": [robot_name(site)]}]
-    policies = [{"id": "everyone", "rules": ["send", "watch"], "subjects": ["site"]},
-                {"id": "robots", "rules": ["ask-robot"], "subjects": ["robot"]}]
+    policies = [{"id": "everyone", "rules": ["send", "watch", "hear"], "subjects": ["site"]},
+                {"id": "robots", "rules": ["ask-robot", "robot-say"], "subjects": ["robot"]}]
     for i in cam_ids:
         rules += [{"id": f"ask-{i}", "permission": "allow", "flows": ["ingress"], "messages": ASK_MESSAGES,
                    "key_exprs": [f"{base}/cam/*/from/{i}"]},
                   {"id": f"serve-{i}", "permission": "allow", "flows": ["ingress"], "messages": SERVE_MESSAGES,
                    "key_exprs": [f"{base}/cam/{i}/from/*", f"{base}/alive/{i}"]}]
         subjects.append({"id": f"cam-{i}", "cert_common_names": [camera_name(site, i)]})
-        policies.append({"id": f"camera-{i}", "rules": [f"ask-{i}", f"serve-{i}"], "subjects": [f"cam-{i}"]})
+        policies.append({"id": f"camera-{i}", "rules": [f"ask-{i}", f"serve-{i}", "camera-say"],
+                         "subjects": [f"cam-{i}"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}
 

@@ -1,0 +1,117 @@
+"""Robots over the network with real processes: `network up`, one `agv` process per robot, an observer.
+
+The cameras find the robots in their own rendered frames, own them (handed over between the two
+views), hold the reservations of their nodes and send each robot its estimated pose and the path
+it may drive; the observer judges by the robots' true bodies only.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from discmahn.config import RobotOptions, TrafficOptions
+from discmahn.envgen import warehouse
+from discmahn.layout import builtin_layout
+from discmahn.network.deploy import load_deployment
+from discmahn.network.manage import network_down, network_up, read_pids, run_dir
+from discmahn.robots.client import judge
+from discmahn.robots.fleet import clearance
+from discmahn.robots.tasks import random_starts, stations
+from netutil import free_ports, write_deployment
+
+ROWS, COLS = 1, 2
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "discmahn.cli", *args]
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robotnet") / "site.toml"
+    tables = (f'[source]\nkind = "builtin"\nseed = 0\nrows = {ROWS}\ncols = {COLS}\n\n[mapping]\nepochs = 2\n\n'
+              "[network]\ntimeout_ms = 500\nstartup_timeout_s = 120")
+    write_deployment(path, builtin_layout(ROWS, COLS), f"r{os.getpid()}", tables)
+    dep = load_deployment(path)
+    folder = run_dir(dep, str(path.parent / "run"))
+    network_up(dep, folder)
+    yield dep, folder
+    network_down(dep, folder)
+    assert not read_pids(folder)
+
+
+def _places(k: int, seed: int) -> tuple[list[tuple[float, float]], list[list[tuple[float, float]]]]:
+    """k seeded starts on drop stations, and for each robot two places: a pick in the other
+    camera's half of the hall (so it is handed over on the way) and its own start again."""
+    free = warehouse(ROWS, COLS, seed=0)
+    layout = builtin_layout(ROWS, COLS)
+    picks, drops = stations(free, layout, RobotOptions(), TrafficOptions())
+    starts = random_starts(drops, k, RobotOptions(), TrafficOptions(), seed)
+    middle = free.shape[1] / 2
+    rng = np.random.default_rng(seed)
+    out, used = [], []
+    for m in sorted(starts):
+        s = starts[m]
+        far = [p for p in picks if (p[0] > middle) != (s.x > middle)
+               and all(np.hypot(p[0] - q[0], p[1] - q[1]) > 60 for q in used)]
+        goal = far[rng.integers(len(far))]
+        used.append(goal)
+        out.append([(float(goal[0]), float(goal[1])), (s.x, s.y)])
+    return [(starts[m].x, starts[m].y) for m in sorted(starts)], out
+
+
+def test_robots_cross_cameras_over_zenoh_without_contact(site):
+    dep, folder = site
+    starts, places = _places(3, seed=1)
+    judge_at = f"tcp/127.0.0.1:{free_ports(1)[0]}"
+    observer = subprocess.Popen(_cli("observe", "--layout", str(dep.path), "--robots", str(len(starts)),
+                                     "--seconds", "50", "--listen", judge_at), stdout=subprocess.PIPE, text=True)
+    robots = [subprocess.Popen(_cli("agv", "--layout", str(dep.path), "--id", str(m), "--at", f"{x},{y}",
+                                    "--follow", *[f"{px},{py}" for px, py in places[m]], "--seconds", "45",
+                                    "--judge", judge_at),
+                               stdout=subprocess.PIPE, text=True) for m, (x, y) in enumerate(starts)]
+    try:
+        outs = [json.loads(p.communicate(timeout=60)[0]) for p in robots]
+        report = json.loads(observer.communicate(timeout=60)[0])
+    finally:
+        for p in robots + [observer]:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert [o["reached"] for o in outs] == [2] * len(starts), outs
+    assert [p.returncode for p in robots] == [0] * len(starts)
+    assert report["robots_seen"] == list(range(len(starts)))
+    assert report["unfinished"] == 0, report
+    assert report["collisions"] == 0, report
+    assert report["touches"] == 0, report
+    logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
+    assert "lattice of" in logs
+
+
+def test_judge_counts_contacts_once_each():
+    free = np.ones((200, 300), bool)
+    free[:, 250:] = False  # an obstacle from x = 250 on
+    clear, r = clearance(free), 13.0
+    a = [(0.0, 20.0, 100.0), (1.0, 60.0, 100.0), (2.0, 20.0, 100.0)]  # out and back
+    b = [(0.0, 100.0, 100.0), (1.0, 70.0, 100.0), (2.0, 100.0, 100.0)]  # meets a at t = 1
+    c = [(0.0, 200.0, 160.0), (2.0, 245.0, 160.0)]  # drives against the obstacle
+    report = judge({0: a, 1: b, 2: c}, clear, r)
+    assert report["collisions"] == 1 and report["touches"] == 1
+    assert report["min_gap_px"] < 0
+    report = judge({0: a, 2: c[:1] + [(2.0, 200.0, 160.0)]}, clear, r)
+    assert report["collisions"] == 0 and report["touches"] == 0
+
+
+def test_agv_bad_input_is_one_line(site, tmp_path):
+    dep, _ = site
+    for args, message in [(["--id", "99", "--at", "100,100", "--follow", "200,200"], "not in DICT_4X4_50"),
+                          (["--id", "1", "--at", "5000,100", "--follow", "200,200"], "outside every camera's view"),
+                          (["--id", "1", "--at", "100,100", "--follow", "200,200", "--seconds", "0"], "--seconds")]:
+        out = subprocess.run(_cli("agv", "--layout", str(dep.path), *args), capture_output=True, text=True, timeout=30, check=False)
+        assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
+    assert Path(dep.path).exists()
