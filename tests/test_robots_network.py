@@ -21,6 +21,8 @@ from discmahn.network.deploy import load_deployment
 from discmahn.network.manage import network_down, network_up, read_pids, run_dir
 from discmahn.robots.client import judge
 from discmahn.robots.fleet import clearance
+from discmahn.robots.net import NodeTable
+from discmahn.robots.roadmap import Roadmap
 from discmahn.robots.tasks import random_starts, stations
 from netutil import free_ports, write_deployment
 
@@ -86,9 +88,9 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
     assert [o["reached"] for o in outs] == [2] * len(starts), outs
     assert [p.returncode for p in robots] == [0] * len(starts)
     assert report["robots_seen"] == list(range(len(starts)))
-    assert report["unfinished"] == 0, report
-    assert report["collisions"] == 0, report
-    assert report["touches"] == 0, report
+    assert report["unfinished"] == 0, json.dumps(report)
+    assert report["collisions"] == 0, json.dumps(report)
+    assert report["touches"] == 0, json.dumps(report)
     logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
     assert "lattice of" in logs
 
@@ -115,3 +117,55 @@ def test_agv_bad_input_is_one_line(site, tmp_path):
         out = subprocess.run(_cli("agv", "--layout", str(dep.path), *args), capture_output=True, text=True, timeout=30, check=False)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
     assert Path(dep.path).exists()
+
+
+# ---- the reservations spread over the cameras, in process -------------------------------------
+
+@pytest.fixture(scope="module")
+def two_tables():
+    free = warehouse(ROWS, COLS, seed=0)
+    roadmap = Roadmap(free, builtin_layout(ROWS, COLS), RobotOptions(), TrafficOptions())
+    v = next(n for n in range(len(roadmap)) if roadmap.owner[n] == 0
+             and any(roadmap.owner[u] == 1 for u in roadmap.conflicts[n]))
+    u = next(int(w) for w in roadmap.conflicts[v] if roadmap.owner[w] == 1)
+    return roadmap, v, u
+
+
+def test_plans_in_conflict_across_a_border_are_never_both_taken(two_tables):
+    """X stands on v (camera 0's) and Y on u (camera 1's, in conflict with v) at the same step,
+    and they reserve in the order that passes each camera's check of its own nodes' places
+    alone: X at 0, Y at 0, Y at 1, X at 1. Camera 0 must refuse Y: Y's marks on v meet X's place."""
+    roadmap, v, u = two_tables
+    cams = {c: NodeTable(roadmap, c) for c in (0, 1)}
+    x, y = [(10, v)], [(10, u)]
+    assert cams[0].reserve(0, 1, 10, x, None) is None
+    assert cams[0].reserve(1, 1, 10, y, None) == 0
+    assert cams[1].reserve(1, 1, 10, y, None) is None  # camera 1 alone sees no conflict yet
+    cams[1].drop(1, 1)  # Y refused at 0, so dropped where it was taken
+    assert cams[1].reserve(0, 1, 10, x, None) is None
+    # a step apart is still a conflict (the one-step gap); two steps apart is not
+    assert cams[0].reserve(1, 2, 11, [(11, u)], None) == 0
+    assert cams[0].reserve(1, 3, 12, [(12, u)], None) is None
+
+
+def test_a_park_conflicts_with_every_later_pass_either_way(two_tables):
+    roadmap, v, u = two_tables
+    cam = NodeTable(roadmap, 0)
+    assert cam.reserve(0, 1, 5, [(5, v)], (v, 5)) is None  # X parks on v from step 5
+    assert cam.reserve(1, 1, 90, [(90, u)], None) == 0  # Y passes u beside it much later
+    assert cam.reserve(1, 2, 3, [(3, u)], None) is None  # ... but two steps before is fine
+    cam2 = NodeTable(roadmap, 0)
+    assert cam2.reserve(1, 1, 90, [(90, u)], None) is None  # the pass first, then the park
+    assert cam2.reserve(0, 1, 5, [(5, v)], (v, 5)) == 1
+
+
+def test_order_waits_for_a_robot_until_it_has_moved_past(two_tables):
+    roadmap, v, u = two_tables
+    cam = NodeTable(roadmap, 0)
+    assert cam.reserve(0, 1, 10, [(10, v), (11, v), (12, u)], None) is None
+    assert cam.reserve(1, 1, 14, [(14, v)], None) is None
+    assert cam.blocker(1, v, 14) == 0  # robot 0 holds v (or u beside it) at steps 10-12, not moved on
+    cam.at[0] = 12  # its owner says it stands on u now (step 12): still beside v
+    assert cam.blocker(1, v, 14) == 0
+    cam.at[0] = 13  # ... and now further on
+    assert cam.blocker(1, v, 14) is None

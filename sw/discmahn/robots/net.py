@@ -191,13 +191,24 @@ def _decode(data: bytes, kind: type[msgspec.Struct]):
 
 class NodeTable:
     """The reservations one camera holds for its own nodes, by robot and plan: a new plan is
-    checked against what the other robots hold here now and taken whole or refused."""
+    checked against what the other robots hold here now and taken whole or refused.
+
+    A plan leaves here, for each of its places on a node u (step t) in this camera's part, the
+    place itself, and on every node of this camera in conflict with u the marks of steps t-1 to
+    t+1 (for good from its parking step on the nodes round where it parks). Two plans in conflict
+    (one on u at t, the other on v beside it at t' within a step) meet at the camera of u: the
+    first's place and the second's marks, or the other way round. So each camera checks a new plan
+    both ways, its places against the marks held and its marks against the places held, and the
+    one of two plans that comes second to the camera where they meet is refused there, whichever
+    camera planned either and in whichever order they reserved elsewhere."""
 
     def __init__(self, roadmap, cam_id: int) -> None:
         self.roadmap, self.id = roadmap, cam_id
-        self.held: dict[tuple[int, int], tuple[list[tuple[int, int]], list[tuple[int, int]]]] = {}
+        self.held: dict[tuple[int, int], dict] = {}
         self.at: dict[int, int] = {}  # robot -> start step of its current visit (heard from its owner)
         self.table = CameraTable(cam_id)
+        self.places: dict[int, dict[int, set[int]]] = {}  # node -> step -> robots standing there
+        self.parked: dict[int, dict[int, int]] = {}  # node -> robot -> step it parks there from
 
     def _mine(self, u: int) -> list[int]:
         return [int(w) for w in self.roadmap.conflicts[u] if int(self.roadmap.owner[w]) == self.id]
@@ -206,22 +217,44 @@ class NodeTable:
                 last: tuple[int, int] | None, force: bool = False) -> int | None:
         """Take the plan's places here; returns None, or the robot whose reservation conflicts
         (`force`: taken whatever conflicts, for a robot parked where it stands)."""
-        covers = [(w, t) for t, u in steps for w in self._mine(u)]
-        forever = [(w, last[1] - 1) for w in self._mine(last[0])] if last is not None else []
-        tab = self.table
         own = self.roadmap.owner
+        entry = {"covers": [(w, t) for t, u in steps for w in self._mine(u)],
+                 "forever": [(w, last[1] - 1) for w in self._mine(last[0])] if last is not None else [],
+                 "places": [(u, t) for t, u in steps if int(own[u]) == self.id],
+                 "park": [tuple(last)] if last is not None and int(own[last[0]]) == self.id else []}
         if not force:  # what the planner checked on its snapshot, checked again on what is held now
-            for t, u in steps:
-                if int(own[u]) == self.id and tab.taken(u, t, robot):
-                    return self._holder(u, t, robot)
-            if last is not None and int(own[last[0]]) == self.id:
-                n, s = last
-                later = [t for t, rs in tab.marks.get(n, {}).items() if t >= s and rs - {robot}]
-                if later or any(r != robot for r in tab.forever.get(n, {})):
-                    return self._holder(n, max(later) if later else FOREVER, robot)
-        self.held[(robot, plan)] = (covers, forever)
+            who = self._conflict(robot, entry)
+            if who is not None:
+                return who
+        self.held[(robot, plan)] = entry
         self.at[robot] = max(self.at.get(robot, at), at)
         self._index()
+        return None
+
+    def _conflict(self, robot: int, entry: dict) -> int | None:
+        """Another robot whose reservation here conflicts with the new one, or None."""
+        tab = self.table
+        for u, t in entry["places"]:  # its places against the marks held
+            if tab.taken(u, t, robot):
+                return self._holder(u, t, robot)
+        for n, s in entry["park"]:
+            later = [r for t, rs in tab.marks.get(n, {}).items() if t >= s for r in rs if r != robot]
+            later += [r for r in tab.forever.get(n, {}) if r != robot]
+            if later:
+                return min(later)
+        for w, t in entry["covers"]:  # its marks against the places held
+            for dt in (-1, 0, 1):
+                who = self.places.get(w, {}).get(t + dt, set()) - {robot}
+                if who:
+                    return min(who)
+            who = [r for r, s in self.parked.get(w, {}).items() if r != robot and s <= t + 1]
+            if who:
+                return min(who)
+        for w, s in entry["forever"]:
+            who = [r for t, rs in self.places.get(w, {}).items() if t >= s for r in rs if r != robot]
+            who += [r for r in self.parked.get(w, {}) if r != robot]
+            if who:
+                return min(who)
         return None
 
     def _holder(self, node: int, t: int, robot: int) -> int:
@@ -235,14 +268,19 @@ class NodeTable:
 
     def _index(self) -> None:
         tab = self.table = CameraTable(self.id)
-        for (robot, _), (covers, forever) in self.held.items():
-            for w, t in covers:
+        self.places, self.parked = {}, {}
+        for (robot, _), entry in self.held.items():
+            for w, t in entry["covers"]:
                 marks = tab.marks.setdefault(w, {})
                 for dt in (-1, 0, 1):
                     marks.setdefault(t + dt, set()).add(robot)
                 tab.covers.setdefault(w, {}).setdefault(robot, []).append(t)
-            for w, s in forever:
+            for w, s in entry["forever"]:
                 tab.forever.setdefault(w, {})[robot] = s
+            for u, t in entry["places"]:
+                self.places.setdefault(u, {}).setdefault(t, set()).add(robot)
+            for n, s in entry["park"]:
+                self.parked.setdefault(n, {})[robot] = s
         for per in tab.covers.values():
             for steps in per.values():
                 steps.sort()
@@ -536,20 +574,20 @@ class TrafficService:
         return seen
 
     def _adopt(self, m: int, pose: Pose) -> None:
-        """A robot found standing in this camera's part that nobody handed over: it starts here
-        and parks on its node (refused when another robot holds it: it is looked at again later)."""
+        """A robot found standing in this camera's part that nobody handed over (a robot process
+        just started): it is there, so it parks where it stands whatever was promised, and every
+        robot promised a place beside it plans again (`_park_here`)."""
         node = self.roadmap.nearest(pose.x, pose.y)
-        if node is None or m in self._owners():
+        owner = self._owners()
+        if node is None or m in owner:
             return  # no room for it, or another camera owns it (and will hand it over)
         o = Owned(m, pose)
-        t = plan_step(self.topts, self.opts)
-        plan = Plan(m, [Visit(node, t, FOREVER)], t, [(node, ())])
-        if self._commit(o, plan, force=False):
-            with self.lock:
-                self.owned[m] = o
-                self.tracks[m] = pose
-            self.seen_at[m] = time.monotonic()
-            log.info("camera %d: robot %d found at (%.0f, %.0f), parked on node %d", self.id, m, pose.x, pose.y, node)
+        with self.lock:
+            self.owned[m] = o
+            self.tracks[m] = pose
+        self.seen_at[m] = time.monotonic()
+        self._park_here(o, owner)
+        log.info("camera %d: robot %d found at (%.0f, %.0f), parked on node %d", self.id, m, pose.x, pose.y, node)
 
     # --- one frame ----------------------------------------------------------------------------
     def step(self) -> None:
