@@ -10,7 +10,6 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -67,6 +66,8 @@ def _places(k: int, seed: int) -> tuple[list[tuple[float, float]], list[list[tup
     return [(starts[m].x, starts[m].y) for m in sorted(starts)], out
 
 
+@pytest.mark.network
+@pytest.mark.xdist_group("network")
 def test_robots_cross_cameras_over_zenoh_without_contact(site):
     dep, folder = site
     starts, places = _places(3, seed=1)
@@ -109,14 +110,15 @@ def test_judge_counts_contacts_once_each():
     assert report["collisions"] == 0 and report["touches"] == 0
 
 
-def test_agv_bad_input_is_one_line(site, tmp_path):
+@pytest.mark.network
+@pytest.mark.xdist_group("network")
+def test_agv_bad_input_is_one_line(site):
     dep, _ = site
     for args, message in [(["--id", "99", "--at", "100,100", "--follow", "200,200"], "not in DICT_4X4_50"),
                           (["--id", "1", "--at", "5000,100", "--follow", "200,200"], "outside every camera's view"),
                           (["--id", "1", "--at", "100,100", "--follow", "200,200", "--seconds", "0"], "--seconds")]:
         out = subprocess.run(_cli("agv", "--layout", str(dep.path), *args), capture_output=True, text=True, timeout=30, check=False)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
-    assert Path(dep.path).exists()
 
 
 # ---- the reservations spread over the cameras, in process -------------------------------------

@@ -444,6 +444,8 @@ class TrafficService:
                 self.step()
             except DiscmahnError as exc:  # a peer gone mid-frame: the next frame tries again
                 log.warning("camera %d frame %d: %s", self.id, self.frame, exc)
+            except Exception:  # this camera's own bug: logged, and the camera keeps serving
+                log.exception("camera %d frame %d failed", self.id, self.frame)
             next_at += period
             self._stop.wait(max(0.0, next_at - time.monotonic()))
             next_at = max(next_at, time.monotonic() - period)
