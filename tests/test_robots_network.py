@@ -94,6 +94,7 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
     assert report["touches"] == 0, json.dumps(report)
     logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
     assert "lattice of" in logs
+    assert logs.count("handed over to camera") >= len(starts)  # each crossed to the other camera's part
 
 
 def test_judge_counts_contacts_once_each():

@@ -459,12 +459,10 @@ class TrafficService:
 
     # --- serving peers ------------------------------------------------------------------------
     def handle(self, kind: str, payload: dict) -> dict:
-        if self.table is None:
-            if kind == "occupancy":
-                return pack_view(self.cam.view)
-            raise NetworkError(f"camera {self.id} has no lattice yet")
         if kind == "occupancy":
             return pack_view(self.cam.view)
+        if self.table is None:
+            raise NetworkError(f"camera {self.id} has no lattice yet")
         if kind == "handover":
             return self._take(payload)
         if kind == "waits":
