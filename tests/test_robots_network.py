@@ -86,8 +86,11 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
             if p.poll() is None:
                 p.kill()
                 p.wait()
+    print(json.dumps({"robots": outs, "judge": report}))  # the figures, with pytest -s
     assert [o["reached"] for o in outs] == [2] * len(starts), outs
     assert [p.returncode for p in robots] == [0] * len(starts)
+    assert all(len(o["owners"]) >= 2 for o in outs), outs  # driven by both cameras in turn
+    assert max(o["loc_err_p95_px"] for o in outs) <= 2.0 and max(o["loc_err_p95_deg"] for o in outs) <= 3.0, outs
     assert report["robots_seen"] == list(range(len(starts)))
     assert report["unfinished"] == 0, json.dumps(report)
     assert report["collisions"] == 0, json.dumps(report)

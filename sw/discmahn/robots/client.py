@@ -130,6 +130,8 @@ def run_agv(args: argparse.Namespace) -> int:
     dt = 1.0 / FPS
     history: list[tuple[float, Pose]] = []  # (wall time, odometry pose)
     reached, used, done_at, stops = 0, None, None, 0
+    errors: list[tuple[float, float]] = []  # the cameras' estimates against this body's truth: px, degrees
+    owners: list[int] = []  # the cameras it heard from, in turn (hand-overs)
     began = time.monotonic()
     next_at = began
     try:
@@ -140,6 +142,9 @@ def run_agv(args: argparse.Namespace) -> int:
             if cmd is not None and cmd.stamp != used:
                 used = cmd.stamp
                 reached = max(reached, cmd.reached)
+                _compare(cmd, history, errors)
+                if not owners or owners[-1] != cmd.camera:
+                    owners.append(cmd.camera)
                 agv.hear(t, _moved_on(Pose(*cmd.pose), cmd.stamp, history, agv.motion.pose),
                          np.array(cmd.path, dtype=np.float64).reshape(-1, 2), dt)
             else:
@@ -165,9 +170,22 @@ def run_agv(args: argparse.Namespace) -> int:
     finally:
         sub.undeclare()
         session.close()
+    px, deg = (np.array(errors).T if errors else (np.zeros(1), np.zeros(1)))
     print(json.dumps({"robot": m, "reached": reached, "places": len(args.follow),
-                      "seconds": round(time.monotonic() - began, 2), "failsafe_frames": stops}))
+                      "seconds": round(time.monotonic() - began, 2), "failsafe_frames": stops, "owners": owners,
+                      "estimates": len(errors), "loc_err_p95_px": round(float(np.percentile(px, 95)), 3),
+                      "loc_err_p95_deg": round(float(np.percentile(deg, 95)), 3)}))
     return 0 if reached >= len(args.follow) else 1
+
+
+def _compare(cmd: Command, history: list[tuple[float, Pose]], errors: list[tuple[float, float]]) -> None:
+    """The camera's estimate against where this body truly was when its frame was drawn (the
+    simulator's truth, held here; the camera never sees it)."""
+    k = bisect.bisect_left([s for s, _ in history], cmd.stamp)
+    if k < len(history) and history[k][0] == cmd.stamp:
+        truth = history[k][1]
+        errors.append((math.hypot(cmd.pose[0] - truth.x, cmd.pose[1] - truth.y),
+                       abs(math.degrees(wrap(cmd.pose[2] - truth.heading)))))
 
 
 def _moved_on(estimate: Pose, stamp: float, history: list[tuple[float, Pose]], now: Pose) -> Pose:
