@@ -73,7 +73,7 @@ def robot_session(dep, listen: list[str] = (), connect: list[str] = ()):
     """A robot client's session (the site's robot certificate on a TLS site) that dials every
     camera and `connect`, and listens on `listen`: peers forward nothing for one another, so the
     judge listens and every robot dials it, as every robot dials every camera."""
-    from discmahn.network.security import access_control, robot_name
+    from discmahn.network.security import access_control, robot_name, with_map_updates
     from discmahn.network.transport import open_session
 
     listen, others = list(listen), dep.endpoints() + list(connect)
@@ -81,8 +81,9 @@ def robot_session(dep, listen: list[str] = (), connect: list[str] = ()):
         return open_session(listen, others, dep.allow_remote)
     identity = dep.security.identity(None)
     identity.check_common_name(robot_name(dep.site))
+    ids = [c.id for c in dep.layout.cameras]
     return open_session(listen, others, dep.allow_remote, identity.tls_config(),
-                        access_control(dep.site, [c.id for c in dep.layout.cameras]))
+                        with_map_updates(access_control(dep.site, ids), dep.site, ids))  # the site's rules, as deploy's
 
 
 def _seconds(value: float) -> float:

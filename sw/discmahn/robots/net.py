@@ -75,8 +75,9 @@ log = logging.getLogger("discmahn.robots")
 
 FPS = LiveOptions().fps  # the cameras' frame rate, and the robots' control loop
 PROBE_S = 1.0  # a robot waiting this long for the same robot makes its owner look for a cycle
-SCAN_S = 0.5  # a camera scans its whole view for robots in it it does not track, at most this often
+SCAN_S = 0.5  # a camera scans its whole view (for robots it does not track or lost), at most this often
 BODY_FRESH_S = 0.3  # a body older than this is not drawn (its robot process has gone)
+LOST_FRAMES = 3  # an owned robot its window missed this many frames running is looked for in the whole view
 WINDOW_SLACK_PX = 6.0  # a track's window: the body, one frame's drive and this
 
 
@@ -565,10 +566,13 @@ class TrafficService:
         with self.lock:
             untracked = [m for m, b in self.bodies.items() if m not in self.tracks and time.time() - b.stamp < BODY_FRESH_S
                          and self.ownership.owner(b.x, b.y) == self.id]
-        if untracked and now - self.last_scan >= SCAN_S:
+        lost = [m for m, o in self.owned.items() if m not in seen and o.missed >= LOST_FRAMES]
+        if (untracked or lost) and now - self.last_scan >= SCAN_S:
             self.last_scan = now
             for s in self.finder.find(self._render(self.rect), self.rect[:2], self.id):
-                if s.marker in untracked and self.ownership.owner(s.pose.x, s.pose.y) == self.id:
+                if s.marker in lost:  # an owned robot its window missed: found in the whole view
+                    seen[s.marker] = s.pose
+                elif s.marker in untracked and self.ownership.owner(s.pose.x, s.pose.y) == self.id:
                     seen[s.marker] = s.pose
                     self._adopt(s.marker, s.pose)
         return seen
