@@ -126,3 +126,17 @@ def test_plan_says_a_start_is_inside_the_clearance_not_on_an_obstacle(tmp_path, 
     assert f"start ({band_x}, {band_y}) is free but within the robot's 1.5 px clearance of an obstacle" in err
     err = _error(capsys, ["plan", "--graph", str(out), "--start", f"{wall_x},{wall_y}", "--goal", f"{gx},{gy}"])
     assert err.rstrip().endswith(f"start ({wall_x}, {wall_y}) is on an obstacle")
+
+
+@pytest.mark.parametrize("args, message", [
+    ([], "needs --to X,Y"),
+    (["--to", "5,5", "--judge", "tcp/127.0.0.1:7600"], "--judge drives an AGV"),
+    (["--to", "5,5", "--id", "1"], "both --id M and --follow"),
+    (["--id", "1", "--follow", "9,9", "--to", "5,5"], "--to and --watch are for path queries"),
+    (["--id", "1", "--follow", "9,9", "--watch"], "--to and --watch are for path queries"),
+])
+def test_robot_is_a_path_query_or_a_driven_agv_never_both(args, message, capsys):
+    """`robot` asks for a path (--to) or drives (--id --follow); a mix is refused before any file is read."""
+    assert main(["robot", "--layout", "no-such-layout.toml", "--at", "1,1", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("discmahn-soc: error:") and message in err and "\n" not in err

@@ -31,7 +31,7 @@ from discmahn.lineofsight import inflate_obstacles, segment_clear
 from discmahn.mapping import border_width, build_camera_graph
 from discmahn.network.deploy import load_deployment
 from discmahn.network.living import LivingMap, first_frame
-from discmahn.network.manage import follow, network_down, network_up, observer, read_pids, robot_query, run_dir
+from discmahn.network.manage import network_down, network_up, observer, read_pids, robot_query, run_dir, watch
 from discmahn.network.messages import ROBOT
 from discmahn.network.transport import ZenohLink, map_key, open_session
 from discmahn.world import Event, World
@@ -74,9 +74,9 @@ def live_net(tmp_path_factory):
     dep = load_deployment(_layout(tmp, _frames(tmp / "frames")))
     assert dep.frames == {1: tmp / "frames"}
     folder = run_dir(dep, str(tmp / "run"))
-    lines: list = []  # what a robot following the map (robot --follow) prints, from before the cameras start
+    lines: list = []  # what a robot following the map (robot --watch) prints, from before the cameras start
     stop = threading.Event()
-    robot = threading.Thread(target=follow, args=(dep, START, GOAL, "dastar", lines.append, stop), daemon=True)
+    robot = threading.Thread(target=watch, args=(dep, START, GOAL, "dastar", lines.append, stop), daemon=True)
     try:
         robot.start()
         network_up(dep, folder)
@@ -116,7 +116,7 @@ def _crosses(path: list, rect: tuple[int, int, int, int]) -> bool:
 
 
 def test_a_robot_replans_round_an_obstacle_while_it_is_transient(live_net):
-    """A robot following the map (`robot --follow`) first goes straight through the lower aisle;
+    """A robot following the map (`robot --watch`) first goes straight through the lower aisle;
     the first frame that shows the aisle closing publishes it as a transient obstacle, and the
     robot's new path routes round it (the cells are blocked while the obstacle lasts), before the
     change is static and camera 1's graph repaired."""
@@ -279,9 +279,9 @@ def test_a_stalled_frame_source_leaves_the_camera_its_map(tmp_path, caplog):
         session.close()
 
 
-def test_robot_follow_prints_json_lines_until_interrupted(live_net, capsys):
+def test_robot_watch_prints_json_lines_until_interrupted(live_net, capsys):
     dep, _, _ = live_net
-    cmd = [sys.executable, "-m", "discmahn.cli", "robot", "--layout", str(dep.path), "--follow",
+    cmd = [sys.executable, "-m", "discmahn.cli", "robot", "--layout", str(dep.path), "--watch",
            "--at", f"{START[0]:g},{START[1]:g}", "--to", f"{GOAL[0]:g},{GOAL[1]:g}"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
@@ -290,6 +290,6 @@ def test_robot_follow_prints_json_lines_until_interrupted(live_net, capsys):
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=10) == 0
-    assert main(["robot", "--layout", str(dep.path), "--follow", "--at", "9999,9999", "--to", "1,1"]) == 2
+    assert main(["robot", "--layout", str(dep.path), "--watch", "--at", "9999,9999", "--to", "1,1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("discmahn-soc: error:") and "outside every camera's view" in err[-1]

@@ -74,7 +74,7 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
     judge_at = f"tcp/127.0.0.1:{free_ports(1)[0]}"
     observer = subprocess.Popen(_cli("observe", "--layout", str(dep.path), "--robots", str(len(starts)),
                                      "--seconds", "50", "--listen", judge_at), stdout=subprocess.PIPE, text=True)
-    robots = [subprocess.Popen(_cli("agv", "--layout", str(dep.path), "--id", str(m), "--at", f"{x},{y}",
+    robots = [subprocess.Popen(_cli("robot", "--layout", str(dep.path), "--id", str(m), "--at", f"{x},{y}",
                                     "--follow", *[f"{px},{py}" for px, py in places[m]], "--seconds", "45",
                                     "--judge", judge_at),
                                stdout=subprocess.PIPE, text=True) for m, (x, y) in enumerate(starts)]
@@ -121,7 +121,8 @@ def test_agv_bad_input_is_one_line(site):
     for args, message in [(["--id", "99", "--at", "100,100", "--follow", "200,200"], "not in DICT_4X4_50"),
                           (["--id", "1", "--at", "5000,100", "--follow", "200,200"], "outside every camera's view"),
                           (["--id", "1", "--at", "100,100", "--follow", "200,200", "--seconds", "0"], "--seconds")]:
-        out = subprocess.run(_cli("agv", "--layout", str(dep.path), *args), capture_output=True, text=True, timeout=30, check=False)
+        out = subprocess.run(_cli("robot", "--layout", str(dep.path), *args),
+                                      capture_output=True, text=True, timeout=30, check=False)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
 
 

@@ -14,7 +14,8 @@ Cameras run in parallel on their own hardware, so an event's time is its slowest
 then the slowest camera's attaching of its new points: each camera attaches its own, as in the
 networked camera; `transition_serial_ms` is the agreement done camera after camera, as this one
 process does it); a rebuild's is its slowest camera's. So OpenCV runs on one thread here, as one
-camera's core would (on this shared 2-core machine its worker threads also wait for each other: labelling a 640x480 view took 19 ms with
+camera's core would (on this shared 2-core machine its worker threads also wait for each other:
+labelling a 640x480 view took 19 ms with
 them and 5 ms without). The persistence wait (`persist_s`) is set to 0 here: it is a wait, not work.
 Times are wall-clock; `cpu_ms` is the same update in CPU time of this process (what an idle core
 would take: on a shared machine the wall time also holds the waits for the other processes).

@@ -22,18 +22,16 @@ from typing import Callable
 
 import numpy as np
 
-from discmahn import cliargs
 from discmahn.errors import InputError, MalformedRequest, NetworkError, PlanningError, UnreachableError
 from discmahn.layout import load_layout
 from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
 from discmahn.network.messages import ROBOT, decode_map
 from discmahn.network.security import make_certificates
 from discmahn.network.transport import PeerTracker, ZenohLink, alive_key, cam_of_key, map_key
-from discmahn.planning.planners import DECENTRALISED
 from discmahn.planning.query import asking_camera
 
 ROBOT_TIMEOUT_S = 10.0  # a whole D-A* query: many requests, each with its own timeout
-FOLLOW_QUEUE = 256  # map updates a following robot holds before it drops the newest
+WATCH_QUEUE = 256  # map updates a watching robot holds before it drops the newest
 
 
 def run_dir(dep: Deployment, override: str | None) -> Path:
@@ -242,9 +240,9 @@ def plan_request(session, dep: Deployment, peers: PeerTracker, at: tuple[float, 
             # suspected or gone now, so the next round asks another camera or fails
 
 
-def follow(dep: Deployment, at: tuple[float, float], to: tuple[float, float], planner: str,
+def watch(dep: Deployment, at: tuple[float, float], to: tuple[float, float], planner: str,
            emit: Callable[[dict], None], stop: threading.Event) -> None:
-    """A robot that keeps its session open (`robot --follow`): its path, then a new one whenever a
+    """A robot that keeps its session open (`robot --watch`): its path, then a new one whenever a
     camera's map update (discmahn/<site>/cam/*/map) touches it, until `stop` is set.
 
     An update touches the path when its changed rectangle or one of its transient obstacles, grown
@@ -256,7 +254,7 @@ def follow(dep: Deployment, at: tuple[float, float], to: tuple[float, float], pl
     if not dep.parent().cameras_seeing(*at):
         raise InputError(f"robot position {at[0]:g},{at[1]:g} is outside every camera's view")
     session, peers = observer(dep)
-    updates: queue.Queue = queue.Queue(maxsize=FOLLOW_QUEUE)
+    updates: queue.Queue = queue.Queue(maxsize=WATCH_QUEUE)
 
     def heard(sample) -> None:  # runs in Zenoh's thread: hand on, never block there
         try:
@@ -335,16 +333,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     certs.add_argument("--layout", required=True)
     certs.add_argument("--out", required=True, help="folder for ca.pem, cam<ID>.pem/.key, robot.pem/.key")
     certs.set_defaults(func=run_certs)
-    rob = sub.add_parser("robot", help="ask the cameras for a path, as an AGV would")
-    rob.add_argument("--layout", required=True)
-    rob.add_argument("--at", type=cliargs.point, required=True, help="X,Y in global pixels")
-    rob.add_argument("--to", type=cliargs.point, required=True, help="X,Y in global pixels")
-    rob.add_argument("--planner", choices=DECENTRALISED, default="dastar")
-    rob.add_argument("--json", action="store_true")
-    rob.add_argument("--follow", action="store_true",
-                     help="keep listening to the cameras' map updates and print each new path as a JSON line "
-                          "(until interrupted)")
-    rob.set_defaults(func=run_robot)
 
 
 def run_network(args: argparse.Namespace) -> int:
@@ -385,12 +373,13 @@ def certificate_lines(where: Path, cam_ids: list[int]) -> str:
 
 
 def run_robot(args: argparse.Namespace) -> int:
+    """`robot --at --to [--watch]` (the parser is robots.client's, which also drives robots)."""
     dep = load_deployment(args.layout)
-    if args.follow:
+    if args.watch:
         stop = threading.Event()
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: stop.set())
-        follow(dep, args.at, args.to, args.planner, lambda line: print(json.dumps(line), flush=True), stop)
+        watch(dep, args.at, args.to, args.planner, lambda line: print(json.dumps(line), flush=True), stop)
         return 0
     reply = robot_query(dep, args.at, args.to, args.planner)
     doc = {k: reply[k] for k in ("path", "length", "cameras", "requests")}

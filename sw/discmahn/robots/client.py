@@ -1,7 +1,10 @@
-"""`discmahn-soc agv` and `discmahn-soc observe`: a robot process, and the judge, on a networked site.
+"""`discmahn-soc robot` and `discmahn-soc observe`: a robot process, and the judge, on a networked site.
 
-`agv --layout L --id M --at X,Y --follow X,Y [X,Y ...]` is one robot: it simulates its own body
-(`drive.Agv`) in real time, puts its true pose on its `body` key every frame (the stand-in for the
+`robot --layout L --at X,Y --to X,Y [--watch]` asks the cameras for a path (network.manage), once
+or again whenever their maps change.
+
+`robot --layout L --id M --at X,Y --follow X,Y [X,Y ...]` is one robot: it simulates its own
+body (`drive.Agv`) in real time, puts its true pose on its `body` key every frame (the stand-in for the
 photons the cameras see) and the next place of `--follow` on its `goal` key, and drives by pure
 pursuit on what its owning camera puts on its `command` key: the pose the camera estimated from
 its frame (moved on by the robot's odometry since the frame was taken) and the stretch it may
@@ -30,6 +33,8 @@ import numpy as np
 from discmahn import cliargs
 from discmahn.config import RobotOptions
 from discmahn.errors import InputError
+from discmahn.network import manage
+from discmahn.planning.planners import DECENTRALISED
 from discmahn.robots.body import Pose, dictionary_size
 from discmahn.robots.drive import Agv, wrap
 from discmahn.robots.net import (
@@ -45,6 +50,7 @@ from discmahn.robots.net import (
 JUDGE_STEP_S = 0.02  # the judge compares the bodies this often (between frames: interpolated)
 LINGER_S = 0.5  # a robot done keeps putting its body this long, so every camera and the judge hear it
 HISTORY_S = 2.0  # the robot keeps its odometry this long, for estimates that arrive late
+DRIVE_SECONDS = 120.0  # a driven robot gives up after this long
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -52,15 +58,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     if TrafficService not in camera.EXTENSIONS:
         camera.EXTENSIONS.append(TrafficService)
-    p = sub.add_parser("agv", help="one robot on a networked site, driven by the cameras that see it")
+    p = sub.add_parser("robot", help="a robot on a networked site: ask the cameras for a path (--to), "
+                                     "or drive as AGV --id where they send it (--follow)")
     p.add_argument("--layout", required=True)
-    p.add_argument("--id", type=int, required=True, help="its ArUco marker id")
-    p.add_argument("--at", type=cliargs.point, required=True, help="X,Y in global pixels: where it starts")
-    p.add_argument("--heading", type=float, default=0.0, help="radians")
-    p.add_argument("--follow", type=cliargs.point, nargs="+", required=True, help="X,Y places to go to in turn")
-    p.add_argument("--seconds", type=float, default=120.0, help="give up after this long")
-    p.add_argument("--judge", help="the endpoint `observe --listen` listens on: its body goes there too")
-    p.set_defaults(func=run_agv)
+    p.add_argument("--at", type=cliargs.point, required=True, help="X,Y in global pixels: where it is (starts)")
+    p.add_argument("--to", type=cliargs.point, help="X,Y in global pixels: the goal of one path query")
+    p.add_argument("--planner", choices=DECENTRALISED, default="dastar", help="with --to")
+    p.add_argument("--json", action="store_true", help="with --to")
+    p.add_argument("--watch", action="store_true",
+                   help="with --to: keep listening to the cameras' map updates and print each new path as a JSON "
+                        "line (until interrupted)")
+    p.add_argument("--id", type=int, help="drive: the robot's ArUco marker id (with --follow)")
+    p.add_argument("--follow", type=cliargs.point, nargs="+", help="drive: X,Y places to go to in turn")
+    p.add_argument("--heading", type=float, help="drive: radians (default 0)")
+    p.add_argument("--seconds", type=float, help=f"drive: give up after this long (default {DRIVE_SECONDS:g})")
+    p.add_argument("--judge", help="drive: the endpoint `observe --listen` listens on: its body goes there too")
+    p.set_defaults(func=run_robot)
     o = sub.add_parser("observe", help="judge the robots of a networked site by their true bodies")
     o.add_argument("--layout", required=True)
     o.add_argument("--robots", type=int, required=True, help="how many robots to wait for")
@@ -107,6 +120,26 @@ class Latest:
     def get(self):
         with self.lock:
             return self.value
+
+
+def run_robot(args: argparse.Namespace) -> int:
+    """One path query (`--to`, network.manage) or one driven AGV (`--id --follow`), never a mix."""
+    drive = {"--id": args.id, "--follow": args.follow, "--heading": args.heading, "--seconds": args.seconds,
+             "--judge": args.judge}
+    if args.id is None and args.follow is None:
+        if args.to is None:
+            raise InputError("robot needs --to X,Y (a path query) or --id M --follow X,Y ... (drive)")
+        given = [flag for flag, value in drive.items() if value is not None]
+        if given:
+            raise InputError(f"robot {' '.join(given)} drives an AGV: give --id and --follow, not --to")
+        return manage.run_robot(args)
+    if args.id is None or args.follow is None:
+        raise InputError("robot drives with both --id M and --follow X,Y [X,Y ...]")
+    if args.to is not None or args.watch:
+        raise InputError("robot --id drives where --follow says: --to and --watch are for path queries")
+    args.heading = 0.0 if args.heading is None else args.heading
+    args.seconds = DRIVE_SECONDS if args.seconds is None else args.seconds
+    return run_agv(args)
 
 
 def run_agv(args: argparse.Namespace) -> int:

@@ -3,7 +3,8 @@
 The camera that owns a robot sends it, every frame, the pose it estimated from its image and the
 stretch of path the robot may drive now (`Agv.hear`). The robot steers by pure pursuit on that
 estimate, never on its true state: it aims at the point of the path a look-ahead ahead of where
-it is (`lookahead_s` of its speed, at least `lookahead_px`), turns on the arc through it, and brakes so as to stop at the end of the stretch (it never
+it is (`lookahead_s` of its speed, at least `lookahead_px`), turns on the arc through it, and brakes so
+as to stop at the end of the stretch (it never
 drives beyond it, so it never enters a node the camera has not cleared or reports blocked). It is
 pure pursuit's carrot-chasing form: the turn rate is proportional to the angle between the heading
 and the aim, and the forward speed falls with the square of that angle's cosine (zero beyond 80

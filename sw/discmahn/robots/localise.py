@@ -3,7 +3,8 @@
 Each camera runs OpenCV's ArUco detector (sub-pixel corners) on its own image only: the marker's
 id names the robot, the mean of its four corners is the robot's centre (an overhead camera looks
 straight down, so the marker is not foreshortened) and the heading is read off the image gradients
-over the marker (`edge_heading`), the quarter turn chosen by the mean direction of its four edges. A camera scans its whole view once at the start; after that it looks only in
+over the marker (`edge_heading`), the quarter turn chosen by the mean direction of its four edges. A
+camera scans its whole view once at the start; after that it looks only in
 a small window round where it last saw each robot it tracks, grown by the farthest a robot can
 drive in one frame, and scans the whole view again only when a robot is lost.
 
