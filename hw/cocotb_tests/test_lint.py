@@ -63,3 +63,17 @@ def test_update_engine_lint_clean(n_max: int, top: str) -> None:
 def test_update_engine_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
     done = _lint(0, n_max, "gng_update", (f"-GDEG={deg}",))
     assert done.returncode != 0 and rule in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("n_max", [4, 16, SPEC["N_MAX"]])
+def test_loop_sequencer_lint_clean(n_max: int) -> None:
+    done = _lint(0, n_max, "gng_loop_seq")
+    assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("n_max, deg, rule", [(2, 8, "GNG_SEQ_N_MAX_must_be"), (2048, 8, "GNG_SEQ_N_MAX_must_be"),
+                                              (16, 1, "GNG_SEQ_DEG_must_be"),
+                                              (16, SPEC["LIST_MAX"], "GNG_SEQ_DEG_must_be")])
+def test_loop_sequencer_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
+    done = _lint(0, n_max, "gng_loop_seq", (f"-GDEG={deg}",))
+    assert done.returncode != 0 and rule in done.stderr, done.stderr
