@@ -77,3 +77,16 @@ def test_loop_sequencer_lint_clean(n_max: int) -> None:
 def test_loop_sequencer_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
     done = _lint(0, n_max, "gng_loop_seq", (f"-GDEG={deg}",))
     assert done.returncode != 0 and rule in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("lanes, n_max", [(1, 4), (4, 16), (16, SPEC["N_MAX"]), (64, 64)])
+def test_loop_core_lint_clean(lanes: int, n_max: int) -> None:
+    done = _lint(0, n_max, "gng_loop_core", (f"-GLANES={lanes}",))
+    assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("lanes, n_max, rule", [(16, 8, "GNG_LOOP_N_MAX_must_be"), (4, 2, "GNG_LOOP_N_MAX_must_be"),
+                                                (4, 2048, "GNG_LOOP_N_MAX_must_be")])
+def test_loop_core_bad_parameters_stop_elaboration(lanes: int, n_max: int, rule: str) -> None:
+    done = _lint(0, n_max, "gng_loop_core", (f"-GLANES={lanes}",))
+    assert done.returncode != 0 and rule in done.stderr, done.stderr

@@ -23,7 +23,8 @@ BUILD_ROOT = REPO_ROOT / "build"
 SOURCES = {"gng_accel": ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"], "gng_isqrt": ["gng_isqrt.v"],
            "gng_adjacency": ["gng_adjacency.v"], "gng_update": ["gng_adjacency.v", "gng_update.v"],
            "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_update_axil.v"],
-           "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"]}
+           "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"],
+           "gng_loop_core": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v"]}
 SIMULATORS = ("verilator", "icarus")
 VERILATOR_MIN = (5, 36)
 

@@ -1,0 +1,196 @@
+"""cocotb bench for gng_loop_core, the sample loop in fabric (fixed node count): epochs of samples sent by
+cocotbext-axi's AxiStreamSource with random TVALID pauses, the node and edge tables taken by an
+AxiStreamSink with random TREADY backpressure; the same samples through discmahn_models.loop: every
+output word, the per-sample search result (winner, second, skipped, found) and the per-sample working
+cycles (differences of `cycles` between consecutive results), the epoch's cycles and irq compared.
+Random epochs back to back without reloading, N = 2, ties (nodes on the same spot), a reset in
+mid-epoch (then both memories cleared and reloaded, and model and RTL agree again)."""
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import random
+
+import cocotb
+from cocotb.clock import Clock
+from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
+from cocotbext.axi import AxiStreamBus, AxiStreamFrame, AxiStreamSink, AxiStreamSource
+
+from discmahn_models.loop import LoopModel, sample_word
+from discmahn_models.spec import SPEC
+
+LANES = int(os.environ["GNG_LANES"])
+N_MAX = int(os.environ["GNG_N_MAX"])
+DEG = int(os.environ["GNG_DEG"])
+N_SAMPLES = int(os.environ.get("GNG_TB_SAMPLES", "300"))
+FRAC = SPEC["COORD_FRAC_BITS"]
+OP = SPEC["CMD_OP_LSB"]
+
+
+def _pauses(rng: random.Random, share: float):
+    """An endless seeded per-cycle pause pattern: True (stall) with probability `share`."""
+    return (rng.random() < share for _ in itertools.count())
+
+
+class Harness:
+    def __init__(self, dut, seed: int, pause_share: float = 0.3):
+        self.dut = dut
+        for name in ("rst", "host_start", "host_clear_edges", "irq_ack", "host_cmd", "host_arg0", "host_arg1",
+                     "host_arg2", "host_arg3"):
+            getattr(dut, name).value = 1 if name == "rst" else 0
+        Clock(dut.clk, 10, unit="ns").start()
+        for name in ("s_axis", "m_axis"):
+            logging.getLogger(f"cocotb.{dut._name}.{name}").setLevel(logging.WARNING)
+        self.source = AxiStreamSource(AxiStreamBus.from_prefix(dut, "s_axis"), dut.clk, dut.rst, byte_size=32)
+        self.sink = AxiStreamSink(AxiStreamBus.from_prefix(dut, "m_axis"), dut.clk, dut.rst, byte_size=32)
+        self.rng = random.Random(seed)
+        for side in (self.source, self.sink):
+            if pause_share > 0:
+                side.set_pause_generator(_pauses(random.Random(self.rng.getrandbits(32)), pause_share))
+        self.model = LoopModel(LANES, N_MAX, DEG)
+        self.trace: list[tuple[int, int]] = []
+        self.epochs = 0
+        self.cover = {"updates": 0, "dead": 0, "skips": 0}
+        self.cfg: dict[str, int] = {}
+
+    async def watch(self) -> None:
+        """Every search result the sequencer takes, with the cycle counter at that edge."""
+        dut = self.dut
+        while True:
+            await RisingEdge(dut.clk)
+            if int(dut.trace_valid.value):
+                self.trace.append((int(dut.trace_result.value), int(dut.cycles.value)))
+
+    def configure(self, n_active: int, max_age: int) -> None:
+        cfg = {"n_active": n_active, "rate_win": self.rng.randrange(0, 1 << 16),
+               "rate_neigh": self.rng.randrange(0, 1 << 13), "decay": self.rng.randrange(60000, 1 << 16),
+               "min_dist2": self.rng.choice([0, 100 << 16]), "max_age": max_age}
+        for name, value in cfg.items():
+            getattr(self.dut, name).value = value
+        self.cfg = cfg
+
+    async def reset(self) -> None:
+        self.dut.rst.value = 1
+        await ClockCycles(self.dut.clk, 3)
+        await FallingEdge(self.dut.clk)
+        self.dut.rst.value = 0
+        self.sink.clear()
+        self.model.reset()
+        self.trace = []
+
+    async def _idle(self) -> None:
+        await FallingEdge(self.dut.clk)
+        while int(self.dut.busy.value):
+            await FallingEdge(self.dut.clk)
+
+    async def host(self, op: int, args: tuple[int, int, int, int] = (0, 0, 0, 0)) -> None:
+        dut = self.dut
+        dut.host_cmd.value = op << OP
+        for k, a in enumerate(args):
+            getattr(dut, f"host_arg{k}").value = a
+        dut.host_start.value = 1
+        await FallingEdge(dut.clk)
+        dut.host_start.value = 0
+        await self._idle()
+        self.model.host(op << OP, args, self.cfg)
+        assert int(dut.cycles.value) == self.model.cycles, \
+            f"host op {op} args {args}: cycles {int(dut.cycles.value)} != model {self.model.cycles}"
+
+    async def clear_edges(self) -> None:
+        self.dut.host_clear_edges.value = 1
+        await FallingEdge(self.dut.clk)
+        self.dut.host_clear_edges.value = 0
+        await self._idle()
+        self.model.clear_edges()
+        assert int(self.dut.cycles.value) == self.model.cycles, "clear edges: cycles"
+
+    async def load(self, nodes: list[tuple[int, int]]) -> None:
+        """Clear both memories, write the nodes (integer pixels) with error 0."""
+        await self.host(SPEC["OP_CLEAR"])
+        await self.clear_edges()
+        for slot, (x, y) in enumerate(nodes):
+            await self.host(SPEC["OP_WRITE"], (slot | (1 << SPEC["ARG0_VALID_BIT"]), x << FRAC, y << FRAC, 0))
+
+    async def epoch(self, samples: list[tuple[int, int]]) -> None:
+        self.epochs += 1
+        ctx = f"epoch {self.epochs} ({len(samples)} samples)"
+        words = [sample_word(x, y) for x, y in samples]
+        first = len(self.model.trace)
+        await self.source.send(AxiStreamFrame(words))
+        want = None
+        for k, w in enumerate(words):
+            want = self.model.sample(w, k == len(words) - 1, self.cfg)
+        got = list((await self.sink.recv()).tdata)
+        assert want is not None and len(got) == len(want), f"{ctx}: {len(got)} words, model {len(want or [])}"
+        for k, (g, w) in enumerate(zip(got, want)):
+            assert g == w, f"{ctx}: word {k} {g:#010x} != model {w:#010x}"
+        await self._idle()
+        results = [r for r, _ in self.trace[first:]]
+        assert results == self.model.trace[first:], f"{ctx}: search results differ"
+        stamps = [c for _, c in self.trace[first:]]
+        costs = self.model.costs[first:]
+        for k in range(1, len(stamps)):
+            assert stamps[k] - stamps[k - 1] == costs[k - 1], f"{ctx}: sample {k - 1} cycles"
+        assert int(self.dut.cycles.value) == self.model.cycles, f"{ctx}: cycles"
+        assert int(self.dut.irq.value), f"{ctx}: no irq"
+        self.dut.irq_ack.value = 1
+        await FallingEdge(self.dut.clk)
+        self.dut.irq_ack.value = 0
+        await FallingEdge(self.dut.clk)
+        assert not int(self.dut.irq.value), f"{ctx}: irq not acknowledged"
+        self.cover["updates"] += sum(1 for r in results if r >> SPEC["RES_FOUND_BIT"] & 1
+                                     and not r >> SPEC["RES_SKIP_BIT"] & 1)
+        self.cover["skips"] += sum(1 for r in results if r >> SPEC["RES_SKIP_BIT"] & 1)
+        self.cover["dead"] += sum(1 for k in range(0, 3 * self.cfg["n_active"], 3) if not want[k] >> 31)
+
+
+async def _start(dut, seed: int, pause_share: float = 0.3) -> Harness:
+    h = Harness(dut, seed, pause_share)
+    await h.reset()
+    cocotb.start_soon(h.watch())
+    return h
+
+
+def _samples(rng: random.Random, count: int, span: int) -> list[tuple[int, int]]:
+    return [(rng.randrange(span), rng.randrange(span)) for _ in range(count)]
+
+
+@cocotb.test()
+async def random_epochs(dut) -> None:
+    h = await _start(dut, 3)
+    rng = random.Random(4)
+    n = min(12, N_MAX)
+    h.configure(n, 4)
+    await h.load(_samples(rng, n, 64))
+    per = max(N_SAMPLES // 4, 1)
+    for max_age in (4, 1, 20, 2):  # epochs back to back, the graph kept; small ages kill nodes
+        h.cfg["max_age"] = max_age
+        dut.max_age.value = max_age
+        await h.epoch(_samples(rng, per, 64))
+    assert all(h.cover.values()), h.cover
+
+
+@cocotb.test()
+async def two_nodes_ties_and_reset(dut) -> None:
+    h = await _start(dut, 5)
+    rng = random.Random(6)
+    # N = 2
+    h.configure(2, 10)
+    await h.load([(10, 10), (50, 50)])
+    await h.epoch(_samples(rng, 20, 64))
+    # ties: four nodes on two spots, samples on the spots and halfway between
+    h.configure(4, 10)
+    await h.load([(20, 20), (20, 20), (40, 40), (40, 40)])
+    await h.epoch([(20, 20), (40, 40), (30, 30), (20, 20), (30, 30), (40, 40)] * 3)
+    # a reset in mid-epoch: rows and nodes are block RAM, so clear and reload; then both agree again
+    await h.source.send(AxiStreamFrame([sample_word(x, y) for x, y in _samples(rng, 10, 64)]))
+    await ClockCycles(dut.clk, 150)
+    await FallingEdge(dut.clk)
+    h.source.clear()
+    await h.reset()
+    assert not int(dut.busy.value)
+    h.configure(6, 3)
+    await h.load(_samples(rng, 6, 64))
+    await h.epoch(_samples(rng, 30, 64))
+    await h.epoch(_samples(rng, 30, 64))
