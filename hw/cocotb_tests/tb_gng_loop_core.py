@@ -34,12 +34,12 @@ def _pauses(rng: random.Random, share: float):
 
 
 class Harness:
+    """The core's own ports: parameters, host commands, irq_ack and cycles driven and read directly.
+    (tb_gng_loop's subclass goes through the AXI4-Lite register file instead.)"""
+
     def __init__(self, dut, seed: int, pause_share: float = 0.3):
         self.dut = dut
-        for name in ("rst", "host_start", "host_clear_edges", "irq_ack", "host_cmd", "host_arg0", "host_arg1",
-                     "host_arg2", "host_arg3"):
-            getattr(dut, name).value = 1 if name == "rst" else 0
-        Clock(dut.clk, 10, unit="ns").start()
+        self._control_init()
         for name in ("s_axis", "m_axis"):
             logging.getLogger(f"cocotb.{dut._name}.{name}").setLevel(logging.WARNING)
         self.source = AxiStreamSource(AxiStreamBus.from_prefix(dut, "s_axis"), dut.clk, dut.rst, byte_size=32)
@@ -54,20 +54,60 @@ class Harness:
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
         self.cfg: dict[str, int] = {}
 
+    def _control_init(self) -> None:
+        dut = self.dut
+        dut.rst.value = 1
+        for name in ("host_start", "host_clear_edges", "irq_ack", "host_cmd", "host_arg0", "host_arg1",
+                     "host_arg2", "host_arg3"):
+            getattr(dut, name).value = 0
+        self.cycles_signal = dut.cycles
+        Clock(dut.clk, 10, unit="ns").start()
+
+    async def set_params(self, cfg: dict[str, int]) -> None:
+        for name, value in cfg.items():
+            getattr(self.dut, name).value = value
+
+    async def issue(self, cmd: int, args: tuple[int, int, int, int]) -> None:
+        dut = self.dut
+        dut.host_cmd.value = cmd
+        for k, a in enumerate(args):
+            getattr(dut, f"host_arg{k}").value = a
+        dut.host_start.value = 1
+        await FallingEdge(dut.clk)
+        dut.host_start.value = 0
+
+    async def pulse_clear_edges(self) -> None:
+        self.dut.host_clear_edges.value = 1
+        await FallingEdge(self.dut.clk)
+        self.dut.host_clear_edges.value = 0
+
+    async def busy(self) -> bool:
+        return bool(int(self.dut.busy.value))
+
+    async def cycles(self) -> int:
+        return int(self.dut.cycles.value)
+
+    async def irq(self) -> bool:
+        return bool(int(self.dut.irq.value))
+
+    async def ack_irq(self) -> None:
+        self.dut.irq_ack.value = 1
+        await FallingEdge(self.dut.clk)
+        self.dut.irq_ack.value = 0
+
     async def watch(self) -> None:
         """Every search result the sequencer takes, with the cycle counter at that edge."""
         dut = self.dut
         while True:
             await RisingEdge(dut.clk)
             if int(dut.trace_valid.value):
-                self.trace.append((int(dut.trace_result.value), int(dut.cycles.value)))
+                self.trace.append((int(dut.trace_result.value), int(self.cycles_signal.value)))
 
-    def configure(self, n_active: int, max_age: int) -> None:
+    async def configure(self, n_active: int, max_age: int) -> None:
         cfg = {"n_active": n_active, "rate_win": self.rng.randrange(0, 1 << 16),
                "rate_neigh": self.rng.randrange(0, 1 << 13), "decay": self.rng.randrange(60000, 1 << 16),
                "min_dist2": self.rng.choice([0, 100 << 16]), "max_age": max_age}
-        for name, value in cfg.items():
-            getattr(self.dut, name).value = value
+        await self.set_params(cfg)
         self.cfg = cfg
 
     async def reset(self) -> None:
@@ -81,29 +121,21 @@ class Harness:
 
     async def _idle(self) -> None:
         await FallingEdge(self.dut.clk)
-        while int(self.dut.busy.value):
+        while await self.busy():
             await FallingEdge(self.dut.clk)
 
     async def host(self, op: int, args: tuple[int, int, int, int] = (0, 0, 0, 0)) -> None:
-        dut = self.dut
-        dut.host_cmd.value = op << OP
-        for k, a in enumerate(args):
-            getattr(dut, f"host_arg{k}").value = a
-        dut.host_start.value = 1
-        await FallingEdge(dut.clk)
-        dut.host_start.value = 0
+        await self.issue(op << OP, args)
         await self._idle()
         self.model.host(op << OP, args, self.cfg)
-        assert int(dut.cycles.value) == self.model.cycles, \
-            f"host op {op} args {args}: cycles {int(dut.cycles.value)} != model {self.model.cycles}"
+        got = await self.cycles()
+        assert got == self.model.cycles, f"host op {op} args {args}: cycles {got} != model {self.model.cycles}"
 
     async def clear_edges(self) -> None:
-        self.dut.host_clear_edges.value = 1
-        await FallingEdge(self.dut.clk)
-        self.dut.host_clear_edges.value = 0
+        await self.pulse_clear_edges()
         await self._idle()
         self.model.clear_edges()
-        assert int(self.dut.cycles.value) == self.model.cycles, "clear edges: cycles"
+        assert await self.cycles() == self.model.cycles, "clear edges: cycles"
 
     async def load(self, nodes: list[tuple[int, int]]) -> None:
         """Clear both memories, write the nodes (integer pixels) with error 0."""
@@ -132,21 +164,21 @@ class Harness:
         costs = self.model.costs[first:]
         for k in range(1, len(stamps)):
             assert stamps[k] - stamps[k - 1] == costs[k - 1], f"{ctx}: sample {k - 1} cycles"
-        assert int(self.dut.cycles.value) == self.model.cycles, f"{ctx}: cycles"
-        assert int(self.dut.irq.value), f"{ctx}: no irq"
-        self.dut.irq_ack.value = 1
+        assert await self.cycles() == self.model.cycles, f"{ctx}: cycles"
+        assert await self.irq(), f"{ctx}: no irq"
         await FallingEdge(self.dut.clk)
-        self.dut.irq_ack.value = 0
+        assert await self.irq(), f"{ctx}: irq not held"
+        await self.ack_irq()
         await FallingEdge(self.dut.clk)
-        assert not int(self.dut.irq.value), f"{ctx}: irq not acknowledged"
+        assert not await self.irq(), f"{ctx}: irq not acknowledged"
         self.cover["updates"] += sum(1 for r in results if r >> SPEC["RES_FOUND_BIT"] & 1
                                      and not r >> SPEC["RES_SKIP_BIT"] & 1)
         self.cover["skips"] += sum(1 for r in results if r >> SPEC["RES_SKIP_BIT"] & 1)
         self.cover["dead"] += sum(1 for k in range(0, 3 * self.cfg["n_active"], 3) if not want[k] >> 31)
 
 
-async def _start(dut, seed: int, pause_share: float = 0.3) -> Harness:
-    h = Harness(dut, seed, pause_share)
+async def _start(dut, seed: int, pause_share: float = 0.3, harness: type[Harness] = Harness) -> Harness:
+    h = harness(dut, seed, pause_share)
     await h.reset()
     cocotb.start_soon(h.watch())
     return h
@@ -156,31 +188,30 @@ def _samples(rng: random.Random, count: int, span: int) -> list[tuple[int, int]]
     return [(rng.randrange(span), rng.randrange(span)) for _ in range(count)]
 
 
-@cocotb.test()
-async def random_epochs(dut) -> None:
-    h = await _start(dut, 3)
+async def random_epochs_on(h: Harness) -> None:
+    """Random epochs back to back; shared with tb_gng_loop."""
     rng = random.Random(4)
     n = min(12, N_MAX)
-    h.configure(n, 4)
+    await h.configure(n, 4)
     await h.load(_samples(rng, n, 64))
     per = max(N_SAMPLES // 4, 1)
     for max_age in (4, 1, 20, 2):  # epochs back to back, the graph kept; small ages kill nodes
         h.cfg["max_age"] = max_age
-        dut.max_age.value = max_age
+        await h.set_params({"max_age": max_age})
         await h.epoch(_samples(rng, per, 64))
     assert all(h.cover.values()), h.cover
 
 
-@cocotb.test()
-async def two_nodes_ties_and_reset(dut) -> None:
-    h = await _start(dut, 5)
+async def corners_on(h: Harness) -> None:
+    """N = 2, ties, a reset in mid-epoch; shared with tb_gng_loop."""
+    dut = h.dut
     rng = random.Random(6)
     # N = 2
-    h.configure(2, 10)
+    await h.configure(2, 10)
     await h.load([(10, 10), (50, 50)])
     await h.epoch(_samples(rng, 20, 64))
     # ties: four nodes on two spots, samples on the spots and halfway between
-    h.configure(4, 10)
+    await h.configure(4, 10)
     await h.load([(20, 20), (20, 20), (40, 40), (40, 40)])
     await h.epoch([(20, 20), (40, 40), (30, 30), (20, 20), (30, 30), (40, 40)] * 3)
     # a reset in mid-epoch: rows and nodes are block RAM, so clear and reload; then both agree again
@@ -189,8 +220,18 @@ async def two_nodes_ties_and_reset(dut) -> None:
     await FallingEdge(dut.clk)
     h.source.clear()
     await h.reset()
-    assert not int(dut.busy.value)
-    h.configure(6, 3)
+    assert not await h.busy()
+    await h.configure(6, 3)
     await h.load(_samples(rng, 6, 64))
     await h.epoch(_samples(rng, 30, 64))
     await h.epoch(_samples(rng, 30, 64))
+
+
+@cocotb.test()
+async def random_epochs(dut) -> None:
+    await random_epochs_on(await _start(dut, 3))
+
+
+@cocotb.test()
+async def two_nodes_ties_and_reset(dut) -> None:
+    await corners_on(await _start(dut, 5))

@@ -1,5 +1,5 @@
-"""pytest entry: the gng_loop_seq bench. `make test` runs N_MAX = 16 under Icarus and N_MAX = 1024 under
-Verilator (DEG_MAX from the spec); `GNG_SWEEP=full` runs both sizes on both simulators."""
+"""pytest entry: the gng_loop_seq bench. `make test` runs N_MAX = 16 under Icarus; `GNG_SWEEP=full` runs
+N_MAX = 16 and 1024 on both simulators (DEG_MAX from the spec)."""
 from __future__ import annotations
 
 import os
@@ -13,8 +13,10 @@ from discmahn_models.spec import SPEC
 
 HERE = Path(__file__).resolve().parent
 FULL = os.environ.get("GNG_SWEEP") == "full"
+# `make test` runs Icarus at N_MAX = 16 only (the sequencer also runs under Verilator inside the
+# gng_loop_core bench); the full sweep both sizes on both simulators
 SWEEP = [(sim, n_max) for sim in ("verilator", "icarus") for n_max in (16, SPEC["N_MAX"])
-         if FULL or (n_max == 16) == (sim == "icarus")]
+         if FULL or (n_max == 16 and sim == "icarus")]
 
 
 @pytest.mark.sim

@@ -90,3 +90,9 @@ def test_loop_core_lint_clean(lanes: int, n_max: int) -> None:
 def test_loop_core_bad_parameters_stop_elaboration(lanes: int, n_max: int, rule: str) -> None:
     done = _lint(0, n_max, "gng_loop_core", (f"-GLANES={lanes}",))
     assert done.returncode != 0 and rule in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("lanes, n_max", [(4, 16), (16, SPEC["N_MAX"])])
+def test_loop_peripheral_lint_clean(lanes: int, n_max: int) -> None:
+    done = _lint(0, n_max, "gng_loop", (f"-GLANES={lanes}",))
+    assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr

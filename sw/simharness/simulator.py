@@ -24,7 +24,9 @@ SOURCES = {"gng_accel": ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"], "gng_isq
            "gng_adjacency": ["gng_adjacency.v"], "gng_update": ["gng_adjacency.v", "gng_update.v"],
            "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_update_axil.v"],
            "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"],
-           "gng_loop_core": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v"]}
+           "gng_loop_core": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v"],
+           "gng_loop": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
+                        "gng_loop.v"]}
 SIMULATORS = ("verilator", "icarus")
 VERILATOR_MIN = (5, 36)
 

@@ -311,13 +311,15 @@ def _xilinx(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict
 
 
 EDGE_SOURCES = {"gng_adjacency": ["gng_adjacency.v"], "gng_update": ["gng_adjacency.v", "gng_update.v"],
-                "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_update_axil.v"]}
+                "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_update_axil.v"],
+                "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"]}
 
 
 def xilinx_edges(top: str = "gng_adjacency", n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
     """Resources and the longest register-to-register path of the whole-loop design's built pieces
     (gng_adjacency, the on-chip edge rows; gng_update, the streaming update engine around them;
-    gng_update_axil, the engine with its AXI4-Lite register file), not yet in gng_accel; cached per
+    gng_update_axil, the engine with its AXI4-Lite register file; gng_loop_seq, the sequencer from a
+    search result to the edge work and the next sweep's marks), not yet in gng_accel; cached per
     revision of their RTL."""
     name = f"xilinx_{family}_{top}_N{n_max}"
     script = xilinx_script(top, family, f"chparam -set N_MAX {n_max} {top}")

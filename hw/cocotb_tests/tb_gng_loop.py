@@ -1,0 +1,82 @@
+"""cocotb bench for gng_loop, the sample loop as a peripheral: the epochs and corner cases of
+tb_gng_loop_core (cocotbext-axi stream source and sink with random pauses; every output word, the
+per-sample search results and cycles compared with discmahn_models.loop), but the parameters, the host
+commands (CLEAR, node WRITEs), the edge clear, irq acknowledge and CYCLES go through the AXI4-Lite
+register file with cocotbext-axi's AxiLiteMaster, every channel stalled at random (discmahn_sim.axil);
+the irq line is checked against CTRL's pending bit; parameters and INFO read back."""
+from __future__ import annotations
+
+import cocotb
+from discmahn_sim.axil import AxilPort
+from tb_gng_loop_core import LANES, N_MAX, Harness, _start, corners_on, random_epochs_on
+
+from discmahn_models.spec import SPEC
+
+REG = {k[len("LOOP_REG_"):]: v for k, v in SPEC.items() if k.startswith("LOOP_REG_")}
+START = 1 << SPEC["LOOP_CTRL_START_BIT"]
+CLEAR_EDGES = 1 << SPEC["LOOP_CTRL_CLEAR_EDGES_BIT"]
+IRQ = 1 << SPEC["LOOP_CTRL_IRQ_BIT"]
+IRQ_EN = 1 << SPEC["LOOP_CTRL_IRQ_EN_BIT"]
+BUSY = 1 << SPEC["LOOP_CTRL_BUSY_BIT"]
+PARAM_REGS = {"n_active": "N_ACTIVE", "rate_win": "RATE_WIN", "rate_neigh": "RATE_NEIGH", "decay": "DECAY",
+              "max_age": "MAX_AGE"}
+
+
+class AxilHarness(Harness):
+    """Harness whose control goes through the AXI4-Lite registers (a quarter of the cycles stalled)."""
+
+    def _control_init(self) -> None:
+        self.port = AxilPort(self.dut, seed=37, pause_share=0.25)  # starts the clock, holds reset
+        self.cycles_signal = self.dut.trace_cycles
+
+    async def reset(self) -> None:
+        """Reset clears the registers and the irq enable: written again, as a driver would."""
+        await super().reset()
+        await self.port.write(REG["CTRL"], IRQ_EN)
+
+    async def set_params(self, cfg: dict[str, int]) -> None:
+        for name, value in cfg.items():
+            if name == "min_dist2":
+                await self.port.write(REG["MIN_DIST2_LO"], value & 0xFFFFFFFF)
+                await self.port.write(REG["MIN_DIST2_HI"], value >> 32)
+            else:
+                await self.port.write(REG[PARAM_REGS[name]], value)
+        for name in ("n_active", "max_age"):
+            if name in cfg:
+                assert await self.port.read(REG[PARAM_REGS[name]]) == cfg[name], name
+
+    async def issue(self, cmd: int, args: tuple[int, int, int, int]) -> None:
+        await self.port.write(REG["CMD"], cmd)
+        for k, a in enumerate(args):
+            await self.port.write(REG[f"ARG{k}"], a)
+        await self.port.write(REG["CTRL"], START | IRQ_EN)
+
+    async def pulse_clear_edges(self) -> None:
+        await self.port.write(REG["CTRL"], CLEAR_EDGES | IRQ_EN)
+
+    async def busy(self) -> bool:
+        return bool(await self.port.read(REG["CTRL"]) & BUSY)
+
+    async def cycles(self) -> int:
+        return await self.port.read(REG["CYCLES"])
+
+    async def irq(self) -> bool:
+        ctrl = await self.port.read(REG["CTRL"])
+        assert ctrl & IRQ_EN, f"CTRL {ctrl:#x}"
+        assert int(self.dut.irq.value) == int(bool(ctrl & IRQ)), f"irq line against CTRL {ctrl:#x}"
+        return bool(ctrl & IRQ)
+
+    async def ack_irq(self) -> None:
+        await self.port.write(REG["CTRL"], IRQ | IRQ_EN)
+
+
+@cocotb.test()
+async def random_epochs(dut) -> None:
+    h = await _start(dut, 3, harness=AxilHarness)
+    assert await h.port.read(REG["INFO"]) == (N_MAX << SPEC["INFO_NMAX_LSB"]) | LANES
+    await random_epochs_on(h)
+
+
+@cocotb.test()
+async def two_nodes_ties_and_reset(dut) -> None:
+    await corners_on(await _start(dut, 5, harness=AxilHarness))

@@ -1,0 +1,30 @@
+"""pytest entry: the gng_loop bench (the sample loop behind its AXI4-Lite register file). `make test` runs
+LANES = 4, N_MAX = 16 under Verilator with 200 samples; `GNG_SWEEP=full` N_MAX = 16 and 64 on both
+simulators with 4,000."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from cocotb_tools.check_results import get_results
+from discmahn_sim import simulator
+from discmahn_models.spec import SPEC
+
+HERE = Path(__file__).resolve().parent
+FULL = os.environ.get("GNG_SWEEP") == "full"
+SWEEP = [(sim, n_max) for sim in ("verilator", "icarus") for n_max in (16, 64)
+         if FULL or (n_max == 16 and sim == "verilator")]
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("sim, n_max", SWEEP)
+def test_gng_loop(sim: str, n_max: int) -> None:
+    params = {"LANES": 4, "N_MAX": n_max, "DEG": SPEC["DEG_MAX"]}
+    samples = os.environ.get("GNG_TB_SAMPLES", "4000" if FULL else "200")
+    env = {"GNG_LANES": "4", "GNG_N_MAX": str(n_max), "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_SAMPLES": samples}
+    results = simulator.run("gng_loop", sim, params, "tb_gng_loop", HERE, extra_env=env,
+                            waves=simulator.waves_requested())
+    total, failed = get_results(results)
+    assert total == 2 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"

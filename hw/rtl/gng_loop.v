@@ -1,0 +1,188 @@
+// The GNG sample loop as a peripheral (issue 10's whole loop at a fixed node count): gng_loop_core's
+// streams and irq, and an AXI4-Lite register file for the ARM (hw/gng_spec.toml, LOOP_REG_*): the
+// epoch's parameters, one host command (CMD, ARG0..3: the kernel's CLEAR, WRITE, READ of a node), CTRL
+// (command start, clear edges, irq acknowledge and enable; status), CYCLES, INFO. The ARM writes the
+// parameters and loads the graph once, then nothing per sample. No insertion in this version.
+// The AXI4-Lite write handling is gng_accel's: AW and W accepted independently, each held until the
+// other has arrived and the B channel is free, so either may lead and BREADY low never loses a write.
+// A command start or clear written while the loop is busy waits until it is idle (the stream stalls).
+`timescale 1ns / 1ps
+`default_nettype none
+`include "gng_spec.vh"
+
+module gng_loop #(
+    parameter LANES = 16,           // distance lanes: a power of two, 1..64 (checked in gng_kernel)
+    parameter N_MAX = `GNG_N_MAX,   // node slots: a power of two, max(4, LANES)..2**MARK_ENTRY_BITS (checked in gng_loop_core)
+    parameter DEG = `GNG_DEG_MAX    // adjacency entries per row: 2..LIST_MAX - 1 (checked in gng_loop_seq)
+) (
+    input  wire        clk,
+    input  wire        rst,
+    input  wire [7:0]  s_axil_awaddr,
+    input  wire        s_axil_awvalid,
+    output wire        s_axil_awready,
+    input  wire [31:0] s_axil_wdata,
+    /* verilator lint_off UNUSEDSIGNAL */
+    input  wire [3:0]  s_axil_wstrb,     // registers are written whole
+    /* verilator lint_on UNUSEDSIGNAL */
+    input  wire        s_axil_wvalid,
+    output wire        s_axil_wready,
+    output wire [1:0]  s_axil_bresp,
+    output reg         s_axil_bvalid,
+    input  wire        s_axil_bready,
+    input  wire [7:0]  s_axil_araddr,
+    input  wire        s_axil_arvalid,
+    output wire        s_axil_arready,
+    output reg  [31:0] s_axil_rdata,
+    output wire [1:0]  s_axil_rresp,
+    output reg         s_axil_rvalid,
+    input  wire        s_axil_rready,
+    input  wire [31:0] s_axis_tdata,
+    input  wire        s_axis_tvalid,
+    input  wire        s_axis_tlast,
+    output wire        s_axis_tready,
+    output wire [31:0] m_axis_tdata,
+    output wire        m_axis_tvalid,
+    output wire        m_axis_tlast,
+    input  wire        m_axis_tready,
+    output wire        irq,
+    output wire        trace_valid,      // verification: a search result taken by the sequencer
+    output wire [31:0] trace_result,
+    output wire [31:0] trace_cycles      // the working cycles (CYCLES)
+);
+    reg [31:0] cmd, arg0, arg1, arg2, arg3;
+    reg [`GNG_N_ACTIVE_BITS-1:0] n_active;
+    reg [`GNG_RATE_BITS-1:0]     rate_win, rate_neigh, decay;
+    reg [`GNG_DIST2_BITS-1:0]    min_dist2;
+    reg [`GNG_AGE_BITS-1:0]      max_age;
+    reg        start_req, clear_req, irq_ack, irq_en;
+    wire       busy, pending;
+    wire [31:0] cycles;
+
+    gng_loop_core #(.LANES(LANES), .N_MAX(N_MAX), .DEG(DEG)) u_core (
+        .clk(clk), .rst(rst), .n_active(n_active), .rate_win(rate_win), .rate_neigh(rate_neigh),
+        .decay(decay), .min_dist2(min_dist2), .max_age(max_age),
+        .host_start(start_req && !busy), .host_cmd(cmd), .host_arg0(arg0), .host_arg1(arg1),
+        .host_arg2(arg2), .host_arg3(arg3), .host_clear_edges(clear_req && !busy && !start_req),
+        .irq_ack(irq_ack), .busy(busy), .irq(pending), .cycles(cycles),
+        .trace_valid(trace_valid), .trace_result(trace_result),
+        .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid), .s_axis_tlast(s_axis_tlast),
+        .s_axis_tready(s_axis_tready),
+        .m_axis_tdata(m_axis_tdata), .m_axis_tvalid(m_axis_tvalid), .m_axis_tlast(m_axis_tlast),
+        .m_axis_tready(m_axis_tready));
+
+    assign s_axil_bresp = 2'b00;
+    assign s_axil_rresp = 2'b00;
+    assign irq = pending && irq_en;
+    assign trace_cycles = cycles;
+
+    // write channels (as gng_accel): the readies depend only on the holding registers, never on a valid
+    reg        aw_held, w_held;
+    reg [7:0]  aw_addr_r;
+    reg [31:0] w_data_r;
+    assign s_axil_awready = !aw_held;
+    assign s_axil_wready = !w_held;
+    wire       aw_have = aw_held || s_axil_awvalid;
+    wire       w_have = w_held || s_axil_wvalid;
+    wire       wr_fire = aw_have && w_have && (!s_axil_bvalid || s_axil_bready);
+    wire [7:0] waddr = aw_held ? aw_addr_r : s_axil_awaddr;
+    wire [31:0] wdata = w_held ? w_data_r : s_axil_wdata;
+
+    always @(posedge clk) begin
+        if (rst) begin
+            aw_held <= 1'b0;
+            w_held <= 1'b0;
+            aw_addr_r <= 8'd0;
+            w_data_r <= 32'd0;
+        end else begin
+            if (wr_fire) aw_held <= 1'b0;
+            else if (s_axil_awvalid && !aw_held) begin
+                aw_held <= 1'b1;
+                aw_addr_r <= s_axil_awaddr;
+            end
+            if (wr_fire) w_held <= 1'b0;
+            else if (s_axil_wvalid && !w_held) begin
+                w_held <= 1'b1;
+                w_data_r <= s_axil_wdata;
+            end
+        end
+    end
+
+    always @(posedge clk) begin
+        if (rst) begin
+            s_axil_bvalid <= 1'b0;
+            cmd <= 32'd0;
+            arg0 <= 32'd0;
+            arg1 <= 32'd0;
+            arg2 <= 32'd0;
+            arg3 <= 32'd0;
+            n_active <= 0;
+            rate_win <= 0;
+            rate_neigh <= 0;
+            decay <= 0;
+            min_dist2 <= 0;
+            max_age <= 0;
+            start_req <= 1'b0;
+            clear_req <= 1'b0;
+            irq_ack <= 1'b0;
+            irq_en <= 1'b0;
+        end else begin
+            irq_ack <= 1'b0;
+            if (start_req && !busy) start_req <= 1'b0;                     // the core takes it in this cycle
+            else if (clear_req && !busy) clear_req <= 1'b0;
+            if (s_axil_bvalid && s_axil_bready) s_axil_bvalid <= 1'b0;
+            if (wr_fire) begin
+                s_axil_bvalid <= 1'b1;
+                case (waddr)
+                    `GNG_LOOP_REG_CTRL: begin
+                        if (wdata[`GNG_LOOP_CTRL_START_BIT]) start_req <= 1'b1;
+                        if (wdata[`GNG_LOOP_CTRL_CLEAR_EDGES_BIT]) clear_req <= 1'b1;
+                        irq_ack <= wdata[`GNG_LOOP_CTRL_IRQ_BIT];
+                        irq_en <= wdata[`GNG_LOOP_CTRL_IRQ_EN_BIT];
+                    end
+                    `GNG_LOOP_REG_CMD: cmd <= wdata;
+                    `GNG_LOOP_REG_ARG0: arg0 <= wdata;
+                    `GNG_LOOP_REG_ARG1: arg1 <= wdata;
+                    `GNG_LOOP_REG_ARG2: arg2 <= wdata;
+                    `GNG_LOOP_REG_ARG3: arg3 <= wdata;
+                    `GNG_LOOP_REG_N_ACTIVE: n_active <= wdata[`GNG_N_ACTIVE_BITS-1:0];
+                    `GNG_LOOP_REG_RATE_WIN: rate_win <= wdata[`GNG_RATE_BITS-1:0];
+                    `GNG_LOOP_REG_RATE_NEIGH: rate_neigh <= wdata[`GNG_RATE_BITS-1:0];
+                    `GNG_LOOP_REG_DECAY: decay <= wdata[`GNG_RATE_BITS-1:0];
+                    `GNG_LOOP_REG_MIN_DIST2_LO: min_dist2[31:0] <= wdata;
+                    `GNG_LOOP_REG_MIN_DIST2_HI: min_dist2[`GNG_DIST2_BITS-1:32] <= wdata[`GNG_DIST2_BITS-33:0];
+                    `GNG_LOOP_REG_MAX_AGE: max_age <= wdata[`GNG_AGE_BITS-1:0];
+                    default: ;
+                endcase
+            end
+        end
+    end
+
+    // read channel: single beat, ready whenever the previous response is gone or leaving this cycle
+    assign s_axil_arready = !s_axil_rvalid || s_axil_rready;
+    wire rd_fire = s_axil_arvalid && s_axil_arready;
+    reg [31:0] rmux;
+    always @* begin
+        case (s_axil_araddr)
+            `GNG_LOOP_REG_CTRL: rmux = ({31'd0, pending} << `GNG_LOOP_CTRL_IRQ_BIT)
+                                     | ({31'd0, irq_en} << `GNG_LOOP_CTRL_IRQ_EN_BIT)
+                                     | ({31'd0, busy || start_req || clear_req} << `GNG_LOOP_CTRL_BUSY_BIT);
+            `GNG_LOOP_REG_MAX_AGE: rmux = {{(32 - `GNG_AGE_BITS){1'b0}}, max_age};
+            `GNG_LOOP_REG_N_ACTIVE: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, n_active};
+            `GNG_LOOP_REG_CYCLES: rmux = cycles;
+            `GNG_LOOP_REG_INFO: rmux = (N_MAX << `GNG_INFO_NMAX_LSB) | LANES;
+            default: rmux = 32'd0;
+        endcase
+    end
+    always @(posedge clk) begin
+        if (rst) begin
+            s_axil_rvalid <= 1'b0;
+            s_axil_rdata <= 32'd0;
+        end else begin
+            if (s_axil_rvalid && s_axil_rready) s_axil_rvalid <= 1'b0;
+            if (rd_fire) begin
+                s_axil_rvalid <= 1'b1;
+                s_axil_rdata <= rmux;
+            end
+        end
+    end
+endmodule
