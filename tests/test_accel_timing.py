@@ -1,7 +1,8 @@
 """The timing bound of issue 10: Yosys `ltp` after `synth_xilinx -family xc7` finds no register-to-register
 path over PATH_BOUND_CELLS cells in gng_accel (one small lane count here; `bench accel` reports every L) and
-in the whole-loop design's built pieces: gng_adjacency (the on-chip edge rows) and gng_update_axil (the
-streaming update engine with its AXI4-Lite register file, which holds gng_update), at N_MAX = 1024.
+in the whole-loop design's built pieces: gng_adjacency (the on-chip edge rows), gng_update_axil (the
+streaming update engine with its AXI4-Lite register file, which holds gng_update), at N_MAX = 1024, and
+gng_loop (the sample loop in fabric, which holds gng_loop_seq) at L = 4, N_MAX = 1024.
 The measurement itself is checked on a control design with a 64-bit adder between two registers, which
 it must find too long."""
 from __future__ import annotations
@@ -10,8 +11,8 @@ import shutil
 
 import pytest
 
-from discmahn.bench.accel import (PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_edges, xilinx_report,
-                                  xilinx_script)
+from discmahn.bench.accel import (PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_edges, xilinx_loop,
+                                  xilinx_report, xilinx_script)
 
 pytestmark = pytest.mark.skipif(shutil.which("yosys") is None, reason="yosys is not installed")
 
@@ -48,6 +49,15 @@ def test_the_edge_pieces_meet_the_path_bound(top: str) -> None:
     assert r["path_cells"] <= PATH_BOUND_CELLS, f"{top}: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
     assert r["BRAM36"] > 0 and r["LUT"] > 0  # the rows stayed in block RAM, the logic was not emptied
     assert r["DSP"] == 0  # every entry select is one-hot: no index times width left for a multiplier
+
+
+@pytest.mark.slow
+def test_the_sample_loop_meets_the_path_bound() -> None:
+    # gng_loop at L = 4, N_MAX = 1024: kernel, sequencer, adjacency and register file flattened (about a
+    # minute and a half on a loaded machine, cached per RTL revision)
+    r = xilinx_loop(4)
+    assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_loop: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
+    assert r["DSP"] > 0 and r["BRAM36"] > 0 and r["LUT"] > 0  # the design was synthesised, not emptied
 
 
 def test_the_measurement_sees_a_long_path(tmp_path) -> None:

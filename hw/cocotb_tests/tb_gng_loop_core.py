@@ -106,7 +106,7 @@ class Harness:
     async def configure(self, n_active: int, max_age: int) -> None:
         cfg = {"n_active": n_active, "rate_win": self.rng.randrange(0, 1 << 16),
                "rate_neigh": self.rng.randrange(0, 1 << 13), "decay": self.rng.randrange(60000, 1 << 16),
-               "min_dist2": self.rng.choice([0, 100 << 16]), "max_age": max_age}
+               "min_dist2": self.rng.choice([0, 9 << 16]), "max_age": max_age}
         await self.set_params(cfg)
         self.cfg = cfg
 
@@ -195,7 +195,7 @@ async def random_epochs_on(h: Harness) -> None:
     await h.configure(n, 4)
     await h.load(_samples(rng, n, 64))
     per = max(N_SAMPLES // 4, 1)
-    for max_age in (4, 1, 20, 2):  # epochs back to back, the graph kept; small ages kill nodes
+    for max_age in (4, 0, 20, 1):  # epochs back to back, the graph kept; small ages kill nodes
         h.cfg["max_age"] = max_age
         await h.set_params({"max_age": max_age})
         await h.epoch(_samples(rng, per, 64))

@@ -328,6 +328,18 @@ def xilinx_edges(top: str = "gng_adjacency", n_max: int = SPEC["N_MAX"], family:
                    EDGE_SOURCES[top])
 
 
+LOOP_SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v", "gng_loop.v"]
+
+
+def xilinx_loop(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
+    """Resources and the longest register-to-register path of gng_loop, the sample loop in fabric with its
+    AXI4-Lite register file (kernel, sequencer and adjacency inside); cached per revision of its RTL."""
+    name = f"xilinx_{family}_gng_loop_L{lanes}_N{n_max}"
+    script = xilinx_script("gng_loop", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_loop")
+    sources = [REPO_ROOT / "hw" / "rtl" / f for f in LOOP_SOURCES]
+    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), LOOP_SOURCES)
+
+
 def xilinx_script(top: str, family: str = "xc7", chparam: str = "") -> list[str]:
     """synth_xilinx, the statistics, then the longest register-to-register path of the flattened design:
     with the flip-flops and block RAMs (whose outputs are registered) deleted, every path `ltp` finds
