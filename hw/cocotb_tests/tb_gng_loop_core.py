@@ -165,6 +165,9 @@ class Harness:
         for k in range(1, len(stamps)):
             assert stamps[k] - stamps[k - 1] == costs[k - 1], f"{ctx}: sample {k - 1} cycles"
         assert await self.cycles() == self.model.cycles, f"{ctx}: cycles"
+        if len(stamps) > 1:  # the figure docs/accelerator.md quotes: measured on the RTL's counter
+            self.dut._log.info(f"{ctx}: {(stamps[-1] - stamps[0]) / (len(stamps) - 1):.1f} working cycles a sample "
+                               f"(L = {LANES}, n_active = {self.cfg['n_active']})")
         assert await self.irq(), f"{ctx}: no irq"
         await FallingEdge(self.dut.clk)
         assert await self.irq(), f"{ctx}: irq not held"
