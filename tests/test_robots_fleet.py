@@ -183,3 +183,64 @@ def test_simulation_writes_a_video_and_a_log(hall, tmp_path):
     assert log["summary"] == summary and summary["tasks_done"] == 2 and summary["collisions"] == 0
     assert {t["id"] for t in log["tasks"]} == {0, 1} and all(t["done"] for t in log["tasks"])
     assert any(e["kind"] == "plan" for e in log["events"])
+
+
+def test_a_forklift_driven_into_a_standing_robot_is_a_hit_not_its_touch(hall):
+    """A forklift at twice a robot's top speed drives down the lane a robot stands in: the robot
+    cannot get away, so the judge counts a hit by a mover, logged with its kind, not a touch."""
+    from discmahn.world import Event
+
+    free, layout = hall
+    forklift = Event("forklift", 0.2, path=((600.0, 125.0), (20.0, 125.0)), speed=240.0)
+    fleet = Fleet(World(free, [forklift], 0), layout, {0: Pose(45.0, 125.0, 0.0)}, ROBOT, TRAFFIC)
+    fleet.watch_obstacles()
+    while fleet.t < 3.0:
+        fleet.step()
+    assert fleet.judge.mover_hits == 1 and fleet.judge.touches == 0
+    hits = [e for e in fleet.events if e["kind"] == "hit_by_mover"]
+    assert len(hits) == 1 and hits[0]["robot"] == 0 and hits[0]["mover"] == "forklift"
+    assert fleet.summary(fleet.t)["hit_by_movers"] == 1
+
+
+def test_a_robot_driving_into_a_person_is_its_own_touch(hall):
+    """Cameras that do not watch for obstacles let the robot drive into a person all but standing
+    in its lane: the robot closed the gap, so it is the robot's touch, not a hit by the person."""
+    from discmahn.world import Event
+
+    free, layout = hall
+    person = Event("person", 0.5, path=((330.0, 125.0), (330.0, 126.0)), speed=0.01)  # after the first map
+    fleet = Fleet(World(free, [person], 0), layout, {0: Pose(45.0, 125.0, 0.0)}, ROBOT, TRAFFIC)
+    fleet.assign(Task(0, 0, (585.0, 125.0), (585.0, 125.0)))
+    while fleet.judge.touches == 0 and fleet.t < 10.0:
+        fleet.step()
+    assert fleet.judge.touches == 1 and fleet.judge.mover_hits == 0
+    assert [e["mover"] for e in fleet.events if e["kind"] == "touch"] == ["person"]
+
+
+def test_a_robot_parked_while_driving_stops_ahead_on_its_lane(hall):
+    """Parked at top speed (a blocked-node cascade, a broken cycle), a robot stops on the node
+    its cleared stretch lets it brake for, straight ahead, not on its nearest node: braking
+    while turning back to that one swerved it off its lane (into a shelf at t = 19.6 s of the
+    16-robot day run)."""
+    from discmahn.robots.traffic import park_cascade
+
+    free, layout = hall
+    fleet = Fleet(World(free, [], 0), layout, {0: Pose(45.0, 125.0, 0.0)}, ROBOT, TRAFFIC)
+    fleet.assign(Task(0, 0, (585.0, 125.0), (585.0, 125.0)))
+    while fleet.robots[0].agv.motion.v < 0.95 * ROBOT.max_speed_px_s and fleet.t < 10.0:
+        fleet.step()
+    x0 = fleet.robots[0].agv.motion.x
+    parked = park_cascade(fleet.traffic, 0, fleet._standing(), fleet.plan_step)
+    fleet._replan(parked)
+    node = fleet.roadmap.points[fleet.traffic.current(0).node]
+    assert node[0] > x0 + 20.0  # ahead, beyond the braking distance
+    headings, ys = [], []
+    while fleet.traffic.parked(0) and fleet.t < 15.0:
+        fleet.step()
+        m = fleet.robots[0].agv.motion
+        headings.append(abs(math.degrees(m.heading)))
+        ys.append(m.y)
+        if m.v == 0.0 and math.hypot(m.x - node[0], m.y - node[1]) < TRAFFIC.reach_px:
+            break
+    assert max(headings) < 10.0 and np.ptp(ys) < 3.0  # straight on, no swerve
+    assert fleet.robots[0].agv.motion.x > x0

@@ -198,14 +198,20 @@ class World:
         """Truth without people and forklifts: the free mask of the hall at time t."""
         return ~self._scene(t)[0]
 
+    def movers(self, t: float) -> list[tuple[int, str, Rect]]:
+        """(event index, kind, body clipped to the hall) of every person and forklift on its way at t."""
+        out = []
+        for k, e in enumerate(self.events):
+            body = _clip(e.body(t), self.size) if e.moving and e.body(t) is not None else None
+            if body is not None and body[2] > 0 and body[3] > 0:
+                out.append((k, e.kind, body))
+        return out
+
     def truth(self, t: float) -> np.ndarray:
         """Truth with everything, movers included, at time t."""
         free = self.static_free(t).copy()
-        for e in self.events:
-            body = e.body(t) if e.moving else None
-            if body is not None:
-                x, y, w, h = _clip(body, self.size)
-                free[y : y + h, x : x + w] = False
+        for _, _, (x, y, w, h) in self.movers(t):
+            free[y : y + h, x : x + w] = False
         return free
 
     def render(self, rect: Rect, t: float, frame: int, stream: int = 0,

@@ -105,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
     with fresh_folder(args.out) as tmp:
         summary = simulate(fleet, seconds, tmp, progress=not args.quiet)
     print(f"{summary['tasks_done']} tasks done, {summary['impossible']} impossible, {summary['unfinished']} unfinished, "
-          f"{summary['collisions']} collisions, {summary['deadlocks_detected']} deadlocks in {summary['simulated_s']} s; "
+          f"{summary['collisions']} collisions, {summary['obstacle_touches']} obstacle touches, "
+          f"{summary['hit_by_movers']} hits by movers, {summary['deadlocks_detected']} deadlocks in {summary['simulated_s']} s; "
           f"wrote {args.out / 'robots.mp4'} and {args.out / 'log.json'}")
     return 0
 

@@ -87,13 +87,16 @@ class Judge:
     """The simulator's ground truth on what happened."""
 
     collisions: int = 0
-    touches: int = 0
+    touches: int = 0  # the robot's own: it came within its radius of a shelf, a pallet, or a mover
+    mover_hits: int = 0  # a person or forklift drove into a robot (its motion closed the gap, not the robot's)
     errors_px: list[float] = field(default_factory=list)
     errors_deg: list[float] = field(default_factory=list)
     seen: int = 0
     expected: int = 0
     in_contact: set = field(default_factory=set)
     touching: set = field(default_factory=set)
+    hit: set = field(default_factory=set)  # (robot, mover event) in contact
+    last_xy: dict = field(default_factory=dict)  # robot -> its true centre the frame before
     min_gap_px: float = math.inf
     min_clearance_px: float = math.inf
 
@@ -231,7 +234,7 @@ class Fleet:
         seen = self.localiser.step(self._render, self.t)
         if self.watch is not None:
             self.blocked = self.watch.observe(self._views, [tr.pose for tr in self.localiser.tracks.values()], self.t)
-            self.truth_clear = clearance(self.world.truth(self.t))
+            self.truth_clear = clearance(self.world.static_free(self.t))
         self.pixels += seen.pixels
         self.handovers += len(seen.handovers)
         self.estimates = seen.estimates
@@ -443,13 +446,35 @@ class Fleet:
         self.events.append({"t": round(self.t, 2), "kind": "deadlock", "cycle": cycle, "parked": parked})
 
     def _standing(self) -> dict[int, int]:
-        """The node each robot stands on, from the cameras' last estimate of it."""
+        """The node each robot can stand on next, from the cameras' last estimate of it: where it
+        stands when still; when driving, the first node of the stretch it was cleared that lies
+        beyond its braking distance (at the speed the camera measured), or the stretch's end. A
+        robot driving at top speed needs 30 px to stop: parked on its nearest node, already behind
+        it, it would brake while turning back and swerve off its lane (into a shelf)."""
         at = {}
-        for r in self.robots:
-            pose = self.localiser.tracks[r].pose
+        for r, state in self.robots.items():
+            track = self.localiser.tracks[r]
+            pose = track.pose
             at[r] = self.roadmap.nearest(pose.x, pose.y)
             if at[r] is None:
                 at[r] = self.traffic.current(r).node
+            speed = math.hypot(*track.velocity) * self.fps
+            if speed * self.dt < self.topts.reach_px or r not in self.traffic.plans:
+                continue
+            p = self.traffic.progress[r]
+            visits = self.traffic.plans[r].visits
+            nodes = [visits[i].node for i in range(p, min(state.cleared, len(visits) - 1) + 1)]
+            if len(nodes) < 2:
+                continue
+            pts = self.roadmap.points[nodes]
+            k, f = along(pts, pose.x, pose.y)
+            arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+            here = arc[k] + f * (arc[k + 1] - arc[k])
+            # the estimate and its speed are a frame old, and the next command acts a frame on
+            speed = min(self.opts.max_speed_px_s, speed + self.opts.max_accel_px_s2 * self.dt)
+            brake = speed ** 2 / (2 * self.opts.max_accel_px_s2) + 2 * speed * self.dt
+            beyond = [i for i in range(len(nodes)) if arc[i] >= here + brake]
+            at[r] = nodes[beyond[0] if beyond else -1]
         return at
 
     def _replan(self, parked: list[int]) -> None:
@@ -489,6 +514,8 @@ class Fleet:
                 self.events.append({"t": round(self.t, 2), "kind": "touch", "robot": m, "at": [round(x, 1), round(y, 1)]})
             elif clear >= r:
                 j.touching.discard(m)
+            self._judge_movers(m, x, y)
+        j.last_xy = {m: (float(xy[k][0]), float(xy[k][1])) for k, m in enumerate(ids)}
         if len(ids) < 2:
             return
         d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
@@ -503,6 +530,34 @@ class Fleet:
                     self.events.append({"t": round(self.t, 2), "kind": "collision", "robots": list(pair)})
             else:
                 j.in_contact.discard(pair)
+
+    def _judge_movers(self, m: int, x: float, y: float) -> None:
+        """A person or forklift within the robot's radius: a touch when the robot's own motion
+        over the frame closed more of the gap than the mover's (it drove into the mover's way),
+        else a hit by the mover (it drove into the robot, which could not outrun it). Both are
+        logged with the mover's kind; neither is hidden, they are counted apart."""
+        j = self.judge
+        r = self.opts.radius_px
+        before = dict((k, body) for k, _, body in self.world.movers(self.t - self.dt))
+        px, py = j.last_xy.get(m, (x, y))
+        for k, kind, body in self.world.movers(self.t):
+            if rect_distance(body, x, y) >= r:
+                j.hit.discard((m, k))
+                continue
+            j.min_clearance_px = min(j.min_clearance_px, rect_distance(body, x, y))
+            if (m, k) in j.hit:
+                continue
+            j.hit.add((m, k))
+            old = before.get(k, body)
+            by_robot = rect_distance(old, px, py) - rect_distance(old, x, y)
+            by_mover = rect_distance(old, px, py) - rect_distance(body, px, py)
+            event = {"t": round(self.t, 2), "robot": m, "at": [round(x, 1), round(y, 1)], "mover": kind}
+            if by_robot >= by_mover:
+                j.touches += 1
+                self.events.append({**event, "kind": "touch"})
+            else:
+                j.mover_hits += 1
+                self.events.append({**event, "kind": "hit_by_mover"})
 
     def busy(self) -> bool:
         """Whether any robot still has a task."""
@@ -530,7 +585,7 @@ class Fleet:
             "robots": len(self.robots), "simulated_s": round(self.t, 2), "tasks_done": len(in_window),
             "tasks_per_hour": round(len(in_window) / seconds * 3600.0, 1),
             "mean_task_ratio": round(float(np.mean(ratios)), 3) if ratios else None,
-            "collisions": j.collisions, "obstacle_touches": j.touches,
+            "collisions": j.collisions, "obstacle_touches": j.touches, "hit_by_movers": j.mover_hits,
             "deadlocks_detected": self.deadlocks, "deadlocks_broken": self.deadlocks_broken,
             "unfinished": unfinished, "impossible": sum(t.impossible is not None for t in self.done),
             "messages_per_task": round(inter / max(1, len(done)), 1),
@@ -549,6 +604,10 @@ class Floor:
     """A hall known only by its free mask: nothing to render (with `TruthPoses`)."""
 
     base: np.ndarray
+
+    def movers(self, t: float) -> list:
+        """Nobody walks or drives on it."""
+        return []
 
 
 class TruthPoses:
@@ -587,6 +646,15 @@ class TruthPoses:
 def clearance(free: np.ndarray) -> np.ndarray:
     """Distance (px) from every pixel to the nearest obstacle pixel (the hall's edge counts)."""
     return cv2.distanceTransform(np.pad(free, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+
+
+def rect_distance(rect: Rect, x: float, y: float) -> float:
+    """Distance (px) from (x, y) to the edge of a rectangle of pixels (0 inside), as `clearance`
+    counts it to an obstacle pixel's edge."""
+    x0, y0, w, h = rect
+    dx = max(x0 - 0.5 - x, 0.0, x - (x0 + w - 0.5))
+    dy = max(y0 - 0.5 - y, 0.0, y - (y0 + h - 0.5))
+    return math.hypot(dx, dy)
 
 
 def free_flow_time(points: list[np.ndarray], opts: RobotOptions, dt: float, reach: float) -> float:
