@@ -126,6 +126,31 @@ def test_agv_bad_input_is_one_line(site):
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
 
 
+@pytest.mark.network
+@pytest.mark.xdist_group("network")
+def test_two_robot_processes_with_one_id_are_reported(site):
+    """Two robot processes both --id 7: the cameras log the clash and tell them; each ends with
+    a one-line error (exit 2), never a robot driven on the other's body."""
+    dep, folder = site
+    starts, places = _places(2, seed=3)
+    robots = [subprocess.Popen(_cli("robot", "--layout", str(dep.path), "--id", "7", "--at", f"{x},{y}",
+                                    "--follow", *[f"{px},{py}" for px, py in places[k]], "--seconds", "20"),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+              for k, (x, y) in enumerate(starts)]
+    try:
+        errs = [p.communicate(timeout=40)[1] for p in robots]
+    finally:
+        for p in robots:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert [p.returncode for p in robots] == [2, 2], errs
+    assert all(e.count("\n") == 1 and e.startswith("discmahn-soc: error: robot 7: another robot process")
+               for e in errs), errs
+    logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
+    assert "robot 7: bodies from two robot processes" in logs
+
+
 # ---- the reservations spread over the cameras, in process -------------------------------------
 
 @pytest.fixture(scope="module")

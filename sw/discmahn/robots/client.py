@@ -9,7 +9,9 @@ photons the cameras see) and the next place of `--follow` on its `goal` key, and
 pursuit on what its owning camera puts on its `command` key: the pose the camera estimated from
 its frame (moved on by the robot's odometry since the frame was taken) and the stretch it may
 drive. Hearing nothing for `failsafe_s` it stops. It ends when the cameras report every place of
-`--follow` reached (exit 0), or after `--seconds` (exit 1).
+`--follow` reached (exit 0), or after `--seconds` (exit 1). Two robot processes with one `--id`: the
+cameras hear the marker's body from two processes, log it, and say so in their commands; each
+stops with a one-line error (exit 2).
 
 `observe --layout L --robots N` is the simulator's judge: it hears every robot's `body` and the
 hall's truth, and reports (JSON) whether two bodies overlapped, whether a body touched an
@@ -24,6 +26,8 @@ import argparse
 import bisect
 import json
 import math
+import os
+import socket
 import threading
 import time
 
@@ -159,6 +163,7 @@ def run_agv(args: argparse.Namespace) -> int:
     site, m = dep.site, args.id
     agv = Agv(m, Pose(args.at[0], args.at[1], wrap(args.heading)), opts)
     session = robot_session(dep, connect=[args.judge] if args.judge else [])
+    origin = f"{socket.gethostname()}:{os.getpid()}"
     heard = Latest(Command)
     sub = session.declare_subscriber(robot_key(site, m, "command"), heard)
     dt = 1.0 / FPS
@@ -173,6 +178,9 @@ def run_agv(args: argparse.Namespace) -> int:
             now = time.monotonic()
             t = now - began
             cmd = heard.get()
+            if cmd is not None and cmd.clash:
+                raise InputError(f"robot {m}: another robot process puts a body with marker {m} (the cameras hear "
+                                 "both); give each robot its own --id")
             if cmd is not None and cmd.stamp != used:
                 used = cmd.stamp
                 reached = max(reached, cmd.reached)
@@ -192,7 +200,7 @@ def run_agv(args: argparse.Namespace) -> int:
             done = reached >= len(args.follow)
             mo = agv.motion
             session.put(robot_key(site, m, "body"), msgspec.json.encode(
-                Body(m, mo.x, mo.y, wrap(mo.heading), stamp, done)))
+                Body(m, mo.x, mo.y, wrap(mo.heading), stamp, done, origin)))
             session.put(robot_key(site, m, "goal"), msgspec.json.encode(
                 Goal(m, reached, None if done else tuple(args.follow[reached]))))
             if done and done_at is None:

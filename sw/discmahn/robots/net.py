@@ -79,6 +79,7 @@ SCAN_S = 0.5  # a camera scans its whole view (for robots it does not track or l
 BODY_FRESH_S = 0.3  # a body older than this is not drawn (its robot process has gone)
 LOST_FRAMES = 3  # an owned robot its window missed this many frames running is looked for in the whole view
 WINDOW_SLACK_PX = 6.0  # a track's window: the body, one frame's drive and this
+CLASH_S = 1.0  # bodies of one marker from two processes this recently: a clash, told to both
 
 
 def robot_key(site: str, marker: int | str, what: str) -> str:
@@ -109,6 +110,7 @@ class Body(_Strict):
     heading: Annotated[float, msgspec.Meta(ge=-10.0, le=10.0)]
     stamp: float
     done: bool = False
+    origin: Annotated[str, msgspec.Meta(max_length=128)] = ""  # which process puts it (host:pid)
 
 
 class Goal(_Strict):
@@ -123,6 +125,7 @@ class Command(_Strict):
     pose: tuple[Coord, Coord, float]
     path: Annotated[list[tuple[Coord, Coord]], msgspec.Meta(max_length=MAX_ITEMS)]
     reached: int  # goals reached so far (seq of the next one)
+    clash: bool = False  # the camera hears this marker's body from two processes (`CLASH_S`)
 
 
 class OccupancyRequest(_Strict):
@@ -372,6 +375,8 @@ class TrafficService:
         self.owned: dict[int, Owned] = {}
         self.seen_at: dict[int, float] = {}  # robot -> when this camera last found it (monotonic)
         self.drawn: dict[int, float] = {}  # robot -> when the body last drawn was there (its frame's time)
+        self.origins: dict[int, tuple[str, float]] = {}  # robot -> the process its last body came from, when
+        self.clashes: dict[int, float] = {}  # robot -> when two processes last put its body (monotonic)
         self.roadmap = self.world = self.table = self.look = None
         self.frame, self.last_scan = 0, -math.inf
         self.stats = {"frames": 0, "handovers": 0, "plans": 0, "deadlocks": 0, "refused": 0}
@@ -389,10 +394,20 @@ class TrafficService:
         body = _decode(sample.payload.to_bytes(), Body)
         if body is None:
             return
+        m, now = body.marker, time.monotonic()
         with self.lock:
-            self.bodies[body.marker] = body
+            self.bodies[m] = body
             first = not self._started
             self._started = True
+            origin, heard = self.origins.get(m, (body.origin, -math.inf))
+            self.origins[m] = (body.origin, now)
+            clash = origin != body.origin and now - heard < BODY_FRESH_S
+            new = clash and now - self.clashes.get(m, -math.inf) >= CLASH_S
+            if clash:
+                self.clashes[m] = now
+        if new:  # two robots share the marker id: each camera says so once a clash, and tells them
+            log.warning("robot %d: bodies from two robot processes (%s and %s): a marker id two robots share",
+                        m, origin, body.origin)
         if first:  # the first robot on the site: map the lattice and start the frames
             self.thread.start()
 
@@ -639,7 +654,8 @@ class TrafficService:
         self._clear(o)
         path = [list(map(float, self.roadmap.points[o.plan.visits[i].node])) for i in range(o.progress, o.cleared + 1)]
         cmd = Command(camera=self.id, stamp=self.drawn.get(o.marker, time.time()), pose=(o.pose.x, o.pose.y, o.pose.heading),
-                      path=[tuple(p) for p in path], reached=o.reached)
+                      path=[tuple(p) for p in path], reached=o.reached,
+                      clash=time.monotonic() - self.clashes.get(o.marker, -math.inf) < CLASH_S)
         self.cam.session.put(robot_key(self.dep.site, o.marker, "command"), msgspec.json.encode(cmd))
         self._deadlock(o)
 
