@@ -151,6 +151,41 @@ def test_two_robot_processes_with_one_id_are_reported(site):
     assert "robot 7: bodies from two robot processes" in logs
 
 
+@pytest.mark.network
+@pytest.mark.xdist_group("network")
+def test_the_reservations_of_a_robot_process_gone_expire(site):
+    """A robot process killed mid-plan puts no more bodies: the camera owning it drops its plan in
+    every camera holding it after GONE_S, so its places no longer stop the other robots."""
+    import time
+
+    from discmahn.robots.net import GONE_S
+
+    dep, folder = site
+    starts, places = _places(1, seed=4)
+    logs = lambda: "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)  # noqa: E731
+    robot = subprocess.Popen(_cli("robot", "--layout", str(dep.path), "--id", "9", "--at", f"{starts[0][0]},{starts[0][1]}",
+                                  "--follow", *[f"{px},{py}" for px, py in places[0]], "--seconds", "30"),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 20.0
+        while "robot 9 planned" not in logs() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert "robot 9 planned" in logs()
+        assert "robot 9 gone" not in logs()
+        robot.kill()
+        robot.wait()
+        killed = time.monotonic()
+        while "robot 9 gone" not in logs() and time.monotonic() < killed + GONE_S + 10.0:
+            time.sleep(0.2)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+            robot.wait()
+    gone = [line for line in logs().splitlines() if "robot 9 gone" in line]
+    assert len(gone) == 1 and "reservations in cameras [" in gone[0], gone
+    assert time.monotonic() - killed >= GONE_S - 0.5  # not before its time
+
+
 # ---- the reservations spread over the cameras, in process -------------------------------------
 
 @pytest.fixture(scope="module")

@@ -79,6 +79,7 @@ SCAN_S = 0.5  # a camera scans its whole view (for robots it does not track or l
 BODY_FRESH_S = 0.3  # a body older than this is not drawn (its robot process has gone)
 LOST_FRAMES = 3  # an owned robot its window missed this many frames running is looked for in the whole view
 WINDOW_SLACK_PX = 6.0  # a track's window: the body, one frame's drive and this
+GONE_S = 3.0  # an owned robot unseen, whose process put no body this long, has gone: its reservations go
 CLASH_S = 1.0  # bodies of one marker from two processes this recently: a clash, told to both
 
 
@@ -634,6 +635,26 @@ class TrafficService:
             self._drive(o)
         for m, o in list(self.owned.items()):
             self._hand_over(o, m in seen)
+        self._forget_gone(seen)
+
+    def _forget_gone(self, seen: dict[int, Pose]) -> None:
+        """An owned robot this camera no longer sees and whose process has put no body for
+        `GONE_S` (killed, or its machine down) has gone: its plan is dropped in every camera that
+        holds it, so its places (its parking place for good) no longer stop the others."""
+        now = time.monotonic()
+        for m, o in list(self.owned.items()):
+            with self.lock:
+                heard = self.origins.get(m, ("", -math.inf))[1]
+            if m in seen or now - heard < GONE_S:
+                continue
+            if o.plan is not None:
+                self._tell(o.plan_cams, "drop", {"robot": m, "plan": o.plan_id})
+            with self.lock:
+                self.owned.pop(m, None)
+                self.tracks.pop(m, None)
+                self.bodies.pop(m, None)
+            log.info("camera %d: robot %d gone (no body for %.1f s): its reservations in cameras %s dropped",
+                     self.id, m, now - heard, o.plan_cams)
 
     def _drive(self, o: Owned) -> None:
         """Progress, the goal, the stretch it may drive, and the command it hears."""
