@@ -13,7 +13,8 @@ Per frame (`Fleet.step`):
    inside a corridor round it (on the whole roadmap when the corridor holds none);
 4. the waits are followed for a cycle (none is expected: see `traffic`), and one found is broken;
 5. the robots drive one frame on what they heard (`drive.Agv`);
-6. the truth judges: bodies that overlap, a body touching an obstacle, the cameras' pose errors.
+6. the truth judges: bodies that overlap, a body touching an obstacle, a person or forklift
+   driving into a body (counted apart: the robot cannot outrun it), the cameras' pose errors.
 The cameras never read the truth; only the judge does.
 """
 from __future__ import annotations
