@@ -56,6 +56,20 @@ def test_never_drives_past_the_end_of_its_stretch():
     assert trace[:, 1].max() <= 100.5
 
 
+def test_a_stretch_cut_behind_it_at_speed_stops_it_straight_then_it_turns_back():
+    """At top speed its stretch is cut to the node it has just passed (its next one given to a
+    robot with an earlier place): it brakes straight along its lane, and turns back only once
+    slow. Turning while braking carved an arc 5 px off the lane, into a shelf corner (t = 35 s
+    of the 16-robot day run)."""
+    agv = Agv(1, Pose(0.0, 0.0, 0.0), OPTS)
+    agv.motion.v = OPTS.max_speed_px_s
+    trace = drive(agv, np.array([[-10.0, 0.0]]), 3.0)
+    braking = trace[: int(np.argmax(trace[:, 3] == 0.0)) + 1]
+    assert len(braking) < len(trace) and np.abs(braking[:, 2]).max() < 0.5  # stopped, no swerve
+    assert np.abs(trace[:, 2]).max() < 4.0  # nor on its way back
+    assert math.hypot(trace[-1, 1] + 10.0, trace[-1, 2]) < 3.0  # on the node in the end
+
+
 def test_failsafe_stops_after_300_ms_of_silence_and_goes_on():
     path = np.array([[0.0, 0.0], [2000.0, 0.0]])
     agv = Agv(1, Pose(0.0, 0.0, 0.0), OPTS)

@@ -28,6 +28,9 @@ from discmahn.config import RobotOptions
 from discmahn.robots.body import Pose
 
 SPIN_ANGLE = math.radians(80.0)  # aim further off than this: turn on the spot first
+SPIN_SPEED = 0.3  # ... once slower than this share of the top speed: turning while braking from
+# speed carves an arc off the lane (into a shelf), braking straight stays on it (corners are
+# taken at a fifth of the top speed, so they still turn at once)
 TRACK_FACTOR = 1.6  # wheel track over the body radius
 TURN_GAIN = 7.0  # turn rate per radian between the heading and the aim
 ALIGN_POWER = 6  # the forward speed falls with this power of the cosine of the heading error
@@ -114,8 +117,8 @@ def pursue(pose: Pose, path: np.ndarray, opts: RobotOptions, dt: float, speed: f
     target = aim_point(path, k, f, lookahead(opts, speed))
     alpha = wrap(math.atan2(target[1] - pose.y, target[0] - pose.x) - pose.heading)
     w = float(np.clip(TURN_GAIN * alpha, -opts.max_turn_rad_s, opts.max_turn_rad_s))
-    if abs(alpha) > SPIN_ANGLE:
-        return 0.0, w
+    if abs(alpha) > SPIN_ANGLE:  # behind it (its stretch cut short, or overshot): stop straight, then turn
+        return 0.0, (w if abs(speed) <= SPIN_SPEED * opts.max_speed_px_s else 0.0)
     stop = left if left > 0.5 else to_end * math.cos(alpha)
     v = min(opts.max_speed_px_s, math.sqrt(2.0 * opts.max_accel_px_s2 * max(0.0, stop - speed * dt)), stop / dt,
             corner_speed(path, k, f, min(left, opts.max_speed_px_s ** 2 / (2 * opts.max_accel_px_s2)), opts,
