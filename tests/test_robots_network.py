@@ -126,6 +126,66 @@ def test_agv_bad_input_is_one_line(site):
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and message in out.stderr, out.stderr
 
 
+@pytest.mark.network
+@pytest.mark.xdist_group("network")
+def test_two_robot_processes_with_one_id_are_reported(site):
+    """Two robot processes both --id 7: the cameras log the clash and tell them; each ends with
+    a one-line error (exit 2), never a robot driven on the other's body."""
+    dep, folder = site
+    starts, places = _places(2, seed=3)
+    robots = [subprocess.Popen(_cli("robot", "--layout", str(dep.path), "--id", "7", "--at", f"{x},{y}",
+                                    "--follow", *[f"{px},{py}" for px, py in places[k]], "--seconds", "20"),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+              for k, (x, y) in enumerate(starts)]
+    try:
+        errs = [p.communicate(timeout=40)[1] for p in robots]
+    finally:
+        for p in robots:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert [p.returncode for p in robots] == [2, 2], errs
+    assert all(e.count("\n") == 1 and e.startswith("discmahn-soc: error: robot 7: another robot process")
+               for e in errs), errs
+    logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
+    assert "robot 7: bodies from two robot processes" in logs
+
+
+@pytest.mark.network
+@pytest.mark.xdist_group("network")
+def test_the_reservations_of_a_robot_process_gone_expire(site):
+    """A robot process killed mid-plan puts no more bodies: the camera owning it drops its plan in
+    every camera holding it after GONE_S, so its places no longer stop the other robots."""
+    import time
+
+    from discmahn.robots.net import GONE_S
+
+    dep, folder = site
+    starts, places = _places(1, seed=4)
+    logs = lambda: "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)  # noqa: E731
+    robot = subprocess.Popen(_cli("robot", "--layout", str(dep.path), "--id", "9", "--at", f"{starts[0][0]},{starts[0][1]}",
+                                  "--follow", *[f"{px},{py}" for px, py in places[0]], "--seconds", "30"),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 20.0
+        while "robot 9 planned" not in logs() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert "robot 9 planned" in logs()
+        assert "robot 9 gone" not in logs()
+        robot.kill()
+        robot.wait()
+        killed = time.monotonic()
+        while "robot 9 gone" not in logs() and time.monotonic() < killed + GONE_S + 10.0:
+            time.sleep(0.2)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+            robot.wait()
+    gone = [line for line in logs().splitlines() if "robot 9 gone" in line]
+    assert len(gone) == 1 and "reservations in cameras [" in gone[0], gone
+    assert time.monotonic() - killed >= GONE_S - 0.5  # not before its time
+
+
 # ---- the reservations spread over the cameras, in process -------------------------------------
 
 @pytest.fixture(scope="module")
