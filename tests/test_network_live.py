@@ -60,7 +60,9 @@ def _layout(tmp: Path, frames: Path) -> Path:
     first = tmp / "hall0.png"
     first.write_bytes((frames / "f000.png").read_bytes())
     tables = (f'[source]\nkind = "image"\npath = "{first}"\n\n[mapping]\nepochs = 4\n\n'
-              "[network]\ntimeout_ms = 500\nstartup_timeout_s = 120\n\n"
+              # a generous request timeout: on a loaded machine a camera busy with its frames may answer late,
+              # and these tests are about the map, not about timeouts (test_network_faults is)
+              "[network]\ntimeout_ms = 2000\nstartup_timeout_s = 120\n\n"
               f"[live]\npersist_s = {PERSIST}\nfps = {FPS:.1f}")
     path = write_deployment(tmp / "live.toml", LAYOUT, f"l{os.getpid()}{tmp.name[-6:]}", tables)
     text = path.read_text().replace("id = 1\n", f'id = 1\nframes = "{frames}"\n', 1)

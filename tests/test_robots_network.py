@@ -73,14 +73,16 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
     starts, places = _places(3, seed=1)
     judge_at = f"tcp/127.0.0.1:{free_ports(1)[0]}"
     observer = subprocess.Popen(_cli("observe", "--layout", str(dep.path), "--robots", str(len(starts)),
-                                     "--seconds", "50", "--listen", judge_at), stdout=subprocess.PIPE, text=True)
+                                     "--seconds", "100", "--listen", judge_at), stdout=subprocess.PIPE, text=True)
+    # robots end as soon as they are done (about 30 s here); the long limit is for a loaded machine, where
+    # the cameras' frames come late and the robots wait (fail-safe) more often
     robots = [subprocess.Popen(_cli("robot", "--layout", str(dep.path), "--id", str(m), "--at", f"{x},{y}",
-                                    "--follow", *[f"{px},{py}" for px, py in places[m]], "--seconds", "45",
+                                    "--follow", *[f"{px},{py}" for px, py in places[m]], "--seconds", "95",
                                     "--judge", judge_at),
                                stdout=subprocess.PIPE, text=True) for m, (x, y) in enumerate(starts)]
     try:
-        outs = [json.loads(p.communicate(timeout=60)[0]) for p in robots]
-        report = json.loads(observer.communicate(timeout=60)[0])
+        outs = [json.loads(p.communicate(timeout=120)[0]) for p in robots]
+        report = json.loads(observer.communicate(timeout=120)[0])
     finally:
         for p in robots + [observer]:
             if p.poll() is None:
