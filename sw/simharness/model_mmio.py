@@ -8,7 +8,7 @@ from discmahn_models.spec import SPEC
 class ModelMmio:
     """The bit- and cycle-accurate model behind the MMIO interface."""
 
-    def __init__(self, lanes: int = 16, n_max: int = SPEC["N_MAX"]):
+    def __init__(self, lanes: int, n_max: int = SPEC["N_MAX"]):
         self.device = GngDeviceModel(lanes, n_max)
 
     def read(self, offset: int) -> int:

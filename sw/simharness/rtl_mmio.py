@@ -27,7 +27,7 @@ TOPLEVEL = "gng_accel"
 class RtlMmio:
     """MMIO object backed by a running simulation of gng_accel (close() it, or use `with`)."""
 
-    def __init__(self, lanes: int = 16, n_max: int = SPEC["N_MAX"], sim: str = "verilator",
+    def __init__(self, lanes: int, n_max: int = SPEC["N_MAX"], sim: str = "verilator",
                  start_timeout: float = 600.0):
         self.params = {"LANES": lanes, "N_MAX": n_max}
         self.sim = sim

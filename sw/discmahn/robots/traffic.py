@@ -43,7 +43,6 @@ the other, each against the others' parked places and every plan still held.
 from __future__ import annotations
 
 import bisect
-import heapq
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -52,6 +51,7 @@ import numpy as np
 
 from discmahn.config import TrafficOptions
 from discmahn.robots.roadmap import STEP_COST, Roadmap
+from discmahn.search import Frontier
 
 FOREVER = 1 << 60
 EXTRA_WAIT = 50  # a diagonal move waits at most this many steps for the nodes beside it
@@ -192,12 +192,13 @@ class Traffic:
         own = safe(start)
         first = next(((a, b) for a, b in own if a <= t0 <= b), (t0, own[0][0] - 1 if own else FOREVER))
         states: list[tuple[int, int, int, tuple[int, ...], tuple[int, int]]] = [(start, t0, -1, (), first)]
-        heap = [(h[start], 0.0, 0)]  # (f, -g, state): ties go deepest first
+        frontier: Frontier[int] = Frontier()  # states by (f, -g): ties go deepest first, then in push order
+        frontier.push((h[start], 0.0), 0)
         done: set[tuple[int, int]] = set()
         expansions = 0
         found = None
-        while heap and expansions < self.opts.max_expansions:
-            _, neg_g, k = heapq.heappop(heap)
+        while frontier and expansions < self.opts.max_expansions:
+            (_, neg_g), k = frontier.pop()
             node, t, _, _, (lo, hi) = states[k]
             if (node, lo) in done:
                 continue
@@ -221,7 +222,7 @@ class Traffic:
                         continue
                     ng = g + STEP_COST * (arrive - t) + length
                     states.append((v, arrive, k, extra, (c, d)))
-                    heapq.heappush(heap, (ng + h[v], -ng, len(states) - 1))
+                    frontier.push((ng + h[v], -ng), len(states) - 1)
         self.messages["plan"] += 2 * len({int(rm.owner[n]) for n in intervals})
         return None if found is None else self._plan_from(robot, states, found)
 
