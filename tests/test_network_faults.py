@@ -20,6 +20,7 @@ from discmahn.network.messages import ROBOT
 from discmahn.network.transport import ZenohLink
 
 HUNG = 1  # top right of the 2x2 grid
+SCHED_SLACK_S = 0.05  # scheduling noise allowed on a loaded 2-core machine; a timeout wait is 0.5 s
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +139,10 @@ def test_a_hung_camera_is_routed_around_within_a_second(grid, capsys):
             assert [r["path"] for _, r in hung] == [r["path"] for _, r in healthy]
             p99 = {name: float(np.percentile([t for t, _ in runs], 99)) for name, runs in
                    (("healthy", healthy), ("hung", hung))}
-            assert p99["hung"] <= 2 * p99["healthy"], p99
+            # p99 of 15 queries is their slowest; a few-ms queries' slowest doubles with one scheduler
+            # hiccup on a shared machine (CI saw 8 -> 16 ms). A query that waited on the hung camera
+            # would take its 500 ms timeout, so the allowance of SCHED_SLACK_S cannot hide one.
+            assert p99["hung"] <= 2 * p99["healthy"] + SCHED_SLACK_S, p99
             build_parser()  # the command modules' imports are not what this times
             t0 = time.monotonic()
             assert main(["network", "status", "--layout", str(dep.path), "--run-dir", str(folder)]) == 0
