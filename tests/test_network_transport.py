@@ -130,7 +130,7 @@ def test_a_hung_camera_is_suspected_at_once_and_cleared_when_it_answers(pair):
     t0 = time.monotonic()
     with pytest.raises(UnreachableError):
         link.request(5, "add", {"x": 1})  # no second wait for the timeout
-    assert time.monotonic() - t0 < 0.05
+    assert time.monotonic() - t0 < 0.1  # half the 200 ms timeout: no wait, with room for a loaded machine
     hung.undeclare()
     server = RpcServer(a, "t", 5, _handler, SCHEMAS)  # it answers again
     prober = Prober(b, "t", 1, 0.5, peers)
