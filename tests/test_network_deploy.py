@@ -45,6 +45,30 @@ def test_a_plain_deployment_loads(tmp_path):
     assert dep.mapping.epochs == 3 and dep.mapping.clearance == 2.0
 
 
+def test_every_map_option_is_a_mapping_key(tmp_path):
+    mapping = ("growth_rounds = 0\nsight_k = 4\ncorner_waypoints = false\ncorner_spacing = 5\nmax_nodes = 300\n"
+               "gng_scale = 0.5")
+    m = load_deployment(_write(tmp_path, "", mapping)).mapping
+    assert (m.growth_rounds, m.sight_k, m.corner_waypoints, m.corner_spacing, m.params.max_nodes, m.gng_scale) == \
+        (0, 4, False, 5, 300, 0.5)
+
+
+@pytest.mark.parametrize("where, text, message", [
+    ("mapping", "clearence = 6", r"\[mapping\] has no key 'clearence'"),
+    ("mapping", "params = 3", r"\[mapping\] has no key 'params'"),
+    ("network", "timout_ms = 900", r"\[network\] has no key 'timout_ms'"),
+    ("top", "[mapp]\nepochs = 2", "the layout has no key 'mapp'"),
+    ("camera", 'endpiont = "tcp/127.0.0.1:17409"', "camera 1 has no key 'endpiont'"),
+])
+def test_a_misspelt_key_is_refused_not_ignored(tmp_path, where, text, message):
+    network, mapping = (text if where == "network" else ""), (text if where == "mapping" else "")
+    path = _write(tmp_path, network, mapping)
+    if where in ("top", "camera"):
+        path.write_text(path.read_text() + text + "\n")  # the last [[camera]] table, or a new table
+    with pytest.raises(InputError, match=message):
+        load_deployment(path)
+
+
 @pytest.mark.parametrize("network, mapping, endpoint, message", [
     ('allow_remote = "false"', "", "tcp/10.0.0.5:7447", "allow_remote must be true or false"),
     ("allow_remote = 0", "", "tcp/127.0.0.1:17403", "allow_remote must be true or false"),

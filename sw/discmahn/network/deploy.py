@@ -4,7 +4,8 @@ The layout TOML (see layout.load_layout) may carry three more tables, all option
 
     [source]   kind = "builtin" (seed, rendered, rows, cols, view, overlap) | "movingai" (path, cell_px) | "ros_map" (path)
                | "image" (path); relative paths are relative to the layout file
-    [mapping]  epochs, max_nodes, seed, border, clearance, gng_scale
+    [mapping]  any field of config.MappingOptions (epochs, growth_rounds, seed, border, clearance,
+               gng_scale, sight_k, corner_waypoints, corner_spacing, ...) and max_nodes, as `map` takes them
     [network]  timeout_ms (500), startup_timeout_s (120), allow_remote (false)
     [live]     fps, persist_s, tile_px, change_level, change_min_px, seg_margin_px, relearn_margin_px,
                relearn_epochs, blank_std, stall_s, transient_ttl_s (config.LiveOptions): how a camera
@@ -15,7 +16,8 @@ The layout TOML (see layout.load_layout) may carry three more tables, all option
 Every camera needs an `endpoint` ("tls/127.0.0.1:PORT", or "tcp/..." for quick local use without
 authentication); cameras connect to each other's. A camera may name `frames`, a folder of images or
 a video (relative to the layout file), which `network up` hands it: it then maps its first frame and
-keeps watching. Every field is type-checked.
+keeps watching. Every field is type-checked, and a key or table not named here is refused: a
+misspelt option (`clearence = 6`) would otherwise be silently left at its default.
 """
 from __future__ import annotations
 
@@ -37,6 +39,8 @@ from discmahn.network.messages import MAX_TTL_MS
 from discmahn.network.transport import check_endpoint, open_session
 
 MAX_STARTUP_S = 24 * 3600.0
+TOP_LEVEL = {"site", "map", "camera", "source", "mapping", "network", "live", "tls"}
+CAMERA_KEYS = {"id", "rect", "neighbours", "endpoint", "frames", "certificate", "key"}
 PLAIN_WARNING = ("plain TCP: cameras and robots are not authenticated, anyone who reaches an endpoint "
                  "can answer for a camera (use tls/ endpoints and `network certs` to deploy)")
 
@@ -104,13 +108,14 @@ def load_deployment(path: str | Path) -> Deployment:
     path = Path(path)
     layout = load_layout(path)
     doc = read_toml(path, "layout")  # load_layout read it already: it exists and parses
-    net, m = _table(path, doc, "network"), _table(path, doc, "mapping")
+    _refuse_unknown(path, doc, TOP_LEVEL, "the layout")
+    for c in doc["camera"]:
+        _refuse_unknown(path, c, CAMERA_KEYS, f"camera {c['id']}")
+    net = _table(path, doc, "network")
+    _refuse_unknown(path, net, {f.name for f in dataclasses.fields(NetworkOptions)}, "[network]")
 
     def network(key: str, kind: type) -> object:
         return typed(net, key, kind, default_of(NetworkOptions, key), f"{path}: [network]")
-
-    def mapping(key: str, kind: type, owner: type = MappingOptions) -> object:
-        return typed(m, key, kind, default_of(owner, key), f"{path}: [mapping]")
 
     allow_remote = network("allow_remote", bool)
     for cam in layout.cameras:
@@ -119,16 +124,30 @@ def load_deployment(path: str | Path) -> Deployment:
         check_endpoint(cam.endpoint, allow_remote)
     if len(set(c.endpoint for c in layout.cameras)) != len(layout.cameras):
         raise InputError(f"{path}: two cameras share an endpoint")
-    opts = MappingOptions(
-        epochs=mapping("epochs", int), params=GngParams(max_nodes=mapping("max_nodes", int, GngParams)),
-        seed=mapping("seed", int), border=mapping("border", int), clearance=float(mapping("clearance", float)),
-        gng_scale=mapping("gng_scale", float),
-    )
+    opts = _mapping(path, _table(path, doc, "mapping"))
     timeout = _positive(path, "timeout_ms", network("timeout_ms", float), MAX_TTL_MS) / 1000.0
     startup = _positive(path, "startup_timeout_s", network("startup_timeout_s", float), MAX_STARTUP_S)
     source = source_from_table(_table(path, doc, "source"), path.parent, path)
     return Deployment(path, layout, source, opts, timeout, startup, allow_remote, _security(path, doc, layout),
                       _live(path, _table(path, doc, "live")), _frames(path, doc))
+
+
+def _mapping(path: Path, table: dict) -> MappingOptions:
+    """The [mapping] table: any MappingOptions field of a plain type, and the GNG's max_nodes."""
+    where = f"{path}: [mapping]"
+    kinds = {"int": int, "float": float, "bool": bool}
+    fields = {f.name: kinds[f.type.split("|")[0].strip()] for f in dataclasses.fields(MappingOptions) if f.name != "params"}
+    _refuse_unknown(path, table, set(fields) | {"max_nodes"}, "[mapping]")
+    opts = {k: typed(table, k, fields[k], None, where) for k in table if k != "max_nodes"}
+    max_nodes = typed(table, "max_nodes", int, default_of(GngParams, "max_nodes"), where)
+    return MappingOptions(**{k: float(v) if fields[k] is float else v for k, v in opts.items()},
+                          params=GngParams(max_nodes=max_nodes))
+
+
+def _refuse_unknown(path: Path, table: dict, known: set[str], where: str) -> None:
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise InputError(f"{path}: {where} has no key {unknown[0]!r} (keys: {', '.join(sorted(known))})")
 
 
 def _live(path: Path, table: dict) -> LiveOptions:
