@@ -1,4 +1,4 @@
-"""Deployment files: every [network], [mapping] and [tls] field type-checked, the loopback guard,
+"""Deployment files: every [network], [mapping] and [tls] field type-checked, unknown keys refused, the loopback guard,
 ports and timeouts; answers checked against what the asking camera knows."""
 from __future__ import annotations
 
@@ -152,3 +152,42 @@ def test_certs_command_makes_a_ca_once_and_names_the_files(tmp_path, capsys):
     (tmp_path / "file").write_text("")
     assert main(["network", "certs", "--layout", str(path), "--out", str(tmp_path / "file" / "x")]) == 2
     assert "cannot make the certificate folder" in capsys.readouterr().err
+
+
+def test_network_layout_writes_a_deployment_that_loads_back(tmp_path, capsys):
+    grid_map = tmp_path / "maps" / "room.map"
+    grid_map.parent.mkdir()
+    grid_map.write_text("type octile\nheight 30\nwidth 40\nmap\n" + "\n".join(["." * 40] * 30) + "\n")
+    out = tmp_path / "site.toml"
+    assert main(["network", "layout", "--movingai", str(grid_map), "--cell-px", "3", "--grid", "2x3",
+                 "--site", "lab", "--port", "17460", "--out", str(out)]) == 0
+    dep = load_deployment(out)
+    assert dep.site == "lab" and dep.layout.map_size == (120, 90) and len(dep.layout.cameras) == 6
+    assert [c.endpoint for c in dep.layout.cameras] == [f"tcp/127.0.0.1:{17460 + k}" for k in range(6)]
+    assert dep.source.kind == "movingai" and dep.source.cell_px == 3 and dep.source.path == out.parent / "maps/room.map"
+    assert 'path = "maps/room.map"' in out.read_text()  # relative: the folder can move as one
+    builtin = tmp_path / "builtin.toml"
+    assert main(["network", "layout", "--builtin", "--ground-truth", "--seed", "4", "--out", str(builtin)]) == 0
+    dep = load_deployment(builtin)
+    assert (dep.source.kind, dep.source.seed, dep.source.rendered, len(dep.layout.cameras)) == ("builtin", 4, False, 9)
+    assert dep.layout.cameras[4].rect == (620, 460, 640, 480)  # the paper's 3x3 of 640x480 views
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--port", "65530"], "9 cameras need ports 65530 to 65538"),
+    (["--site", "a/b"], "site.toml: site must be"),
+    (["--overlap", "-3"], "overlap"),
+])
+def test_network_layout_bad_input_leaves_nothing(tmp_path, capsys, extra, message):
+    out = tmp_path / "site.toml"
+    assert main(["network", "layout", "--builtin", "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("discmahn-soc: error:") and err.count("\n") == 1 and message in err, err
+    assert list(tmp_path.iterdir()) == []  # no file, no temporary one beside it
+
+
+def test_network_layout_never_replaces_a_file(tmp_path, capsys):
+    out = tmp_path / "site.toml"
+    out.write_text("# hand edits\n")
+    assert main(["network", "layout", "--builtin", "--out", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err and out.read_text() == "# hand edits\n"

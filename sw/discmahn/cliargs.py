@@ -1,11 +1,14 @@
-"""Argument types the commands share: RxC grids, WxH sizes, X,Y points and finite numbers."""
+"""Arguments the commands share: RxC grids, WxH sizes, X,Y points, finite numbers, and the source
+flags (`--builtin | --image | --ros-map | --movingai`) that `map` and `network layout` both take."""
 from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 from typing import Callable
 
-from discmahn.config import MappingOptions
+from discmahn.config import CameraGrid, MappingOptions, default_of
+from discmahn.sources import Source
 
 
 def finite(text: str) -> float:
@@ -44,3 +47,29 @@ def graph_shape_flags(p: argparse.ArgumentParser, opts: MappingOptions) -> None:
                    help="a waypoint at convex obstacle corners, where shortest routes turn")
     p.add_argument("--corner-spacing", type=int, default=opts.corner_spacing,
                    help="corner waypoints no closer than this (px; 1: every corner)")
+
+
+def source_flags(p: argparse.ArgumentParser) -> None:
+    """What is mapped: one of the four source kinds (required), --cell-px and --ground-truth."""
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--builtin", action="store_true", help="the built-in warehouse (seeded)")
+    src.add_argument("--image", type=Path, help="an overhead camera image (PNG/JPEG) of the whole area")
+    src.add_argument("--ros-map", type=Path, help="a ROS map_server YAML")
+    src.add_argument("--movingai", type=Path, help="a Moving AI .map grid (with --cell-px)")
+    p.add_argument("--cell-px", type=int, default=default_of(Source, "cell_px"), help="pixels per Moving AI cell")
+    p.add_argument("--ground-truth", action="store_true",
+                   help="with --builtin: use the generated occupancy instead of rendering camera images")
+
+
+def source_of(args: argparse.Namespace) -> Source:
+    """The typed source `source_flags` (with the command's --grid, --view, --overlap, --seed) name."""
+    if args.builtin:
+        default = CameraGrid()
+        rows, cols = args.grid or (default.rows, default.cols)
+        grid = CameraGrid(rows, cols, args.view or default.view, args.overlap)
+        return Source("builtin", seed=args.seed, rendered=not args.ground_truth, grid=grid)
+    if args.image:
+        return Source("image", args.image)
+    if args.ros_map:
+        return Source("ros_map", args.ros_map)
+    return Source("movingai", args.movingai, cell_px=args.cell_px)

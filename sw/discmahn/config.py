@@ -19,6 +19,7 @@ from discmahn.errors import InputError
 # Size limits, checked before anything is allocated (a 20000x20000 map would take gigabytes).
 MAX_VIEW_PX = 4096 * 4096  # pixels in one camera's view
 MAX_MAP_PX = 8192 * 8192  # pixels in the whole mapped area
+FIRST_PORT = 7450  # `network layout`: camera I listens on tcp/127.0.0.1:FIRST_PORT + I (as examples/builtin-3x3.toml)
 
 
 @dataclass(frozen=True)

@@ -13,26 +13,19 @@ from pathlib import Path
 import cv2
 
 from discmahn import cliargs
-from discmahn.config import MAX_VIEW_PX, CameraGrid, GngParams, MappingOptions, default_of
+from discmahn.config import MAX_VIEW_PX, CameraGrid, GngParams, MappingOptions
 from discmahn.errors import InputError
 from discmahn.graphfile import MapFrame, write_outputs
 from discmahn.layout import Layout
 from discmahn.mapping import build_camera_graphs
 from discmahn.outputs import check_out_folder, fresh_folder
-from discmahn.sources import Source, camera_views, compose, read_source, source_layout
+from discmahn.sources import camera_views, compose, read_source, source_layout
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     grid, opts = CameraGrid(), MappingOptions()
     p = sub.add_parser("map", help="occupancy, gateways, transition points and waypoint graphs for every camera")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--builtin", action="store_true", help="the built-in warehouse (seeded)")
-    src.add_argument("--image", type=Path, help="an overhead camera image (PNG/JPEG) of the whole area")
-    src.add_argument("--ros-map", type=Path, help="a ROS map_server YAML")
-    src.add_argument("--movingai", type=Path, help="a Moving AI .map grid (with --cell-px)")
-    p.add_argument("--cell-px", type=int, default=default_of(Source, "cell_px"), help="pixels per Moving AI cell")
-    p.add_argument("--ground-truth", action="store_true",
-                   help="with --builtin: use the generated occupancy instead of rendering camera images")
+    cliargs.source_flags(p)
     lay = p.add_mutually_exclusive_group()
     lay.add_argument("--grid", type=cliargs.grid, help=f"RxC cameras (default {grid.rows}x{grid.cols})")
     lay.add_argument("--layout", type=Path, help="a layout TOML file")
@@ -57,20 +50,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def source_of(args: argparse.Namespace) -> Source:
-    """The typed source the arguments name."""
-    if args.builtin:
-        default = CameraGrid()
-        rows, cols = args.grid or (default.rows, default.cols)
-        grid = CameraGrid(rows, cols, args.view or default.view, args.overlap)
-        return Source("builtin", seed=args.seed, rendered=not args.ground_truth, grid=grid)
-    if args.image:
-        return Source("image", args.image)
-    if args.ros_map:
-        return Source("ros_map", args.ros_map)
-    return Source("movingai", args.movingai, cell_px=args.cell_px)
-
-
 def options_of(args: argparse.Namespace) -> MappingOptions:
     return MappingOptions(
         epochs=args.epochs, growth_rounds=args.growth_rounds, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
@@ -91,7 +70,7 @@ def check_layout(layout: Layout, opts: MappingOptions) -> None:
 
 def run(args: argparse.Namespace) -> int:
     opts = options_of(args)
-    source = source_of(args)
+    source = cliargs.source_of(args)
     check_out_folder(args.out)
     if source.kind == "builtin":  # the built-in layout is known before anything is drawn
         check_layout(source_layout(source, (0, 0), args.layout), opts)

@@ -22,6 +22,7 @@ misspelt option (`clearence = 6`) would otherwise be silently left at its defaul
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 from discmahn.errors import InputError
 from discmahn.gng import GngParams
 from discmahn.hierarchy import ParentGraph
-from discmahn.layout import Layout, load_layout
+from discmahn.layout import Layout, dump_layout, load_layout
 from discmahn.config import LiveOptions, MappingOptions, NetworkOptions, default_of, read_toml, typed
 from discmahn.sources import Source, camera_view, source_from_table
 from discmahn.network.security import Identity, access_control, camera_name, robot_name, with_map_updates
@@ -130,6 +131,37 @@ def load_deployment(path: str | Path) -> Deployment:
     source = source_from_table(_table(path, doc, "source"), path.parent, path)
     return Deployment(path, layout, source, opts, timeout, startup, allow_remote, _security(path, doc, layout),
                       _live(path, _table(path, doc, "live")), _frames(path, doc))
+
+
+def deployment_text(layout: Layout, source: Source, where: Path) -> str:
+    """A deployment file for `layout` over `source`, to be written at `where` (the source's path is
+    relative to it where it can be, as `load_deployment` reads it); [mapping] and [network] keep the defaults,
+    written out so that they are seen and can be edited."""
+    table = {"kind": source.kind}
+    if source.path is not None:  # relative when it sits under the file's folder, so the two move together
+        full, base = source.path.resolve(), where.resolve().parent
+        table["path"] = str(full.relative_to(base)) if full.is_relative_to(base) else str(full)
+    if source.kind == "builtin":
+        g = source.grid
+        table.update(seed=source.seed, rendered=source.rendered, rows=g.rows, cols=g.cols, view=list(g.view),
+                     overlap=g.overlap)
+    if source.kind == "movingai":
+        table["cell_px"] = source.cell_px
+    m, n = MappingOptions(), NetworkOptions()
+    tables = {"source": table,
+              "mapping": {"epochs": m.epochs, "max_nodes": m.params.max_nodes, "seed": m.seed, "clearance": m.clearance},
+              "network": {"timeout_ms": n.timeout_ms, "startup_timeout_s": n.startup_timeout_s,
+                          "allow_remote": n.allow_remote}}
+    lines = [f"[{name}]\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in t.items()) for name, t in tables.items()]
+    return dump_layout(layout) + "\n" + "\n".join(lines)
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string is a JSON string
+    return str(value)
 
 
 def _mapping(path: Path, table: dict) -> MappingOptions:

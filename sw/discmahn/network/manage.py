@@ -8,6 +8,7 @@ time and command line still match, so a stale file never gets an unrelated proce
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import queue
@@ -22,13 +23,17 @@ from typing import Callable
 
 import numpy as np
 
+from discmahn import cliargs
+from discmahn.config import FIRST_PORT, CameraGrid, default_of
 from discmahn.errors import InputError, MalformedRequest, NetworkError, PlanningError, UnreachableError
 from discmahn.layout import load_layout
-from discmahn.network.deploy import PLAIN_WARNING, Deployment, load_deployment
+from discmahn.network.deploy import PLAIN_WARNING, Deployment, deployment_text, load_deployment
 from discmahn.network.messages import ROBOT, decode_map
 from discmahn.network.security import make_certificates
 from discmahn.network.transport import PeerTracker, ZenohLink, alive_key, cam_of_key, map_key
+from discmahn.outputs import fresh_file
 from discmahn.planning.query import asking_camera
+from discmahn.sources import Source, read_source, source_layout
 
 ROBOT_TIMEOUT_S = 10.0  # a whole D-A* query: many requests, each with its own timeout
 WATCH_QUEUE = 256  # map updates a watching robot holds before it drops the newest
@@ -329,6 +334,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--layout", required=True)
         p.add_argument("--run-dir", help="where pid and log files go (default: <tmp>/discmahn-<site>)")
         p.set_defaults(func=run_network)
+    grid = CameraGrid()
+    lay = net_sub.add_parser("layout", help="write a deployment file: a grid of loopback cameras over a map")
+    cliargs.source_flags(lay)
+    lay.add_argument("--grid", type=cliargs.grid, help=f"RxC cameras (default {grid.rows}x{grid.cols})")
+    lay.add_argument("--view", type=cliargs.size, help="WxH of each view (default: sized to cover the map; "
+                     f"{grid.view[0]}x{grid.view[1]} for --builtin)")
+    lay.add_argument("--overlap", type=int, default=grid.overlap, help="pixels neighbouring views share")
+    lay.add_argument("--seed", type=int, default=default_of(Source, "seed"), help="the built-in warehouse's seed")
+    lay.add_argument("--site", default="default", help="the site name (part of every network key)")
+    lay.add_argument("--port", type=int, default=FIRST_PORT, help="camera I listens on tcp/127.0.0.1:PORT+I")
+    lay.add_argument("--out", type=Path, required=True, help="the TOML file to write (never overwritten)")
+    lay.set_defaults(func=run_layout)
     certs = net_sub.add_parser("certs", help="make a site CA and a certificate per camera and for robots")
     certs.add_argument("--layout", required=True)
     certs.add_argument("--out", required=True, help="folder for ca.pem, cam<ID>.pem/.key, robot.pem/.key")
@@ -349,6 +366,32 @@ def run_network(args: argparse.Namespace) -> int:
         for cam in dep.layout.cameras:
             state = "alive" if cam.id in alive else "down"
             print(f"camera {cam.id} {state} {cam.endpoint} pid {pids.get(cam.id, '-')}")
+    return 0
+
+
+def run_layout(args: argparse.Namespace) -> int:
+    """Write a deployment over a map and read it back as `network up` will (so every check runs
+    before the file is kept); an existing file is never replaced (it may hold hand edits)."""
+    source = cliargs.source_of(args)
+    if args.out.exists():
+        raise InputError(f"--out {args.out} exists (remove it or choose another name)")
+    size = (0, 0) if source.kind == "builtin" else read_source(source).size
+    layout = source_layout(source, size, None, args.grid, args.view, args.overlap)
+    last = args.port + len(layout.cameras) - 1
+    if not 0 < args.port <= last < 65536:
+        raise InputError(f"--port {args.port}: {len(layout.cameras)} cameras need ports {args.port} to {last}, "
+                         "within 1 to 65535")
+    cams = tuple(dataclasses.replace(c, endpoint=f"tcp/127.0.0.1:{args.port + k}") for k, c in enumerate(layout.cameras))
+    layout = dataclasses.replace(layout, cameras=cams, site=args.site)
+    with fresh_file(args.out) as tmp:
+        tmp.write_text(f"# {len(cams)} cameras over the {source.kind} source below; start them with:\n"
+                       f"#   discmahn-soc network up --layout {args.out}\n" + deployment_text(layout, source, args.out))
+        try:
+            load_deployment(tmp)
+        except InputError as e:  # name the file the user asked for, not the temporary one beside it
+            raise InputError(str(e).replace(str(tmp), str(args.out))) from None
+    print(f"wrote {args.out}: {len(cams)} cameras ({layout.map_size[0]}x{layout.map_size[1]} px), "
+          f"tcp/127.0.0.1:{args.port}-{last}")
     return 0
 
 
