@@ -275,6 +275,32 @@ def test_corner_spacing_keeps_corners_apart_and_the_sharpest():
     assert len(spaced) < len(every)
 
 
+def test_outline_corners_ring_a_round_pillar_each_seeing_the_next():
+    """A round pillar: pixel corners two or three pixels apart do not see each other (the chord cuts
+    the disc), so a route round it wanted many; the outline's corners ring it close by, each seeing
+    its neighbours on the ring, and a block's stay diagonal to its corner pixels."""
+    from discmahn.waypoints import corner_waypoints
+
+    free = np.ones((12, 16), bool)
+    free[4:7, 5:9] = False
+    free[0, :] = False
+    got = {tuple(p) for p in np.rint(corner_waypoints(free, tolerance=1.0)).astype(int).tolist()}
+    assert got == {(4, 3), (9, 3), (4, 7), (9, 7)}
+    free = np.ones((40, 40), bool)
+    ys, xs = np.mgrid[:40, :40]
+    free[(xs - 20) ** 2 + (ys - 20) ** 2 <= 36] = False  # a disc of radius 6: free from radius 7 out
+    for tolerance, most in ((0.7, 12), (1.0, 10), (2.0, 6)):
+        ring = corner_waypoints(free, tolerance=tolerance)
+        assert 4 <= len(ring) <= most, tolerance
+        ring = ring[np.argsort(np.arctan2(ring[:, 1] - 20, ring[:, 0] - 20))]
+        assert all(walk_clear(free, p, p) for p in ring)
+        assert all(walk_clear(free, a, b) for a, b in zip(ring, np.roll(ring, -1, axis=0))), tolerance
+        assert (np.hypot(ring[:, 0] - 20, ring[:, 1] - 20) <= 7 + 1.5 * tolerance + 0.5).all(), tolerance
+    spaced = corner_waypoints(free, spacing=3)
+    spaced = spaced[np.argsort(np.arctan2(spaced[:, 1] - 20, spaced[:, 0] - 20))]
+    assert not all(walk_clear(free, a, b) for a, b in zip(spaced, np.roll(spaced, -1, axis=0)))  # the why
+
+
 def test_every_free_pixel_sees_a_waypoint_once_blind_spots_are_covered():
     from discmahn.waypoints import cover_blind_spots
 

@@ -39,14 +39,16 @@ point = _pair(finite, ",", "X,Y such as 100,200")
 
 
 def graph_shape_flags(p: argparse.ArgumentParser, opts: MappingOptions) -> None:
-    """--sight-k, --corner-waypoints and --corner-spacing, the waypoint graph's shape, with `opts`'
-    (MappingOptions) defaults."""
+    """--sight-k, --corner-waypoints, --corner-spacing and --corner-tolerance, the waypoint graph's
+    shape, with `opts`' (MappingOptions) defaults."""
     p.add_argument("--sight-k", type=int, default=opts.sight_k,
                    help="each waypoint also joins those of its k nearest it sees (0: GNG edges only)")
     p.add_argument("--corner-waypoints", action=argparse.BooleanOptionalAction, default=opts.corner_waypoints,
                    help="a waypoint at convex obstacle corners, where shortest routes turn")
     p.add_argument("--corner-spacing", type=int, default=opts.corner_spacing,
                    help="corner waypoints no closer than this (px; 1: every corner)")
+    p.add_argument("--corner-tolerance", type=finite, default=opts.corner_tolerance,
+                   help="corners of obstacle outlines simplified to this (px; 0: pixel corners, --corner-spacing)")
 
 
 def source_flags(p: argparse.ArgumentParser) -> None:

@@ -83,6 +83,7 @@ class MappingOptions:
     sight_k: int = 16  # each waypoint is also joined to those of its k nearest it sees (0: GNG edges only)
     corner_waypoints: bool = True  # a waypoint at convex obstacle corners, where shortest routes turn
     corner_spacing: int = 3  # ... no two of them closer than this (px, Chebyshev; 1: every corner)
+    corner_tolerance: float = 0.0  # > 0: instead, the corners of obstacle outlines simplified to this (px)
     min_component_px: int = 64  # free components at least this big get a waypoint
 
     def __post_init__(self) -> None:
@@ -101,6 +102,8 @@ class MappingOptions:
                 raise InputError(f"{name} must be at least {low}, got {value}")
         if not (math.isfinite(self.clearance) and self.clearance >= 0):
             raise InputError(f"clearance must be a finite number of pixels >= 0, got {self.clearance}")
+        if not (math.isfinite(self.corner_tolerance) and self.corner_tolerance >= 0):
+            raise InputError(f"corner_tolerance must be a finite number of pixels >= 0, got {self.corner_tolerance}")
         if self.gng_scale is not None and not (math.isfinite(self.gng_scale) and 0 < self.gng_scale <= 1):
             raise InputError(f"gng_scale must be in (0, 1], got {self.gng_scale}")
 

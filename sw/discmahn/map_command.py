@@ -55,6 +55,7 @@ def options_of(args: argparse.Namespace) -> MappingOptions:
         epochs=args.epochs, growth_rounds=args.growth_rounds, params=GngParams(max_nodes=args.max_nodes), seed=args.seed,
         border=args.border, clearance=args.clearance, gng_scale=args.gng_scale, sight_k=args.sight_k,
         corner_waypoints=args.corner_waypoints, corner_spacing=args.corner_spacing,
+        corner_tolerance=args.corner_tolerance,
     )
 
 

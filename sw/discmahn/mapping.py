@@ -126,7 +126,7 @@ def build_camera_graph(
     nodes, edges = prune(raw_nodes, raw_edges, safe)
     nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
     if opts.corner_waypoints:
-        nodes = np.vstack([nodes.reshape(-1, 2), corner_waypoints(safe, opts.corner_spacing)])
+        nodes = np.vstack([nodes.reshape(-1, 2), corner_waypoints(safe, opts.corner_spacing, opts.corner_tolerance)])
     origin = np.array(cam.rect[:2], dtype=np.float64)
     local_points = [(t.point[0] - origin[0], t.point[1] - origin[1]) for t in transitions]
     # a transition point that no waypoint sees (a narrow gap) becomes a waypoint itself

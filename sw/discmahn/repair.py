@@ -69,7 +69,7 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
                                   density, opts, live, backend, seed)
     fresh, fresh_edges = prune(fresh, fresh_edges, safe)
     if opts.corner_waypoints:
-        fresh = np.vstack([fresh.reshape(-1, 2), _corners_in(safe, region, rbox, opts.corner_spacing)])
+        fresh = np.vstack([fresh.reshape(-1, 2), _corners_in(safe, region, rbox, opts)])
     all_nodes = np.vstack([nodes[keep], fresh]).reshape(-1, 2)
     all_edges = np.vstack([kept_edges, fresh_edges + len(keep)]).reshape(-1, 2).astype(np.int64)
     n_before_extra = len(all_nodes)
@@ -215,12 +215,12 @@ def _relearn(start: np.ndarray, start_edges: np.ndarray, safe: np.ndarray, regio
     return nodes, gng.edges_.astype(np.int64)
 
 
-def _corners_in(safe: np.ndarray, region: np.ndarray, rbox: Box, spacing: int) -> np.ndarray:
+def _corners_in(safe: np.ndarray, region: np.ndarray, rbox: Box, opts: MappingOptions) -> np.ndarray:
     """The corner waypoints (`corner_waypoints`) of the relearned region, view coordinates: the
     nodes there went with the rest of the region's, so the repaired area turns as tightly as at
     start-up."""
     x0, y0, x1, y1 = rbox
-    corners = corner_waypoints(safe[y0:y1, x0:x1], spacing) + np.array([x0, y0])
+    corners = corner_waypoints(safe[y0:y1, x0:x1], opts.corner_spacing, opts.corner_tolerance) + np.array([x0, y0])
     return corners[_inside(corners, region)] if len(corners) else corners
 
 

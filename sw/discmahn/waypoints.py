@@ -233,7 +233,7 @@ def _pull(chain: np.ndarray, free: np.ndarray) -> list[int]:
 CORNER_SHARPNESS_PX = 3  # a corner's sharpness: the free share of the (2r+1)^2 pixels round it
 
 
-def corner_waypoints(free: np.ndarray, spacing: int = 1) -> np.ndarray:
+def corner_waypoints(free: np.ndarray, spacing: int = 1, tolerance: float = 0.0) -> np.ndarray:
     """(x, y) of free pixels at obstacles' convex corners: diagonal to an occupied pixel whose two
     sides toward it are free (local coordinates; beyond the view counts as occupied, so a view's
     own edges make no corners), no two closer than `spacing` px (Chebyshev), the sharpest kept.
@@ -247,7 +247,10 @@ def corner_waypoints(free: np.ndarray, spacing: int = 1) -> np.ndarray:
     (the ROS maps at clearance 3 and spacing 3: 45 % fewer corners). Sharpest first (the most free
     pixels round it: a pillar's or a wall end's tip before a step of a staircase), because that is
     where routes wrap tightest.
+    With a `tolerance` (px, > 0) the corners are `outline_corners` instead, and `spacing` is unused.
     """
+    if tolerance > 0:
+        return outline_corners(free, tolerance)
     h, w = free.shape
     pad = np.pad(free, 1)
     here = pad[1:-1, 1:-1]
@@ -265,6 +268,113 @@ def corner_waypoints(free: np.ndarray, spacing: int = 1) -> np.ndarray:
         order = np.lexsort((np.arange(len(pts)), -sharp[pts[:, 1], pts[:, 0]]))  # sharpest, then raster order
         pts = pts[np.sort(_spaced(pts.astype(np.int64), order.astype(np.int64), spacing, h, w))]
     return pts.astype(np.float64).reshape(-1, 2)
+
+
+OUTLINE_REACH_PX = 4.0  # outline_corners: a corner moves at most this (plus the tolerance) from its outline vertex
+
+
+def outline_corners(free: np.ndarray, tolerance: float) -> np.ndarray:
+    """(x, y) of the convex corners of a polygon drawn round every obstacle, its edges within
+    `tolerance` px of the obstacle's outline and just clear of it (local coordinates; beyond the
+    view counts as occupied, and corners there are dropped).
+
+    How: each obstacle's outline (its outer and hole borders of occupied pixel centres) is
+    simplified by Douglas-Peucker at `tolerance`; every edge of the simplified outline is moved
+    toward the free side until the border pixels it replaced all lie at least one pixel behind it
+    (where the free pixels beside them are), and a corner sits where two such edges meet at a
+    vertex that turns round the obstacle.
+    Why: pixel corners (`corner_waypoints`) sit on the obstacle's own boundary, so on a round or
+    slanted obstacle (a grown pillar, a scan wall) two of them a few pixels apart do not see each
+    other (the chord cuts the obstacle) and a route round it needs many; spacing them out leaves
+    routes wrapping the obstacle through the join's detours. Moving the edges out instead gives an
+    obstacle a ring of corners whose neighbours see each other, as few as the tolerance lets a
+    route stray from the boundary (a pillar of the turtlebot3 world at clearance 3: about 8), and
+    on a straight-sided obstacle (a shelf) the corners stay diagonal to its corner pixels. Every
+    corner is a free point; whether two see each other is left to the exact cell walk of the edges.
+    """
+    h, w = free.shape
+    occupied = np.pad(~np.asarray(free, dtype=bool), 1, constant_values=True).astype(np.uint8)
+    contours, hierarchy = cv2.findContours(occupied, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    out: list[tuple[float, float]] = []
+    for k, contour in enumerate(contours):
+        ring = contour.reshape(-1, 2).astype(np.float64) - 1.0
+        vertices = _outline_vertices(contour, cv2.approxPolyDP(contour, tolerance, True).reshape(-1, 2))
+        if len(vertices) < 3:
+            continue
+        # the polygon's inside is left of its edges when its area is positive; it is free space
+        # for a hole border (a free area inside an obstacle), the obstacle for an outer one
+        free_left = (cv2.contourArea(contour, oriented=True) > 0) == (hierarchy[0][k][3] >= 0)
+        edges = [_pushed_edge(ring, a, b, free_left) for a, b in zip(vertices, vertices[1:] + vertices[:1])]
+        for e, vertex in enumerate(vertices):
+            corner = _outline_corner(free, ring[vertex], edges[e - 1], edges[e], tolerance)
+            if corner is not None:
+                out.append(corner)
+    pts = np.array(out, dtype=np.float64).reshape(-1, 2)
+    if len(pts) == 0:
+        return pts
+    _, first = np.unique(np.rint(pts).astype(np.int64), axis=0, return_index=True)  # one per pixel
+    return pts[np.sort(first)]
+
+
+def _outline_vertices(contour: np.ndarray, simplified: np.ndarray) -> list[int]:
+    """The contour indices of the simplified outline's vertices, in the contour's order (a pixel
+    that a one-pixel-thin wall puts on the contour twice is matched on the walk, not by value)."""
+    pts = contour.reshape(-1, 2).tolist()
+    wanted = [tuple(p) for p in simplified.tolist()]
+    if not wanted:
+        return []
+    start = pts.index(list(wanted[0]))
+    n, found, i = len(pts), [], start
+    for p in wanted:
+        for _ in range(n):
+            if tuple(pts[i]) == p:
+                break
+            i = (i + 1) % n
+        found.append(i)
+    return found if len(set(found)) == len(found) else []
+
+
+_Edge = tuple[np.ndarray, np.ndarray, np.ndarray] | None  # a point on it, its direction, its free-side normal
+
+
+def _pushed_edge(ring: np.ndarray, a: int, b: int, free_left: bool) -> _Edge:
+    """The outline edge from contour index a to b, moved toward the free side until every border
+    pixel between them is a pixel behind it: an axis-parallel edge then runs through the free pixel
+    centres beside the obstacle, and no edge meets a border pixel's square (half a diagonal, 0.71 px)."""
+    pa, pb = ring[a], ring[b]
+    length = math.dist(pa, pb)
+    if length == 0:
+        return None
+    d = (pb - pa) / length
+    normal = np.array([-d[1], d[0]]) if free_left else np.array([d[1], -d[0]])
+    span = ring[a : b + 1] if a <= b else np.vstack([ring[a:], ring[: b + 1]])
+    push = max(0.0, float(((span - pa) @ normal).max()))
+    return pa + normal * (push + 1.0), d, normal
+
+
+def _outline_corner(free: np.ndarray, vertex: np.ndarray, before: _Edge, after: _Edge,
+                    tolerance: float) -> tuple[float, float] | None:
+    """Where the two pushed edges at an outline vertex meet, when the outline turns there round an
+    obstacle (away from the free side), moved on outward until it is a free point; else None."""
+    if before is None or after is None:
+        return None
+    (p0, d0, n0), (p1, d1, n1) = before, after
+    cross = d0[0] * d1[1] - d0[1] * d1[0]
+    if float(d1 @ n0) >= 0 or abs(cross) < 1e-9:  # turns toward the free side, or goes straight on
+        return None
+    out = n0 + n1
+    out /= max(float(np.hypot(*out)), 1e-9)
+    corner = p0 + d0 * (((p1[0] - p0[0]) * d1[1] - (p1[1] - p0[1]) * d1[0]) / cross)
+    if math.dist(corner, vertex) > OUTLINE_REACH_PX + tolerance:  # a hairpin: the edges meet far out
+        corner = vertex + out * (1.0 + tolerance)
+    h, w = free.shape
+    for _ in range(int(2 * OUTLINE_REACH_PX)):
+        if not (0 <= corner[0] <= w - 1 and 0 <= corner[1] <= h - 1):
+            return None
+        if point_free(free, float(corner[0]), float(corner[1])):
+            return float(corner[0]), float(corner[1])
+        corner = corner + out * 0.5
+    return None
 
 
 @njit(cache=True)
@@ -473,15 +583,37 @@ def graph_components(n_nodes: int, edges: np.ndarray) -> int:
 
 
 def _piece_labels(n_nodes: int, edges: np.ndarray) -> list[int]:
-    """The connected piece each node belongs to, numbered from 0."""
-    g = nx.Graph()
-    g.add_nodes_from(range(n_nodes))
-    g.add_edges_from(map(tuple, edges.tolist()))
-    label = [0] * n_nodes
-    for k, piece in enumerate(nx.connected_components(g)):
-        for v in piece:
-            label[v] = k
-    return label
+    """The connected piece each node belongs to, numbered from 0 in node order (compiled union-find:
+    a graph with sight edges has tens of edges per node, and building a networkx graph of them
+    for the mapping's statistics took a seventh of a 500-waypoint build)."""
+    return _union_find(n_nodes, np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2)).tolist()
+
+
+@njit(cache=True)
+def _union_find(n: int, edges: np.ndarray) -> np.ndarray:
+    parent = np.arange(n)
+    for e in range(len(edges)):
+        a, b = edges[e, 0], edges[e, 1]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            parent[max(a, b)] = min(a, b)
+    label = np.full(n, -1, dtype=np.int64)
+    out = np.empty(n, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        root = i
+        while parent[root] != root:
+            root = parent[root]
+        if label[root] < 0:
+            label[root] = k
+            k += 1
+        out[i] = label[root]
+    return out
 
 
 def to_networkx(cam: CameraGraph) -> nx.Graph:

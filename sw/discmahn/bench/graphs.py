@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,9 +50,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cliargs.graph_shape_flags(p, opts)
     size = p.add_mutually_exclusive_group()
     size.add_argument("--max-nodes", type=int, default=opts.params.max_nodes, help="GNG nodes per camera at most")
-    size.add_argument("--nodes", type=int, help="waypoints for the whole map at most: a tenth of them GNG nodes, "
-                                              "the corner spacing the finest that fits (to compare with another "
-                                              "generator at its node count)")
+    size.add_argument("--nodes", type=int, help="waypoints for the whole map at most: the mix of GNG nodes and "
+                                              "corner outline that fits and routes best on pairs of a seed of its "
+                                              "own (to compare with another generator at its node count)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
     p.set_defaults(func=run)
@@ -87,46 +87,107 @@ def gng_seconds(free: np.ndarray, grid: tuple[int, int], opts: MappingOptions) -
     return time.perf_counter() - began
 
 
-GNG_SHARE = 0.1  # with --nodes, the GNG's share of the waypoints; corners and joins make the rest
-MAX_CORNER_SPACING = 16  # with --nodes, the coarsest corner spacing tried
+OUTLINE_TOLERANCES = (0.7, 1.0, 1.5, 2.0, 3.0)  # with --nodes, the corner outlines' tolerances tried (px)
+FIT_BUILDS = 4  # with --nodes, the builds that size each tolerance's GNG to the budget
+SELECT_PAIRS = 100  # with --nodes, the random pairs a mix is chosen on (a query seed of their own)
+SELECT_STREAM = 1  # ... drawn with SeedSequence([--seed, this]), never the measured pairs' --seed
 
 
-def node_budget(args: argparse.Namespace, free: np.ndarray) -> tuple[int, int]:
-    """GNG nodes per camera and the corner spacing: --max-nodes and --corner-spacing, or for --nodes
-    (waypoints for the whole map) the finest spacing from --corner-spacing up whose graphs (built
-    untimed) hold at most --nodes waypoints with GNG_SHARE of them shared evenly by the cameras'
-    GNGs, or else with the GNG's start nodes only (the coarsest tried when none fits).
+@dataclass(frozen=True)
+class Budget:
+    """How a map's waypoints are made: GNG nodes per camera and the corners' spacing or outline
+    tolerance, with what choosing them cost (untimed builds and scored queries, seconds)."""
 
-    Why so: at a small budget the corner waypoints and the waypoints the join puts at the turns
-    round obstacles are where routes bend, and GNG nodes in the open only cover the floor, so most
-    of the budget goes to corners; the join's count is only known once it ran, hence the trials.
+    gng_nodes: int
+    corner_spacing: int
+    corner_tolerance: float
+    choose_s: float = 0.0
+
+
+def node_budget(args: argparse.Namespace, free: np.ndarray) -> Budget:
+    """--max-nodes, --corner-spacing and --corner-tolerance as given, or for --nodes (waypoints for
+    the whole map at most) the best mix that fits: per outline tolerance (OUTLINE_TOLERANCES, or
+    --corner-tolerance alone), as many GNG nodes as the budget leaves once the corners and the
+    join's waypoints are in (FIT_BUILDS untimed builds), scored by the mean D-A* route after
+    shortcutting over SELECT_PAIRS random pairs of a seed of their own (`selection_seed`, so the
+    measured pairs never choose), all solved; the least nodes break ties (when no mix fits, the one
+    with the fewest waypoints).
+
+    Why so: at a small budget the corners are where routes bend and the GNG nodes in the open are
+    what starts and goals snap to; too few of the first and routes wrap obstacles through detours,
+    too few of the second and a query snaps to a waypoint behind it. Which share is best depends on
+    the map (a hall of pillars wants a fine outline, a depot of long shelves a coarse one and many
+    GNG nodes: measured, AWS warehouse, depot and turtlebot3 at clearance 3 choose 1, 2 and 1 px),
+    and the join's count is only known once it ran, hence the trials.
     """
     if getattr(args, "nodes", None) is None:
-        return args.max_nodes, args.corner_spacing
+        return Budget(args.max_nodes, args.corner_spacing, args.corner_tolerance)
     if args.nodes < 1:
         raise InputError(f"--nodes must be at least 1, got {args.nodes}")
-    gng = max(GngParams().n_start_nodes, math.ceil(GNG_SHARE * args.nodes / (args.grid[0] * args.grid[1])))
+    began = time.perf_counter()
+    cams, least = args.grid[0] * args.grid[1], GngParams().n_start_nodes
     if not args.corner_waypoints:
-        return gng, args.corner_spacing
-    least = GngParams().n_start_nodes
-    for spacing in range(args.corner_spacing, max(args.corner_spacing, MAX_CORNER_SPACING) + 1):
-        for nodes in dict.fromkeys((gng, least)):  # the GNG's share, else its fewest, before coarser corners
-            _, graphs = map_cameras(free, args.grid, None, 20, mapping_options(args, nodes, spacing), progress=False)
-            if sum(len(g.waypoints) for g in graphs) <= args.nodes:
-                return nodes, spacing
-    return least, spacing
+        return Budget(max(least, args.nodes // cams), args.corner_spacing, 0.0, time.perf_counter() - began)
+    queries, best, fewest = None, None, None
+    for tolerance in (args.corner_tolerance,) if args.corner_tolerance > 0 else OUTLINE_TOLERANCES:
+        gng, count, (safe, graphs) = _fit_gng(args, free, tolerance, cams, least)
+        mix = Budget(gng, args.corner_spacing, tolerance)
+        if fewest is None or count < fewest[0]:
+            fewest = count, mix
+        if count > args.nodes:
+            continue
+        if queries is None:
+            queries = random_queries(safe, SELECT_PAIRS, selection_seed(args.seed))
+        doc = evaluate(Planners.from_cameras(graphs), safe, queries, names=("dastar",))["planners"]["dastar"]
+        if doc["solved"] == 1.0 and (best is None or (doc["mean_ratio_shortcut"], count) < best[0]):
+            best = (doc["mean_ratio_shortcut"], count), mix
+    chosen = best[1] if best is not None else fewest[1]  # none fits (or solves all): the fewest waypoints
+    return Budget(chosen.gng_nodes, chosen.corner_spacing, chosen.corner_tolerance, time.perf_counter() - began)
 
 
-def mapping_options(args: argparse.Namespace, gng_nodes: int, spacing: int) -> MappingOptions:
-    return MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=gng_nodes), seed=args.seed,
+def _fit_gng(args: argparse.Namespace, free: np.ndarray, tolerance: float, cams: int,
+             least: int) -> tuple[int, int, tuple[np.ndarray, list]]:
+    """The most GNG nodes per camera found in FIT_BUILDS builds whose graphs hold at most --nodes
+    waypoints at this tolerance, with the waypoints and that build (the GNG's start nodes, and
+    more waypoints than --nodes, when even they overflow)."""
+    def build(gng: int) -> tuple[int, tuple[np.ndarray, list]]:
+        out = map_cameras(free, args.grid, None, 20, mapping_options(args, Budget(gng, args.corner_spacing, tolerance)),
+                          progress=False)
+        return sum(len(g.waypoints) for g in out[1]), out
+
+    count, built = build(least)
+    fits, over = (least, count, built), None
+    if count > args.nodes:
+        return fits
+    for _ in range(FIT_BUILDS - 1):
+        gng = fits[0] + max(1, (args.nodes - fits[1]) // cams)
+        if over is not None:
+            gng = min(gng, (fits[0] + over) // 2)
+        if gng <= fits[0]:
+            break
+        count, built = build(gng)
+        if count <= args.nodes:
+            fits = gng, count, built
+        else:
+            over = gng
+    return fits
+
+
+def selection_seed(seed: int) -> int:
+    """The seed of the pairs --nodes chooses its mix on: apart from the measured pairs' `seed`."""
+    return int(np.random.SeedSequence([seed, SELECT_STREAM]).generate_state(1)[0])
+
+
+def mapping_options(args: argparse.Namespace, budget: Budget) -> MappingOptions:
+    return MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=budget.gng_nodes), seed=args.seed,
                           clearance=args.clearance, sight_k=args.sight_k, corner_waypoints=args.corner_waypoints,
-                          corner_spacing=spacing)
+                          corner_spacing=budget.corner_spacing, corner_tolerance=budget.corner_tolerance)
 
 
 def measure(name: str, free: np.ndarray, args: argparse.Namespace) -> dict:
     """One map's row of the table (pieces/area: the most graph pieces any free area of any view holds)."""
-    gng_nodes, spacing = node_budget(args, free)
-    opts = mapping_options(args, gng_nodes, spacing)
+    budget = node_budget(args, free)
+    opts = mapping_options(args, budget)
     began = time.perf_counter()
     safe, graphs = map_cameras(free, args.grid, None, 20, opts, progress=False)  # (compiled code warmed in run)
     build = time.perf_counter() - began
@@ -134,8 +195,9 @@ def measure(name: str, free: np.ndarray, args: argparse.Namespace) -> dict:
     doc = evaluate(Planners.from_cameras(graphs), safe, random_queries(safe, args.pairs, args.seed), names=PLANNERS)
     dastar = doc["planners"]["dastar"]
     return {
-        "map": name, "size": [int(free.shape[1]), int(free.shape[0])], "gng_nodes_per_camera": gng_nodes,
-        "corner_spacing": spacing,
+        "map": name, "size": [int(free.shape[1]), int(free.shape[0])], "gng_nodes_per_camera": budget.gng_nodes,
+        "corner_spacing": budget.corner_spacing, "corner_tolerance": budget.corner_tolerance,
+        "choose_s": budget.choose_s,
         "nodes": sum(len(g.waypoints) for g in graphs), "edges": sum(len(g.edges) for g in graphs),
         "free_areas": len(pieces), "max_pieces_per_area": max(pieces, default=0),
         "mean_pieces_per_area": float(np.mean(pieces)) if pieces else 0.0,
@@ -156,7 +218,8 @@ def warm_up(args: argparse.Namespace) -> None:
     room = np.ones((48, 48), dtype=bool)
     room[20:28, 20:28] = False
     opts = MappingOptions(epochs=1, clearance=min(args.clearance, 2.0), sight_k=args.sight_k,
-                          corner_waypoints=args.corner_waypoints, corner_spacing=args.corner_spacing)
+                          corner_waypoints=args.corner_waypoints, corner_spacing=args.corner_spacing,
+                          corner_tolerance=args.corner_tolerance)
     map_cameras(room, (2, 2), None, 8, opts, progress=False)
 
 
