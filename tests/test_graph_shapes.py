@@ -202,6 +202,19 @@ def test_clearance_on_a_map_with_narrow_gaps(shared_dir):
     check_paths(free, graphs, 1.5, planners=("dastar", "cached", "flat"))
 
 
+@pytest.mark.parametrize("tolerance", [1.0, 3.0])
+def test_outline_corners_keep_every_promise(shared_dir, tolerance):
+    """Outline corners move off the obstacles' boundary (and a coarse outline far off it): on a scan
+    map's slivers and unknown rim, at a clearance, over 3x3 cameras, every waypoint and edge and
+    every path must stay clear of the grown obstacles and every free area one piece all the same."""
+    free = occupancy.load_ros_map(shared_dir / "rosmaps" / "nav2_turtlebot3_world" / "turtlebot3_world.yaml").free
+    layout = grid_layout((free.shape[1], free.shape[0]), 3, 3)
+    opts = MappingOptions(epochs=3, clearance=3.0, corner_tolerance=tolerance)
+    graphs, _, _ = build_camera_graphs(free, layout, opts)
+    check_graphs(free, graphs, 3.0)
+    check_paths(free, graphs, 3.0, planners=("dastar", "flat"))
+
+
 def test_no_room_for_the_robot_is_one_line(tmp_path, capsys, shared_dir):
     slivers = np.zeros((100, 100), bool)
     slivers[::3, :] = True  # one-pixel lanes two pixels apart: no disc of radius 1 fits anywhere
