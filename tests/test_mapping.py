@@ -177,8 +177,10 @@ def test_graph_shape_flags_reach_the_mapping_options():
     default = options_of(parse(["map", "--builtin"]))
     assert (default.sight_k, default.corner_waypoints, default.corner_spacing) == \
         (MappingOptions().sight_k, MappingOptions().corner_waypoints, MappingOptions().corner_spacing)
-    opts = options_of(parse(["map", "--builtin", "--sight-k", "0", "--no-corner-waypoints", "--corner-spacing", "5"]))
-    assert (opts.sight_k, opts.corner_waypoints, opts.corner_spacing) == (0, False, 5)
+    opts = options_of(parse(["map", "--builtin", "--sight-k", "0", "--no-corner-waypoints", "--corner-spacing", "5",
+                             "--corner-tolerance", "1.5"]))
+    assert (opts.sight_k, opts.corner_waypoints, opts.corner_spacing, opts.corner_tolerance) == (0, False, 5, 1.5)
+    assert default.corner_tolerance == MappingOptions().corner_tolerance == 0.0  # pixel corners unless asked
     bench = parse(["bench", "graphs", "--sight-k", "4", "--corner-spacing", "2"])
     assert (bench.sight_k, bench.corner_waypoints, bench.corner_spacing) == (4, MappingOptions().corner_waypoints, 2)
 

@@ -116,9 +116,9 @@ def node_budget(args: argparse.Namespace, free: np.ndarray) -> Budget:
     Why so: at a small budget the corners are where routes bend and the GNG nodes in the open are
     what starts and goals snap to; too few of the first and routes wrap obstacles through detours,
     too few of the second and a query snaps to a waypoint behind it. Which share is best depends on
-    the map (a hall of pillars wants a fine outline, a depot of long shelves a coarse one and many
-    GNG nodes: measured, AWS warehouse, depot and turtlebot3 at clearance 3 choose 1, 2 and 1 px),
-    and the join's count is only known once it ran, hence the trials.
+    the map (at clearance 3 and SWAGGER's node counts the turtlebot3 world's pillars choose 1 px and
+    36 GNG nodes, the depot 1.5 px and 140, the AWS warehouse's shelves 2 px and 150), and the
+    join's count is only known once it ran, hence the trials.
     """
     if getattr(args, "nodes", None) is None:
         return Budget(args.max_nodes, args.corner_spacing, args.corner_tolerance)
