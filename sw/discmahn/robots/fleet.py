@@ -28,13 +28,13 @@ import numpy as np
 from discmahn.config import MappingOptions, RobotOptions, TrafficOptions
 from discmahn.errors import InputError, PlanningError
 from discmahn.layout import Layout, Rect
-from discmahn.occupancy import segment_view
+from discmahn.occupancy import FloorModel, segment_view
 from discmahn.robots.body import Pose, RobotLook
 from discmahn.robots.drive import ARRIVE_PX, Agv, along
 from discmahn.robots.localise import Localiser, erase_robots
 from discmahn.robots.roadmap import Roadmap
-from discmahn.robots.traffic import Traffic, break_cycle, find_cycle, park_cascade
-from discmahn.sources import compose
+from discmahn.robots.traffic import Plan, Traffic, Visit, break_cycle, find_cycle, park_cascade
+from discmahn.sources import compose, views_from_map
 from discmahn.world import World
 
 DWELL_S = 2.0  # a robot stays this long where it picks
@@ -130,12 +130,15 @@ class Fleet:
         missing = sorted(set(starts) - set(first.estimates))
         if missing:
             raise InputError(f"robot {missing[0]} is not seen by any camera at its start")
-        self.views: dict[int, np.ndarray] | None = None  # each camera's first occupancy view
+        self.views: dict[int, np.ndarray] | None = None  # each camera's occupancy view (its first, then re-mapped)
+        self.models: dict[int, FloorModel] = {}  # each camera's floor model of its first view
         self.free = occupancy if occupancy is not None else self._first_map([s.pose for s in first.estimates.values()])
-        self.roadmap = Roadmap(self.free, layout, robot, traffic, lattice_offset,
-                               straight_strips=not isinstance(self.localiser, TruthPoses))
+        self.lattice_offset = lattice_offset
+        self.roadmap = self._lattice()
         self.traffic = Traffic(self.roadmap, [c.id for c in layout.cameras], traffic)
         self.planners = None
+        self.route = route
+        self.remaps = 0
         if route is not None and self.views is not None:
             self._route_planners(route)
         self.truth_clear = clearance(world.base)
@@ -183,7 +186,7 @@ class Fleet:
             x0, y0, w, h = cam.rect
             mine = [p for p in found if x0 - r <= p.x <= x0 + w + r and y0 - r <= p.y <= y0 + h + r]
             image = self._render(cam.id, cam.rect)
-            views[cam.id] = segment_view(erase_robots(image, cam.rect[:2], mine, r))[0]
+            views[cam.id], self.models[cam.id] = segment_view(erase_robots(image, cam.rect[:2], mine, r))
         self.views = views
         return compose(views, self.layout)
 
@@ -199,6 +202,66 @@ class Fleet:
         graphs, _, _ = build_camera_graphs(self.views, self.layout, opts)
         self.planners = Planners.from_cameras(graphs)
         self.route_free = planning_occupancy(graphs, self.free.shape)
+
+    def _lattice(self) -> Roadmap:
+        """The roadmap of the cameras' map as it is now."""
+        return Roadmap(self.free, self.layout, self.opts, self.topts, self.lattice_offset,
+                       straight_strips=not isinstance(self.localiser, TruthPoses))
+
+    # --- static changes ---------------------------------------------------------------------
+    def remap(self, changed: dict[int, np.ndarray]) -> None:
+        """Cameras re-mapped their view for good (a pallet put down, a shelf taken away or moved):
+        the lattice the reservations live on follows. The roadmap is built again on the new map,
+        which differs only round the change, so every node elsewhere keeps its lattice cell and
+        its reservations (the cameras' tables are made again from the plans, node by node). A plan
+        whose way from where the robot has got to goes through a node or a move the change took
+        away is dropped: its robot parks where it stands (`_standing`), so does every robot
+        promised that place (`park_cascade`), and they plan again at once, on the new lattice, where
+        the free space a shelf left is nodes like any other. The D-A* routes' waypoint graphs are
+        learnt again from the new views, so the corridors round the routes follow too."""
+        if self.views is None:
+            self.views = views_from_map(self.free, self.layout)
+        at = self._standing()
+        self.views.update(changed)
+        self.free = compose(self.views, self.layout)
+        old, new = self.roadmap, self._lattice()
+        moved = new.index[old.cells[:, 1], old.cells[:, 0]]  # old node -> new node, -1 where it went
+        traffic = Traffic(new, list(self.traffic.tables), self.topts)
+        traffic.messages = self.traffic.messages
+        dropped = []
+        for r in sorted(self.robots):
+            plan = self.traffic.plans.get(r)
+            kept = None if plan is None else carried(plan, self.traffic.progress[r], moved, new)
+            if kept is None:
+                dropped.append(r)
+                continue
+            traffic._reserve(kept)
+            self.robots[r].cleared = max(0, self.robots[r].cleared - self.traffic.progress[r])
+        here = {r: self._node_on(new, moved[n] if n is not None else -1, r) for r, n in at.items()}
+        parked: list[int] = []
+        for r in dropped:
+            if r not in parked:
+                parked += park_cascade(traffic, r, here, self.plan_step)
+        self.roadmap, self.traffic = new, traffic
+        if self.watch is not None:
+            self.watch.roadmap = new
+        if self.planners is not None:
+            self._route_planners(self.route)
+        self._replan(parked)
+        self.remaps += 1
+        self.events.append({"t": round(self.t, 2), "kind": "remap", "cameras": sorted(changed),
+                            "nodes": [len(old), len(new)], "replanned": sorted(parked)})
+
+    def _node_on(self, roadmap: Roadmap, node: int, r: int) -> int:
+        """The node of the new roadmap robot r is to park on: `node` when it is still one, else
+        the nearest node to the camera's estimate of the robot."""
+        if node >= 0:
+            return node
+        pose = self.localiser.tracks[r].pose
+        near = roadmap.nearest(pose.x, pose.y)
+        if near is not None:
+            return near
+        return int(np.argmin(np.hypot(roadmap.points[:, 0] - pose.x, roadmap.points[:, 1] - pose.y)))
 
     # --- tasks ------------------------------------------------------------------------------
     def assign(self, task: Task) -> None:
@@ -223,7 +286,8 @@ class Fleet:
 
         views = {c.id: self._render(c.id, c.rect) for c in self.layout.cameras}
         poses = [tr.pose for tr in self.localiser.tracks.values()]
-        self.watch = ObstacleWatch(self.layout, views, poses, self.roadmap, self.opts, live or LiveOptions())
+        maps = {c: (self.views[c], self.models[c]) for c in self.views} if self.views is not None and self.models else None
+        self.watch = ObstacleWatch(self.layout, views, poses, self.roadmap, self.opts, live or LiveOptions(), maps)
 
     def step(self) -> None:
         self.frame += 1
@@ -235,6 +299,9 @@ class Fleet:
         seen = self.localiser.step(self._render, self.t)
         if self.watch is not None:
             self.blocked = self.watch.observe(self._views, [tr.pose for tr in self.localiser.tracks.values()], self.t)
+            if self.watch.remapped:
+                self.remap({c: self.watch.views[c] for c in self.watch.remapped})
+                self.blocked = self.watch.blocked_nodes()
             self.truth_clear = clearance(self.world.static_free(self.t))
         self.pixels += seen.pixels
         self.handovers += len(seen.handovers)
@@ -642,6 +709,25 @@ class TruthPoses:
             out.estimates[m] = Sighting(m, pose, track.owner)
             out.seen_by[m] = 1
         return out
+
+
+def carried(plan: Plan, progress: int, moved: np.ndarray, roadmap: Roadmap) -> Plan | None:
+    """The plan from the robot's current visit on, on a new roadmap (`moved`: old node -> new
+    node, -1 where it went), or None when a node or a move of it is gone. The visits behind the
+    robot are left out: no one waits for a step it has moved past."""
+    visits = plan.visits[progress:]
+    nodes = [int(moved[v.node]) for v in visits]
+    if min(nodes) < 0 or any(moved[e] < 0 for v in visits[1:] for e in v.extra):
+        return None
+    for a, b in zip(nodes, nodes[1:]):
+        if not any(v == b for v, _, _ in roadmap.neighbours[a]):
+            return None
+    first = visits[0].start - plan.visits[0].start
+    steps = [(int(moved[n]), tuple(int(moved[e]) for e in extra)) for n, extra in plan.steps[first:]]
+    steps[0] = (steps[0][0], ())
+    out = [Visit(m, v.start, v.end, tuple(int(moved[e]) for e in v.extra)) for m, v in zip(nodes, visits)]
+    out[0].extra = ()
+    return Plan(plan.robot, out, plan.made_at, steps)
 
 
 def clearance(free: np.ndarray) -> np.ndarray:

@@ -3,18 +3,25 @@
 Each camera compares its own frames with the view it started from (`changes.ChangeDetector`,
 the living map's detector), after painting over the robots it and its neighbours found there
 (`localise.erase_robots`), so a robot is never an obstacle to itself or to the others' plans:
-the others know it through the reservations. Whatever changed, a moment ago (transient) or for
-a while (it stays changed), is reported: every roadmap node with a robot's body of it is
+the others know it through the reservations. A change that is still young (transient: a person,
+a forklift, a pallet just put down) is reported: every roadmap node with a robot's body of it is
 blocked. Robots never drive into a blocked node, and plan around one that stays blocked.
+
+A change that stayed put for `persist_s` is static, as the living map decides it (`livemap`):
+its tiles are segmented again into the camera's occupancy view and become the reference, and
+the camera is reported as re-mapped (`ObstacleWatch.remapped`), so the fleet reshapes the lattice
+its reservations live on (`Fleet.remap`): a pallet put down removes nodes, a shelf taken away
+adds some. It is then no longer blocked: it is part of the map.
 """
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from discmahn.changes import ChangeDetector
 from discmahn.config import LiveOptions, RobotOptions
 from discmahn.layout import Layout, Rect
+from discmahn.livemap import segment_tiles
+from discmahn.occupancy import FloorModel, segment_view
 from discmahn.robots.body import Pose
 from discmahn.robots.localise import erase_robots
 from discmahn.robots.roadmap import Roadmap
@@ -24,10 +31,18 @@ class ObstacleWatch:
     """Every camera's change detector, and the nodes their changes block."""
 
     def __init__(self, layout: Layout, first: dict[int, np.ndarray], poses: list[Pose], roadmap: Roadmap,
-                 robot: RobotOptions, live: LiveOptions = LiveOptions()) -> None:
-        self.layout, self.roadmap, self.robot = layout, roadmap, robot
-        self.detectors = {c.id: ChangeDetector(self._erased(c.id, first[c.id], poses), live) for c in layout.cameras}
+                 robot: RobotOptions, live: LiveOptions = LiveOptions(),
+                 maps: dict[int, tuple[np.ndarray, FloorModel]] | None = None) -> None:
+        """`maps`: each camera's occupancy view and floor model, as the fleet mapped them (default:
+        segmented from `first`), so a static change patches the map the fleet plans on."""
+        self.layout, self.roadmap, self.robot, self.live = layout, roadmap, robot, live
+        erased = {c.id: self._erased(c.id, first[c.id], poses) for c in layout.cameras}
+        self.detectors = {c: ChangeDetector(image, live) for c, image in erased.items()}
+        segmented = maps if maps is not None else {c: segment_view(image) for c, image in erased.items()}
+        self.views = {c: view for c, (view, _) in segmented.items()}  # each camera's occupancy (True = free)
+        self.models = {c: model for c, (_, model) in segmented.items()}
         self.rects: list[Rect] = []
+        self.remapped: list[int] = []  # the cameras whose occupancy view the last frame changed
 
     def _erased(self, cam: int, image: np.ndarray, poses: list[Pose]) -> np.ndarray:
         x0, y0, w, h = self.layout.camera(cam).rect
@@ -36,17 +51,22 @@ class ObstacleWatch:
         return erase_robots(image, (x0, y0), near, r)
 
     def observe(self, views: dict[int, np.ndarray], poses: list[Pose], t: float) -> set[int]:
-        """The nodes blocked now, from each camera's frame (the robots in it at `poses`)."""
-        self.rects = []
+        """The nodes blocked now, from each camera's frame (the robots in it at `poses`); the
+        cameras whose static changes re-mapped their view are left in `remapped`."""
+        self.rects, self.remapped = [], []
         for cam in self.layout.cameras:
-            det = self.detectors[cam.id].observe(self._erased(cam.id, views[cam.id], poses), t)
+            image = self._erased(cam.id, views[cam.id], poses)
+            detector = self.detectors[cam.id]
+            det = detector.observe(image, t)
             x0, y0 = cam.rect[:2]
-            rects = list(det.transient)
+            self.rects += [(x + x0, y + y0, w, h) for x, y, w, h in det.transient]
             if det.ready.any():
-                mask = self.detectors[cam.id].tile_mask(det.ready).astype(np.uint8)
-                n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-                rects += [tuple(int(v) for v in stats[k, :4]) for k in range(1, n)]
-            self.rects += [(x + x0, y + y0, w, h) for x, y, w, h in rects]
+                view = segment_tiles(image, self.views[cam.id], self.models[cam.id], detector, det.ready, det.moved,
+                                     self.live.seg_margin_px)
+                detector.accept(image, det.ready)
+                if (view != self.views[cam.id]).any():
+                    self.views[cam.id] = view
+                    self.remapped.append(cam.id)
         return self.blocked_nodes()
 
     def blocked_nodes(self) -> set[int]:
