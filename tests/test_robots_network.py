@@ -99,6 +99,8 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
     assert report["touches"] == 0, json.dumps(report)
     logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
     assert "lattice of" in logs
+    # legs planned in the corridor round their D-A* route, on the tables of the cameras it crosses
+    assert logs.count("in the D-A* corridor over cameras") >= len(starts), logs
     assert logs.count("handed over to camera") >= len(starts)  # each crossed to the other camera's part
 
 

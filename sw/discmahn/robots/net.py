@@ -380,7 +380,8 @@ class TrafficService:
         self.clashes: dict[int, float] = {}  # robot -> when two processes last put its body (monotonic)
         self.roadmap = self.world = self.table = self.look = None
         self.frame, self.last_scan = 0, -math.inf
-        self.stats = {"frames": 0, "handovers": 0, "plans": 0, "deadlocks": 0, "refused": 0}
+        self.stats = {"frames": 0, "handovers": 0, "plans": 0, "deadlocks": 0, "refused": 0, "corridor": 0,
+                      "fallbacks": 0}
         self._stop = threading.Event()
         self._started = False
         site = self.dep.site
@@ -732,25 +733,67 @@ class TrafficService:
 
     # --- plans --------------------------------------------------------------------------------
     def _plan(self, o: Owned, goal: int) -> None:
-        """A space-time plan on a snapshot of every camera's table, reserved in every camera it crosses."""
+        """A space-time plan reserved in every camera it crosses. First along the leg's D-A*
+        route (`_corridor`): only in the corridor round it, on a snapshot of the tables of the
+        cameras that own its nodes; when that finds none (or there is no route), on the whole
+        lattice, on a snapshot of every live camera's table."""
         t0 = plan_step(self.topts, self.opts) + 1
-        scratch = Traffic(self.roadmap, [c.id for c in self.layout.cameras], self.topts)
-        for c in sorted(self.cam.peers.alive() | {self.id}):
-            snap = self.link.request(c, "tables", {"since": t0})
-            tab = scratch.tables[c]
-            for w, t, rs in snap["marks"]:
-                tab.marks.setdefault(w, {})[t] = set(rs)
-            for w, r, s in snap["forever"]:
-                tab.forever.setdefault(w, {})[r] = s
         start = o.plan.visits[o.progress].node
-        plan = scratch.plan(o.marker, start, t0, goal)
+        scratch = Traffic(self.roadmap, [c.id for c in self.layout.cameras], self.topts)
+        asked: set[int] = set()
+        plan = None
+        allowed, cams = self._corridor(start, goal)
+        if allowed is not None:
+            self._snapshot(scratch, cams, t0, asked)
+            plan = scratch.plan(o.marker, start, t0, goal, allowed)
+            self.stats["corridor" if plan is not None else "fallbacks"] += 1
+        how = f"in the D-A* corridor over cameras {sorted(cams)} ({int(allowed.sum()) if allowed is not None else 0} of " \
+              f"{len(self.roadmap)} nodes)"
+        if plan is None:
+            how = "on the whole lattice"
+            self._snapshot(scratch, self.cam.peers.alive() | {self.id}, t0, asked)
+            plan = scratch.plan(o.marker, start, t0, goal)
         o.retry_at = time.monotonic() + self.topts.retry_s
         if plan is None:
             log.info("camera %d: no plan yet for robot %d to node %d", self.id, o.marker, goal)
             return
         if self._commit(o, plan):
             self.stats["plans"] += 1
-            log.info("camera %d: robot %d planned to node %d, %d steps", self.id, o.marker, goal, len(plan.steps))
+            log.info("camera %d: robot %d planned to node %d, %d steps, %s (tables of %d cameras)", self.id, o.marker,
+                     goal, len(plan.steps), how, len(asked))
+
+    def _snapshot(self, scratch: Traffic, cams: set[int], t0: int, asked: set[int]) -> None:
+        """The tables of `cams` not `asked` yet copied into the scratch traffic (one request each)."""
+        for c in sorted(set(cams) - asked):
+            snap = self.link.request(c, "tables", {"since": t0})
+            asked.add(c)
+            tab = scratch.tables[c]
+            for w, t, rs in snap["marks"]:
+                tab.marks.setdefault(w, {})[t] = set(rs)
+            for w, r, s in snap["forever"]:
+                tab.forever.setdefault(w, {})[r] = s
+
+    def _corridor(self, start: int, goal: int) -> tuple[np.ndarray | None, set[int]]:
+        """The lattice nodes the leg's search may use, and the cameras that hold their tables: the
+        nodes within `corridor_px` of the D-A* route between start and goal (this camera's own
+        query, over the cameras' waypoint graphs), of the cameras the route crosses. (None, {})
+        when D-A* finds no route. A node's table is its owner's; a diagonal move also reads the
+        two nodes beside it, which may be a camera further, so the cameras are the owners of the
+        corridor's nodes and of the nodes in conflict with them."""
+        rm = self.roadmap
+        a, b = rm.points[start], rm.points[goal]
+        try:
+            self.cam.refresh()
+            route = self.cam.plan({"planner": "dastar", "start": [float(a[0]), float(a[1])],
+                                   "goal": [float(b[0]), float(b[1])]})
+        except DiscmahnError as exc:
+            log.info("camera %d: no D-A* route for node %d to %d (%s): the whole lattice", self.id, start, goal, exc)
+            return None, set()
+        allowed = rm.near_path(np.asarray(route["path"], dtype=np.float64).reshape(-1, 2), self.topts.corridor_px)
+        allowed &= np.isin(rm.owner, route["cameras"])
+        allowed[[start, goal]] = True
+        near = np.concatenate([rm.conflicts[n] for n in np.nonzero(allowed)[0]])
+        return allowed, {int(c) for c in np.unique(rm.owner[near])}
 
     def _commit(self, o: Owned, plan: Plan, force: bool = False) -> bool:
         """Reserve the plan in every camera it crosses; all take it, or none keeps it."""
