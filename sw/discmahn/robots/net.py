@@ -81,6 +81,7 @@ LOST_FRAMES = 3  # an owned robot its window missed this many frames running is 
 WINDOW_SLACK_PX = 6.0  # a track's window: the body, one frame's drive and this
 GONE_S = 3.0  # an owned robot unseen, whose process put no body this long, has gone: its reservations go
 CLASH_S = 1.0  # bodies of one marker from two processes this recently: a clash, told to both
+CLOSED = -2  # `reserve`'s `who` and `order`'s blocker for a node a static map change took away (-1: none)
 
 
 def robot_key(site: str, marker: int | str, what: str) -> str:
@@ -214,6 +215,7 @@ class NodeTable:
         self.table = CameraTable(cam_id)
         self.places: dict[int, dict[int, set[int]]] = {}  # node -> step -> robots standing there
         self.parked: dict[int, dict[int, int]] = {}  # node -> robot -> step it parks there from
+        self.closed: set[int] = set()  # nodes a static change of this camera's map took away (`close`)
 
     def _mine(self, u: int) -> list[int]:
         return [int(w) for w in self.roadmap.conflicts[u] if int(self.roadmap.owner[w]) == self.id]
@@ -228,6 +230,8 @@ class NodeTable:
                  "places": [(u, t) for t, u in steps if int(own[u]) == self.id],
                  "park": [tuple(last)] if last is not None and int(own[last[0]]) == self.id else []}
         if not force:  # what the planner checked on its snapshot, checked again on what is held now
+            if any(u in self.closed for u, _ in entry["places"]) or any(n in self.closed for n, _ in entry["park"]):
+                return CLOSED
             who = self._conflict(robot, entry)
             if who is not None:
                 return who
@@ -291,15 +295,26 @@ class NodeTable:
                 steps.sort()
 
     def snapshot(self, since: int) -> dict:
-        """What this camera holds from step `since` on (for a planner elsewhere)."""
+        """What this camera holds from step `since` on, and its closed nodes (for a planner elsewhere)."""
         tab = self.table
         marks = [[w, t, sorted(rs)] for w, per in tab.marks.items() for t, rs in per.items() if t >= since - 1 and rs]
         forever = [[w, r, s] for w, per in tab.forever.items() for r, s in per.items()]
-        return {"marks": marks, "forever": forever}
+        return {"marks": marks, "forever": forever, "closed": sorted(self.closed)}
+
+    def close(self, nodes: set[int], since: int) -> set[int]:
+        """Nodes taken away for good: refused to every plan from now on (`CLOSED`), and no robot
+        may start for one (`blocker`). Returns the robots that stand on one, or will, from step
+        `since` on (their plans must be made again)."""
+        self.closed |= nodes
+        return {r for u in nodes for t, rs in self.places.get(u, {}).items() if t >= since - 1 for r in rs} | \
+            {r for u in nodes for r in self.parked.get(u, {})}
 
     def blocker(self, robot: int, node: int, start: int) -> int | None:
         """The robot that must move on first before `robot` enters `node` at planned step `start`
-        (`Traffic.blocker`'s rule, on this camera's nodes and the progress it heard)."""
+        (`Traffic.blocker`'s rule, on this camera's nodes and the progress it heard); `CLOSED` for a
+        node a static change took away."""
+        if node in self.closed:
+            return CLOSED
         tab = self.table
         for other, since in tab.forever.get(node, {}).items():
             if other != robot and since < start:
@@ -379,6 +394,8 @@ class TrafficService:
         self.origins: dict[int, tuple[str, float]] = {}  # robot -> the process its last body came from, when
         self.clashes: dict[int, float] = {}  # robot -> when two processes last put its body (monotonic)
         self.roadmap = self.world = self.table = self.look = None
+        self.views: dict[int, np.ndarray] = {}
+        self.map_version = 0  # the version of this camera's living map its closed nodes follow
         self.frame, self.last_scan = 0, -math.inf
         self.stats = {"frames": 0, "handovers": 0, "plans": 0, "deadlocks": 0, "refused": 0, "corridor": 0,
                       "fallbacks": 0}
@@ -442,6 +459,7 @@ class TrafficService:
                     time.sleep(0.2)
         free = compose(views, self.layout)
         roadmap = Roadmap(free, self.layout, self.opts, self.topts)
+        self.views, self.map_version = views, 0  # the views the lattice was made of: every camera's first
         self.world = World(free, [], self.dep.mapping.seed)  # the optics: what the camera's sensor sees
         self.look = RobotLook(self.opts)
         with self.table_lock:
@@ -614,6 +632,7 @@ class TrafficService:
     def step(self) -> None:
         self.frame += 1
         self.stats["frames"] += 1
+        self._follow_map()
         seen = self._see()
         for m in list(self.tracks):
             if m not in seen:
@@ -637,6 +656,42 @@ class TrafficService:
         for m, o in list(self.owned.items()):
             self._hand_over(o, m in seen)
         self._forget_gone(seen)
+
+    def _follow_map(self) -> None:
+        """This camera's living map changed for good (a pallet put down in its view): the lattice
+        nodes of its own that the new map takes away are closed. The lattice is made again on the
+        views with this camera's new one; every node of this camera's that is no node there, or
+        lost a move to a node that still is, is closed in its table (refused to every plan, no
+        robot starts for it, every planner's snapshot leaves it out), and the owners of the robots
+        that stand on one, or will, are told to park them where they stand and plan again
+        (`replan`). Node ids stay the lattice's first ones (they are what the cameras exchange),
+        so free space a change opens is not added (see the README)."""
+        from discmahn.robots.roadmap import Roadmap
+        from discmahn.sources import compose
+
+        living = self.cam.map
+        if living is None or living.version == self.map_version:
+            return
+        with living.lock:
+            self.views[self.id], self.map_version = living.cam.view.copy(), living.version
+        rm = self.roadmap
+        new = Roadmap(compose(self.views, self.layout), self.layout, self.opts, self.topts)
+        moved = new.index[rm.cells[:, 1], rm.cells[:, 0]]  # first lattice's node -> node now, -1 where it went
+        shut = set()
+        for n in np.nonzero(rm.owner == self.id)[0]:
+            have = {v for v, _, _ in new.neighbours[moved[n]]} if moved[n] >= 0 else set()
+            if moved[n] < 0 or any(moved[v] >= 0 and moved[v] not in have for v, _, _ in rm.neighbours[n]):
+                shut.add(int(n))
+        with self.table_lock:
+            shut -= self.table.closed
+            robots = self.table.close(shut, plan_step(self.topts, self.opts))
+        log.info("camera %d: map version %d: %d of its lattice nodes closed; robots %s plan again", self.id,
+                 self.map_version, len(shut), sorted(robots))
+        if robots:
+            owner = self._owners()
+            for r in sorted(robots):
+                if r in owner:
+                    self._tell([owner[r]], "replan", {"robot": r})
 
     def _forget_gone(self, seen: dict[int, Pose]) -> None:
         """An owned robot this camera no longer sees and whose process has put no body for
@@ -717,13 +772,15 @@ class TrafficService:
         for camera, items in checks.items():
             reply = self.link.request(camera, "order", {"robot": o.marker, "checks": [[s, u] for _, s, u in items]})
             for (i, _, _), b in zip(items, reply["blockers"]):
-                if b >= 0 and i not in first_block:
+                if b != -1 and i not in first_block:
                     first_block[i] = b
         c = o.cleared
         waits = None
         for i in range(o.cleared + 1, limit + 1):
             if i in first_block:
-                if i == p + 1:  # stuck where it is: a wait (one further ahead only shortens its stretch)
+                if first_block[i] == CLOSED:  # a static change took the node away: park here, plan again
+                    o.replan = True
+                elif i == p + 1:  # stuck where it is: a wait (one further ahead only shortens its stretch)
                     waits = first_block[i]
                 break
             c = i
@@ -741,18 +798,19 @@ class TrafficService:
         start = o.plan.visits[o.progress].node
         scratch = Traffic(self.roadmap, [c.id for c in self.layout.cameras], self.topts)
         asked: set[int] = set()
+        shut = np.zeros(len(self.roadmap), dtype=bool)  # the closed nodes the snapshots hold
         plan = None
         allowed, cams = self._corridor(start, goal)
         if allowed is not None:
-            self._snapshot(scratch, cams, t0, asked)
-            plan = scratch.plan(o.marker, start, t0, goal, allowed)
+            self._snapshot(scratch, cams, t0, asked, shut)
+            plan = scratch.plan(o.marker, start, t0, goal, allowed, shut if shut.any() else None)
             self.stats["corridor" if plan is not None else "fallbacks"] += 1
         how = f"in the D-A* corridor over cameras {sorted(cams)} ({int(allowed.sum()) if allowed is not None else 0} of " \
               f"{len(self.roadmap)} nodes)"
         if plan is None:
             how = "on the whole lattice"
-            self._snapshot(scratch, self.cam.peers.alive() | {self.id}, t0, asked)
-            plan = scratch.plan(o.marker, start, t0, goal)
+            self._snapshot(scratch, self.cam.peers.alive() | {self.id}, t0, asked, shut)
+            plan = scratch.plan(o.marker, start, t0, goal, closed=shut if shut.any() else None)
         o.retry_at = time.monotonic() + self.topts.retry_s
         if plan is None:
             log.info("camera %d: no plan yet for robot %d to node %d", self.id, o.marker, goal)
@@ -762,11 +820,13 @@ class TrafficService:
             log.info("camera %d: robot %d planned to node %d, %d steps, %s (tables of %d cameras)", self.id, o.marker,
                      goal, len(plan.steps), how, len(asked))
 
-    def _snapshot(self, scratch: Traffic, cams: set[int], t0: int, asked: set[int]) -> None:
-        """The tables of `cams` not `asked` yet copied into the scratch traffic (one request each)."""
+    def _snapshot(self, scratch: Traffic, cams: set[int], t0: int, asked: set[int], shut: np.ndarray) -> None:
+        """The tables of `cams` not `asked` yet copied into the scratch traffic (one request each),
+        their closed nodes into `shut`."""
         for c in sorted(set(cams) - asked):
             snap = self.link.request(c, "tables", {"since": t0})
             asked.add(c)
+            shut[[int(n) for n in snap.get("closed", []) if 0 <= int(n) < len(shut)]] = True
             tab = scratch.tables[c]
             for w, t, rs in snap["marks"]:
                 tab.marks.setdefault(w, {})[t] = set(rs)
@@ -813,6 +873,8 @@ class TrafficService:
                 reply = {"ok": False}
             if not reply["ok"]:
                 self.stats["refused"] += 1
+                log.info("camera %d: robot %d's plan refused by camera %d (%s)", self.id, o.marker, c,
+                         "a closed node" if reply.get("who") == CLOSED else f"robot {reply.get('who')}")
                 self._tell(took, "drop", {"robot": o.marker, "plan": plan_id})
                 return False
             took.append(c)

@@ -168,10 +168,13 @@ class Traffic:
         return not self.table(node).taken(node, t, robot)
 
     # --- planning ---------------------------------------------------------------------------
-    def plan(self, robot: int, start: int, t0: int, goal: int, allowed: np.ndarray | None = None) -> Plan | None:
+    def plan(self, robot: int, start: int, t0: int, goal: int, allowed: np.ndarray | None = None,
+             closed: np.ndarray | None = None) -> Plan | None:
         """The earliest space-time path from (start, t0) to goal that every reservation of the
         other robots allows and after which goal stays free for good; None when the search finds
-        none within `max_expansions`. Only through `allowed` nodes when given.
+        none within `max_expansions`. Only through `allowed` nodes when given; with `closed`
+        (nodes a static map change took away), through none of them, not even beside a diagonal
+        move (its body sweeps the two nodes beside it).
 
         Safe-interval path planning (Phillips and Likhachev 2011): a search state is a node and
         one of its runs of steps free of other robots, reached at the earliest step, so waiting
@@ -210,6 +213,8 @@ class Traffic:
             g = -neg_g
             for v, length, extra in rm.neighbours[node]:
                 if allowed is not None and not allowed[v]:
+                    continue
+                if closed is not None and (closed[v] or any(closed[e] for e in extra)):
                     continue
                 for c, d in safe(v):
                     if c > hi + 1 or d < t + 1:
