@@ -244,3 +244,23 @@ def test_a_robot_parked_while_driving_stops_ahead_on_its_lane(hall):
             break
     assert max(headings) < 10.0 and np.ptp(ys) < 3.0  # straight on, no swerve
     assert fleet.robots[0].agv.motion.x > x0
+
+
+def test_a_robot_parked_short_of_its_goal_has_not_arrived(hall):
+    """Parked on its way (a blocked-node cascade, a broken cycle, a re-map), a robot stands on
+    the last node of its one-node plan: that is not its goal, so it plans on and picks only where
+    the pick is (it was counted as picking where it was parked before)."""
+    from discmahn.robots.traffic import park_cascade
+
+    free, layout = hall
+    fleet = Fleet(World(free, [], 0), layout, {0: Pose(45.0, 125.0, 0.0)}, ROBOT, TRAFFIC)
+    fleet.assign(Task(0, 0, (585.0, 125.0), (45.0, 125.0)))
+    while fleet.robots[0].agv.motion.x < 150.0 and fleet.t < 10.0:
+        fleet.step()
+    fleet._replan(park_cascade(fleet.traffic, 0, fleet._standing(), fleet.plan_step))
+    picked_at = None
+    while fleet.busy() and fleet.t < 40.0 and picked_at is None:
+        fleet.step()
+        if fleet.robots[0].tasks[0].picked is not None:
+            picked_at = fleet.robots[0].agv.motion.x
+    assert picked_at is not None and abs(picked_at - 585.0) < 10.0, picked_at

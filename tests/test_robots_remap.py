@@ -56,24 +56,27 @@ def test_a_pallet_put_on_the_planned_way_is_planned_round_and_never_touched(hall
 
 
 def test_a_shelf_taken_away_leaves_a_passage_the_robots_use(hall):
+    """The robot stands clear of the rack's tiles while it goes (a tile a robot stands in joins
+    the map only once it has left); then it picks above where the rack stood and drops below."""
     free, layout = hall
     shelf = (48, 49, 83, 24)  # the rack between (90, 25) and (90, 105)
     assert not free[49:73, 48:131].any()
     world = World(free, [Event("remove", 0.3, rect=shelf)], 0)
-    fleet = Fleet(world, layout, {0: Pose(90.0, 25.0, 0.0)}, ROBOT, TRAFFIC)
+    fleet = Fleet(world, layout, {0: Pose(250.0, 125.0, 0.0)}, ROBOT, TRAFFIC)
     fleet.watch_obstacles()
     assert nodes_in(fleet, (60, 52, 60, 18)) == 0
     while fleet.t < 3.0 and not any(e["kind"] == "remap" for e in fleet.events):
         fleet.step()
     assert nodes_in(fleet, (60, 52, 60, 18)) > 0  # the lattice gained the free space
-    fleet.assign(Task(0, 0, (90.0, 105.0), (90.0, 105.0)))
+    fleet.assign(Task(0, 0, (90.0, 25.0), (90.0, 105.0)))
     ys, xs = [], []
-    while fleet.busy() and fleet.t < 30.0:
+    while fleet.busy() and fleet.t < 40.0:
         fleet.step()
-        xs.append(fleet.robots[0].agv.motion.x)
-        ys.append(fleet.robots[0].agv.motion.y)
+        if fleet.robots[0].leg == "to_drop":
+            xs.append(fleet.robots[0].agv.motion.x)
+            ys.append(fleet.robots[0].agv.motion.y)
     assert fleet.done and fleet.done[0].done is not None
     xs, ys = np.array(xs), np.array(ys)
     through = (ys > 52) & (ys < 70)
-    assert through.any() and (np.abs(xs[through] - 90.0) < 20).all()  # straight down where the shelf was
+    assert through.any() and (np.abs(xs[through] - 90.0) < 20).all()  # straight down where the rack was
     assert fleet.judge.touches == 0

@@ -397,6 +397,13 @@ class Fleet:
         end = self.roadmap.points[self.traffic.current(m).node]
         if math.hypot(end[0] - pose.x, end[1] - pose.y) > self.topts.reach_px + ARRIVE_PX:
             return  # still driving onto its last node
+        if state.leg in ("to_pick", "to_drop"):
+            task = state.tasks[0]
+            if self.roadmap.nearest(*(task.pick if state.leg == "to_pick" else task.drop)) != self.traffic.current(m).node:
+                # parked short of its goal (a blocked-node cascade, a broken cycle, a re-map): not there yet
+                if self.t >= state.retry_at:
+                    self._plan_leg(m, state, owner)
+                return
         if state.leg == "to_pick" and state.tasks[0].trip:
             state.leg = "to_drop"  # a single trip: it ends where it picks
             state.tasks[0].picked = self.t
@@ -456,17 +463,16 @@ class Fleet:
                 state.leg = "idle"
             return
         plan = None
-        open_nodes = None
+        shut = None  # the blocked nodes: not entered, nor passed beside on a diagonal move (`_clear` stops for both)
         if self.blocked:
-            open_nodes = np.ones(len(self.roadmap), dtype=bool)
-            open_nodes[list(self.blocked)] = False
-            open_nodes[start] = True
+            shut = np.zeros(len(self.roadmap), dtype=bool)
+            shut[list(self.blocked)] = True
         corridor = self._corridor(state, start, goal)
         if corridor is not None:
-            plan = self.traffic.plan(m, start, self.plan_step, goal, corridor if open_nodes is None else corridor & open_nodes)
+            plan = self.traffic.plan(m, start, self.plan_step, goal, corridor, shut)
             self.fallbacks += plan is None
         if plan is None:
-            plan = self.traffic.plan(m, start, self.plan_step, goal, open_nodes)
+            plan = self.traffic.plan(m, start, self.plan_step, goal, closed=shut)
         if plan is None:
             state.failing_since = state.failing_since if state.failing_since is not None else self.t
             state.retry_at = self.t + self.topts.retry_s

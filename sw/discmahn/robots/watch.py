@@ -15,6 +15,7 @@ adds some. It is then no longer blocked: it is part of the map.
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from discmahn.changes import ChangeDetector
@@ -23,7 +24,7 @@ from discmahn.layout import Layout, Rect
 from discmahn.livemap import segment_tiles
 from discmahn.occupancy import FloorModel, segment_view
 from discmahn.robots.body import Pose
-from discmahn.robots.localise import erase_robots
+from discmahn.robots.localise import ERASE_SLACK_PX, erase_robots
 from discmahn.robots.roadmap import Roadmap
 
 
@@ -60,14 +61,39 @@ class ObstacleWatch:
             det = detector.observe(image, t)
             x0, y0 = cam.rect[:2]
             self.rects += [(x + x0, y + y0, w, h) for x, y, w, h in det.transient]
-            if det.ready.any():
-                view = segment_tiles(image, self.views[cam.id], self.models[cam.id], detector, det.ready, det.moved,
+            ready = det.ready & ~self._under_robots(cam.id, detector, poses)
+            if (det.ready & ~ready).any():  # left for when the robot has gone: blocked meanwhile
+                self.rects += self._tile_rects(cam.id, detector, det.ready & ~ready)
+            if ready.any():
+                view = segment_tiles(image, self.views[cam.id], self.models[cam.id], detector, ready, det.moved,
                                      self.live.seg_margin_px)
-                detector.accept(image, det.ready)
+                detector.accept(image, ready)
                 if (view != self.views[cam.id]).any():
                     self.views[cam.id] = view
                     self.remapped.append(cam.id)
         return self.blocked_nodes()
+
+    def _under_robots(self, cam: int, detector: ChangeDetector, poses: list[Pose]) -> np.ndarray:
+        """The tiles a robot's erased body reaches into: what the camera has there is partly paint
+        (a robot dwelling at a pick for 2 s would otherwise be taken into the map, round where it
+        stands, and taken out again once it left), so they join the map only once it has gone."""
+        x0, y0, w, h = self.layout.camera(cam).rect
+        t = detector.opts.tile_px
+        out = np.zeros(detector.tiles, bool)
+        r = self.robot.radius_px + ERASE_SLACK_PX
+        for p in poses:
+            ax, ay = int((p.x - r - x0) // t), int((p.y - r - y0) // t)
+            bx, by = int((p.x + r - x0) // t), int((p.y + r - y0) // t)
+            ax, ay, bx, by = max(ax, 0), max(ay, 0), min(bx, out.shape[1] - 1), min(by, out.shape[0] - 1)
+            if ax <= bx and ay <= by:
+                out[ay : by + 1, ax : bx + 1] = True
+        return out
+
+    def _tile_rects(self, cam: int, detector: ChangeDetector, tiles: np.ndarray) -> list[Rect]:
+        """The rectangles (global px) of groups of tiles."""
+        x0, y0 = self.layout.camera(cam).rect[:2]
+        n, _, stats, _ = cv2.connectedComponentsWithStats(detector.tile_mask(tiles).astype(np.uint8), connectivity=8)
+        return [(int(stats[k, 0]) + x0, int(stats[k, 1]) + y0, int(stats[k, 2]), int(stats[k, 3])) for k in range(1, n)]
 
     def blocked_nodes(self) -> set[int]:
         """Nodes within a body (plus the node margin) of a changed rectangle."""
