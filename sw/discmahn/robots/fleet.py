@@ -4,6 +4,8 @@ finding them, planning and ordering their traffic, the robots driving, the truth
 Per frame (`Fleet.step`):
 1. the world renders, for each camera, only the windows it looks in (round the robots it
    tracks), with the robots drawn into them; each camera finds the markers there (`localise`);
+   with `watch_obstacles`, every camera reads its whole frame and reports what blocks the way,
+   and a change that stayed put re-maps its view and reshapes the lattice (`remap`);
 2. for each robot its owning camera updates how far along its plan it has got, clears the
    stretch ahead whose order allows it (`traffic.Traffic.blocker`) and no obstacle it reports
    blocks, and sends the robot its pose and that stretch; a robot whose camera did not see it

@@ -18,14 +18,21 @@ camera holds for its own nodes), `handover` (a robot, its plan and its track, to
 part it has entered; that camera takes it only once it finds the marker itself) and `waits` (who
 waits for whom, for the cycle search).
 
-Traffic is `traffic.py`'s, spread out: the owner plans a robot's leg on a snapshot of every
-camera's table (`tables`, one request each), then reserves the plan in every camera it crosses,
+Traffic is `traffic.py`'s, spread out: the owner plans a robot's leg in the corridor round its
+D-A* route (its own camera's `plan` query) on a snapshot of the tables of the cameras owning the
+corridor's nodes (`tables`, one request each; every live camera's, on the whole lattice, when
+the corridor holds no plan), then reserves the plan in every camera it crosses,
 each checking it against what it holds now; one refusal drops it everywhere (retried after
 `retry_s`), so two cameras planning at once never both get a place. The robot's old reservations
 go only once every camera holds the new ones (the same robot's two plans never conflict). Each
 camera hears how far every robot whose plan crosses it has got (`progress`) and answers `order`
 for its nodes: whether the robot must wait for another one first (`Traffic.blocker`'s rule). Plan
 steps follow the shared clock (`time.time()`; one machine here, synchronised clocks across many).
+
+A static change of a camera's own map (its living map's version moved) closes the lattice nodes
+of its own the change took away (`TrafficService._follow_map`): refused, ordered shut, left out
+by every planner, their robots re-planned. Node ids stay those of the lattice made at the start
+(they are what the cameras exchange), so free space a change opens is not added.
 
 Why no robot is lost in a cycle of waits across cameras: the argument of `traffic` uses only the
 planned steps of the reservations and the rule that a robot waits only for one with a conflicting
