@@ -541,9 +541,14 @@ class TrafficService:
         raise InputError(f"unknown request kind {kind!r}")
 
     def _take(self, payload: dict) -> dict:
-        """A neighbour hands a robot over: taken only once this camera finds the marker itself."""
+        """A neighbour hands a robot over: taken only once this camera finds the marker itself.
+        It is looked for as far round where the neighbour put it as it can have driven unheard
+        (its fail-safe time at top speed, and a frame): a neighbour whose frames came late may
+        offer it only once it has left that neighbour's view, so it sees it no more, and a robot
+        found by neither camera would stand for good."""
         m = payload["robot"]
-        seen = self._look_for(m, payload["x"], payload["y"])
+        reach = self.opts.radius_px + self.opts.max_speed_px_s * (self.opts.failsafe_s + 1.0 / FPS) + WINDOW_SLACK_PX
+        seen = self._look_for(m, payload["x"], payload["y"], reach)
         if seen is None:
             return {"accepted": False}
         try:
