@@ -25,6 +25,7 @@ from discmahn.config import LiveOptions
 from discmahn.layout import Rect
 
 GAIN_TOLERANCE = 0.01  # exposure changes smaller than this are left to change_level
+SMOOTH_PX = 5  # the side of the box filter both frames get before they are compared
 
 
 @dataclass
@@ -141,7 +142,7 @@ def _smooth(frame: np.ndarray) -> np.ndarray:
     """The frame (uint8 BGR) after a 5x5 box filter: the noise averaged down."""
     if frame.ndim == 2:
         frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
-    return cv2.blur(frame, (5, 5))
+    return cv2.blur(frame, (SMOOTH_PX, SMOOTH_PX))
 
 
 def _rects(mask: np.ndarray) -> list[Rect]:

@@ -15,10 +15,12 @@ adds some. It is then no longer blocked: it is part of the map.
 """
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
-from discmahn.changes import ChangeDetector
+from discmahn.changes import SMOOTH_PX, ChangeDetector
 from discmahn.config import LiveOptions, RobotOptions
 from discmahn.layout import Layout, Rect
 from discmahn.livemap import segment_tiles
@@ -61,9 +63,11 @@ class ObstacleWatch:
             det = detector.observe(image, t)
             x0, y0 = cam.rect[:2]
             self.rects += [(x + x0, y + y0, w, h) for x, y, w, h in det.transient]
-            ready = det.ready & ~self._under_robots(cam.id, detector, poses)
-            if (det.ready & ~ready).any():  # left for when the robot has gone: blocked meanwhile
-                self.rects += self._tile_rects(cam.id, detector, det.ready & ~ready)
+            discs, under = self._under_robots(cam.id, detector, poses)
+            ready = det.ready & ~under
+            held = det.ready & under
+            if held.any():  # blocked meanwhile where it changed beside the robots, never under them
+                self.rects += self._rects(cam.id, det.moved & detector.tile_mask(held) & ~discs)
             if ready.any():
                 view = segment_tiles(image, self.views[cam.id], self.models[cam.id], detector, ready, det.moved,
                                      self.live.seg_margin_px)
@@ -73,26 +77,32 @@ class ObstacleWatch:
                     self.remapped.append(cam.id)
         return self.blocked_nodes()
 
-    def _under_robots(self, cam: int, detector: ChangeDetector, poses: list[Pose]) -> np.ndarray:
-        """The tiles a robot's erased body reaches into: what the camera has there is partly paint
-        (a robot dwelling at a pick for 2 s would otherwise be taken into the map, round where it
-        stands, and taken out again once it left), so they join the map only once it has gone."""
+    def _under_robots(self, cam: int, detector: ChangeDetector, poses: list[Pose]) -> tuple[np.ndarray, np.ndarray]:
+        """The view pixels the robots were painted over on (their discs, grown by the detector's
+        5x5 smoothing), and the tiles those reach into. What the camera has there is partly paint:
+        a robot standing still for `persist_s` (dwelling 2 s at a pick) would otherwise be taken
+        into the map round where it stands (and out again once it left), or block its own way
+        off. So those tiles join the map only once the robots have gone, and until then only
+        what changed beside the discs is blocked."""
         x0, y0, w, h = self.layout.camera(cam).rect
         t = detector.opts.tile_px
-        out = np.zeros(detector.tiles, bool)
-        r = self.robot.radius_px + ERASE_SLACK_PX
+        discs = np.zeros((h, w), np.uint8)
+        under = np.zeros(detector.tiles, bool)
+        r = self.robot.radius_px + ERASE_SLACK_PX + SMOOTH_PX // 2  # the box filter spreads the paint this far
         for p in poses:
-            ax, ay = int((p.x - r - x0) // t), int((p.y - r - y0) // t)
-            bx, by = int((p.x + r - x0) // t), int((p.y + r - y0) // t)
-            ax, ay, bx, by = max(ax, 0), max(ay, 0), min(bx, out.shape[1] - 1), min(by, out.shape[0] - 1)
-            if ax <= bx and ay <= by:
-                out[ay : by + 1, ax : bx + 1] = True
-        return out
+            cx, cy = p.x - x0, p.y - y0
+            if not (-r <= cx <= w + r and -r <= cy <= h + r):
+                continue
+            cv2.circle(discs, (int(round(cx)), int(round(cy))), int(math.ceil(r)), 1, -1)
+            ax, ay = max(int((cx - r) // t), 0), max(int((cy - r) // t), 0)
+            bx, by = min(int((cx + r) // t), under.shape[1] - 1), min(int((cy + r) // t), under.shape[0] - 1)
+            under[ay : by + 1, ax : bx + 1] = True
+        return discs.astype(bool), under
 
-    def _tile_rects(self, cam: int, detector: ChangeDetector, tiles: np.ndarray) -> list[Rect]:
-        """The rectangles (global px) of groups of tiles."""
+    def _rects(self, cam: int, mask: np.ndarray) -> list[Rect]:
+        """The rectangles (global px) round the 8-connected pieces of a view mask."""
         x0, y0 = self.layout.camera(cam).rect[:2]
-        n, _, stats, _ = cv2.connectedComponentsWithStats(detector.tile_mask(tiles).astype(np.uint8), connectivity=8)
+        n, _, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
         return [(int(stats[k, 0]) + x0, int(stats[k, 1]) + y0, int(stats[k, 2]), int(stats[k, 3])) for k in range(1, n)]
 
     def blocked_nodes(self) -> set[int]:
