@@ -61,9 +61,12 @@ class ObstacleWatch:
             image = self._erased(cam.id, views[cam.id], poses)
             detector = self.detectors[cam.id]
             det = detector.observe(image, t)
-            x0, y0 = cam.rect[:2]
-            self.rects += [(x + x0, y + y0, w, h) for x, y, w, h in det.transient]
             discs, under = self._under_robots(cam.id, detector, poses)
+            if det.transient:  # what moved in them, never the paint under a robot (it blocked its own way)
+                young = np.zeros(discs.shape, bool)
+                for x, y, w, h in det.transient:
+                    young[y : y + h, x : x + w] = True
+                self.rects += self._rects(cam.id, det.moved & young & ~discs)
             ready = det.ready & ~under
             held = det.ready & under
             if held.any():  # blocked meanwhile where it changed beside the robots, never under them
@@ -79,10 +82,12 @@ class ObstacleWatch:
 
     def _under_robots(self, cam: int, detector: ChangeDetector, poses: list[Pose]) -> tuple[np.ndarray, np.ndarray]:
         """The view pixels the robots were painted over on (their discs, grown by the detector's
-        5x5 smoothing), and the tiles those reach into. What the camera has there is partly paint:
-        a robot standing still for `persist_s` (dwelling 2 s at a pick) would otherwise be taken
-        into the map round where it stands (and out again once it left), or block its own way
-        off. So those tiles join the map only once the robots have gone, and until then only
+        5x5 smoothing), and the tiles those reach into. What the camera has there is paint, which
+        differs from the floor beside a shelf: changes inside the discs are never reported (a
+        robot's own paint blocked the nodes round it, cut its stretch behind it at speed, and it
+        drifted 3.5 px into a shelf braking); and a robot standing still for `persist_s` (dwelling
+        2 s at a pick) would be taken into the map round where it stands (and out again once it
+        left). So those tiles join the map only once the robots have gone, and until then only
         what changed beside the discs is blocked."""
         x0, y0, w, h = self.layout.camera(cam).rect
         t = detector.opts.tile_px
