@@ -136,6 +136,7 @@ def test_robots_file_errors(tmp_path, capsys):
              (["--robots-file", str(tmp_path / "none.toml")], "no such robots file"),
              (["--robots", "0"], "--robots must be at least 1"), (["--robots", "2", "--tasks", "-1"], "--tasks must be"),
              (["--robots", "2", "--fps", "0"], "fps must be"), (["--robots", "2", "--seconds", "-1"], "--seconds must be"),
+             (["--robots", "2", "--persist", "-1"], "persist_s must be"),  # it reaches the robots' watch
              (["--robots", "2", "--robots-file", str(stray)], "not both")]
     for argv, text in cases:
         code = main(["simulate", "--builtin"] + argv + out)

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     if args.robots is not None and args.robots_file is not None:
         raise InputError("give --robots or --robots-file, not both")
     robot, traffic = RobotOptions(), TrafficOptions()
-    LiveOptions(fps=args.fps)  # checks the frame rate
+    live = LiveOptions(fps=args.fps, persist_s=args.persist)  # checked here, before the world is built
     if args.seconds is not None and not (math.isfinite(args.seconds) and args.seconds > 0):
         raise InputError(f"--seconds must be a number > 0, got {args.seconds}")
     layout = builtin_layout()
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         starts = random_starts(drops, args.robots, robot, traffic, args.seed)
     fleet = Fleet(world, layout, starts, robot, traffic, fps=args.fps, route=route_options(traffic, args.seed))
     if events:
-        fleet.watch_obstacles()
+        fleet.watch_obstacles(live)
     if tasks is None:
         n = 2 * len(starts) if args.tasks is None else args.tasks
         dispatcher = Dispatcher(reachable(picks, fleet.roadmap), reachable(drops, fleet.roadmap), robot, traffic,
