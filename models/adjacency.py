@@ -1,5 +1,6 @@
 """Numba model of hw/rtl/gng_adjacency.v: the on-chip adjacency (rows of DEG_MAX {valid, neighbour, age}
-entries, each edge in both endpoints' rows), its UPDATE / READ / CLEAR commands, results and cycle counts.
+entries, each edge in both endpoints' rows), its UPDATE / SPLIT / READ / CLEAR commands, results and cycle
+counts.
 
 It is written from the edge rules (see the RTL's header), not from the RTL's structure.
 """
@@ -27,7 +28,11 @@ def _oldest(ages):
 @numba.njit(cache=True)
 def update(valid, nb, age, a, b, max_age, iso, iso_node):
     """UPDATE(a, b, max_age) on the tables valid/nb/age [N_MAX, DEG]; iso/iso_node [DEG + 2] get, per task,
-    whether its node lost its last edge. Returns nothing; the tables are changed in place."""
+    whether its node lost its last edge. Returns nothing; the tables are changed in place.
+
+    The cpu GNG's order (sw/discmahn/gng/cpu.py, NeuPy's): (a, b) set to age 0, then each edge of a
+    removed if its age >= max_age, else aged by one; so (a, b) ends at age 1, or is gone under
+    max_age = 0 (and b, left without edges, is reported like any other isolated node)."""
     deg = valid.shape[1]
     iso[:] = 0
     iso_node[:] = 0
@@ -37,7 +42,7 @@ def update(valid, nb, age, a, b, max_age, iso, iso_node):
     found = False
     for j in range(deg):
         if old_v[j] and old_n[j] == b:
-            g1[j] = 0
+            g1[j] = 1
             found = True
         else:
             g1[j] = min(age[a, j] + 1, AGE_TOP)
@@ -50,15 +55,16 @@ def update(valid, nb, age, a, b, max_age, iso, iso_node):
             free = j
             break
     drop = -1
-    if not found and free < 0:
+    link = not found and max_age > 0
+    if link and free < 0:
         drop = _oldest(g1)
     for j in range(deg):
         valid[a, j] = 1 if keep[j] else 0
         nb[a, j] = old_n[j] if keep[j] else 0
         age[a, j] = g1[j] if keep[j] else 0
-    if not found:
+    if link:
         slot = free if free >= 0 else drop
-        valid[a, slot], nb[a, slot], age[a, slot] = 1, b, 0
+        valid[a, slot], nb[a, slot], age[a, slot] = 1, b, 1
     # the tasks, in the RTL's order
     for j in range(deg):
         if not old_v[j]:
@@ -73,7 +79,9 @@ def update(valid, nb, age, a, b, max_age, iso, iso_node):
                     age[n, i] = g1[j]
         if removed and valid[n].sum() == 0:
             iso[j], iso_node[j] = 1, n
-    if not found:
+    if not found and not link and valid[b].sum() == 0:
+        iso[deg], iso_node[deg] = 1, b
+    if link:
         slot = -1
         for i in range(deg):
             if not valid[b, i]:
@@ -83,13 +91,26 @@ def update(valid, nb, age, a, b, max_age, iso, iso_node):
         if slot < 0:
             slot = _oldest(age[b])
             dropped = nb[b, slot]
-        valid[b, slot], nb[b, slot], age[b, slot] = 1, a, 0
+        valid[b, slot], nb[b, slot], age[b, slot] = 1, a, 1
         if dropped >= 0:
             for i in range(deg):
                 if valid[dropped, i] and nb[dropped, i] == b:
                     valid[dropped, i] = 0
             if valid[dropped].sum() == 0:
                 iso[deg + 1], iso_node[deg + 1] = 1, dropped
+
+
+@numba.njit(cache=True)
+def split(valid, nb, age, a, b, c):
+    """SPLIT(a, b, c), an insertion's edge split: (a, b) becomes (a, c) and (b, c), both at age 0, each
+    in the entry the old edge held (so no degree changes); row c is entries 0 and 1, {a, 0}, {b, 0}."""
+    for n, other in ((a, b), (b, a)):
+        for j in range(valid.shape[1]):
+            if valid[n, j] and nb[n, j] == other:
+                nb[n, j], age[n, j] = c, 0
+    valid[c, :], nb[c, :], age[c, :] = 0, 0, 0
+    valid[c, 0], nb[c, 0] = 1, a
+    valid[c, 1], nb[c, 1] = 1, b
 
 
 class AdjacencyModel:
@@ -113,16 +134,22 @@ class AdjacencyModel:
         self.iso_node[:] = 0
         self.cycles = 0
 
-    def execute(self, op: int, a: int, b: int, max_age: int) -> int:
+    def execute(self, op: int, a: int, b: int, max_age: int, c: int = 0) -> int:
         """One command; returns its cycle count, start to done (also kept in self.cycles)."""
         a &= self.n_max - 1
         b &= self.n_max - 1
+        c &= self.n_max - 1
         if op == SPEC["ADJ_OP_UPDATE"]:
             if a == b:
                 raise ValueError("UPDATE needs two different nodes")
             update(self.valid, self.nb, self.age, a, b, max_age & AGE_TOP, self.iso, self.iso_node)
             self.res = (self.valid[a].copy(), self.nb[a].copy(), self.age[a].copy())
             cycles = SPEC["ADJ_TASK_CYCLES"] * (self.deg + 2) + SPEC["ADJ_UPDATE_OVERHEAD"]
+        elif op == SPEC["ADJ_OP_SPLIT"]:
+            if len({a, b, c}) < 3:
+                raise ValueError("SPLIT needs three different nodes")
+            split(self.valid, self.nb, self.age, a, b, c)
+            cycles = SPEC["ADJ_SPLIT_CYCLES"]
         elif op == SPEC["ADJ_OP_READ"]:
             self.res = (self.valid[a].copy(), self.nb[a].copy(), self.age[a].copy())
             cycles = 3

@@ -35,6 +35,10 @@ class LoopModel:
         self.cycles = 0
         self.trace: list[int] = []   # per sample: the kernel's RES_WIN word
         self.costs: list[int] = []   # per sample: its working cycles
+        # per sample: `cycles` at the edge the sequencer takes its result (the RTL's trace_valid), so
+        # the differences are what a bench measures between two results (the next sample's sweep
+        # included, which is shorter when it finds fewer than two valid nodes)
+        self.stamps: list[int] = []
 
     def host(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int]) -> None:
         """One kernel command from the host (CLEAR, WRITE of a node, ...)."""
@@ -52,6 +56,7 @@ class LoopModel:
             | (int(self.pend) << SPEC["CMD_DECAY_BIT"]) | (x << SPEC["CMD_X_LSB"]) | (y << SPEC["CMD_Y_LSB"])
         k = self.kernel.execute(cmd, (0, 0, 0, 0), cfg)
         self.trace.append(self.kernel.res_win)
+        self.stamps.append(self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"] + k)
         s = self.seq.command(UPDATE, self.kernel.res_win, max_age=cfg["max_age"])
         for kill, mark in self.seq.marks:
             self.kernel.push_marks(mark, kill)

@@ -19,7 +19,7 @@ DEG = int(os.environ["GNG_DEG"])
 N_OPS = int(os.environ.get("GNG_TB_COMMANDS", "2000"))
 IW = (N_MAX - 1).bit_length()
 AW = SPEC["AGE_BITS"]
-UPD, READ, CLEAR = SPEC["ADJ_OP_UPDATE"], SPEC["ADJ_OP_READ"], SPEC["ADJ_OP_CLEAR"]
+UPD, READ, CLEAR, SPLIT = SPEC["ADJ_OP_UPDATE"], SPEC["ADJ_OP_READ"], SPEC["ADJ_OP_CLEAR"], SPEC["ADJ_OP_SPLIT"]
 
 
 def _fields(value: int, width: int, count: int) -> list[int]:
@@ -31,7 +31,7 @@ class Harness:
         self.dut = dut
         self.model = AdjacencyModel(N_MAX, DEG)
         self.count = 0
-        self.cover = {"drop_a": 0, "drop_b": 0, "iso": 0, "saturated": 0}
+        self.cover = {"drop_a": 0, "drop_b": 0, "iso": 0, "saturated": 0, "split": 0}
 
     async def reset(self) -> None:
         self.dut.rst.value = 1
@@ -39,6 +39,7 @@ class Harness:
         self.dut.op.value = 0
         self.dut.node_a.value = 0
         self.dut.node_b.value = 0
+        self.dut.node_c.value = 0
         self.dut.max_age.value = 0
         await ClockCycles(self.dut.clk, 3)
         await FallingEdge(self.dut.clk)
@@ -53,13 +54,15 @@ class Harness:
         if b not in row_a and m.valid[b].all():
             self.cover["drop_b"] += 1
 
-    async def command(self, op: int, a: int = 0, b: int = 0, max_age: int = 0) -> None:
+    async def command(self, op: int, a: int = 0, b: int = 0, max_age: int = 0, c: int = 0) -> None:
         dut = self.dut
         if op == UPD:
             self._cover(a, b)
+        self.cover["split"] += op == SPLIT
         dut.op.value = op
         dut.node_a.value = a
         dut.node_b.value = b
+        dut.node_c.value = c
         dut.max_age.value = max_age
         dut.start.value = 1
         await FallingEdge(dut.clk)
@@ -69,9 +72,9 @@ class Harness:
             await FallingEdge(dut.clk)
             measured += 1
             assert measured < 4 * N_MAX + 64, "no done"
-        want = self.model.execute(op, a, b, max_age)
+        want = self.model.execute(op, a, b, max_age, c)
         self.count += 1
-        ctx = f"command {self.count} op {op} a {a} b {b} max_age {max_age}"
+        ctx = f"command {self.count} op {op} a {a} b {b} c {c} max_age {max_age}"
         # measured: clock edges from the one that takes start to the one that raises done
         assert measured == want == int(dut.cycles.value), \
             f"{ctx}: start to done {measured}, cycles {int(dut.cycles.value)}, model {want}"
@@ -109,6 +112,17 @@ async def _start(dut) -> Harness:
     return h
 
 
+async def _random_split(h: Harness, rng: random.Random) -> None:
+    """SPLIT of a random edge towards a random node without edges (the insertion's use), if both exist."""
+    edges = sorted(h.model.edges())
+    free = [n for n in range(N_MAX) if not h.model.valid[n].any()]
+    if edges and free:
+        a, b, _ = rng.choice(edges)
+        if rng.random() < 0.5:
+            a, b = b, a
+        await h.command(SPLIT, a, b, c=rng.choice(free))
+
+
 def _pair(rng: random.Random, nodes: int) -> tuple[int, int]:
     a = rng.randrange(nodes)
     b = rng.randrange(nodes - 1)
@@ -128,12 +142,14 @@ async def random_commands(dut) -> None:
             if r < 0.8:
                 a, b = _pair(rng, nodes)
                 await h.command(UPD, a, b, max_age())
-            elif r < 0.95:
+            elif r < 0.88:
                 await h.command(READ, rng.randrange(nodes))
+            elif r < 0.95:
+                await _random_split(h, rng)
             else:
                 await h.command(0, rng.randrange(nodes), rng.randrange(nodes))
         await h.check_rows(range(min(nodes, N_MAX)))
-    assert h.cover["drop_a"] and h.cover["drop_b"] and h.cover["iso"], h.cover
+    assert h.cover["drop_a"] and h.cover["drop_b"] and h.cover["iso"] and h.cover["split"], h.cover
 
 
 @cocotb.test()
@@ -147,6 +163,11 @@ async def degree_limit_saturation_and_reuse(dut) -> None:
     for n in range(DEG + 4, DEG + 6):
         await h.command(UPD, n, 0, AGE_TOP)
     assert h.cover["drop_b"] >= 2
+    # a split at the full hub: its entry of the old neighbour now names the new node, degree unchanged
+    hub_edge = min(e for e in h.model.edges() if e[0] == 0)
+    await h.command(SPLIT, 0, hub_edge[1], c=DEG + 6)
+    assert h.model.valid[0].all() and (0, DEG + 6, 0) in h.model.edges()
+    await h.check_rows(range(min(DEG + 7, N_MAX)))
     # ages saturate at AGE_TOP and are kept at max_age = AGE_TOP
     await h.command(CLEAR)
     await h.command(UPD, 0, 3, AGE_TOP)
@@ -158,6 +179,12 @@ async def degree_limit_saturation_and_reuse(dut) -> None:
     await h.command(UPD, 0, 4, 0)
     assert h.cover["iso"] > before
     await h.command(UPD, 3, 5, 10)
+    # the refreshed (a, b) ends at age 1 (cpu GNG order: set to 0, then aged), its other edges one older
+    await h.command(UPD, 3, 5, 10)
+    assert (3, 5, 1) in h.model.edges(), h.model.edges()
+    # max_age 0 with a new (a, b): nothing is linked, and b, without edges, is isolated (task DEG)
+    await h.command(UPD, 6, 7, 0)
+    assert list(h.model.iso_node[DEG:DEG + 1]) == [7] and h.model.iso[DEG], list(h.model.iso)
     await h.check_rows(range(min(8, N_MAX)))
 
 

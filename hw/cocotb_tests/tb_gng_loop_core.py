@@ -161,9 +161,9 @@ class Harness:
         results = [r for r, _ in self.trace[first:]]
         assert results == self.model.trace[first:], f"{ctx}: search results differ"
         stamps = [c for _, c in self.trace[first:]]
-        costs = self.model.costs[first:]
+        want_stamps = self.model.stamps[first:]
         for k in range(1, len(stamps)):
-            assert stamps[k] - stamps[k - 1] == costs[k - 1], f"{ctx}: sample {k - 1} cycles"
+            assert stamps[k] - stamps[k - 1] == want_stamps[k] - want_stamps[k - 1], f"{ctx}: sample {k - 1} cycles"
         assert await self.cycles() == self.model.cycles, f"{ctx}: cycles"
         if len(stamps) > 1:  # the figure docs/accelerator.md quotes: measured on the RTL's counter
             self.dut._log.info(f"{ctx}: {(stamps[-1] - stamps[0]) / (len(stamps) - 1):.1f} working cycles a sample "

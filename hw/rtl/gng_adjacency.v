@@ -1,18 +1,28 @@
 // GNG adjacency kept on chip (a piece of the streaming whole loop of issue 10, not yet wired into
 // gng_accel): one row per node of DEG entries {valid, neighbour, age}; an edge is held in both of its
 // endpoints' rows with the same age.
-// UPDATE(a, b, max_age), Fritzke's edge step for winner a and second b:
-//   1. every edge of a ages by one (saturating at 2**AGE_BITS - 1); the edge (a, b) gets age 0;
-//   2. edges of a older than max_age are removed;
-//   3. if (a, b) did not exist it is created: in the lowest free entry of each row; in a full row the
-//      oldest entry (ties: the lowest) is dropped for it (the degree limit, a documented departure from
-//      the float GNG), and the dropped edge leaves the other endpoint's row too;
-//   4. every node that lost its last edge is reported (res_iso), in tsk order.
+// UPDATE(a, b, max_age), Fritzke's edge step for winner a and second b, in the cpu GNG's (NeuPy's)
+// order: (a, b) is set to age 0 (created if new), then every edge of a whose age is >= max_age is
+// removed and every other one ages by one, so:
+//   1. an edge of a of age g is kept iff g < max_age (or g saturated at 2**AGE_BITS - 1 under
+//      max_age = 2**AGE_BITS - 1: that value means "never"), with age g + 1; (a, b) counts as g = 0, so
+//      it ends at age 1, and is removed (or not created) under max_age = 0;
+//   2. if (a, b) did not exist (and max_age > 0) it is created at age 1: in the lowest free entry of
+//      each row (after the removals); in a full row the oldest entry (ties: the lowest) is dropped for
+//      it (the degree limit, a documented departure from the float GNG), and the dropped edge leaves
+//      the other endpoint's row too;
+//   3. every node other than a that lost its last edge is reported (res_iso), in tsk order; under
+//      max_age = 0 that includes b when its row ends empty (the float GNG removes b then too).
 // The tasks after row a: one per entry of a's old row (the neighbour's copy updated or removed), the
 // new edge in b's row, the edge b's row dropped (if any): DEG + 2 tasks, issued one a cycle and each
 // read, compared and written in a 3-stage pipeline (the first DEG + 1 rows are all different; the last
 // is issued once the b-row task has named its node), so an update takes a constant
 // ADJ_TASK_CYCLES * (DEG + 2) + ADJ_UPDATE_OVERHEAD cycles from start to done.
+// SPLIT(a, b, c), the edge split of an insertion (new node c between a and b, the cpu GNG's
+//   _drop_edge(a, b), _add_edge(a, c, 0), _add_edge(b, c, 0)): in row a the entry of b becomes {c, 0},
+//   in row b the entry of a becomes {c, 0} (in place: neither degree changes, so no entry is dropped),
+//   and row c is written whole: entry 0 {a, 0}, entry 1 {b, 0}, the others empty. The caller gives an
+//   existing edge (a, b) and a c without edges (a fresh or freed slot); ADJ_SPLIT_CYCLES cycles.
 // READ(a): row a in res_*. CLEAR: every row empty, N_MAX + 2 cycles. Other opcodes: 2 cycles.
 // Reset clears the registers, not the rows (block RAM): clear first.
 `timescale 1ns / 1ps
@@ -26,9 +36,10 @@ module gng_adjacency #(
     input  wire                         clk,
     input  wire                         rst,
     input  wire                         start,
-    input  wire [1:0]                   op,
+    input  wire [2:0]                   op,
     input  wire [$clog2(N_MAX)-1:0]     node_a,
     input  wire [$clog2(N_MAX)-1:0]     node_b,
+    input  wire [$clog2(N_MAX)-1:0]     node_c,      // SPLIT: the new node
     input  wire [`GNG_AGE_BITS-1:0]     max_age,
     output wire                         busy,
     output reg                          done,
@@ -45,6 +56,7 @@ module gng_adjacency #(
     localparam TASKS = DEG + 2;
     localparam TW = $clog2(TASKS + 1);
     localparam [AW-1:0] AGE_TOP = {AW{1'b1}};
+    localparam [AW-1:0] AGE_ONE = {{(AW-1){1'b0}}, 1'b1};  // a refreshed or new (a, b)
 
     generate
         if (N_MAX < 4 || N_MAX > (1 << `GNG_MARK_ENTRY_BITS) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
@@ -57,14 +69,15 @@ module gng_adjacency #(
 
     localparam [3:0] S_IDLE = 4'd0, S_A1 = 4'd1, S_A2 = 4'd2, S_A3 = 4'd3, S_TASKS = 4'd4, S_W1 = 4'd5,
                      S_W2 = 4'd6, S_LAST = 4'd7, S_L1 = 4'd8, S_L2 = 4'd9, S_CLEAR = 4'd10, S_DONE = 4'd11,
-                     S_READ = 4'd12;
+                     S_READ = 4'd12, S_SA = 4'd13, S_SB = 4'd14, S_SC = 4'd15;
     localparam K_NONE = 2'd0, K_SET = 2'd1, K_REMOVE = 2'd2, K_INSERT = 2'd3;
 
     reg [3:0]     state;
-    reg [1:0]     op_r;                    // the command's opcode, taken at start (op may change after)
-    reg [IW-1:0]  a_r, b_r;
+    reg [2:0]     op_r;                    // the command's opcode, taken at start (op may change after)
+    reg [IW-1:0]  a_r, b_r, c_r;
     reg [AW-1:0]  max_r;
     reg           max_top;                 // max_age == AGE_TOP: saturated edges are kept
+    reg           max_zero;                // max_age == 0: (a, b) is removed, or not created
     reg [IW-1:0]  addr;
     reg [TW-1:0]  tsk;
     // the task list, filled when row a is written
@@ -77,8 +90,9 @@ module gng_adjacency #(
     // a task's row is read when it is issued: one task a cycle for the first DEG + 1 (their rows are all
     // different), the last (the edge b's full row dropped) after the b-row task has named its node
     wire          issue = (state == S_TASKS) || (state == S_LAST);
-    wire          rd = (state == S_IDLE && start) || issue;
-    wire [IW-1:0] rd_addr = (state == S_IDLE) ? node_a : t_node[tsk];
+    // SPLIT reads row a at start and row b in S_SA
+    wire          rd = (state == S_IDLE && start) || issue || (state == S_SA);
+    wire [IW-1:0] rd_addr = (state == S_IDLE) ? node_a : (state == S_SA) ? b_r : t_node[tsk];
     reg           we;
     reg [IW-1:0]  wr_addr;
     reg [DEG*EB-1:0] wr_data;
@@ -99,7 +113,7 @@ module gng_adjacency #(
 
     // ---------------------------------------------------------------- row a, stage 1 (q = row a)
     reg [DEG-1:0]    s1_match, s1_lt, s1_sat;
-    reg [AW-1:0]     s1_g1 [0:DEG-1];          // the entry's age after the update (0 for (a, b))
+    reg [AW-1:0]     s1_g1 [0:DEG-1];          // the entry's age after the update (1 for (a, b))
     // ---------------------------------------------------------------- row a, stage 2
     reg [DEG-1:0]    s2_keep;
     reg              s2_found;
@@ -119,10 +133,10 @@ module gng_adjacency #(
                 if (k != j) a_old_oh[j] = a_old_oh[j] & s2_beats[j*DEG + k];
             end
         end
-        a_drop_any = !s2_found && !a_have_free;
-        a_slot_oh = s2_found ? {DEG{1'b0}} : (a_have_free ? a_free_oh : a_old_oh);
+        a_drop_any = !s2_found && !max_zero && !a_have_free;
+        a_slot_oh = (s2_found || max_zero) ? {DEG{1'b0}} : (a_have_free ? a_free_oh : a_old_oh);
         for (j = 0; j < DEG; j = j + 1) begin
-            if (a_slot_oh[j]) new_a[j*EB +: EB] = {1'b1, b_r, {AW{1'b0}}};
+            if (a_slot_oh[j]) new_a[j*EB +: EB] = {1'b1, b_r, AGE_ONE};
             else if (s2_keep[j]) new_a[j*EB +: EB] = {1'b1, q[j*EB + AW +: IW], s1_g1[j]};
             else new_a[j*EB +: EB] = {EB{1'b0}};
             a_kind[j] = !q[j*EB + EB-1] ? K_NONE :
@@ -159,12 +173,22 @@ module gng_adjacency #(
         dropped_b = {IW{1'b0}};
         n_empty = 1'b1;
         for (j = 0; j < DEG; j = j + 1) begin
-            if (n_slot_oh[j]) new_n[j*EB +: EB] = {1'b1, a_r, {AW{1'b0}}};
+            if (n_slot_oh[j]) new_n[j*EB +: EB] = {1'b1, a_r, p2_age};
             else if (n_match[j] && p2_kind == K_SET) new_n[j*EB +: AW] = p2_age;
             else if (n_match[j] && p2_kind == K_REMOVE) new_n[j*EB + EB-1] = 1'b0;
             if (n_old_oh[j]) dropped_b = dropped_b | q2[j*EB + AW +: IW];
             if (new_n[j*EB + EB-1]) n_empty = 1'b0;
         end
+    end
+
+    // SPLIT: the row read (q) with its entry of `from` replaced by {c, 0}
+    wire [IW-1:0]    rl_from = (state == S_SA) ? b_r : a_r;
+    reg [DEG*EB-1:0] relinked;
+    integer r;
+    always @* begin
+        relinked = q;
+        for (r = 0; r < DEG; r = r + 1)
+            if (q[r*EB + EB-1] && q[r*EB + AW +: IW] == rl_from) relinked[r*EB +: EB] = {1'b1, c_r, {AW{1'b0}}};
     end
 
     always @(posedge clk) begin
@@ -204,11 +228,13 @@ module gng_adjacency #(
         if (rst) begin
             state <= S_IDLE;
             cycles <= 16'd0;
-            op_r <= 2'd0;
+            op_r <= 3'd0;
             a_r <= 0;
             b_r <= 0;
+            c_r <= 0;
             max_r <= 0;
             max_top <= 1'b0;
+            max_zero <= 1'b0;
             addr <= 0;
             tsk <= 0;
             res_valid <= 0;
@@ -242,8 +268,10 @@ module gng_adjacency #(
                     op_r <= op;
                     a_r <= node_a;
                     b_r <= node_b;
+                    c_r <= node_c;
                     max_r <= max_age;
                     max_top <= &max_age;
+                    max_zero <= ~|max_age;
                     addr <= 0;
                     tsk <= 0;
                     case (op)
@@ -253,25 +281,32 @@ module gng_adjacency #(
                             state <= S_A1;
                         end
                         `GNG_ADJ_OP_READ: state <= S_READ;
+                        `GNG_ADJ_OP_SPLIT: state <= S_SA;
                         `GNG_ADJ_OP_CLEAR: state <= S_CLEAR;
                         default: state <= S_DONE;
                     endcase
                 end
                 S_A1: begin  // q = row a
+                    // (a, b) is taken as age 0 (set before the ageing): kept iff max_age > 0, at age 1
                     for (j = 0; j < DEG; j = j + 1) begin
-                        s1_match[j] <= q[j*EB + EB-1] && q[j*EB + AW +: IW] == b_r;
-                        s1_sat[j] <= &q[j*EB +: AW];
-                        s1_lt[j] <= q[j*EB +: AW] < max_r;
-                        if (q[j*EB + EB-1] && q[j*EB + AW +: IW] == b_r) s1_g1[j] <= {AW{1'b0}};
-                        else s1_g1[j] <= (&q[j*EB +: AW]) ? AGE_TOP : q[j*EB +: AW] + 1'b1;
+                        if (q[j*EB + EB-1] && q[j*EB + AW +: IW] == b_r) begin
+                            s1_match[j] <= 1'b1;
+                            s1_sat[j] <= 1'b0;
+                            s1_lt[j] <= !max_zero;
+                            s1_g1[j] <= AGE_ONE;
+                        end else begin
+                            s1_match[j] <= 1'b0;
+                            s1_sat[j] <= &q[j*EB +: AW];
+                            s1_lt[j] <= q[j*EB +: AW] < max_r;
+                            s1_g1[j] <= (&q[j*EB +: AW]) ? AGE_TOP : q[j*EB +: AW] + 1'b1;
+                        end
                     end
                     state <= S_A2;
                 end
                 S_A2: begin
-                    // kept: valid and (the edge (a, b), or g1 <= max_age: age < max_age, or saturated
-                    // under max_age = AGE_TOP)
+                    // kept: valid and (age < max_age, or saturated under max_age = AGE_TOP)
                     for (j = 0; j < DEG; j = j + 1) begin
-                        s2_keep[j] <= q[j*EB + EB-1] && (s1_match[j] || s1_lt[j] || (s1_sat[j] && max_top));
+                        s2_keep[j] <= q[j*EB + EB-1] && (s1_lt[j] || (s1_sat[j] && max_top));
                         for (k = 0; k < DEG; k = k + 1)
                             s2_beats[j*DEG + k] <= (j < k) ? s1_g1[j] >= s1_g1[k] : s1_g1[j] > s1_g1[k];
                     end
@@ -287,9 +322,11 @@ module gng_adjacency #(
                         t_age[t] <= s1_g1[t];
                         t_kind[t] <= a_kind[t];
                     end
+                    // a new (a, b) in b's row; under max_age = 0 nothing is added, but b is checked
+                    // for isolation (a remove that matches no entry)
                     t_node[DEG] <= b_r;
-                    t_age[DEG] <= {AW{1'b0}};
-                    t_kind[DEG] <= s2_found ? K_NONE : K_INSERT;
+                    t_age[DEG] <= AGE_ONE;
+                    t_kind[DEG] <= s2_found ? K_NONE : (max_zero ? K_REMOVE : K_INSERT);
                     t_node[DEG+1] <= {IW{1'b0}};
                     t_age[DEG+1] <= {AW{1'b0}};
                     t_kind[DEG+1] <= K_NONE;
@@ -312,6 +349,18 @@ module gng_adjacency #(
                 S_L1: state <= S_L2;
                 S_L2: state <= S_DONE;    // the last task written
                 S_READ: state <= S_DONE;  // (the row was read at start; latched in S_DONE)
+                S_SA, S_SB: begin  // q = row a, then row b: the entry of the other one relinked to c
+                    we <= 1'b1;
+                    wr_addr <= (state == S_SA) ? a_r : b_r;
+                    wr_data <= relinked;
+                    state <= (state == S_SA) ? S_SB : S_SC;
+                end
+                S_SC: begin        // row c: {a, 0}, {b, 0}
+                    we <= 1'b1;
+                    wr_addr <= c_r;
+                    wr_data <= {{(DEG-2)*EB{1'b0}}, 1'b1, b_r, {AW{1'b0}}, 1'b1, a_r, {AW{1'b0}}};
+                    state <= S_DONE;
+                end
                 S_CLEAR: begin
                     we <= 1'b1;
                     wr_addr <= addr;

@@ -80,7 +80,7 @@ module gng_loop_seq #(
     wire [TASKS-1:0]    adj_iso;
     wire [TASKS*IW-1:0] adj_iso_node;
     gng_adjacency #(.N_MAX(N_MAX), .DEG(DEG)) u_adj (
-        .clk(clk), .rst(rst), .start(state == S_ASTART), .op(op_r), .node_a(a_r), .node_b(b_r),
+        .clk(clk), .rst(rst), .start(state == S_ASTART), .op({1'b0, op_r}), .node_a(a_r), .node_b(b_r), .node_c({IW{1'b0}}),
         .max_age(max_r), .busy(adj_busy), .done(adj_done), .cycles(adj_cycles),
         .res_valid(res_valid), .res_nb(res_nb), .res_age(res_age), .res_iso(adj_iso), .res_iso_node(adj_iso_node));
 

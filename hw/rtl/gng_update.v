@@ -95,8 +95,8 @@ module gng_update #(
     wire [TASKS-1:0] adj_iso;
     wire [TASKS*IW-1:0] adj_iso_node;
     gng_adjacency #(.N_MAX(N_MAX), .DEG(DEG)) u_adj (
-        .clk(clk), .rst(rst), .start(adj_start), .op(adj_op),
-        .node_a((state == S_RSTART) ? row : a_r), .node_b(b_r), .max_age(max_r),
+        .clk(clk), .rst(rst), .start(adj_start), .op({1'b0, adj_op}),
+        .node_a((state == S_RSTART) ? row : a_r), .node_b(b_r), .node_c({IW{1'b0}}), .max_age(max_r),
         .busy(adj_busy), .done(adj_done), .cycles(adj_cycles),
         .res_valid(adj_valid), .res_nb(adj_nb), .res_age(adj_age), .res_iso(adj_iso), .res_iso_node(adj_iso_node));
 
