@@ -7,7 +7,7 @@ sample a flush sweep and the node and edge tables as output words. Cycles are th
 from __future__ import annotations
 
 from discmahn_models.kernel import KernelModel
-from discmahn_models.loop_seq import CLEAR, READ, UPDATE, LoopSequencerModel
+from discmahn_models.loop_seq import CLEAR, READ, SPLIT, UPDATE, LoopSequencerModel
 from discmahn_models.spec import SPEC
 from discmahn_models.update import END_WORD, edge_word
 
@@ -33,6 +33,14 @@ class LoopModel:
         self.seq.reset()
         self.pend = False
         self.cycles = 0
+        self.n_cur = 0               # slots in use (swept, written back); the host's n_active at a host command
+        self.lam_cnt = 0             # updates since the last insertion point, mod lambda
+        self.free: set[int] = set()  # killed slots (their rows empty), reused lowest first
+        self.inserted: list[int] = []  # per sample: the slot it inserted, -1 for none
+        self.marks: list[tuple[bool, int]] = []  # every (kill, MARK word) the sequencer pushed, in order
+        # insertion points by outcome: a new slot, a reused one, at the cap, top without a neighbour,
+        # no largest-error node (fewer than one valid)
+        self.outcomes = {"new": 0, "reuse": 0, "cap": 0, "lonely": 0, "none": 0}
         self.trace: list[int] = []   # per sample: the kernel's RES_WIN word
         self.costs: list[int] = []   # per sample: its working cycles
         # per sample: `cycles` at the edge the sequencer takes its result (the RTL's trace_valid), so
@@ -40,9 +48,15 @@ class LoopModel:
         # included, which is shorter when it finds fewer than two valid nodes)
         self.stamps: list[int] = []
 
+    def _cfg(self, cfg: dict[str, int]) -> dict[str, int]:
+        """The kernel sees the core's own node count."""
+        return {**cfg, "n_active": self.n_cur}
+
     def host(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int]) -> None:
-        """One kernel command from the host (CLEAR, WRITE of a node, ...)."""
-        self.cycles += SPEC["LOOP_HOST_OVERHEAD"] + self.kernel.execute(cmd, args, cfg)
+        """One kernel command from the host (CLEAR, WRITE of a node, ...); it (re)loads the node count
+        from n_active and forgets the free slots and the insertion phase (a graph load)."""
+        self.n_cur, self.lam_cnt, self.free = cfg["n_active"], 0, set()
+        self.cycles += SPEC["LOOP_HOST_OVERHEAD"] + self.kernel.execute(cmd, args, self._cfg(cfg))
 
     def clear_edges(self) -> None:
         """Every adjacency row emptied."""
@@ -54,29 +68,99 @@ class LoopModel:
         x, y = (word >> SPEC["LOOP_X_LSB"]) & smask, (word >> SPEC["LOOP_Y_LSB"]) & smask
         cmd = (SPEC["OP_SWEEP"] << SPEC["CMD_OP_LSB"]) | (1 << SPEC["CMD_SEARCH_BIT"]) \
             | (int(self.pend) << SPEC["CMD_DECAY_BIT"]) | (x << SPEC["CMD_X_LSB"]) | (y << SPEC["CMD_Y_LSB"])
-        k = self.kernel.execute(cmd, (0, 0, 0, 0), cfg)
+        k = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg))
         self.trace.append(self.kernel.res_win)
         self.stamps.append(self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"] + k)
         s = self.seq.command(UPDATE, self.kernel.res_win, max_age=cfg["max_age"])
+        per = SPEC["MARKS_PER_WORD"]
+        self.marks += self.seq.marks
         for kill, mark in self.seq.marks:
             self.kernel.push_marks(mark, kill)
+            if kill:
+                bits = SPEC["MARK_ENTRY_BITS"]
+                self.free |= {(mark >> (p * bits)) & (self.n_max - 1)
+                              for p in range(min(mark >> SPEC["MARK_COUNT_LSB"], per))}
         self.pend = self.seq.updated
-        self.costs.append(SPEC["LOOP_SAMPLE_OVERHEAD"] + k + s)
-        self.cycles += self.costs[-1]
+        cost = SPEC["LOOP_SAMPLE_OVERHEAD"] + k + s
+        self.inserted.append(-1)
+        if self.pend and cfg.get("lam", 0):
+            due = self.lam_cnt >= cfg["lam"] - 1  # >=: a smaller lam written mid-run is due at once
+            self.lam_cnt = 0 if due else self.lam_cnt + 1
+            if due:
+                cost += self._insert(cfg)
+        self.costs.append(cost)
+        self.cycles += cost
         if not last:
             return None
         flush = (SPEC["OP_SWEEP"] << SPEC["CMD_OP_LSB"]) | (int(self.pend) << SPEC["CMD_DECAY_BIT"])
-        self.cycles += SPEC["LOOP_FLUSH_OVERHEAD"] + self.kernel.execute(flush, (0, 0, 0, 0), cfg)
+        self.cycles += SPEC["LOOP_FLUSH_OVERHEAD"] + self.kernel.execute(flush, (0, 0, 0, 0), self._cfg(cfg))
         self.pend = False
         return self._write_back(cfg)
 
+    def _kernel(self, op: str, args: tuple[int, int, int, int], cfg: dict[str, int]) -> int:
+        """One kernel command of the insertion: its start cycle and the kernel's cycles."""
+        return 1 + self.kernel.execute(SPEC[op] << SPEC["CMD_OP_LSB"], args, self._cfg(cfg))
+
+    def _insert(self, cfg: dict[str, int]) -> int:
+        """NeuPy's insertion in the driver's fixed point (sw/driver/training.py `_insert`), after an
+        update that is the lambda-th: if fewer than max_nodes nodes live, a sweep without search or
+        decay applies the pending moves and kills and gives the largest-error node; its largest-error
+        neighbour (ties: the lower slot); errors of both times `split` (Q1.16, floored), the new node
+        at the floored midpoint with error 0 in the lowest free slot (else slot n_cur), the edge split.
+        The update's decay stays pending for the next sweep, as in NeuPy. Returns the cycles."""
+        kern = self.kernel
+        cycles = SPEC["LOOP_INS_CHECK"]
+        if self.n_cur - len(self.free) >= cfg["max_nodes"]:
+            self.outcomes["cap"] += 1
+            return cycles + SPEC["LOOP_INS_END"]
+        cycles += self._kernel("OP_SWEEP", (0, 0, 0, 0), cfg)
+        if not kern.res_max >> SPEC["RES_FOUND_BIT"]:
+            self.outcomes["none"] += 1
+            return cycles + SPEC["LOOP_INS_END"]
+        top = kern.res_max & (self.n_max - 1)
+        cycles += 1 + self.seq.command(READ, node_a=top)
+        valid, nb, _ = self.seq.adj.res
+        best = None
+        for j in range(self.deg):
+            if valid[j]:
+                cycles += SPEC["LOOP_INS_NB"] + self._kernel("OP_READ", (int(nb[j]), 0, 0, 0), cfg)
+                cand = (kern.res_err, int(nb[j]), kern.res_x, kern.res_y)
+                if best is None or cand[0] > best[0] or (cand[0] == best[0] and cand[1] < best[1]):
+                    best = cand
+        cycles += 1  # the row's end
+        if best is None:
+            self.outcomes["lonely"] += 1
+            return cycles + SPEC["LOOP_INS_END"]
+        cycles += self._kernel("OP_READ", (top, 0, 0, 0), cfg)
+        t_err, t_x, t_y = kern.res_err, kern.res_x, kern.res_y
+        m_err, mate, m_x, m_y = best
+        # the lowest free slot: FREE_WORD bits a scan step, up to the word of slot n_cur - 1
+        fw = min(SPEC["LOOP_FREE_WORD"], self.n_max)
+        last_word = (self.n_cur - 1) // fw
+        new = min(self.free) if self.free else self.n_cur
+        cycles += SPEC["LOOP_SCAN_CYCLES"] * ((new // fw if self.free else last_word) + 1)
+        cycles += SPEC["LOOP_ENC_CYCLES"] if self.free else 0
+        cycles += SPEC["LOOP_INS_MUL"]
+        frac, valid_bit = SPEC["RATE_FRAC_BITS"], 1 << SPEC["ARG0_VALID_BIT"]
+        split = cfg["split"]
+        cycles += self._kernel("OP_WRITE", (top | valid_bit, t_x, t_y, (t_err * split) >> frac), cfg)
+        cycles += self._kernel("OP_WRITE", (mate | valid_bit, m_x, m_y, (m_err * split) >> frac), cfg)
+        cycles += self._kernel("OP_WRITE", (new | valid_bit, (t_x + m_x) >> 1, (t_y + m_y) >> 1, 0), cfg)
+        cycles += 1 + self.seq.command(SPLIT, node_a=top, node_b=mate, node_c=new)
+        self.outcomes["reuse" if new in self.free else "new"] += 1
+        self.free.discard(new)
+        if new == self.n_cur:
+            self.n_cur += 1
+        self.inserted[-1] = new
+        return cycles + 1 + SPEC["LOOP_INS_END"]
+
     def _write_back(self, cfg: dict[str, int]) -> list[int]:
         out = []
-        n = cfg["n_active"]
+        n = self.n_cur
         kern = self.kernel
         for slot in range(n):
             self.cycles += SPEC["LOOP_NODE_OVERHEAD"] + SPEC["LOOP_NODE_WORDS"] \
-                + kern.execute(SPEC["OP_READ"] << SPEC["CMD_OP_LSB"], (slot, 0, 0, 0), cfg)
+                + kern.execute(SPEC["OP_READ"] << SPEC["CMD_OP_LSB"], (slot, 0, 0, 0), self._cfg(cfg))
             out += [(kern.res_valid << 31) | kern.res_x, kern.res_y, kern.res_err]
         edges = 0
         for row in range(n):

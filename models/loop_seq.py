@@ -11,7 +11,7 @@ from __future__ import annotations
 from discmahn_models.adjacency import AdjacencyModel
 from discmahn_models.spec import SPEC
 
-UPDATE, READ, CLEAR = SPEC["ADJ_OP_UPDATE"], SPEC["ADJ_OP_READ"], SPEC["ADJ_OP_CLEAR"]
+UPDATE, READ, CLEAR, SPLIT = SPEC["ADJ_OP_UPDATE"], SPEC["ADJ_OP_READ"], SPEC["ADJ_OP_CLEAR"], SPEC["ADJ_OP_SPLIT"]
 
 
 def result_word(winner: int, second: int, found: bool = True, skipped: bool = False) -> int:
@@ -48,7 +48,8 @@ class LoopSequencerModel:
         self.updated = False
         self.marks = []
 
-    def command(self, op: int, result: int = 0, node_a: int = 0, max_age: int = 0) -> int:
+    def command(self, op: int, result: int = 0, node_a: int = 0, max_age: int = 0, node_b: int = 0,
+                node_c: int = 0) -> int:
         """One command; returns its cycles from start to done. After a SAMPLE, `marks` holds the mark
         words in the order they leave (moves, then kills) and `updated` whether the adjacency changed."""
         mask = self.n_max - 1
@@ -67,4 +68,6 @@ class LoopSequencerModel:
             return SPEC["SEQ_UPDATE_OVERHEAD"] + cycles + SPEC["SEQ_WORD_CYCLES"] * len(self.marks)
         if op in (READ, CLEAR):
             return SPEC["SEQ_CMD_OVERHEAD"] + self.adj.execute(op, node_a & mask, 0, 0)
+        if op == SPLIT:  # an insertion's edge split (a, b) -> (a, c), (b, c)
+            return SPEC["SEQ_CMD_OVERHEAD"] + self.adj.execute(op, node_a, node_b, 0, node_c)
         return SPEC["SEQ_SKIP_CYCLES"]

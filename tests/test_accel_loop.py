@@ -1,11 +1,21 @@
-"""The loop sequencer's model (discmahn_models.loop_seq) against the pieces it stands for: its mark words
-are the driver's MARK register words, and its marks and cycles follow from the adjacency model's rows."""
+"""The loop's models against the pieces they stand for: the sequencer's mark words are the driver's MARK
+register words, its marks and cycles follow from the adjacency model's rows, the adjacency's edge step is
+the cpu GNG's, and the whole loop in fabric (discmahn_models.loop, insertion included) trains the paper
+subview as the float GNG does."""
 from __future__ import annotations
 
 import random
 
+import cv2
+import numpy as np
+import pytest
+
+from discmahn.gng.cpu import CpuBackend
+from discmahn.gng.params import GngParams, GngState
+from discmahn_driver.fixedpoint import min_dist2_fixed, rate_to_fixed
 from discmahn_driver.regmap import mark_words
 from discmahn_models.adjacency import AdjacencyModel
+from discmahn_models.loop import LoopModel, sample_word
 from discmahn_models.loop_seq import UPDATE, LoopSequencerModel, pack_marks, result_word
 from discmahn_models.spec import SPEC
 
@@ -82,3 +92,55 @@ def test_adjacency_update_is_the_cpu_gngs_edge_step() -> None:
             want = {(i, j, age) for i in cpu for j, age in cpu[i].items() if i < j}
             assert adj_model.edges() == want
         assert kills  # removals occurred
+
+
+def _quantisation_error(samples: np.ndarray, nodes: np.ndarray) -> float:
+    best = np.full(len(samples), np.inf)
+    for c in range(0, len(nodes), 256):
+        best = np.minimum(best, ((samples[:, None, :] - nodes[None, c:c + 256, :]) ** 2).sum(axis=2).min(axis=1))
+    return float(np.sqrt(best).mean())
+
+
+def _fabric_nodes(frame: list[int], n: int) -> np.ndarray:
+    """The valid nodes of a write-back frame (three words a slot), in pixels."""
+    frac = SPEC["COORD_FRAC_BITS"]
+    rows = [(frame[3 * i] & ((1 << 20) - 1), frame[3 * i + 1]) for i in range(n) if frame[3 * i] >> 31]
+    return np.array(rows, np.float64).reshape(-1, 2) / (1 << frac)
+
+
+@pytest.mark.slow
+def test_the_loop_in_fabric_trains_like_the_float_gng(shared_dir) -> None:
+    """20 epochs on the paper subview with the paper's parameters, the graph kept in the loop across
+    epochs (no reload): the same node count as the cpu backend and a quantisation error within 1 %.
+    (Measured: 1000 nodes each, 1.4671 px against 1.4673; about 20 s of model time.)"""
+    img = cv2.imread(str(shared_dir / "paper_subview_160x120.png"), cv2.IMREAD_GRAYSCALE)
+    ys, xs = np.nonzero(img > 127)
+    samples = np.stack([xs, ys], axis=1).astype(np.float64)
+    params = GngParams()
+    rng = np.random.default_rng(7)
+    start = samples[rng.choice(len(samples), 2, replace=False)]
+    cpu = GngState(start.copy(), np.zeros(2), np.zeros((0, 3), np.int64), 0)
+    op, frac = SPEC["CMD_OP_LSB"], SPEC["COORD_FRAC_BITS"]
+    loop = LoopModel(16, SPEC["N_MAX"], SPEC["DEG_MAX"])
+    cfg = {"n_active": 2, "rate_win": rate_to_fixed("step", params.step),
+           "rate_neigh": rate_to_fixed("neighbour_step", params.neighbour_step),
+           "decay": rate_to_fixed("error_decay_rate", params.error_decay_rate),
+           "min_dist2": min_dist2_fixed(params.min_distance_for_update), "max_age": params.max_edge_age,
+           "lam": params.n_iter_before_neuron_added, "max_nodes": params.max_nodes,
+           "split": rate_to_fixed("after_split_error_decay_rate", params.after_split_error_decay_rate)}
+    loop.host(SPEC["OP_CLEAR"] << op, (0, 0, 0, 0), cfg)
+    loop.clear_edges()
+    for slot, (x, y) in enumerate(start.astype(np.int64)):
+        loop.host(SPEC["OP_WRITE"] << op, (slot | (1 << SPEC["ARG0_VALID_BIT"]), int(x) << frac, int(y) << frac, 0), cfg)
+    frame: list[int] = []
+    for _ in range(20):
+        order = samples[rng.permutation(len(samples))]
+        cpu, _ = CpuBackend().train_epoch(cpu, order, params)
+        words = [sample_word(int(x), int(y)) for x, y in order]
+        for k, word in enumerate(words):
+            frame = loop.sample(word, k == len(words) - 1, cfg) or frame
+    nodes = _fabric_nodes(frame, loop.n_cur)
+    assert loop.outcomes["new"] > 0 and loop.outcomes["cap"] > 0  # it grew, and stopped at max_nodes
+    assert len(nodes) == len(cpu.weights) == params.max_nodes
+    q_cpu, q_fab = _quantisation_error(samples, cpu.weights), _quantisation_error(samples, nodes)
+    assert abs(q_fab - q_cpu) / q_cpu < 0.01, (q_fab, q_cpu)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import cocotb
 from discmahn_sim.axil import AxilPort
-from tb_gng_loop_core import LANES, N_MAX, Harness, _start, corners_on, random_epochs_on
+from tb_gng_loop_core import LANES, N_MAX, Harness, _start, corners_on, insertion_epochs_on, random_epochs_on
 
 from discmahn_models.spec import SPEC
 
@@ -19,7 +19,7 @@ IRQ = 1 << SPEC["LOOP_CTRL_IRQ_BIT"]
 IRQ_EN = 1 << SPEC["LOOP_CTRL_IRQ_EN_BIT"]
 BUSY = 1 << SPEC["LOOP_CTRL_BUSY_BIT"]
 PARAM_REGS = {"n_active": "N_ACTIVE", "rate_win": "RATE_WIN", "rate_neigh": "RATE_NEIGH", "decay": "DECAY",
-              "max_age": "MAX_AGE"}
+              "max_age": "MAX_AGE", "lam": "LAMBDA", "max_nodes": "MAX_NODES", "split": "SPLIT"}
 
 
 class AxilHarness(Harness):
@@ -28,6 +28,9 @@ class AxilHarness(Harness):
     def _control_init(self) -> None:
         self.port = AxilPort(self.dut, seed=37, pause_share=0.25)  # starts the clock, holds reset
         self.cycles_signal = self.dut.trace_cycles
+        self.ins_signals = (self.dut.u_core.trace_ins, self.dut.u_core.trace_ins_slot)
+        u_seq = self.dut.u_core.u_seq
+        self.mark_signals = (u_seq.mark_push, u_seq.mark_kill, u_seq.mark_word)
 
     async def reset(self) -> None:
         """Reset clears the registers and the irq enable: written again, as a driver would."""
@@ -41,7 +44,7 @@ class AxilHarness(Harness):
                 await self.port.write(REG["MIN_DIST2_HI"], value >> 32)
             else:
                 await self.port.write(REG[PARAM_REGS[name]], value)
-        for name in ("n_active", "max_age"):
+        for name in ("n_active", "max_age", "lam", "max_nodes", "split"):
             if name in cfg:
                 assert await self.port.read(REG[PARAM_REGS[name]]) == cfg[name], name
 
@@ -80,3 +83,10 @@ async def random_epochs(dut) -> None:
 @cocotb.test()
 async def two_nodes_ties_and_reset(dut) -> None:
     await corners_on(await _start(dut, 5, harness=AxilHarness))
+
+
+@cocotb.test()
+async def insertion(dut) -> None:
+    h = await _start(dut, 9, harness=AxilHarness)
+    await insertion_epochs_on(h)
+    assert await h.port.read(REG["NODES"]) == h.model.n_cur  # the slots in use after the insertions

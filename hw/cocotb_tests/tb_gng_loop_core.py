@@ -50,6 +50,8 @@ class Harness:
                 side.set_pause_generator(_pauses(random.Random(self.rng.getrandbits(32)), pause_share))
         self.model = LoopModel(LANES, N_MAX, DEG)
         self.trace: list[tuple[int, int]] = []
+        self.ins: list[int] = []  # the slots the RTL inserted (trace_ins)
+        self.marks: list[tuple[bool, int]] = []  # the sequencer's (kill, word) pushes: moved and killed nodes
         self.epochs = 0
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
         self.cfg: dict[str, int] = {}
@@ -61,6 +63,8 @@ class Harness:
                      "host_arg2", "host_arg3"):
             getattr(dut, name).value = 0
         self.cycles_signal = dut.cycles
+        self.ins_signals = (dut.trace_ins, dut.trace_ins_slot)
+        self.mark_signals = (dut.u_seq.mark_push, dut.u_seq.mark_kill, dut.u_seq.mark_word)
         Clock(dut.clk, 10, unit="ns").start()
 
     async def set_params(self, cfg: dict[str, int]) -> None:
@@ -102,11 +106,18 @@ class Harness:
             await RisingEdge(dut.clk)
             if int(dut.trace_valid.value):
                 self.trace.append((int(dut.trace_result.value), int(self.cycles_signal.value)))
+            if int(self.ins_signals[0].value):
+                self.ins.append(int(self.ins_signals[1].value))
+            push, kill, word = self.mark_signals
+            if int(push.value):
+                self.marks.append((bool(int(kill.value)), int(word.value)))
 
-    async def configure(self, n_active: int, max_age: int) -> None:
+    async def configure(self, n_active: int, max_age: int, lam: int = 0, max_nodes: int = 0,
+                        split: int = 0) -> None:
         cfg = {"n_active": n_active, "rate_win": self.rng.randrange(0, 1 << 16),
                "rate_neigh": self.rng.randrange(0, 1 << 13), "decay": self.rng.randrange(60000, 1 << 16),
-               "min_dist2": self.rng.choice([0, 9 << 16]), "max_age": max_age}
+               "min_dist2": self.rng.choice([0, 9 << 16]), "max_age": max_age, "lam": lam,
+               "max_nodes": max_nodes, "split": split}
         await self.set_params(cfg)
         self.cfg = cfg
 
@@ -149,6 +160,8 @@ class Harness:
         ctx = f"epoch {self.epochs} ({len(samples)} samples)"
         words = [sample_word(x, y) for x, y in samples]
         first = len(self.model.trace)
+        ins_first = len(self.ins)
+        marks_first, want_marks_first = len(self.marks), len(self.model.marks)
         await self.source.send(AxiStreamFrame(words))
         want = None
         for k, w in enumerate(words):
@@ -165,6 +178,9 @@ class Harness:
         for k in range(1, len(stamps)):
             assert stamps[k] - stamps[k - 1] == want_stamps[k] - want_stamps[k - 1], f"{ctx}: sample {k - 1} cycles"
         assert await self.cycles() == self.model.cycles, f"{ctx}: cycles"
+        assert self.marks[marks_first:] == self.model.marks[want_marks_first:], f"{ctx}: moved / killed nodes differ"
+        want_ins = [slot for slot in self.model.inserted[first:] if slot >= 0]
+        assert self.ins[ins_first:] == want_ins, f"{ctx}: inserted {self.ins[ins_first:]} != model {want_ins}"
         if len(stamps) > 1:  # the figure docs/accelerator.md quotes: measured on the RTL's counter
             self.dut._log.info(f"{ctx}: {(stamps[-1] - stamps[0]) / (len(stamps) - 1):.1f} working cycles a sample "
                                f"(L = {LANES}, n_active = {self.cfg['n_active']})")
@@ -205,6 +221,28 @@ async def random_epochs_on(h: Harness) -> None:
     assert all(h.cover.values()), h.cover
 
 
+async def insertion_epochs_on(h: Harness) -> None:
+    """Insertion every lam updates: epochs back to back without a reload, the node count growing to the
+    max_nodes cap while small max_age values kill nodes whose slots the next insertions reuse; then a
+    largest-error node without neighbours (max_age 0 removes every edge of the winner). Shared with
+    tb_gng_loop."""
+    rng = random.Random(8)
+    cap = min(14, N_MAX)
+    await h.configure(4, 20, lam=3, max_nodes=cap, split=rng.randrange(1 << 15, (1 << 16) + 1))
+    await h.load(_samples(rng, 4, 64))
+    per = max(N_SAMPLES // 5, 1)
+    for max_age, lam in ((20, 3), (2, 2), (30, 4), (1, 1), (8, 2)):
+        h.cfg.update(max_age=max_age, lam=lam)
+        await h.set_params({"max_age": max_age, "lam": lam})
+        await h.epoch(_samples(rng, per, 64))
+    # top without a neighbour: a fresh graph without edges under max_age 0
+    await h.configure(5, 0, lam=1, max_nodes=cap, split=1 << 15)
+    await h.load(_samples(rng, 5, 64))
+    await h.epoch(_samples(rng, 12, 64))
+    out = h.model.outcomes
+    assert out["new"] and out["reuse"] and out["cap"] and out["lonely"], out
+
+
 async def corners_on(h: Harness) -> None:
     """N = 2, ties, a reset in mid-epoch; shared with tb_gng_loop."""
     dut = h.dut
@@ -238,3 +276,8 @@ async def random_epochs(dut) -> None:
 @cocotb.test()
 async def two_nodes_ties_and_reset(dut) -> None:
     await corners_on(await _start(dut, 5))
+
+
+@cocotb.test()
+async def insertion(dut) -> None:
+    await insertion_epochs_on(await _start(dut, 9))

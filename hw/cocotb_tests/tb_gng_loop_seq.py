@@ -13,7 +13,7 @@ import cocotb
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
 
-from discmahn_models.loop_seq import CLEAR, READ, UPDATE, LoopSequencerModel, result_word
+from discmahn_models.loop_seq import CLEAR, READ, SPLIT, UPDATE, LoopSequencerModel, result_word
 from discmahn_models.spec import SPEC
 
 N_MAX = int(os.environ["GNG_N_MAX"])
@@ -33,7 +33,7 @@ class Harness:
         self.model = LoopSequencerModel(N_MAX, DEG)
         self.count = 0
         self.marks: list[tuple[bool, int]] = []
-        self.cover = {"moves": 0, "kills": 0, "skips": 0, "words3": 0}
+        self.cover = {"moves": 0, "kills": 0, "skips": 0, "words3": 0, "splits": 0}
 
     async def watch_marks(self) -> None:
         """Every word on the mark port, as the kernel would take it at the clock edge."""
@@ -50,6 +50,8 @@ class Harness:
         dut.op.value = 0
         dut.result.value = 0
         dut.node_a.value = 0
+        dut.node_b.value = 0
+        dut.node_c.value = 0
         dut.max_age.value = 0
         await ClockCycles(dut.clk, 3)
         await FallingEdge(dut.clk)
@@ -57,12 +59,15 @@ class Harness:
         self.model.reset()
         self.marks = []
 
-    async def command(self, op: int, result: int = 0, node_a: int = 0, max_age: int = 0) -> None:
+    async def command(self, op: int, result: int = 0, node_a: int = 0, max_age: int = 0, node_b: int = 0,
+                      node_c: int = 0) -> None:
         dut = self.dut
         self.marks = []
         dut.op.value = op
         dut.result.value = result
         dut.node_a.value = node_a
+        dut.node_b.value = node_b
+        dut.node_c.value = node_c
         dut.max_age.value = max_age
         dut.start.value = 1
         await FallingEdge(dut.clk)
@@ -72,7 +77,7 @@ class Harness:
             await FallingEdge(dut.clk)
             measured += 1
             assert measured < 4 * N_MAX + 64, "no done"
-        want = self.model.command(op, result, node_a, max_age)
+        want = self.model.command(op, result, node_a, max_age, node_b, node_c)
         self.count += 1
         ctx = f"command {self.count} op {op} result {result:#010x} node {node_a} max_age {max_age}"
         assert measured == want == int(dut.cycles.value), \
@@ -132,8 +137,15 @@ async def random_samples(dut) -> None:
               (N_MAX, lambda: rng.randrange(0, 256))]                   # the whole table
     for nodes, max_age in phases:
         for _ in range(N_OPS // len(phases)):
-            if rng.random() < 0.95:
+            r = rng.random()
+            edges = sorted(h.model.adj.edges())
+            free = [n for n in range(N_MAX) if not h.model.adj.valid[n].any()]
+            if r < 0.92:
                 await h.command(UPDATE, _result(rng, nodes), max_age=max_age())
+            elif r < 0.95 and edges and free:  # an insertion's edge split, towards a node without edges
+                a, b, _ = rng.choice(edges)
+                await h.command(SPLIT, node_a=a, node_b=b, node_c=rng.choice(free))
+                h.cover["splits"] += 1
             else:
                 await h.command(rng.choice([0, READ]), node_a=rng.randrange(nodes))
         await h.check_rows(range(min(nodes, N_MAX)))

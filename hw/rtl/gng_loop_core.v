@@ -6,13 +6,22 @@
 //      next sweep (the winner's surviving neighbours move, the nodes left without edges are killed).
 // After the epoch's last sample (TLAST) a flush sweep (no search) applies the last marks and decay, then
 // the node and edge tables go out on the output stream, TLAST on the last word, and irq rises (until
-// irq_ack). The node count stays fixed: no insertion (lambda) in this version.
+// irq_ack).
+// Insertion (NeuPy's, in the driver's fixed point): after every lam-th update (lam > 0), if fewer than
+// max_nodes nodes live (slots in use less the free ones): a sweep without search or decay (the pending
+// moves and kills applied, the largest-error node `top` found), top's adjacency row read, each
+// neighbour's error read (the largest wins, ties to the lower slot), top read; the errors of top and
+// its mate times `split` (Q1.16, floored), the new node at the floored midpoint with error 0, in the
+// lowest free slot (a killed node's, from a bitmap scanned FREE_WORD bits a step) or else slot n_cur,
+// which then grows by one; the edge split (gng_adjacency SPLIT). No neighbour: no insertion. The
+// update's decay stays pending for the next sweep (NeuPy decays after the insertion).
 // Sample word (hw/gng_spec.toml [fields], LOOP_*): x [11:0], y [23:12] (integer pixels).
 // Output frame: per slot < n_active three words: {valid [31], x [19:0]}, y [19:0], error [31:0]; then one
 // EDGE word per edge (gng_update's format: tag 2 [31:30], b [9:0], a [19:10], age [27:20], a < b, rows in
 // slot order); then END (tag 3, edge count [15:0], TLAST).
 // Host port (while idle, the stream waits): host_start runs one kernel command (host_cmd, host_arg*:
-// CLEAR, WRITE of a node, ...), host_clear_edges empties the adjacency.
+// CLEAR, WRITE of a node, ...) and takes n_active as the slots in use (a graph load: the free slots and
+// the insertion phase are forgotten); host_clear_edges empties the adjacency.
 // `cycles` counts the working cycles (not those waiting for a sample, not those with an output word held
 // by TREADY low): a sample costs the kernel's sweep + the sequencer's command + LOOP_SAMPLE_OVERHEAD.
 // Reset clears the registers, not the node and edge memories (block RAM): clear both first.
@@ -34,6 +43,9 @@ module gng_loop_core #(
     input  wire [`GNG_RATE_BITS-1:0]     decay,
     input  wire [`GNG_DIST2_BITS-1:0]    min_dist2,
     input  wire [`GNG_AGE_BITS-1:0]      max_age,
+    input  wire [15:0]                   lam,        // insert every lam updates; 0: never
+    input  wire [15:0]                   max_nodes,  // no insertion with this many nodes live (<= N_MAX)
+    input  wire [`GNG_RATE_BITS-1:0]     split,      // the split error decay, Q1.16
     // host commands while idle
     input  wire                          host_start,
     input  wire [31:0]                   host_cmd,
@@ -48,6 +60,9 @@ module gng_loop_core #(
     output reg  [31:0]                   cycles,
     output wire                          trace_valid,  // a search result taken by the sequencer
     output wire [31:0]                   trace_result, //   (the kernel's RES_WIN word)
+    output wire                          trace_ins,    // a node inserted, in slot trace_ins_slot
+    output wire [$clog2(N_MAX)-1:0]      trace_ins_slot,
+    output reg  [15:0]                   n_nodes,      // the slots in use
     // AXI4-Stream in: samples, TLAST on the epoch's last
     /* verilator lint_off UNUSEDSIGNAL */  // bits [31:24] of a sample word are zero
     input  wire [31:0]                   s_axis_tdata,
@@ -72,13 +87,23 @@ module gng_loop_core #(
         end
     endgenerate
 
-    localparam [3:0] S_IDLE = 4'd0, S_KSTART = 4'd1, S_KWAIT = 4'd2, S_SSTART = 4'd3, S_SWAIT = 4'd4,
-                     S_NOUT = 4'd5, S_EDGES = 4'd6, S_EOUT = 4'd7, S_END = 4'd8, S_ENDOUT = 4'd9;
-    localparam [2:0] P_SAMPLE = 3'd0, P_FLUSH = 3'd1, P_HOST = 3'd2, P_NODE = 3'd3, P_ROW = 3'd4,
-                     P_CLEAR = 3'd5;
+    localparam [4:0] S_IDLE = 5'd0, S_KSTART = 5'd1, S_KWAIT = 5'd2, S_SSTART = 5'd3, S_SWAIT = 5'd4,
+                     S_NOUT = 5'd5, S_EDGES = 5'd6, S_EOUT = 5'd7, S_END = 5'd8, S_ENDOUT = 5'd9,
+                     S_ICHK = 5'd10, S_ICHK2 = 5'd11, S_INB = 5'd12, S_INB2 = 5'd13, S_ISCAN = 5'd14,
+                     S_ISCAN2 = 5'd15, S_IENC = 5'd16, S_IMUL1 = 5'd17, S_IMUL2 = 5'd18, S_IFIN = 5'd19,
+                     S_IEND = 5'd20;
+    localparam [3:0] P_SAMPLE = 4'd0, P_FLUSH = 4'd1, P_HOST = 4'd2, P_NODE = 4'd3, P_ROW = 4'd4,
+                     P_CLEAR = 4'd5, P_IFLUSH = 4'd6, P_IROW = 4'd7, P_INB = 4'd8, P_ITOP = 4'd9,
+                     P_IWT = 4'd10, P_IWM = 4'd11, P_IWN = 4'd12, P_ISPLIT = 4'd13;
+    localparam EW = `GNG_ERR_BITS;
+    localparam RB = `GNG_RATE_BITS;
+    localparam FW = (N_MAX < `GNG_LOOP_FREE_WORD) ? N_MAX : `GNG_LOOP_FREE_WORD;  // free bits a scan step
+    localparam FWB = $clog2(FW);
+    localparam NW = N_MAX / FW;
+    localparam NWB = (NW > 1) ? $clog2(NW) : 1;
 
-    reg [3:0]    state;
-    reg [2:0]    phase;
+    reg [4:0]    state;
+    reg [3:0]    phase;
     reg [31:0]   cmd_r, arg0_r, arg1_r, arg2_r, arg3_r;
     reg          last_r, pend;
     reg [IW-1:0] slot;
@@ -86,7 +111,28 @@ module gng_loop_core #(
     reg [15:0]   edges;
     reg [DEG-1:0] emask;
 
-    wire [15:0] n_last = n_active - 16'd1;
+    // ---------------------------------------------------------------- insertion state
+    reg [15:0]   n_cur;                  // slots in use: swept, written back
+    reg [15:0]   lam_cnt, lam_m1;        // updates since the last insertion point; lam - 1
+    reg          lam_hit, lam_en;        // registered: lam_cnt >= lam - 1, lam != 0
+    reg [N_MAX-1:0] freem;               // killed slots, free for reuse
+    reg [15:0]   free_cnt, live_r;
+    reg [IW-1:0] mate, new_slot, cur_nb, scan_base;
+    reg          best_v, c_gt, c_eq, c_lt, from_free;
+    reg [EW-1:0] best_err, top_err;
+    reg [CB-1:0] best_x, best_y, top_x, top_y;
+    /* verilator lint_off UNUSEDSIGNAL */  // the sums' low bits and the products' fraction are floored away
+    reg [CB:0]   sx, sy;
+    (* keep *) reg [EW+RB-1:0] p_t, p_m;  // the split-error products (one DSP pair each)
+    /* verilator lint_on UNUSEDSIGNAL */
+    reg [NWB-1:0] ptr, ptr_last;
+    reg [FW-1:0] fw_r, fw_oh;
+    assign trace_ins = (state == S_IFIN);
+    assign trace_ins_slot = new_slot;
+
+    // n_cur - 1, registered (n_cur changes only at a host command or an insertion, many cycles before the
+    // write-back and the next scan read it)
+    reg [15:0]  n_last;
     assign s_axis_tready = (state == S_IDLE) && !host_start && !host_clear_edges;
     assign busy = (state != S_IDLE);
     wire take = s_axis_tvalid && s_axis_tready;
@@ -113,14 +159,17 @@ module gng_loop_core #(
     gng_kernel #(.LANES(LANES), .N_MAX(N_MAX)) u_kernel (
         .clk(clk), .rst(rst), .start(state == S_KSTART), .cmd(cmd_r),
         .arg0(arg0_r), .arg1(arg1_r), .arg2(arg2_r), .arg3(arg3_r),
-        .n_active(n_active), .rate_win(rate_win), .rate_neigh(rate_neigh), .decay(decay),
+        .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .decay(decay),
         .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
         .busy(kbusy), .done(kdone), .list_count(list_count), .cycles(kcycles),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid));
-    wire [1:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE : (phase == P_ROW) ? `GNG_ADJ_OP_READ : `GNG_ADJ_OP_CLEAR;
+    wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
+                     (phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
+                     (phase == P_ISPLIT) ? `GNG_ADJ_OP_SPLIT : `GNG_ADJ_OP_CLEAR;
     gng_loop_seq #(.N_MAX(N_MAX), .DEG(DEG)) u_seq (
         .clk(clk), .rst(rst), .start(state == S_SSTART), .op(sop), .result(res_win), .node_a(slot),
+        .node_b(mate), .node_c(new_slot),
         .max_age(max_age), .busy(sbusy), .done(sdone), .cycles(scycles), .updated(s_updated),
         .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
         .res_valid(s_valid), .res_nb(s_nb), .res_age(s_age));
@@ -145,7 +194,70 @@ module gng_loop_core #(
         end
     end
 
-    localparam [31:0] OP_SWEEP = `GNG_OP_SWEEP, OP_READ = `GNG_OP_READ;
+    // The free-slot map. A kill word's (up to three) slots are decoded in two halves into one-hot
+    // registers (one LUT a bit), and the next cycle sets the map: bit i = OR over the entries of
+    // (enabled, hi[i >> LB], lo[i % 2**LB]), and the slot an insertion takes is cleared the same way, so
+    // no bit of the map sees more than two LUT levels (a variable index would be a 1024-bit shifter).
+    localparam MEB = `GNG_MARK_ENTRY_BITS;
+    localparam PER = `GNG_MARKS_PER_WORD;
+    localparam LB = IW / 2;
+    localparam HB = IW - LB;
+    reg [PER-1:0]        k_en;
+    reg [PER*(1<<LB)-1:0] k_lo;
+    reg [PER*(1<<HB)-1:0] k_hi;
+    reg [(1<<LB)-1:0]    n_lo;
+    reg [(1<<HB)-1:0]    n_hi;
+    integer p, i;
+    always @* begin
+        for (i = 0; i < (1 << LB); i = i + 1) n_lo[i] = (new_slot[LB-1:0] == i[LB-1:0]);
+        for (i = 0; i < (1 << HB); i = i + 1) n_hi[i] = (new_slot[IW-1:LB] == i[HB-1:0]);
+    end
+    always @(posedge clk) begin
+        for (p = 0; p < PER; p = p + 1) begin
+            k_en[p] <= !rst && mark_push && mark_kill && mark_word[`GNG_MARK_COUNT_LSB +: 2] > p[1:0];
+            for (i = 0; i < (1 << LB); i = i + 1) k_lo[p*(1<<LB) + i] <= (mark_word[p*MEB +: LB] == i[LB-1:0]);
+            for (i = 0; i < (1 << HB); i = i + 1) k_hi[p*(1<<HB) + i] <= (mark_word[p*MEB + LB +: HB] == i[HB-1:0]);
+        end
+    end
+    reg [N_MAX-1:0] fset, fclr;
+    always @* begin
+        for (i = 0; i < N_MAX; i = i + 1) begin
+            fset[i] = 1'b0;
+            for (p = 0; p < PER; p = p + 1)
+                fset[i] = fset[i] | (k_en[p] & k_hi[p*(1<<HB) + (i >> LB)] & k_lo[p*(1<<LB) + (i % (1 << LB))]);
+            fclr[i] = (state == S_IFIN) && from_free && n_hi[i >> LB] && n_lo[i % (1 << LB)];
+        end
+    end
+    // the scanned word: an AND-OR over the words (a variable part-select would be a shifter)
+    reg [FW-1:0] fw_sel;
+    integer w;
+    always @* begin
+        fw_sel = {FW{1'b0}};
+        for (w = 0; w < NW; w = w + 1)
+            if (ptr == w[NWB-1:0]) fw_sel = fw_sel | freem[w*FW +: FW];
+    end
+    // the lowest set bit of the scanned word, one-hot (each bit an AND with the OR of the bits below: two
+    // LUT levels, where fw_r & -fw_r would be a carry chain)
+    reg [FW-1:0] fw_low;
+    reg          below;
+    integer b, q;
+    always @* begin
+        for (q = 0; q < FW; q = q + 1) begin
+            below = 1'b0;
+            for (b = 0; b < q; b = b + 1) below = below | fw_r[b];
+            fw_low[q] = fw_r[q] & !below;
+        end
+    end
+    // the index of a one-hot free word (an OR per result bit)
+    reg [IW-1:0] enc;
+    always @* begin
+        enc = scan_base;
+        for (q = 0; q < FW; q = q + 1)
+            if (fw_oh[q]) enc = enc | q[IW-1:0];
+    end
+
+    localparam [31:0] OP_SWEEP = `GNG_OP_SWEEP, OP_READ = `GNG_OP_READ, OP_WRITE = `GNG_OP_WRITE;
+    localparam [31:0] VALID_ARG = 32'd1 << `GNG_ARG0_VALID_BIT;
     localparam [1:0] TAG_EDGE = `GNG_UPD_TAG_EDGE, TAG_END = `GNG_UPD_TAG_END;
     always @(posedge clk) begin
         if (rst) begin
@@ -164,14 +276,45 @@ module gng_loop_core #(
             wsel <= 2'd0;
             edges <= 16'd0;
             emask <= 0;
+            n_cur <= 16'd0;
+            n_last <= 16'd0;
+            n_nodes <= 16'd0;
+            lam_cnt <= 16'd0;
+            lam_m1 <= 16'd0;
+            lam_hit <= 1'b0;
+            lam_en <= 1'b0;
+            freem <= {N_MAX{1'b0}};
+            free_cnt <= 16'd0;
+            live_r <= 16'd0;
+            mate <= 0;
+            new_slot <= 0;
+            cur_nb <= 0;
+            scan_base <= 0;
+            best_v <= 1'b0;
+            from_free <= 1'b0;
+            ptr <= 0;
+            ptr_last <= 0;
             m_axis_tdata <= 32'd0;
             m_axis_tvalid <= 1'b0;
             m_axis_tlast <= 1'b0;
         end else begin
             if (irq_ack) irq <= 1'b0;
             if (!wait_in && !held) cycles <= cycles + 32'd1;
+            lam_m1 <= lam - 16'd1;
+            lam_en <= |lam;
+            lam_hit <= (lam_cnt >= lam_m1);  // >=: a smaller lam written mid-run is due at once
+            n_last <= n_cur - 16'd1;
+            ptr_last <= n_last[FWB +: NWB];
+            n_nodes <= n_cur;
+            freem <= (freem | fset) & ~fclr;  // kills set, the slot an insertion takes cleared
+            if (mark_push && mark_kill) free_cnt <= free_cnt + {14'd0, mark_word[`GNG_MARK_COUNT_LSB +: 2]};
+            else if (state == S_IFIN && from_free) free_cnt <= free_cnt - 16'd1;
             case (state)
                 S_IDLE: if (host_start) begin
+                    n_cur <= n_active;   // a graph load: its node count, nothing free, a new phase
+                    lam_cnt <= 16'd0;
+                    freem <= {N_MAX{1'b0}};
+                    free_cnt <= 16'd0;
                     cmd_r <= host_cmd;
                     arg0_r <= host_arg0;
                     arg1_r <= host_arg1;
@@ -210,6 +353,47 @@ module gng_loop_core #(
                             wsel <= 2'd0;
                             state <= S_NOUT;
                         end
+                        P_IFLUSH: if (res_max[`GNG_RES_FOUND_BIT]) begin  // top: its row
+                            slot <= res_max[IW-1:0];
+                            phase <= P_IROW;
+                            state <= S_SSTART;
+                        end else begin
+                            state <= S_IEND;
+                        end
+                        P_INB: begin  // a neighbour's error against the best so far
+                            c_gt <= res_err > best_err;
+                            c_eq <= res_err == best_err;
+                            c_lt <= cur_nb < mate;
+                            state <= S_INB2;
+                        end
+                        P_ITOP: begin
+                            top_err <= res_err;
+                            top_x <= res_x;
+                            top_y <= res_y;
+                            ptr <= 0;
+                            scan_base <= 0;
+                            state <= S_ISCAN;
+                        end
+                        P_IWT: begin  // the mate's new error
+                            arg0_r <= {{(32 - IW){1'b0}}, mate} | VALID_ARG;
+                            arg1_r <= {{(32 - CB){1'b0}}, best_x};
+                            arg2_r <= {{(32 - CB){1'b0}}, best_y};
+                            arg3_r <= p_m[`GNG_RATE_FRAC_BITS +: EW];
+                            phase <= P_IWM;
+                            state <= S_KSTART;
+                        end
+                        P_IWM: begin  // the new node at the midpoint, error 0
+                            arg0_r <= {{(32 - IW){1'b0}}, new_slot} | VALID_ARG;
+                            arg1_r <= {{(32 - CB){1'b0}}, sx[CB:1]};
+                            arg2_r <= {{(32 - CB){1'b0}}, sy[CB:1]};
+                            arg3_r <= 32'd0;
+                            phase <= P_IWN;
+                            state <= S_KSTART;
+                        end
+                        P_IWN: begin
+                            phase <= P_ISPLIT;
+                            state <= S_SSTART;
+                        end
                         default: state <= S_IDLE;  // P_HOST
                     endcase
                 end
@@ -218,7 +402,10 @@ module gng_loop_core #(
                     case (phase)
                         P_SAMPLE: begin
                             pend <= s_updated;
-                            if (last_r) begin  // the flush sweep: the last marks and decay, no search
+                            if (s_updated && lam_en) lam_cnt <= lam_hit ? 16'd0 : lam_cnt + 16'd1;
+                            if (s_updated && lam_en && lam_hit) begin
+                                state <= S_ICHK;  // the lam-th update: an insertion is due
+                            end else if (last_r) begin  // the flush sweep: the last marks and decay, no search
                                 cmd_r <= (OP_SWEEP << `GNG_CMD_OP_LSB) | ({31'd0, s_updated} << `GNG_CMD_DECAY_BIT);
                                 phase <= P_FLUSH;
                                 state <= S_KSTART;
@@ -231,8 +418,102 @@ module gng_loop_core #(
                                 emask[j] <= s_valid[j] && s_nb[j*IW +: IW] > slot;
                             state <= S_EDGES;
                         end
+                        P_IROW: begin
+                            emask <= s_valid;
+                            best_v <= 1'b0;
+                            state <= S_INB;
+                        end
+                        P_ISPLIT: state <= S_IFIN;
                         default: state <= S_IDLE;  // P_CLEAR
                     endcase
+                end
+                S_ICHK: begin
+                    live_r <= n_cur - free_cnt;
+                    state <= S_ICHK2;
+                end
+                S_ICHK2: if (live_r < max_nodes) begin  // the sweep that finds top
+                    cmd_r <= OP_SWEEP << `GNG_CMD_OP_LSB;
+                    phase <= P_IFLUSH;
+                    state <= S_KSTART;
+                end else begin
+                    state <= S_IEND;
+                end
+                S_INB: if (emask == 0) begin
+                    if (best_v) begin  // read top
+                        cmd_r <= OP_READ << `GNG_CMD_OP_LSB;
+                        arg0_r <= {{(32 - IW){1'b0}}, slot};
+                        phase <= P_ITOP;
+                        state <= S_KSTART;
+                    end else begin
+                        state <= S_IEND;  // top has no neighbour: no insertion
+                    end
+                end else begin  // read the next neighbour
+                    cmd_r <= OP_READ << `GNG_CMD_OP_LSB;
+                    arg0_r <= {{(32 - IW){1'b0}}, nb_pick};
+                    cur_nb <= nb_pick;
+                    emask <= emask & ~edge_oh;
+                    phase <= P_INB;
+                    state <= S_KSTART;
+                end
+                S_INB2: begin
+                    if (!best_v || c_gt || (c_eq && c_lt)) begin
+                        best_v <= 1'b1;
+                        mate <= cur_nb;
+                        best_err <= res_err;
+                        best_x <= res_x;
+                        best_y <= res_y;
+                    end
+                    state <= S_INB;
+                end
+                S_ISCAN: begin
+                    fw_r <= fw_sel;
+                    state <= S_ISCAN2;
+                end
+                S_ISCAN2: begin
+                    fw_oh <= fw_low;  // the lowest free bit, one-hot
+                    if (fw_r != 0) begin
+                        state <= S_IENC;
+                    end else if (ptr == ptr_last) begin  // nothing free: the next slot
+                        new_slot <= n_cur[IW-1:0];
+                        from_free <= 1'b0;
+                        state <= S_IMUL1;
+                    end else begin
+                        ptr <= ptr + 1'b1;
+                        scan_base <= scan_base + FW[IW-1:0];
+                        state <= S_ISCAN;
+                    end
+                end
+                S_IENC: begin
+                    new_slot <= enc;
+                    from_free <= 1'b1;
+                    state <= S_IMUL1;
+                end
+                S_IMUL1: begin
+                    p_t <= top_err * split;
+                    p_m <= best_err * split;
+                    sx <= {1'b0, top_x} + {1'b0, best_x};
+                    sy <= {1'b0, top_y} + {1'b0, best_y};
+                    state <= S_IMUL2;
+                end
+                S_IMUL2: begin  // top's new error
+                    cmd_r <= OP_WRITE << `GNG_CMD_OP_LSB;
+                    arg0_r <= {{(32 - IW){1'b0}}, slot} | VALID_ARG;
+                    arg1_r <= {{(32 - CB){1'b0}}, top_x};
+                    arg2_r <= {{(32 - CB){1'b0}}, top_y};
+                    arg3_r <= p_t[`GNG_RATE_FRAC_BITS +: EW];
+                    phase <= P_IWT;
+                    state <= S_KSTART;
+                end
+                S_IFIN: begin
+                    if (!from_free) n_cur <= n_cur + 16'd1;
+                    state <= S_IEND;
+                end
+                S_IEND: if (last_r) begin  // the epoch's flush sweep, the pending decay with it
+                    cmd_r <= (OP_SWEEP << `GNG_CMD_OP_LSB) | ({31'd0, pend} << `GNG_CMD_DECAY_BIT);
+                    phase <= P_FLUSH;
+                    state <= S_KSTART;
+                end else begin
+                    state <= S_IDLE;
                 end
                 S_NOUT: if (m_axis_tready) begin
                     case (wsel)

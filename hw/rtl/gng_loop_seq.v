@@ -10,8 +10,9 @@
 //     the kernel's mark port (mark_push, mark_kill, mark_word). The winner's own move is the kernel's
 //     (its pending winner). `updated` says whether the result was an update (the next sweep decays).
 //   READ (ADJ_OP_READ): row node_a in res_* (for the end-of-epoch edge table). CLEAR: every row empty.
+//   SPLIT (ADJ_OP_SPLIT): the adjacency's SPLIT(node_a, node_b, node_c), an insertion's edge split.
 // Cycles from start to done (`cycles`): an update SEQ_UPDATE_OVERHEAD + the adjacency's UPDATE +
-// SEQ_WORD_CYCLES per mark word; READ / CLEAR SEQ_CMD_OVERHEAD + the adjacency's; anything else
+// SEQ_WORD_CYCLES per mark word; READ / CLEAR / SPLIT SEQ_CMD_OVERHEAD + the adjacency's; anything else
 // SEQ_SKIP_CYCLES. At most DEG + 1 marks a sample (a's row, and b's dropped neighbour), so the kernel's
 // list (LIST_MAX) never overflows: DEG is checked against it.
 // Reset clears the registers, not the adjacency rows (block RAM): clear first.
@@ -26,11 +27,13 @@ module gng_loop_seq #(
     input  wire                         clk,
     input  wire                         rst,
     input  wire                         start,
-    input  wire [1:0]                   op,
+    input  wire [2:0]                   op,
     /* verilator lint_off UNUSEDSIGNAL */  // node fields wider than log2(N_MAX): the high bits are ignored
     input  wire [31:0]                  result,      // SAMPLE: the kernel's RES_WIN word
     /* verilator lint_on UNUSEDSIGNAL */
-    input  wire [$clog2(N_MAX)-1:0]     node_a,      // READ: the row
+    input  wire [$clog2(N_MAX)-1:0]     node_a,      // READ: the row; SPLIT: a
+    input  wire [$clog2(N_MAX)-1:0]     node_b,      // SPLIT: b
+    input  wire [$clog2(N_MAX)-1:0]     node_c,      // SPLIT: c, the new node
     input  wire [`GNG_AGE_BITS-1:0]     max_age,
     output wire                         busy,
     output reg                          done,
@@ -62,8 +65,8 @@ module gng_loop_seq #(
                      S_DONE = 3'd5;
 
     reg [2:0]    state;
-    reg [1:0]    op_r;
-    reg [IW-1:0] a_r, b_r;
+    reg [2:0]    op_r;
+    reg [IW-1:0] a_r, b_r, c_r;
     reg [AW-1:0] max_r;
     reg [DEG-1:0]      mv;        // row a's entries still to send as moves
     reg [DEG*IW-1:0]   mv_node;
@@ -80,7 +83,7 @@ module gng_loop_seq #(
     wire [TASKS-1:0]    adj_iso;
     wire [TASKS*IW-1:0] adj_iso_node;
     gng_adjacency #(.N_MAX(N_MAX), .DEG(DEG)) u_adj (
-        .clk(clk), .rst(rst), .start(state == S_ASTART), .op({1'b0, op_r}), .node_a(a_r), .node_b(b_r), .node_c({IW{1'b0}}),
+        .clk(clk), .rst(rst), .start(state == S_ASTART), .op(op_r), .node_a(a_r), .node_b(b_r), .node_c(c_r),
         .max_age(max_r), .busy(adj_busy), .done(adj_done), .cycles(adj_cycles),
         .res_valid(res_valid), .res_nb(res_nb), .res_age(res_age), .res_iso(adj_iso), .res_iso_node(adj_iso_node));
 
@@ -122,9 +125,10 @@ module gng_loop_seq #(
             state <= S_IDLE;
             cycles <= 16'd0;
             updated <= 1'b0;
-            op_r <= 2'd0;
+            op_r <= 3'd0;
             a_r <= 0;
             b_r <= 0;
+            c_r <= 0;
             max_r <= 0;
             mv <= 0;
             mv_node <= 0;
@@ -148,7 +152,10 @@ module gng_loop_seq #(
                                   && result[IW-1:0] != result[`GNG_RES_SECOND_LSB +: IW]) ? S_ASTART : S_DONE;
                     end else begin
                         a_r <= node_a;
-                        state <= (op == `GNG_ADJ_OP_READ || op == `GNG_ADJ_OP_CLEAR) ? S_ASTART : S_DONE;
+                        b_r <= node_b;
+                        c_r <= node_c;
+                        state <= (op == `GNG_ADJ_OP_READ || op == `GNG_ADJ_OP_CLEAR || op == `GNG_ADJ_OP_SPLIT)
+                                 ? S_ASTART : S_DONE;
                     end
                 end
                 S_ASTART: state <= S_AWAIT;  // the adjacency takes the command
