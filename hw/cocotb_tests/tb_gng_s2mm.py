@@ -14,10 +14,9 @@ import cocotb
 from cocotb.clock import Clock
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
 from cocotbext.axi import AxiRamWrite, AxiStreamBus, AxiStreamFrame, AxiStreamSource, AxiWriteBus
-
 from discmahn_models import dma
-from discmahn_sim.axil import random_pauses
 from discmahn_models.spec import SPEC
+from discmahn_sim.axil import random_pauses
 
 RAM_BYTES = 1 << 16
 BEAT = dma.BEAT_BYTES

@@ -3,11 +3,11 @@ under both simulators with the spec's widths and burst length (cocotbext-axi RAM
 every channel, stream pauses)."""
 from __future__ import annotations
 
-import pytest
+from pathlib import Path
 
+import pytest
 from cocotb_tools.check_results import get_results
 from discmahn_sim import simulator
-from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 

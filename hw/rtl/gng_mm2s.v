@@ -18,7 +18,7 @@
 module gng_mm2s #(
     parameter ADDR_W = `GNG_DMA_ADDR_BITS,        // AXI4 address width: 13..64 (a 4 KB page and more)
     parameter DATA_W = `GNG_DMA_DATA_BITS,        // AXI4 data width = stream width: 32 or 64
-    parameter LEN_W = `GNG_DMA_LEN_BITS,          // descriptor byte length width: log2(DATA_W / 8) + 2 .. 32
+    parameter LEN_W = `GNG_DMA_LEN_BITS,          // descriptor byte length width: log2(DATA_W / 8) + 9 .. 32 (a 256-beat burst fits)
     parameter BURST = `GNG_DMA_BURST_BEATS,       // beats per burst at most: a power of two, 2..256, BURST * DATA_W / 8 <= 4096
     parameter OUTSTANDING = `GNG_DMA_MAX_OUTSTANDING  // read bursts in flight at most: 1..15
 ) (
@@ -72,8 +72,8 @@ module gng_mm2s #(
         if (DATA_W != 32 && DATA_W != 64) begin : g_bad_data
             GNG_MM2S_DATA_W_must_be_32_or_64 bad_parameter();
         end
-        if (LEN_W < BSH + 2 || LEN_W > 32) begin : g_bad_len
-            GNG_MM2S_LEN_W_must_be_log2_bytes_plus_2_to_32 bad_parameter();
+        if (LEN_W < BSH + 9 || LEN_W > 32) begin : g_bad_len
+            GNG_MM2S_LEN_W_must_be_log2_bytes_plus_9_to_32 bad_parameter();
         end
         if (BURST < 2 || BURST > 256 || (BURST & (BURST - 1)) != 0 || BURST * BYTES > 4096) begin : g_bad_burst
             GNG_MM2S_BURST_must_be_a_power_of_two_2_to_256_within_4KB bad_parameter();
@@ -98,11 +98,10 @@ module gng_mm2s #(
     reg              page_carry;          // the low 12 bits' sum carried: the upper bits step in A_HIGH
     reg [BEAT_W-1:0] r_left;              // beats still to arrive on R
     wire [BB:0]      to_boundary = BURST[BB:0] - {1'b0, m_axi_araddr[BSH +: BB]};
-    wire             few_left = a_left < {{(BEAT_W - BB - 1){1'b0}}, to_boundary};
+    wire [BB-1:0]    to_boundary_m1 = ~m_axi_araddr[BSH +: BB];  // BURST - 1 - the beat's place: no adder
+    wire             few_left = a_left <= {{(BEAT_W - BB){1'b0}}, to_boundary_m1};
+    wire [7:0]       a_left_m1 = a_left[7:0] - 8'd1;
     wire [BB:0]      next_len = few_left ? a_left[BB:0] : to_boundary;
-    /* verilator lint_off UNUSEDSIGNAL */  // bit 8: a 256-beat burst, whose ARLEN 255 is len9[7:0] - 1
-    wire [8:0]       len9 = {{(8 - BB){1'b0}}, next_len};
-    /* verilator lint_on UNUSEDSIGNAL */
     wire             ar_fire = m_axi_arvalid && m_axi_arready;
     wire             r_fire = m_axi_rvalid && m_axi_rready;
     wire             r_burst_end = r_fire && m_axi_rlast;
@@ -160,7 +159,7 @@ module gng_mm2s #(
             case (a_state)
                 A_CALC: if (in_flight < OUTSTANDING) begin
                     a_len <= next_len;
-                    m_axi_arlen <= len9[7:0] - 8'd1;  // 256 beats: 0 - 1 = 255
+                    m_axi_arlen <= few_left ? a_left_m1 : {{(8 - BB){1'b0}}, to_boundary_m1};
                     m_axi_arvalid <= 1'b1;
                     a_state <= A_ADDR;
                 end

@@ -21,7 +21,7 @@
 module gng_s2mm #(
     parameter ADDR_W = `GNG_DMA_ADDR_BITS,        // AXI4 address width: 13..64
     parameter DATA_W = `GNG_DMA_DATA_BITS,        // AXI4 data width = stream width: 32 or 64
-    parameter LEN_W = `GNG_DMA_LEN_BITS,          // descriptor byte length width: log2(DATA_W / 8) + 2 .. 32
+    parameter LEN_W = `GNG_DMA_LEN_BITS,          // descriptor byte length width: log2(DATA_W / 8) + 9 .. 32 (a 256-beat burst fits)
     parameter BURST = `GNG_DMA_BURST_BEATS,       // beats per burst at most: a power of two, 2..256, BURST * DATA_W / 8 <= 4096
     parameter FIFO_BURSTS = `GNG_DMA_FIFO_BURSTS  // FIFO depth in bursts: 1, 2 or 4
 ) (
@@ -80,8 +80,8 @@ module gng_s2mm #(
         if (DATA_W != 32 && DATA_W != 64) begin : g_bad_data
             GNG_S2MM_DATA_W_must_be_32_or_64 bad_parameter();
         end
-        if (LEN_W < BSH + 2 || LEN_W > 32) begin : g_bad_len
-            GNG_S2MM_LEN_W_must_be_log2_bytes_plus_2_to_32 bad_parameter();
+        if (LEN_W < BSH + 9 || LEN_W > 32) begin : g_bad_len
+            GNG_S2MM_LEN_W_must_be_log2_bytes_plus_9_to_32 bad_parameter();
         end
         if (BURST < 2 || BURST > 256 || (BURST & (BURST - 1)) != 0 || BURST * BYTES > 4096) begin : g_bad_burst
             GNG_S2MM_BURST_must_be_a_power_of_two_2_to_256_within_4KB bad_parameter();
@@ -125,7 +125,7 @@ module gng_s2mm #(
     reg [BB:0]       m_axi_awlen_beats;   // the current burst's beats (AWLEN + 1)
     reg [15:0]       b_wait;              // bursts whose write response has not come back
     wire [BB:0]      to_boundary = BURST[BB:0] - {1'b0, m_axi_awaddr[BSH +: BB]};
-    wire             space_short = space < {{(BEAT_W - BB - 1){1'b0}}, to_boundary};
+    wire             space_short = space <= {{(BEAT_W - BB){1'b0}}, ~m_axi_awaddr[BSH +: BB]};  // < to_boundary
     wire             aw_fire = m_axi_awvalid && m_axi_awready;
     wire             b_fire = m_axi_bvalid && m_axi_bready;
     wire             enough = fill >= {{(CW - BB - 1){1'b0}}, bound};  // CW >= BB + 1 as DEPTH >= BURST
@@ -211,7 +211,6 @@ module gng_s2mm #(
                         m_axi_awvalid <= 1'b1;
                         m_axi_wvalid <= 1'b1;
                         w_left <= issue_len;
-                        space <= space - {{(BEAT_W - BB - 1){1'b0}}, issue_len};
                         f_state <= F_XFER;
                     end
                 F_XFER: begin
@@ -223,6 +222,7 @@ module gng_s2mm #(
                     if ((!m_axi_awvalid || aw_fire) && (!m_axi_wvalid || (w_fire && m_axi_wlast))) begin
                         m_axi_awaddr[PAGE-1:0] <= low_sum[PAGE-1:0];
                         page_carry <= low_sum[PAGE];
+                        space <= space - {{(BEAT_W - BB - 1){1'b0}}, m_axi_awlen_beats};
                         f_state <= F_CALC;
                     end
                 end

@@ -27,7 +27,9 @@ SOURCES = {"gng_accel": ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"], "gng_isq
            "gng_loop_core": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v"],
            "gng_loop": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
                         "gng_loop.v"],
-           "gng_mm2s": ["gng_mm2s.v"], "gng_s2mm": ["gng_s2mm.v"]}
+           "gng_mm2s": ["gng_mm2s.v"], "gng_s2mm": ["gng_s2mm.v"],
+           "gng_soc": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
+                       "gng_loop.v", "gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]}
 SIMULATORS = ("verilator", "icarus")
 VERILATOR_MIN = (5, 36)
 

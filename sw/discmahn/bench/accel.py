@@ -340,6 +340,18 @@ def xilinx_loop(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> 
     return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), LOOP_SOURCES)
 
 
+DMA_SOURCES = {"gng_mm2s": ["gng_mm2s.v"], "gng_s2mm": ["gng_s2mm.v"]}
+
+
+def xilinx_dma(top: str, family: str = "xc7") -> dict:
+    """Resources and the longest register-to-register path of a DMA engine (gng_mm2s, gng_s2mm) with the
+    spec's widths and burst length; cached per revision of its RTL."""
+    name = f"xilinx_{family}_{top}"
+    script = xilinx_script(top, family)
+    sources = [REPO_ROOT / "hw" / "rtl" / f for f in DMA_SOURCES[top]]
+    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), DMA_SOURCES[top])
+
+
 def xilinx_script(top: str, family: str = "xc7", chparam: str = "") -> list[str]:
     """synth_xilinx, the statistics, then the longest register-to-register path of the flattened design:
     with the flip-flops and block RAMs (whose outputs are registered) deleted, every path `ltp` finds
