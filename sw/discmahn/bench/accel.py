@@ -352,6 +352,18 @@ def xilinx_dma(top: str, family: str = "xc7") -> dict:
     return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), DMA_SOURCES[top])
 
 
+SOC_SOURCES = LOOP_SOURCES + ["gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]
+
+
+def xilinx_soc(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
+    """Resources and the longest register-to-register path of gng_soc: gng_loop between its two DMA
+    engines, with the AXI4-Lite forwarding and the DMA registers; cached per revision of its RTL."""
+    name = f"xilinx_{family}_gng_soc_L{lanes}_N{n_max}"
+    script = xilinx_script("gng_soc", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_soc")
+    sources = [REPO_ROOT / "hw" / "rtl" / f for f in SOC_SOURCES]
+    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), SOC_SOURCES)
+
+
 def xilinx_script(top: str, family: str = "xc7", chparam: str = "") -> list[str]:
     """synth_xilinx, the statistics, then the longest register-to-register path of the flattened design:
     with the flip-flops and block RAMs (whose outputs are registered) deleted, every path `ltp` finds
