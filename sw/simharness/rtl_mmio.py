@@ -1,4 +1,4 @@
-"""The `rtl` MMIO backend: the same driver code against gng_accel in a simulator.
+"""The `rtl` MMIO backend: the same driver code against gng_accel (or gng_soc) in a simulator.
 
 RtlMmio builds the RTL (cached), starts the simulator in a child process whose cocotb module
 (discmahn_sim.rtl_server) connects back over a UNIX socket in a private temporary folder, and turns
@@ -25,23 +25,25 @@ TOPLEVEL = "gng_accel"
 
 
 class RtlMmio:
-    """MMIO object backed by a running simulation of gng_accel (close() it, or use `with`)."""
+    """MMIO object backed by a running simulation of `toplevel` (gng_accel by default; close() it, or use
+    `with`). `ddr_bytes` gives the toplevel an AxiRam of that size on its m_axi port (gng_soc)."""
 
     def __init__(self, lanes: int, n_max: int = SPEC["N_MAX"], sim: str = "verilator",
-                 start_timeout: float = 600.0):
+                 start_timeout: float = 600.0, toplevel: str = TOPLEVEL, ddr_bytes: int = 0):
         self.params = {"LANES": lanes, "N_MAX": n_max}
         self.sim = sim
-        simulator.build(TOPLEVEL, sim, self.params)
+        self.toplevel = toplevel
+        simulator.build(toplevel, sim, self.params)
         self._dir = Path(tempfile.mkdtemp(prefix="discmahn-rtl-"))
         path = str(self._dir / "mmio.sock")
         listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         listener.bind(path)
         listener.listen(1)
-        self.log_path = simulator.build_dir(TOPLEVEL, sim, self.params) / "mmio_server.log"
-        env = {**simulator.simulator_env(), "GNG_MMIO_SOCKET": path}
+        self.log_path = simulator.build_dir(toplevel, sim, self.params) / "mmio_server.log"
+        env = {**simulator.simulator_env(), "GNG_MMIO_SOCKET": path, "GNG_DDR_BYTES": str(ddr_bytes or "")}
         with open(self.log_path, "w") as log:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "discmahn_sim.rtl_mmio", sim, str(lanes), str(n_max)],
+                [sys.executable, "-m", "discmahn_sim.rtl_mmio", sim, str(lanes), str(n_max), toplevel],
                 env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         try:
             self._sock = self._accept(listener, start_timeout)
@@ -117,15 +119,16 @@ class RtlMmio:
         self.close()
 
 
-def _serve(sim: str, lanes: int, n_max: int) -> int:
+def _serve(sim: str, lanes: int, n_max: int, toplevel: str) -> int:
     """Child-process entry: run the MMIO server module against the cached build."""
     params = {"LANES": lanes, "N_MAX": n_max}
-    out = simulator.build_dir(TOPLEVEL, sim, params)
-    simulator.run(TOPLEVEL, sim, params, "discmahn_sim.rtl_server", out,
-                  extra_env={"GNG_MMIO_SOCKET": os.environ["GNG_MMIO_SOCKET"]},
+    out = simulator.build_dir(toplevel, sim, params)
+    simulator.run(toplevel, sim, params, "discmahn_sim.rtl_server", out,
+                  extra_env={"GNG_MMIO_SOCKET": os.environ["GNG_MMIO_SOCKET"],
+                             "GNG_DDR_BYTES": os.environ.get("GNG_DDR_BYTES", "")},
                   results_name="mmio_results.xml")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(_serve(sys.argv[1], int(sys.argv[2]), int(sys.argv[3])))
+    sys.exit(_serve(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]))

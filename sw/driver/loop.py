@@ -1,0 +1,212 @@
+"""The ARM side of the sample loop in fabric (hw/rtl/gng_soc.v), PYNQ style: what runs on the ARM and
+nothing else. One MMIO window (`read`/`write`), two DMA buffers and the irq (or a poll of CTRL).
+
+Buffers are what PYNQ's `allocate(shape, dtype=np.uint32)` returns: a numpy array with
+`physical_address`, `flush()` (write the CPU's cache to DDR before the device reads it) and
+`invalidate()` (drop stale cache lines before the CPU reads what the device wrote). The interrupt is an
+object whose `wait()` blocks until the line rises (PYNQ's `Interrupt.wait()` is a coroutine: wrap it in
+`asyncio.run`); without one the driver polls CTRL. Register offsets and word layouts come from
+hw/gng_spec.toml (`LOOP_REG_*`, `SOC_REG_*`, `[dma]`).
+
+One epoch (`run_epoch`): the samples into the sample buffer (one word each, `LOOP_X_LSB` / `LOOP_Y_LSB`)
+and flushed; MM2S_ADDR, MM2S_LEN, S2MM_ADDR, S2MM_LEN; CTRL start with the irq enabled; wait; STATUS and
+S2MM_BYTES; the table buffer invalidated and decoded (per slot {valid, x}, y, error; the edges; END);
+CTRL irq acknowledge: six register writes and three reads an epoch whatever its length, plus the
+parameters (`configure`: 7 writes) and, when the graph is not kept on chip, its load (`load`: a clear of
+the nodes and of the edges, then 6 writes and a poll per node).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from discmahn_driver.accelerator import NodeWord
+from discmahn_driver.edges import decode_frame
+from discmahn_driver.errors import DeviceError, DriverInputError
+from discmahn_driver.mmio import Mmio
+from discmahn_models.spec import SPEC
+
+LOOP_REGS = {name[len("LOOP_REG_"):]: value for name, value in SPEC.items() if name.startswith("LOOP_REG_")}
+SOC_REGS = {name[len("SOC_REG_"):]: value for name, value in SPEC.items() if name.startswith("SOC_REG_")}
+BEAT_BYTES = SPEC["DMA_DATA_BITS"] // 8
+WORDS_PER_NODE = SPEC["LOOP_NODE_WORDS"]
+_START, _ACK, _IRQ_EN = (1 << SPEC[f"SOC_CTRL_{b}_BIT"] for b in ("START", "DONE", "IRQ_EN"))
+_COORD_MASK = (1 << SPEC["COORD_BITS"]) - 1
+_MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
+_VALID_BIT = SPEC["WORD_BITS"] - 1  # a node's first word: {valid [31], x}
+
+
+class Buffer(Protocol):
+    """A DMA buffer: PYNQ's PynqBuffer (a numpy array in contiguous memory) or the simulation's."""
+
+    physical_address: int
+    nbytes: int
+
+    def __setitem__(self, key, value) -> None: ...
+
+    def __getitem__(self, key): ...
+
+    def flush(self) -> None: ...
+
+    def invalidate(self) -> None: ...
+
+
+class Interrupt(Protocol):
+    def wait(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class LoopTables:
+    """An epoch's write-back, decoded: every slot below n_active (invalid ones included), the edges
+    (a < b, age), the bytes the S2MM engine wrote."""
+
+    nodes: list[NodeWord]
+    edges: list[tuple[int, int, int]]
+    bytes: int
+
+
+def table_words(n_active: int, deg: int) -> int:
+    """The most words a write-back of n_active slots can take: the node words, every slot's full row of
+    edges counted once (each edge sits in two rows), END."""
+    return WORDS_PER_NODE * n_active + (n_active * deg) // 2 + 1
+
+
+def sample_words(points: np.ndarray) -> np.ndarray:
+    """(M, 2) integer pixel samples as the stream's words; checked before anything is written."""
+    p = np.asarray(points)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) == 0:
+        raise DriverInputError(f"samples must have shape (M, 2) with M > 0, got {p.shape}")
+    if not np.issubdtype(p.dtype, np.integer) or p.min() < 0 or p.max() > SPEC["SAMPLE_MAX"]:
+        raise DriverInputError(f"samples must be integer pixels in 0..{SPEC['SAMPLE_MAX']}")
+    p = p.astype(np.uint32)
+    return (p[:, 0] << SPEC["LOOP_X_LSB"]) | (p[:, 1] << SPEC["LOOP_Y_LSB"])
+
+
+class LoopDriver:
+    """Per-epoch driver of gng_soc over one MMIO window, with its sample and table buffers."""
+
+    def __init__(self, mmio: Mmio, samples: Buffer, tables: Buffer, interrupt: Interrupt | None = None,
+                 max_polls: int = 10_000_000):
+        self.mmio = mmio
+        self.samples, self.tables = samples, tables
+        self.interrupt = interrupt
+        self.max_polls = max_polls
+        info = mmio.read(LOOP_REGS["INFO"])
+        self.lanes = info & SPEC["INFO_LANES_MASK"]
+        self.n_max = info >> SPEC["INFO_NMAX_LSB"]
+        if self.lanes < 1 or self.n_max < 2:
+            raise DeviceError(f"INFO register {info:#x} does not describe the GNG loop")
+        for name, buf in (("sample", samples), ("table", tables)):
+            if buf.physical_address % BEAT_BYTES or not 0 < buf.nbytes <= _MAX_LEN:
+                raise DriverInputError(f"the {name} buffer at {buf.physical_address:#x} ({buf.nbytes} bytes) "
+                                       f"is not a whole number of {BEAT_BYTES}-byte beats the DMA can take")
+        self.n_active = 0
+        mmio.write(SOC_REGS["CTRL"], _IRQ_EN if interrupt is not None else 0)
+
+    # ------------------------------------------------------------------ once per epoch or less
+    def configure(self, n_active: int, rate_win: int, rate_neigh: int, decay: int, min_dist2: int,
+                  max_age: int) -> None:
+        """The loop's parameters (fixed point: Q1.16 rates, Q25.16 min_dist2); held until changed."""
+        one = SPEC["RATE_ONE"]
+        checks = (("n_active", n_active, 2, self.n_max), ("rate_win", rate_win, 0, one),
+                  ("rate_neigh", rate_neigh, 0, one), ("decay", decay, 0, one),
+                  ("min_dist2", min_dist2, 0, (1 << SPEC["DIST2_BITS"]) - 1),
+                  ("max_age", max_age, 0, (1 << SPEC["AGE_BITS"]) - 1))
+        for name, value, low, high in checks:
+            if not low <= value <= high:
+                raise DriverInputError(f"{name} {value} is outside {low}..{high}")
+        if table_words(n_active, SPEC["DEG_MAX"]) * BEAT_BYTES > self.tables.nbytes:
+            raise DriverInputError(f"the table buffer ({self.tables.nbytes} bytes) cannot hold the write-back "
+                                   f"of {n_active} slots")
+        w = self.mmio.write
+        w(LOOP_REGS["N_ACTIVE"], n_active)
+        w(LOOP_REGS["RATE_WIN"], rate_win)
+        w(LOOP_REGS["RATE_NEIGH"], rate_neigh)
+        w(LOOP_REGS["DECAY"], decay)
+        w(LOOP_REGS["MIN_DIST2_LO"], min_dist2 & SPEC["WORD_MASK"])
+        w(LOOP_REGS["MIN_DIST2_HI"], min_dist2 >> SPEC["WORD_BITS"])
+        w(LOOP_REGS["MAX_AGE"], max_age)
+        self.n_active = n_active
+
+    def load(self, nodes: list[NodeWord]) -> None:
+        """Clear the node table and the edges, then write the nodes into slots 0.. (only when the graph
+        is not already on chip: it stays there from one epoch to the next)."""
+        if not 2 <= len(nodes) <= self.n_max:
+            raise DriverInputError(f"{len(nodes)} nodes: the loop holds 2..{self.n_max}")
+        for node in nodes:
+            if not (0 <= node.x <= _COORD_MASK and 0 <= node.y <= _COORD_MASK and 0 <= node.err <= SPEC["ERR_MAX"]):
+                raise DriverInputError(f"node {node} is outside the Q12.8 / Q24.8 ranges")
+        self._host(SPEC["OP_CLEAR"], (0, 0, 0, 0))
+        self.mmio.write(LOOP_REGS["CTRL"], 1 << SPEC["LOOP_CTRL_CLEAR_EDGES_BIT"])
+        self._wait_idle()
+        valid = 1 << SPEC["ARG0_VALID_BIT"]
+        for slot, node in enumerate(nodes):
+            self._host(SPEC["OP_WRITE"], (slot | (valid if node.valid else 0), node.x, node.y, node.err))
+
+    def run_epoch(self, points: np.ndarray) -> LoopTables:
+        """One epoch of the samples (integer pixels, in the order given) through the DMA; the tables."""
+        if self.n_active < 2:
+            raise DriverInputError("configure the loop (n_active) before an epoch")
+        words = sample_words(points)
+        if words.nbytes > self.samples.nbytes:
+            raise DriverInputError(f"{len(words)} samples do not fit the sample buffer ({self.samples.nbytes} bytes)")
+        self.samples[:len(words)] = words
+        self.samples.flush()
+        w = self.mmio.write
+        w(SOC_REGS["MM2S_ADDR"], self.samples.physical_address)
+        w(SOC_REGS["MM2S_LEN"], words.nbytes)
+        w(SOC_REGS["S2MM_ADDR"], self.tables.physical_address)
+        w(SOC_REGS["S2MM_LEN"], self.tables.nbytes)
+        w(SOC_REGS["CTRL"], _START | _IRQ_EN)
+        self._wait_done()
+        status = self.mmio.read(SOC_REGS["STATUS"])
+        written = self.mmio.read(SOC_REGS["S2MM_BYTES"])
+        w(SOC_REGS["CTRL"], _ACK | (_IRQ_EN if self.interrupt is not None else 0))
+        if status:
+            raise DeviceError(f"the epoch's DMA reported STATUS {status:#x} (MM2S [2:0], S2MM [6:4]: "
+                              "descriptor, response, overflow)")
+        self.tables.invalidate()
+        return decode_tables(np.asarray(self.tables[:written // BEAT_BYTES]), self.n_active, written)
+
+    def cycles(self) -> tuple[int, int]:
+        """(the loop's working cycles since reset, the last epoch's cycles from start to done)."""
+        return self.mmio.read(LOOP_REGS["CYCLES"]), self.mmio.read(SOC_REGS["EPOCH_CYCLES"])
+
+    # ------------------------------------------------------------------ helpers
+    def _host(self, op: int, args: tuple[int, int, int, int]) -> None:
+        self.mmio.write(LOOP_REGS["CMD"], op << SPEC["CMD_OP_LSB"])
+        for k, a in enumerate(args):
+            self.mmio.write(LOOP_REGS[f"ARG{k}"], a)
+        self.mmio.write(LOOP_REGS["CTRL"], 1 << SPEC["LOOP_CTRL_START_BIT"])
+        self._wait_idle()
+
+    def _wait_idle(self) -> None:
+        for _ in range(self.max_polls):
+            if not self.mmio.read(LOOP_REGS["CTRL"]) >> SPEC["LOOP_CTRL_BUSY_BIT"] & 1:
+                return
+        raise DeviceError(f"the loop stayed busy for {self.max_polls} polls")
+
+    def _wait_done(self) -> None:
+        if self.interrupt is not None:
+            self.interrupt.wait()
+        for _ in range(self.max_polls):
+            if self.mmio.read(SOC_REGS["CTRL"]) & _ACK:
+                return
+        raise DeviceError(f"the epoch did not finish within {self.max_polls} polls")
+
+
+def decode_tables(words: np.ndarray, n_active: int, written: int) -> LoopTables:
+    """The write-back: WORDS_PER_NODE words per slot, then the edge words and END (gng_update's format)."""
+    ws = [int(x) for x in words]
+    if len(ws) < WORDS_PER_NODE * n_active + 1:
+        raise DeviceError(f"{len(ws)} table words for {n_active} slots")
+    nodes = []
+    for slot in range(n_active):
+        first, y, err = ws[WORDS_PER_NODE * slot:WORDS_PER_NODE * (slot + 1)]
+        nodes.append(NodeWord(first & _COORD_MASK, y & _COORD_MASK, err, bool(first >> _VALID_BIT & 1)))
+    frame = decode_frame(ws[WORDS_PER_NODE * n_active:])
+    if frame.freed:
+        raise DeviceError("the loop's write-back carries ISO words")
+    return LoopTables(nodes, frame.edges, written)
