@@ -107,3 +107,33 @@ def test_bad_params_become_input_errors(shared_dir):
         AccelBackend("model").train_epoch(state, order, GngParams(max_nodes=5000))
     with pytest.raises(InputError):
         AccelBackend("fpga")
+
+
+def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarray):
+    from discmahn.gng.accel import loop_device
+    from discmahn_driver.accelerator import NodeWord
+    from discmahn_driver.loop import LoopDriver, table_words
+
+    dev = loop_device(kind, lanes=4, n_max=16, sim=sim)
+    try:
+        drv = LoopDriver(dev, dev.allocate(4096), dev.allocate(table_words(16, 8)), interrupt=dev)
+        drv.configure(len(nodes), 26214, 393, 65209, 0, 50)  # the paper's rates in Q1.16, max_age 50
+        drv.load([NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in nodes])
+        return [drv.run_epoch(p) for p in points], drv.cycles()[0]
+    finally:
+        dev.close()
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("sim", ["verilator", "icarus"])
+def test_loop_driver_on_the_rtl_equals_the_model(shared_dir, sim):
+    """The per-epoch driver against gng_soc in the simulator (DDR an AxiRam, the irq waited for) and
+    against the model: the same tables after each of two epochs on the paper's subview, graph kept."""
+    samples = _crop_samples(shared_dir, 40, 30).astype(np.int64)
+    rng = np.random.default_rng(8)
+    nodes = samples[rng.choice(len(samples), 16, replace=False)]
+    points = [samples[rng.permutation(len(samples))[:150]] for _ in range(2)]
+    model, model_cycles = _loop_epochs("model", sim, points, nodes)
+    rtl, rtl_cycles = _loop_epochs("rtl", sim, points, nodes)
+    assert rtl == model and rtl_cycles == model_cycles
+    assert any(t.edges for t in rtl) and model[0] != model[1]

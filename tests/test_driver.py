@@ -191,3 +191,96 @@ def test_edge_engine_bad_pairs_and_bad_frames_are_refused():
                      ([END_WORD, edge_word(1, 5, 7)], "END at word 0"), ([0, END_WORD], "no known tag")):
         with pytest.raises(DeviceError, match=why):
             decode_frame(bad)
+
+
+# ---------------------------------------------------------------- the loop in fabric (gng_soc), per epoch
+def _loop_driver(n_max: int = 16, interrupt: bool = True):
+    from discmahn_driver.loop import LoopDriver, table_words
+    from discmahn_sim.soc import ModelSoc
+
+    dev = ModelSoc(4, n_max)
+    mmio = CountingMmio(dev)
+    drv = LoopDriver(mmio, dev.allocate(4096), dev.allocate(table_words(n_max, SPEC["DEG_MAX"])),
+                     interrupt=dev if interrupt else None)
+    return dev, mmio, drv
+
+
+def test_loop_driver_epochs_equal_the_loop_model():
+    """The driver's register sequence, buffers and decoding against the loop model run directly: the
+    same nodes and edges after each of three epochs with the graph kept on chip, by irq and by poll."""
+    from discmahn_models.loop import LoopModel, sample_word
+
+    rng = np.random.default_rng(3)
+    nodes = [NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in rng.integers(0, 64, (12, 2))]
+    cfg = {"n_active": 12, "rate_win": 30000, "rate_neigh": 3000, "decay": 65000, "min_dist2": 0, "max_age": 3}
+    epochs = [rng.integers(0, 64, (150, 2)) for _ in range(3)]
+    for interrupt in (True, False):
+        _, _, drv = _loop_driver(interrupt=interrupt)
+        drv.configure(**cfg)
+        drv.load(nodes)
+        ref = LoopModel(4, 16, SPEC["DEG_MAX"])
+        ref.host(SPEC["OP_CLEAR"] << SPEC["CMD_OP_LSB"], (0, 0, 0, 0), cfg)
+        ref.clear_edges()
+        for slot, n in enumerate(nodes):
+            ref.host(SPEC["OP_WRITE"] << SPEC["CMD_OP_LSB"], (slot | 1 << SPEC["ARG0_VALID_BIT"], n.x, n.y, 0), cfg)
+        dead = 0
+        for points in epochs:
+            got = drv.run_epoch(points)
+            frame = [ref.sample(sample_word(int(x), int(y)), k == len(points) - 1, cfg)
+                     for k, (x, y) in enumerate(points)][-1]
+            want = [NodeWord(frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], bool(frame[3 * s] >> 31))
+                    for s in range(12)]
+            assert got.nodes == want
+            assert len(got.edges) == frame[-1] & 0xFFFF and got.bytes == 4 * len(frame)
+            assert all(a < b for a, b, _ in got.edges)
+            dead += sum(not n.valid for n in got.nodes)
+        assert dead > 0  # max_age 3 kills nodes: the valid bits are decoded, not assumed
+
+
+def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
+    _, mmio, drv = _loop_driver()
+    drv.configure(4, 30000, 3000, 65000, 0, 10)
+    drv.load([NodeWord(10 << 8, 10 << 8, 0, True), NodeWord(50 << 8, 50 << 8, 0, True),
+              NodeWord(10 << 8, 50 << 8, 0, True), NodeWord(50 << 8, 10 << 8, 0, True)])
+    counts = []
+    for n in (10, 1000):
+        mmio.reset_counts()
+        drv.run_epoch(np.random.default_rng(n).integers(0, 64, (n, 2)))
+        counts.append((mmio.writes, mmio.reads))
+    assert counts == [(6, 3), (6, 3)]
+
+
+@pytest.mark.parametrize("call", [
+    lambda d: d.run_epoch(np.array([[0, 4096]])),
+    lambda d: d.run_epoch(np.array([[0.5, 1.0]])),
+    lambda d: d.run_epoch(np.zeros((5000, 2), np.int64)),  # more than the sample buffer
+    lambda d: d.configure(17, 0, 0, 0, 0, 0),
+    lambda d: d.configure(4, SPEC["RATE_ONE"] + 1, 0, 0, 0, 0),
+    lambda d: d.configure(4, 0, 0, 0, 0, 256),
+    lambda d: d.load([NodeWord(0, 0, 0, True)]),
+    lambda d: d.load([NodeWord(1 << 20, 0, 0, True)] * 2),
+])
+def test_loop_driver_refuses_bad_input_before_any_write(call):
+    _, mmio, drv = _loop_driver()
+    mmio.reset_counts()
+    with pytest.raises(DriverInputError):
+        call(drv)
+    assert mmio.writes == 0
+
+
+def test_loop_driver_refuses_a_table_buffer_too_small_and_reports_dma_errors():
+    from discmahn_driver.errors import DeviceError
+    from discmahn_driver.loop import LoopDriver
+    from discmahn_sim.soc import ModelSoc
+
+    dev = ModelSoc(4, 16)
+    small = dev.allocate(8)
+    drv = LoopDriver(dev, dev.allocate(64), small, interrupt=dev)
+    with pytest.raises(DriverInputError):
+        drv.configure(4, 0, 0, 0, 0, 10)
+    # the device's own check: a table descriptor the S2MM engine cannot take is refused, STATUS raised
+    dev.write(SPEC["LOOP_REG_N_ACTIVE"], 4)
+    drv.n_active = 4
+    small.physical_address += 2  # not on a beat boundary
+    with pytest.raises(DeviceError, match="STATUS"):
+        drv.run_epoch(np.array([[1, 1]]))

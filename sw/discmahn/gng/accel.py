@@ -3,6 +3,10 @@ backend protocol the estimator calls (`train_epoch(state, samples, params)`).
 
 `model` runs the bit-accurate kernel model in-process; `rtl` runs the same driver code against the
 Verilog in a simulator (Verilator by default), started on first use and stopped by close() or at exit.
+
+`loop_device(kind, ...)` opens the sample loop in fabric (gng_soc) the same two ways, for the per-epoch
+driver (discmahn_driver.loop). The map's backends stay on the per-sample design until the loop has
+insertion: at a fixed node count it cannot run Fritzke's GNG.
 """
 from __future__ import annotations
 
@@ -20,6 +24,19 @@ from discmahn_models.spec import SPEC
 from discmahn_sim.model_mmio import ModelMmio
 
 KINDS = ("model", "rtl")
+
+
+def loop_device(kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
+                sim: str = "verilator"):
+    """gng_soc behind MMIO with its DDR allocator and irq: the model in-process or the RTL in a simulator
+    (close() it)."""
+    if kind not in KINDS:
+        raise InputError(f"unknown accelerator backend {kind!r}: choose one of {', '.join(KINDS)}")
+    if lanes not in (1, 2, 4, 8, 16, 32, 64) or lanes > n_max:
+        raise InputError(f"lanes must be a power of two up to 64 and at most n_max, got {lanes}")
+    from discmahn_sim.soc import ModelSoc, RtlSoc
+
+    return ModelSoc(lanes, n_max) if kind == "model" else RtlSoc(lanes, n_max, sim)
 
 
 class AccelBackend:
