@@ -35,24 +35,43 @@ def test_bad_costs_are_input_errors(bad):
 
 @pytest.mark.sim
 def test_bench_accel_json(capsys, shared_dir):
-    args = _parser().parse_args(["accel", "--json", "--no-synth", "--lanes", "4", "--nodes", "37",
-                                 "--samples", "5", "--a9-slowdown", "8"])
+    args = _parser().parse_args(["accel", "--json", "--no-synth", "--lanes", "4,16", "--rtl-lanes", "4",
+                                 "--nodes", "37", "--n-max", "64", "--samples", "120", "--mmio-lanes", "4",
+                                 "--mmio-samples", "5", "--a9-slowdown", "8", "--irq-us", "30"])
     assert args.func(args) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) >= {"rows", "resources", "clock_mhz", "mmio", "cpu_a9", "timing"} and doc["clock_mhz"] == 100.0
-    (row,) = doc["rows"]
-    assert set(row) >= {"L", "N", "cycles_per_sample", "model_cycles_per_sample", "projected_us_per_sample",
-                        "cpu_us_per_sample", "model_us_per_sample", "cpu_a9_us_per_sample"}
+    assert set(doc) >= {"rows", "resources", "clock_mhz", "mmio", "arm_epoch", "cpu_a9", "timing"}
+    assert doc["clock_mhz"] == 100.0 and doc["loop_samples"] == 120
+    loop4, loop16, mmio = doc["rows"]
+    for row in doc["rows"]:
+        assert set(row) >= {"L", "N", "cycles_per_sample", "model_cycles_per_sample", "projected_us_per_sample",
+                            "cpu_us_per_sample", "model_us_per_sample", "cpu_a9_us_per_sample"}
+        assert math.isclose(row["cpu_a9_us_per_sample"], 8 * row["cpu_us_per_sample"], rel_tol=1e-2)
+        assert row["cpu_us_per_sample"] > 0 and row["model_us_per_sample"] > 0
+    # the loop design: RTL working cycles equal to the model's (L = 4 ran on the RTL, L = 16 only on the
+    # model); the wall clock from start to irq adds the DMA and the write-back's share, never less
+    assert (loop4["design"], loop4["L"], loop16["L"]) == ("loop", 4, 16)
+    assert loop4["cycles_per_sample"] == loop4["model_cycles_per_sample"]
+    assert loop4["wall_cycles_per_sample"] >= loop4["cycles_per_sample"]
+    assert loop16["cycles_per_sample"] is None and loop16["model_cycles_per_sample"] < loop4["model_cycles_per_sample"]
+    # at least a sample's sweep, sequencer and overheads: ceil(N / L) + log2 L + 41 (a skipped sample)
+    assert loop4["model_cycles_per_sample"] >= math.ceil(37 / 4) + 2 + 41
+    a = doc["arm_epoch"]
+    assert (a["writes"], a["reads"]) == (13, 3)  # parameters 7, descriptors and start 5, ack 1; status, bytes, CTRL
+    assert math.isclose(a["bus_us"], 13 * 0.160 + 3 * 0.300, abs_tol=1e-3) and a["irq_us"] == 30
+    assert math.isclose(a["us_per_epoch"], a["bus_us"] + 30 + 8 * a["software_us"], rel_tol=1e-3)
+    assert math.isclose(loop4["projected_us_per_sample"],
+                        loop4["wall_cycles_per_sample"] / 100 + a["us_per_epoch"] / doc["epoch_samples"], abs_tol=1e-3)
+    # the per-sample design's comparison row, as before
+    assert (mmio["design"], mmio["L"], mmio["N"]) == ("mmio", 4, 37)
     tree_levels = 2  # log2(L)
     formula = math.ceil(37 / 4) + SPEC["SWEEP_PIPE"] + tree_levels + SPEC["SWEEP_OVERHEAD"] + SPEC["SQRT_CYCLES"] \
         + SPEC["SEARCH_EXTRA"]
-    assert row["cycles_per_sample"] == row["model_cycles_per_sample"] == formula
+    assert mmio["cycles_per_sample"] == mmio["model_cycles_per_sample"] == formula
     m = doc["mmio"]
     assert math.isclose(m["us_per_sample"], m["writes"] * 0.160 + m["reads"] * 0.300, abs_tol=1e-3)
     assert m["software_us_per_sample"] > 0
     assert math.isclose(m["arm_software_us_per_sample"], 8 * m["software_us_per_sample"], rel_tol=1e-2)
     arm = m["us_per_sample"] + m["arm_software_us_per_sample"]
-    assert math.isclose(row["projected_us_per_sample"], formula / 100 + arm, abs_tol=1e-3)
-    assert math.isclose(row["cpu_a9_us_per_sample"], 8 * row["cpu_us_per_sample"], rel_tol=1e-2)
-    assert row["cpu_us_per_sample"] > 0 and row["model_us_per_sample"] > 0
+    assert math.isclose(mmio["projected_us_per_sample"], formula / 100 + arm, abs_tol=1e-3)
     assert doc["timing"] is None  # no synthesis, no timing claim

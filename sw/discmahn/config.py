@@ -154,6 +154,8 @@ class AccelOptions:
     write_ns: float = 160.0  # one 32-bit MMIO write, Cortex-A9 to PL (UG585 Table 22-8: under 25 MB/s)
     read_ns: float = 300.0  # one MMIO read round trip through the GP port
     pynq_mmio_us: float = 20.0  # one access through PYNQ's Python MMIO (tens of microseconds)
+    irq_us: float = 20.0  # the loop's epoch irq reaching a C driver through Linux UIO (tens of us): an estimate
+    pynq_irq_us: float = 300.0  # the irq reaching PYNQ's Python asyncio Interrupt.wait (hundreds of us): an estimate
     a9_slowdown: float = 10.0  # Cortex-A9 (667 MHz) time over this x86's for the same code: an estimate
 
 

@@ -33,6 +33,8 @@ from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT, shared_data
 from discmahn_driver.accelerator import Accelerator, NodeWord
 from discmahn_driver.errors import DriverError
+from discmahn_driver.fixedpoint import coords_to_fixed, min_dist2_fixed, rate_to_fixed
+from discmahn_driver.loop import LoopDriver, table_words
 from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
@@ -49,9 +51,10 @@ PATH_BOUND_CELLS = 10      # the longest register-to-register path (Yosys ltp) t
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("accel", help="GNG accelerator: cycles, projected time, resources, fmax")
+    p = sub.add_parser("accel", help="GNG accelerator: cycles, projected time, resources, clock")
     p.add_argument("--nodes", type=_int_list, default=[100, 500, 1000], help="active node counts N")
-    p.add_argument("--lanes", type=_int_list, default=[1, 4, 16, 32], help="distance lanes L")
+    p.add_argument("--lanes", type=_int_list, default=[16, 32, 64], help="distance lanes L of the loop rows")
+    p.add_argument("--rtl-lanes", type=_int_list, default=[16], help="the loop rows also run on the RTL")
     a = AccelOptions()
     p.add_argument("--clock-mhz", type=float, default=a.clock_mhz)
     p.add_argument("--write-ns", type=float, default=a.write_ns,
@@ -59,9 +62,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--read-ns", type=float, default=a.read_ns, help="one MMIO read round trip through the GP port")
     p.add_argument("--pynq-mmio-us", type=float, default=a.pynq_mmio_us,
                    help="one access through PYNQ's Python MMIO (tens of microseconds)")
+    p.add_argument("--irq-us", type=float, default=a.irq_us,
+                   help="the epoch's interrupt reaching a C driver through Linux UIO (an estimate)")
+    p.add_argument("--pynq-irq-us", type=float, default=a.pynq_irq_us,
+                   help="the interrupt reaching PYNQ's Python (asyncio) driver (an estimate)")
     p.add_argument("--a9-slowdown", type=float, default=a.a9_slowdown,
                    help="Cortex-A9 (667 MHz) time over this machine's for the same code (an estimate)")
-    p.add_argument("--samples", type=int, default=100, help="samples per (L, N) through the RTL")
+    p.add_argument("--samples", type=int, default=0,
+                   help="samples of the epoch the loop rows run (0: the paper subview's whole epoch)")
+    p.add_argument("--mmio-samples", type=int, default=100, help="samples of the per-sample design's row")
+    p.add_argument("--mmio-lanes", type=int, default=a.lanes, help="lanes L of the per-sample design's row")
+    p.add_argument("--n-max", type=int, default=SPEC["N_MAX"], help="N_MAX of the simulated designs")
     p.add_argument("--sim", choices=["verilator", "icarus"], default="verilator")
     p.add_argument("--no-synth", action="store_true", help="skip Yosys and nextpnr")
     p.add_argument("--synth-lanes", type=_int_list, default=[16, 32, 64], help="lane counts L synthesised")
@@ -73,6 +84,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _fmt(value: float | None, digits: int) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
 def _int_list(text: str) -> list[int]:
     try:
         return [int(v) for v in text.split(",")]
@@ -81,29 +96,166 @@ def _int_list(text: str) -> list[int]:
 
 
 def run(args: argparse.Namespace) -> int:
-    if max(args.nodes) > SPEC["N_MAX"] or min(args.nodes) < 2 or args.samples < 1:
-        raise InputError(f"--nodes must lie in 2..{SPEC['N_MAX']} and --samples must be positive")
-    if min(args.write_ns, args.read_ns, args.pynq_mmio_us) < 0 or args.clock_mhz <= 0 or args.a9_slowdown <= 0:
+    if args.n_max not in (16, 32, 64, 128, 256, 512, 1024) or args.n_max > SPEC["N_MAX"]:
+        raise InputError(f"--n-max must be a power of two from 16 to {SPEC['N_MAX']}")
+    if max(args.nodes) > args.n_max or min(args.nodes) < 2 or args.samples < 0 or args.mmio_samples < 1:
+        raise InputError(f"--nodes must lie in 2..{args.n_max}, --samples be >= 0, --mmio-samples positive")
+    costs = (args.write_ns, args.read_ns, args.pynq_mmio_us, args.irq_us, args.pynq_irq_us)
+    if min(costs) < 0 or args.clock_mhz <= 0 or args.a9_slowdown <= 0:
         raise InputError("access costs must be non-negative, --clock-mhz and --a9-slowdown positive")
+    for lanes in args.lanes + args.rtl_lanes + [args.mmio_lanes]:
+        if lanes not in (1, 2, 4, 8, 16, 32, 64) or lanes > args.n_max:
+            raise InputError(f"lanes must be powers of two up to 64 and at most --n-max, got {lanes}")
     samples = _paper_samples()
+    epoch = samples if args.samples == 0 else samples[:args.samples]
     with progress_bar(not args.json) as bar:
-        driver = _driver_per_sample(samples, args.seed)
         host = _host_times(samples, args.nodes, args.seed, bar)
-        cycles = _cycles(args, bar)
+        loop = _loop_runs(args, samples, epoch, bar)
+        driver = _driver_per_sample(samples, args.seed)
+        mmio_cycles = _cycles(args, bar)
         resources, fmax = ([], None) if args.no_synth else _synthesis(args, bar)
     mmio = _mmio_costs(driver, args)
-    rows = [_row(lanes, n, rtl, model, host[n], mmio, args) for (lanes, n), (rtl, model) in sorted(cycles.items())]
+    arm = _arm_epoch(loop["arm"], args, len(samples))
+    rows = [_loop_row(lanes, n, loop["runs"][(lanes, n)], host[n], arm, args)
+            for lanes in args.lanes for n in args.nodes]
+    (lanes, n), (rtl, model) = next(iter(mmio_cycles.items()))
+    rows.append(_row(lanes, n, rtl, model, host[n], mmio, args))
     doc = {"rows": rows, "resources": resources, "clock_mhz": args.clock_mhz,
-           "timing": _timing(resources, args.clock_mhz), "mmio": mmio,
+           "timing": _timing(resources, args.clock_mhz), "arm_epoch": arm, "mmio": mmio,
+           "epoch_samples": len(samples), "loop_samples": len(epoch),
            "devices": {fam: {"name": name, **budget} for fam, (name, budget) in DEVICES.items()},
            "cpu_a9": {"slowdown": args.a9_slowdown,
-                      "method": "the cpu backend's time measured here times --a9-slowdown"},
+                      "method": "the cpu backend's time measured here times --a9-slowdown (a Cortex-A9 at 667 MHz "
+                                "taken as that many times slower than this machine's core on the same code; an "
+                                "estimate: no board here)"},
            "fmax_ice40": fmax}
     if args.json:
         print(json.dumps(doc))
     else:
         _print(doc)
     return 0
+
+
+def _loop_runs(args: argparse.Namespace, samples: np.ndarray, epoch: np.ndarray, bar) -> dict:
+    """Per (L, N): one epoch of the loop in fabric from a cpu-grown graph's nodes through the per-epoch
+    driver, on the model and (for --rtl-lanes) on gng_soc in the simulator: the loop's working cycles
+    (CYCLES) and the wall-clock cycles from start to irq (EPOCH_CYCLES, RTL only: DMA and DDR included)
+    per sample, and the model's time per sample. Also the driver's own accesses and software time of an
+    epoch of the whole paper subview, measured on the model."""
+    from discmahn.gng.accel import loop_device
+
+    rng = np.random.default_rng(args.seed)
+    graphs = {n: _grown_state(samples, n, rng)[0] for n in args.nodes}
+    order = epoch[rng.permutation(len(epoch))].astype(np.int64)
+    runs: dict[tuple[int, int], dict] = {}
+    todo = [(lanes, kind) for lanes in args.lanes for kind in ("model", "rtl")
+            if kind == "model" or lanes in args.rtl_lanes]
+    task = bar.add_task(f"loop: model and RTL ({args.sim})", total=len(todo) * len(args.nodes)) if bar else None
+    for lanes, kind in todo:
+        try:
+            dev = loop_device(kind, lanes, args.n_max, args.sim)
+        except DriverError as exc:
+            raise InputError(str(exc)) from exc
+        try:
+            drv = LoopDriver(dev, dev.allocate(len(samples)), dev.allocate(table_words(args.n_max, SPEC["DEG_MAX"])),
+                             interrupt=dev)
+            for n in args.nodes:
+                _load_loop(drv, graphs[n])
+                c0 = drv.cycles()[0]
+                t0 = time.perf_counter()
+                drv.run_epoch(order)
+                seconds = time.perf_counter() - t0
+                loop_cycles, wall = drv.cycles()
+                r = runs.setdefault((lanes, n), {"rtl": None, "wall": None})
+                per = (loop_cycles - c0) / len(order)
+                if kind == "model":
+                    r.update(model=per, model_us=seconds / len(order) * 1e6)
+                else:
+                    r.update(rtl=per, wall=wall / len(order))
+                if bar:
+                    bar.advance(task)
+        finally:
+            dev.close()
+    return {"runs": runs, "arm": _driver_epoch(samples, graphs[max(args.nodes)])}
+
+
+def _load_loop(drv: LoopDriver, state: GngState) -> None:
+    """The graph's nodes (errors 0, no edges: the loop builds them) and the paper's parameters."""
+    p = GngParams()
+    coords = coords_to_fixed(state.weights)
+    drv.configure(len(coords), rate_to_fixed("step", p.step), rate_to_fixed("neighbour_step", p.neighbour_step),
+                  rate_to_fixed("error_decay_rate", p.error_decay_rate), min_dist2_fixed(p.min_distance_for_update),
+                  p.max_edge_age)
+    drv.load([NodeWord(int(x), int(y), 0, True) for x, y in coords])
+
+
+def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
+    """The ARM's share of one epoch of the whole paper subview (parameters, descriptors, start, the wait,
+    status, the tables decoded; the graph kept on chip): register accesses, counted, and the driver's own
+    software time on this machine (the epoch's time less the time inside the MMIO calls and the buffer
+    copies into and out of the simulated DDR, where the model stands in for the device)."""
+    from discmahn_sim.soc import ModelSoc
+
+    dev = ModelSoc(AccelOptions.lanes)
+    mmio = CountingMmio(dev)
+    samples_buf, tables_buf = dev.allocate(len(samples)), dev.allocate(table_words(SPEC["N_MAX"], SPEC["DEG_MAX"]))
+    drv = LoopDriver(mmio, samples_buf, tables_buf, interrupt=dev)
+    _load_loop(drv, state)
+    order = samples[np.random.default_rng(1).permutation(len(samples))].astype(np.int64)
+    copies = 0.0
+    for buf in (samples_buf, tables_buf):
+        for name in ("flush", "invalidate"):
+            inner = getattr(buf, name)
+
+            def timed(inner=inner) -> None:
+                nonlocal copies
+                t = time.perf_counter()
+                inner()
+                copies += time.perf_counter() - t
+            setattr(buf, name, timed)
+    p = GngParams()
+    mmio.reset_counts()
+    t0 = time.perf_counter()
+    drv.configure(len(state.weights), rate_to_fixed("step", p.step), rate_to_fixed("neighbour_step", p.neighbour_step),
+                  rate_to_fixed("error_decay_rate", p.error_decay_rate), min_dist2_fixed(p.min_distance_for_update),
+                  p.max_edge_age)
+    drv.run_epoch(order)
+    elapsed = time.perf_counter() - t0
+    return {"writes": mmio.writes, "reads": mmio.reads,
+            "software_us": round((elapsed - mmio.inner_seconds - copies) * 1e6, 1)}
+
+
+def _arm_epoch(measured: dict[str, float], args: argparse.Namespace, epoch_samples: int) -> dict[str, float]:
+    """The ARM's cost of one epoch of the loop design at the published access costs: register accesses,
+    one interrupt, the driver's software time scaled to the A9; and per sample of the paper's epoch."""
+    bus_us = (measured["writes"] * args.write_ns + measured["reads"] * args.read_ns) / 1000
+    software = measured["software_us"] * args.a9_slowdown
+    total = bus_us + args.irq_us + software
+    pynq = (measured["writes"] + measured["reads"]) * args.pynq_mmio_us + args.pynq_irq_us + software
+    return {**measured, "bus_us": round(bus_us, 3), "irq_us": args.irq_us, "pynq_irq_us": args.pynq_irq_us,
+            "arm_software_us": round(software, 1), "us_per_epoch": round(total, 1),
+            "pynq_us_per_epoch": round(pynq, 1), "us_per_sample": round(total / epoch_samples, 4),
+            "pynq_us_per_sample": round(pynq / epoch_samples, 4)}
+
+
+def _loop_row(lanes: int, n: int, run: dict, host: dict[str, float], arm: dict[str, float],
+              args: argparse.Namespace) -> dict:
+    """One (L, N) row of the loop design: the fabric's time per sample (wall clock from start to irq on
+    the RTL, DMA included; the loop's working cycles where only the model ran) plus the ARM's per-epoch
+    cost spread over the epoch's samples, no overlap assumed."""
+    fabric = run["wall"] if run["wall"] is not None else run["model"]
+    projected = fabric / args.clock_mhz + arm["us_per_sample"]
+    cpu_a9 = host["cpu"] * args.a9_slowdown
+    return {"design": "loop", "L": lanes, "N": n,
+            "cycles_per_sample": round(run["rtl"], 2) if run["rtl"] is not None else None,
+            "model_cycles_per_sample": round(run["model"], 2),
+            "wall_cycles_per_sample": round(run["wall"], 2) if run["wall"] is not None else None,
+            "projected_us_per_sample": round(projected, 4),
+            "projected_pynq_us_per_sample": round(fabric / args.clock_mhz + arm["pynq_us_per_sample"], 4),
+            "cpu_us_per_sample": host["cpu"], "model_us_per_sample": round(run["model_us"], 3),
+            "cpu_a9_us_per_sample": round(cpu_a9, 3),
+            "ratio_projected_to_cpu": round(projected / host["cpu"], 3),
+            "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3)}
 
 
 def _mmio_costs(driver: dict[str, float], args: argparse.Namespace) -> dict[str, float]:
@@ -117,11 +269,13 @@ def _mmio_costs(driver: dict[str, float], args: argparse.Namespace) -> dict[str,
 
 def _row(lanes: int, n: int, rtl: float, model: float, host: dict[str, float], mmio: dict[str, float],
          args: argparse.Namespace) -> dict:
-    """One (L, N) row: kernel time plus bus accesses plus the ARM's software time, no overlap assumed."""
+    """The per-sample MMIO design's comparison row: kernel time plus bus accesses plus the ARM's software
+    time per sample, no overlap assumed."""
     arm = mmio["us_per_sample"] + mmio["arm_software_us_per_sample"]
     projected = rtl / args.clock_mhz + arm
     cpu_a9 = host["cpu"] * args.a9_slowdown
-    return {"L": lanes, "N": n, "cycles_per_sample": rtl, "model_cycles_per_sample": model,
+    return {"design": "mmio", "L": lanes, "N": n, "cycles_per_sample": rtl, "model_cycles_per_sample": model,
+            "wall_cycles_per_sample": None,
             "projected_us_per_sample": round(projected, 4),
             "projected_pynq_us_per_sample": round(rtl / args.clock_mhz + mmio["pynq_us_per_sample"]
                                                   + mmio["arm_software_us_per_sample"], 3),
@@ -231,26 +385,24 @@ def _drive(accel: Accelerator, n: int, count: int, seed: int) -> float:
 
 
 def _cycles(args: argparse.Namespace, bar) -> dict[tuple[int, int], tuple[float, float]]:
-    """(L, N) -> (RTL cycles per sample, model cycles per sample), same command stream for both."""
+    """The per-sample design's comparison row, (L, N) = (--mmio-lanes, the largest N) -> (RTL cycles
+    per sample, model cycles per sample), the same command stream for both."""
     from discmahn_sim.rtl_mmio import RtlMmio
 
-    task = bar.add_task(f"RTL ({args.sim}) cycles", total=len(args.lanes) * len(args.nodes)) if bar else None
-    out = {}
-    for lanes in args.lanes:
-        try:
-            rtl = RtlMmio(lanes, SPEC["N_MAX"], args.sim)
-        except DriverError as exc:
-            raise InputError(str(exc)) from exc
-        try:
-            for n in args.nodes:
-                measured = _drive(Accelerator(rtl), n, args.samples, args.seed)
-                predicted = _drive(Accelerator(ModelMmio(lanes)), n, args.samples, args.seed)
-                out[(lanes, n)] = (measured, predicted)
-                if bar:
-                    bar.advance(task)
-        finally:
-            rtl.close()
-    return out
+    lanes, n = args.mmio_lanes, max(args.nodes)
+    task = bar.add_task(f"per-sample design, RTL ({args.sim})", total=1) if bar else None
+    try:
+        rtl = RtlMmio(lanes, args.n_max, args.sim)
+    except DriverError as exc:
+        raise InputError(str(exc)) from exc
+    try:
+        measured = _drive(Accelerator(rtl), n, args.mmio_samples, args.seed)
+        predicted = _drive(Accelerator(ModelMmio(lanes, args.n_max)), n, args.mmio_samples, args.seed)
+    finally:
+        rtl.close()
+    if bar:
+        bar.advance(task)
+    return {(lanes, n): (measured, predicted)}
 
 
 def _synthesis(args: argparse.Namespace, bar) -> tuple[list[dict], dict | None]:
@@ -263,7 +415,7 @@ def _synthesis(args: argparse.Namespace, bar) -> tuple[list[dict], dict | None]:
     resources = []
     for family, n_max, lane in runs:
         device, budget = DEVICES[family]
-        r = _xilinx(lane, n_max, family)
+        r = xilinx_soc(lane, n_max, family)
         resources.append({"L": lane, "N_MAX": n_max, "family": family, "device": device, **r,
                           "fits": all(r[k] <= budget[k] for k in ("LUT", "FF", "DSP", "BRAM36"))})
         if bar:
@@ -426,17 +578,21 @@ def _ice40_run(top: str, params: list[str]) -> dict:
 
 
 def _print(doc: dict) -> None:
-    m = doc["mmio"]
-    print_table(f"GNG accelerator per sample at {doc['clock_mhz']:.0f} MHz (ARM: {m['writes']} writes x "
-                f"{m['write_ns']:.0f} ns + {m['reads']} reads x {m['read_ns']:.0f} ns = {m['us_per_sample']:.3f} us, "
-                f"driver software {m['arm_software_us_per_sample']:.3f} us on the A9)",
-                ["L", "N", "RTL cycles", "model cycles", "projected us", "with PYNQ MMIO us", "cpu us",
-                 "cpu A9 us (est.)", "model us", "projected / cpu", "projected / cpu A9"],
-                [[r["L"], r["N"], f"{r['cycles_per_sample']:.1f}", f"{r['model_cycles_per_sample']:.1f}",
-                  f"{r['projected_us_per_sample']:.3f}", f"{r['projected_pynq_us_per_sample']:.1f}",
-                  f"{r['cpu_us_per_sample']:.3f}", f"{r['cpu_a9_us_per_sample']:.3f}",
-                  f"{r['model_us_per_sample']:.2f}", f"{r['ratio_projected_to_cpu']:.2f}",
-                  f"{r['ratio_projected_to_cpu_a9']:.2f}"] for r in doc["rows"]])
+    a, m = doc["arm_epoch"], doc["mmio"]
+    print_table(f"GNG sample loop in fabric (gng_soc) per sample at {doc['clock_mhz']:.0f} MHz; the ARM per epoch of "
+                f"{doc['epoch_samples']} samples: {a['writes']} writes + {a['reads']} reads = {a['bus_us']:.1f} us, "
+                f"irq {a['irq_us']:.0f} us, driver software {a['arm_software_us']:.0f} us on the A9 "
+                f"(RTL and model runs: {doc['loop_samples']} samples)",
+                ["design", "L", "N", "RTL cycles", "model cycles", "wall cycles", "projected us", "with PYNQ us",
+                 "cpu us", "cpu A9 us (est.)", "model us", "projected / cpu", "projected / cpu A9"],
+                [[r["design"], r["L"], r["N"], _fmt(r["cycles_per_sample"], 1), _fmt(r["model_cycles_per_sample"], 1),
+                  _fmt(r["wall_cycles_per_sample"], 1), f"{r['projected_us_per_sample']:.3f}",
+                  f"{r['projected_pynq_us_per_sample']:.3f}", f"{r['cpu_us_per_sample']:.3f}",
+                  f"{r['cpu_a9_us_per_sample']:.3f}", f"{r['model_us_per_sample']:.2f}",
+                  f"{r['ratio_projected_to_cpu']:.3f}", f"{r['ratio_projected_to_cpu_a9']:.3f}"] for r in doc["rows"]])
+    print(f"per-sample MMIO design (row 'mmio'): {m['writes']} writes x {m['write_ns']:.0f} ns + {m['reads']} reads x "
+          f"{m['read_ns']:.0f} ns = {m['us_per_sample']:.3f} us a sample, driver software "
+          f"{m['arm_software_us_per_sample']:.3f} us a sample on the A9")
     print(f"cpu on the Cortex-A9: {doc['cpu_a9']['method']} ({doc['cpu_a9']['slowdown']:g}x)")
     for family, (device, dev) in DEVICES.items():
         rows = [r for r in doc["resources"] if r["family"] == family]
