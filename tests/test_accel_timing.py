@@ -2,7 +2,8 @@
 path over PATH_BOUND_CELLS cells in gng_accel (one small lane count here; `bench accel` reports every L) and
 in the whole-loop design's built pieces: gng_adjacency (the on-chip edge rows), gng_update_axil (the
 streaming update engine with its AXI4-Lite register file, which holds gng_update), at N_MAX = 1024, and
-gng_loop (the sample loop in fabric, which holds gng_loop_seq) at L = 4, N_MAX = 1024.
+gng_loop (the sample loop in fabric, which holds gng_loop_seq) at L = 4, N_MAX = 1024; the DMA engines
+gng_mm2s and gng_s2mm, and gng_soc (the loop between them, with the AXI4-Lite forwarding) at L = 4.
 The measurement itself is checked on a control design with a 64-bit adder between two registers, which
 it must find too long."""
 from __future__ import annotations
@@ -11,8 +12,8 @@ import shutil
 
 import pytest
 
-from discmahn.bench.accel import (PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_edges, xilinx_loop,
-                                  xilinx_report, xilinx_script)
+from discmahn.bench.accel import (PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_dma, xilinx_edges,
+                                  xilinx_loop, xilinx_report, xilinx_script, xilinx_soc)
 
 pytestmark = pytest.mark.skipif(shutil.which("yosys") is None, reason="yosys is not installed")
 
@@ -58,6 +59,25 @@ def test_the_sample_loop_meets_the_path_bound() -> None:
     r = xilinx_loop(4)
     assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_loop: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
     assert r["DSP"] > 0 and r["BRAM36"] > 0 and r["LUT"] > 0  # the design was synthesised, not emptied
+
+
+@pytest.mark.parametrize("top", ["gng_mm2s", "gng_s2mm"])
+def test_the_dma_engines_meet_the_path_bound(top: str) -> None:
+    # the spec's widths and burst length; about 10 s each, cached per RTL revision
+    r = xilinx_dma(top)
+    assert r["path_cells"] <= PATH_BOUND_CELLS, f"{top}: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
+    assert r["LUT"] > 100 and r["FF"] > 100 and r["DSP"] == 0  # synthesised, no multiplier for the addresses
+
+
+@pytest.mark.slow
+def test_the_soc_meets_the_path_bound() -> None:
+    # gng_soc at L = 4, N_MAX = 1024: gng_loop, both DMA engines, the register forwarding (about three
+    # minutes on a loaded machine, cached per RTL revision); the engines' streams and the forwarding add
+    # no path to the loop's
+    r = xilinx_soc(4)
+    assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_soc: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
+    loop = xilinx_loop(4)
+    assert loop["LUT"] < r["LUT"] < loop["LUT"] + 2000 and r["BRAM36"] == loop["BRAM36"]
 
 
 def test_the_measurement_sees_a_long_path(tmp_path) -> None:
