@@ -136,4 +136,4 @@ def test_loop_driver_on_the_rtl_equals_the_model(shared_dir, sim):
     model, model_cycles = _loop_epochs("model", sim, points, nodes)
     rtl, rtl_cycles = _loop_epochs("rtl", sim, points, nodes)
     assert rtl == model and rtl_cycles == model_cycles
-    assert any(t.edges for t in rtl) and model[0] != model[1]
+    assert any(len(t.edges) for t in rtl) and model[0] != model[1]

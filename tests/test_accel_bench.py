@@ -36,7 +36,7 @@ def test_bad_costs_are_input_errors(bad):
 @pytest.mark.sim
 def test_bench_accel_json(capsys, shared_dir):
     args = _parser().parse_args(["accel", "--json", "--no-synth", "--lanes", "4,16", "--rtl-lanes", "4",
-                                 "--nodes", "37", "--n-max", "64", "--samples", "120", "--mmio-lanes", "4",
+                                 "--nodes", "13", "--n-max", "16", "--samples", "120", "--mmio-lanes", "4",
                                  "--mmio-samples", "5", "--a9-slowdown", "8", "--irq-us", "30"])
     assert args.func(args) == 0
     doc = json.loads(capsys.readouterr().out)
@@ -55,7 +55,7 @@ def test_bench_accel_json(capsys, shared_dir):
     assert loop4["wall_cycles_per_sample"] >= loop4["cycles_per_sample"]
     assert loop16["cycles_per_sample"] is None and loop16["model_cycles_per_sample"] < loop4["model_cycles_per_sample"]
     # at least a sample's sweep, sequencer and overheads: ceil(N / L) + log2 L + 41 (a skipped sample)
-    assert loop4["model_cycles_per_sample"] >= math.ceil(37 / 4) + 2 + 41
+    assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + 41
     a = doc["arm_epoch"]
     assert (a["writes"], a["reads"]) == (13, 3)  # parameters 7, descriptors and start 5, ack 1; status, bytes, CTRL
     assert math.isclose(a["bus_us"], 13 * 0.160 + 3 * 0.300, abs_tol=1e-3) and a["irq_us"] == 30
@@ -63,9 +63,9 @@ def test_bench_accel_json(capsys, shared_dir):
     assert math.isclose(loop4["projected_us_per_sample"],
                         loop4["wall_cycles_per_sample"] / 100 + a["us_per_epoch"] / doc["epoch_samples"], abs_tol=1e-3)
     # the per-sample design's comparison row, as before
-    assert (mmio["design"], mmio["L"], mmio["N"]) == ("mmio", 4, 37)
+    assert (mmio["design"], mmio["L"], mmio["N"]) == ("mmio", 4, 13)
     tree_levels = 2  # log2(L)
-    formula = math.ceil(37 / 4) + SPEC["SWEEP_PIPE"] + tree_levels + SPEC["SWEEP_OVERHEAD"] + SPEC["SQRT_CYCLES"] \
+    formula = math.ceil(13 / 4) + SPEC["SWEEP_PIPE"] + tree_levels + SPEC["SWEEP_OVERHEAD"] + SPEC["SQRT_CYCLES"] \
         + SPEC["SEARCH_EXTRA"]
     assert mmio["cycles_per_sample"] == mmio["model_cycles_per_sample"] == formula
     m = doc["mmio"]

@@ -228,12 +228,12 @@ def test_loop_driver_epochs_equal_the_loop_model():
             got = drv.run_epoch(points)
             frame = [ref.sample(sample_word(int(x), int(y)), k == len(points) - 1, cfg)
                      for k, (x, y) in enumerate(points)][-1]
-            want = [NodeWord(frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], bool(frame[3 * s] >> 31))
-                    for s in range(12)]
-            assert got.nodes == want
-            assert len(got.edges) == frame[-1] & 0xFFFF and got.bytes == 4 * len(frame)
-            assert all(a < b for a, b, _ in got.edges)
-            dead += sum(not n.valid for n in got.nodes)
+            want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(12)]
+            assert got.nodes.tolist() == want
+            edges = [[(w >> 10) & 0x3FF, w & 0x3FF, (w >> 20) & 0xFF] for w in frame[36:-1]]
+            assert got.edges.tolist() == edges and len(edges) == frame[-1] & 0xFFFF and got.bytes == 4 * len(frame)
+            assert all(a < b for a, b, _ in edges)
+            dead += int((got.nodes[:, 3] == 0).sum())
         assert dead > 0  # max_age 3 kills nodes: the valid bits are decoded, not assumed
 
 
@@ -266,6 +266,19 @@ def test_loop_driver_refuses_bad_input_before_any_write(call):
     with pytest.raises(DriverInputError):
         call(drv)
     assert mmio.writes == 0
+
+
+def test_loop_tables_that_are_not_a_whole_frame_are_device_errors():
+    from discmahn_driver.errors import DeviceError
+    from discmahn_driver.loop import decode_tables
+
+    end, edge = 3 << 30, 2 << 30
+    nodes = [1 << 31 | 5, 6, 7] * 2
+    good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0, end | 1]), 2, 36)
+    assert good.nodes.tolist() == [[5, 6, 7, 1]] * 2 and good.edges.tolist() == [[1, 0, 0]]
+    for bad in (nodes + [edge, end | 2], nodes + [edge, 1 << 30, end | 2], nodes + [end, edge], nodes[:5] + [end]):
+        with pytest.raises(DeviceError):
+            decode_tables(np.array(bad), 2, 4 * len(bad))
 
 
 def test_loop_driver_refuses_a_table_buffer_too_small_and_reports_dma_errors():

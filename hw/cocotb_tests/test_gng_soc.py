@@ -20,7 +20,7 @@ SWEEP = [(sim, n_max) for sim in ("verilator", "icarus") for n_max in (16, 64) i
 @pytest.mark.sim
 @pytest.mark.parametrize("sim, n_max", SWEEP)
 def test_gng_soc(sim: str, n_max: int) -> None:
-    params = {"LANES": 4, "N_MAX": n_max, "DEG": SPEC["DEG_MAX"]}
+    params = {"LANES": 4, "N_MAX": n_max}  # DEG the spec's: the build the rtl backend's RtlSoc uses too
     samples = os.environ.get("GNG_TB_SAMPLES", "4000" if FULL else "160")
     env = {"GNG_LANES": "4", "GNG_N_MAX": str(n_max), "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_SAMPLES": samples}
     results = simulator.run("gng_soc", sim, params, "tb_gng_soc", HERE, extra_env=env,

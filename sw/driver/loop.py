@@ -23,7 +23,6 @@ from typing import Protocol
 import numpy as np
 
 from discmahn_driver.accelerator import NodeWord
-from discmahn_driver.edges import decode_frame
 from discmahn_driver.errors import DeviceError, DriverInputError
 from discmahn_driver.mmio import Mmio
 from discmahn_models.spec import SPEC
@@ -36,6 +35,8 @@ _START, _ACK, _IRQ_EN = (1 << SPEC[f"SOC_CTRL_{b}_BIT"] for b in ("START", "DONE
 _COORD_MASK = (1 << SPEC["COORD_BITS"]) - 1
 _MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
 _VALID_BIT = SPEC["WORD_BITS"] - 1  # a node's first word: {valid [31], x}
+_NODE = (1 << SPEC["MARK_ENTRY_BITS"]) - 1  # an EDGE word's node fields
+_LOW16 = 0xFFFF                              # END's edge count: bits [15:0]
 
 
 class Buffer(Protocol):
@@ -57,14 +58,21 @@ class Interrupt(Protocol):
     def wait(self) -> None: ...
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LoopTables:
-    """An epoch's write-back, decoded: every slot below n_active (invalid ones included), the edges
-    (a < b, age), the bytes the S2MM engine wrote."""
+    """An epoch's write-back, decoded: per slot below n_active (invalid ones included) a row
+    [x Q12.8, y Q12.8, error Q24.8, valid], the edges as rows [a, b, age] with a < b in slot order, and
+    the bytes the S2MM engine wrote."""
 
-    nodes: list[NodeWord]
-    edges: list[tuple[int, int, int]]
+    nodes: np.ndarray
+    edges: np.ndarray
     bytes: int
+
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, LoopTables) and self.bytes == other.bytes
+                and np.array_equal(self.nodes, other.nodes) and np.array_equal(self.edges, other.edges))
+
+    __hash__ = None
 
 
 def table_words(n_active: int, deg: int) -> int:
@@ -198,15 +206,22 @@ class LoopDriver:
 
 
 def decode_tables(words: np.ndarray, n_active: int, written: int) -> LoopTables:
-    """The write-back: WORDS_PER_NODE words per slot, then the edge words and END (gng_update's format)."""
-    ws = [int(x) for x in words]
+    """The write-back, decoded with array operations (a Python loop over its thousands of words would be
+    most of the ARM's time an epoch): WORDS_PER_NODE words per slot, then EDGE words and END (gng_update's
+    format); a frame that is not whole (no END last, another tag, a count that disagrees) is a DeviceError."""
+    ws = np.asarray(words, np.int64)
     if len(ws) < WORDS_PER_NODE * n_active + 1:
         raise DeviceError(f"{len(ws)} table words for {n_active} slots")
-    nodes = []
-    for slot in range(n_active):
-        first, y, err = ws[WORDS_PER_NODE * slot:WORDS_PER_NODE * (slot + 1)]
-        nodes.append(NodeWord(first & _COORD_MASK, y & _COORD_MASK, err, bool(first >> _VALID_BIT & 1)))
-    frame = decode_frame(ws[WORDS_PER_NODE * n_active:])
-    if frame.freed:
-        raise DeviceError("the loop's write-back carries ISO words")
-    return LoopTables(nodes, frame.edges, written)
+    node = ws[:WORDS_PER_NODE * n_active].reshape(n_active, WORDS_PER_NODE)
+    nodes = np.stack([node[:, 0] & _COORD_MASK, node[:, 1] & _COORD_MASK, node[:, 2],
+                      node[:, 0] >> _VALID_BIT & 1], axis=1)
+    rest = ws[WORDS_PER_NODE * n_active:]
+    tags = rest >> SPEC["UPD_TAG_LSB"]
+    body, end = rest[:-1], int(rest[-1])
+    if tags[-1] != SPEC["UPD_TAG_END"] or (tags[:-1] != SPEC["UPD_TAG_EDGE"]).any():
+        raise DeviceError("the table frame is not EDGE words then END")
+    if end & _LOW16 != len(body):
+        raise DeviceError(f"END counts {end & _LOW16} edges, the buffer holds {len(body)}")
+    edges = np.stack([(body >> SPEC["UPD_EDGE_A_LSB"]) & _NODE, body & _NODE,
+                      (body >> SPEC["UPD_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)], axis=1)
+    return LoopTables(nodes, edges.reshape(-1, 3), written)
