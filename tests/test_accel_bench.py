@@ -36,7 +36,7 @@ def test_bad_costs_are_input_errors(bad):
 @pytest.mark.sim
 def test_bench_accel_json(capsys, shared_dir):
     args = _parser().parse_args(["accel", "--json", "--no-synth", "--lanes", "4,16", "--rtl-lanes", "4",
-                                 "--nodes", "13", "--n-max", "16", "--samples", "120", "--mmio-lanes", "4",
+                                 "--nodes", "13", "--samples", "120", "--mmio-lanes", "4", "--sim", "icarus",
                                  "--mmio-samples", "5", "--a9-slowdown", "8", "--irq-us", "30"])
     assert args.func(args) == 0
     doc = json.loads(capsys.readouterr().out)

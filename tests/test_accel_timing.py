@@ -8,6 +8,7 @@ The measurement itself is checked on a control design with a 64-bit adder betwee
 it must find too long."""
 from __future__ import annotations
 
+import os
 import shutil
 
 import pytest
@@ -70,10 +71,12 @@ def test_the_dma_engines_meet_the_path_bound(top: str) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("GNG_SWEEP") != "full", reason="GNG_SWEEP=full: a synthesis of minutes")
 def test_the_soc_meets_the_path_bound() -> None:
-    # gng_soc at L = 4, N_MAX = 1024: gng_loop, both DMA engines, the register forwarding (about three
-    # minutes on a loaded machine, cached per RTL revision); the engines' streams and the forwarding add
-    # no path to the loop's
+    # gng_soc at L = 4, N_MAX = 1024: gng_loop, both DMA engines, the register forwarding (three to four
+    # minutes on a loaded machine, cached per RTL revision, so only in the full sweep; both engines'
+    # bounds are held above in every run); the engines' streams and the forwarding add no path to the
+    # loop's
     r = xilinx_soc(4)
     assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_soc: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
     loop = xilinx_loop(4)

@@ -1,7 +1,10 @@
-"""pytest entry: the DMA engines' benches (tb_gng_mm2s: DDR -> stream, tb_gng_s2mm: stream -> DDR), each
-under both simulators with the spec's widths and burst length (cocotbext-axi RAM with random delays on
-every channel, stream pauses)."""
+"""pytest entry: the DMA engines' benches (tb_gng_mm2s: DDR -> stream, tb_gng_s2mm: stream -> DDR) with the
+spec's widths and burst length (cocotbext-axi RAM with random delays on every channel, stream pauses).
+`make test` runs both under Icarus; `GNG_SWEEP=full` adds Verilator (gng_soc's bench and the driver's
+RTL test run them under Verilator inside the SoC in `make test`)."""
 from __future__ import annotations
+
+import os
 
 from pathlib import Path
 
@@ -13,7 +16,7 @@ HERE = Path(__file__).resolve().parent
 
 
 @pytest.mark.sim
-@pytest.mark.parametrize("sim", ["icarus", "verilator"])
+@pytest.mark.parametrize("sim", ["icarus", "verilator"] if os.environ.get("GNG_SWEEP") == "full" else ["icarus"])
 @pytest.mark.parametrize("top", ["gng_mm2s", "gng_s2mm"])
 def test_gng_dma(top: str, sim: str) -> None:
     results = simulator.run(top, sim, {}, f"tb_{top}", HERE, waves=simulator.waves_requested())

@@ -1,6 +1,6 @@
 """pytest entry: the gng_soc bench (the loop with its DMA, DDR an AxiRam). `make test` runs LANES = 4,
-N_MAX = 16 under Icarus and Verilator with 160 samples; `GNG_SWEEP=full` N_MAX = 16 and 64 on both with
-4,000."""
+N_MAX = 16 under Verilator with 160 samples (tests/test_accel.py runs the driver on it under both);
+`GNG_SWEEP=full` N_MAX = 16 and 64 on both simulators with 4,000."""
 from __future__ import annotations
 
 import os
@@ -14,7 +14,8 @@ from discmahn_sim import simulator
 
 HERE = Path(__file__).resolve().parent
 FULL = os.environ.get("GNG_SWEEP") == "full"
-SWEEP = [(sim, n_max) for sim in ("verilator", "icarus") for n_max in (16, 64) if FULL or n_max == 16]
+SWEEP = [(sim, n_max) for sim in ("verilator", "icarus") for n_max in (16, 64)
+         if FULL or (n_max == 16 and sim == "verilator")]
 
 
 @pytest.mark.sim
