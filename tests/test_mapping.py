@@ -206,3 +206,18 @@ def test_growth_rounds_zero_trains_every_epoch(tmp_path, capsys):
     assert main(["map", "--builtin", "--ground-truth", "--epochs", "1", "--growth-rounds", "-1", "--quiet",
                  "--out", str(tmp_path / "o")]) == 2
     assert "growth_rounds must be at least 0" in capsys.readouterr().err
+
+
+def test_waypoint_budget_is_kept_in_the_build(shared_dir):
+    """max_waypoints caps each camera's waypoints (the GNG gets what the corners leave, thinned when
+    the join overflows), and the graphs still keep every promise: one piece per free area."""
+    free = _real_maps(shared_dir)["aws_small_warehouse_005"]
+    layout = grid_layout((free.shape[1], free.shape[0]), 1, 2)
+    free_graphs, _, _ = build_camera_graphs(free, layout, MappingOptions(clearance=3, corner_tolerance=1.5), "cpu",
+                                            progress=False)
+    graphs, _, _ = build_camera_graphs(free, layout, MappingOptions(clearance=3, corner_tolerance=1.5,
+                                                                    max_waypoints=200), "cpu", progress=False)
+    for g, uncapped in zip(graphs, free_graphs):
+        assert len(uncapped.waypoints) > 200 >= len(g.waypoints) > 150
+        pieces, areas = check_camera(g)
+        assert pieces <= areas

@@ -110,7 +110,8 @@ def test_graph_bench_json(capsys, shared_dir):
                                   "--nodes", "900", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     (row,) = doc["maps"]
-    assert doc["nodes"] == 900 and row["corner_tolerance"] in graphs.OUTLINE_TOLERANCES and row["choose_s"] > 0
+    assert doc["nodes"] == 900 and row["corner_tolerance"] == graphs.NODES_TOLERANCE and row["max_waypoints_per_camera"] == 100
+    assert 0 <= row["choose_s"] < row["build_s"] <= row["build_choose_s"]
     assert row["map"] == "turtlebot3_world" and row["pairs"] == 6 and 0 < row["nodes"] <= 900 and row["edges"] > 0
     assert row["max_pieces_per_area"] == 1 and row["solved_dastar"] == row["solved_cached"] == 1.0
     assert 0.92 <= row["mean_ratio_shortcut"] <= row["mean_ratio"] <= row["p95_ratio"]

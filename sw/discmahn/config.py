@@ -85,19 +85,22 @@ class MappingOptions:
     corner_spacing: int = 3  # ... no two of them closer than this (px, Chebyshev; 1: every corner)
     corner_tolerance: float = 0.0  # > 0: instead, the corners of obstacle outlines simplified to this (px)
     min_component_px: int = 64  # free components at least this big get a waypoint
+    max_waypoints: int | None = None  # a camera's waypoints at most (None: no cap; the GNG gets what corners leave)
 
     def __post_init__(self) -> None:
         """Refuse bad options at once, before any view is rendered or segmented."""
         self.params.check()
         check_seed(self.seed)
-        for name in ("epochs", "growth_rounds", "border", "attach_k", "sight_k", "corner_spacing", "min_component_px"):
+        for name in ("epochs", "growth_rounds", "border", "attach_k", "sight_k", "corner_spacing", "min_component_px",
+                     "max_waypoints"):
             value = getattr(self, name)
             if value is not None and not _is_int(value):
                 raise InputError(f"{name} must be an integer, got {value!r}")
         for name, value, low in (("epochs", self.epochs, 0), ("growth_rounds", self.growth_rounds, 0), ("border", self.border, 1),
                                  ("attach_k", self.attach_k, 1), ("sight_k", self.sight_k, 0),
                                  ("corner_spacing", self.corner_spacing, 1),
-                                 ("min_component_px", self.min_component_px, 1)):
+                                 ("min_component_px", self.min_component_px, 1),
+                                 ("max_waypoints", self.max_waypoints, 1)):
             if value is not None and value < low:
                 raise InputError(f"{name} must be at least {low}, got {value}")
         if not (math.isfinite(self.clearance) and self.clearance >= 0):

@@ -8,6 +8,7 @@ command (`map_command`) writes the result through `graphfile`.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Callable
 
 import cv2
@@ -122,25 +123,22 @@ def build_camera_graph(
     """
     cam = layout.camera(cam_id)
     safe = inflate_obstacles(free_local, opts.clearance) if safe_local is None else safe_local
-    raw_nodes, raw_edges = train_waypoints(safe, opts, camera_seed(opts.seed, cam_id), backend, on_epoch)
-    nodes, edges = prune(raw_nodes, raw_edges, safe)
-    nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
-    if opts.corner_waypoints:
-        nodes = np.vstack([nodes.reshape(-1, 2), corner_waypoints(safe, opts.corner_spacing, opts.corner_tolerance)])
     origin = np.array(cam.rect[:2], dtype=np.float64)
     local_points = [(t.point[0] - origin[0], t.point[1] - origin[1]) for t in transitions]
-    # a transition point that no waypoint sees (a narrow gap) becomes a waypoint itself
-    unseen = [p for p in local_points if point_free(safe, *p) and not visible_waypoints(nodes, safe, *p, k=1)]
-    if unseen:
-        nodes = np.vstack([nodes.reshape(-1, 2), np.array(unseen)])
-    nodes = cover_blind_spots(nodes, safe)
-    # sight edges before the join too: corner waypoints have no GNG edges, and joined alone each
-    # would be a piece of its own, walked to along the grid with waypoints at every turn
-    edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
-    before = len(nodes)
-    nodes, edges = join_pieces(nodes, edges, safe)
-    if len(nodes) > before:
-        edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
+    corners = (corner_waypoints(safe, opts.corner_spacing, opts.corner_tolerance) if opts.corner_waypoints
+               else np.zeros((0, 2)))
+    if opts.max_waypoints is not None:  # the GNG gets what the corners leave of the budget
+        opts = replace(opts, params=replace(opts.params, max_nodes=max(opts.params.n_start_nodes,
+                                                                       opts.max_waypoints - len(corners))))
+    raw_nodes, raw_edges = train_waypoints(safe, opts, camera_seed(opts.seed, cam_id), backend, on_epoch)
+    nodes, edges = _waypoints(raw_nodes, raw_edges, corners, safe, local_points, opts)
+    for _ in range(TRIM_ROUNDS if opts.max_waypoints is not None else 0):
+        surplus = len(nodes) - opts.max_waypoints
+        if surplus <= 0 or len(raw_nodes) <= opts.params.n_start_nodes:
+            break
+        raw_nodes, raw_edges = _thin(raw_nodes, raw_edges, corners,
+                                     min(surplus, len(raw_nodes) - opts.params.n_start_nodes))
+        nodes, edges = _waypoints(raw_nodes, raw_edges, corners, safe, local_points, opts)
     tps = []
     for t, local in zip(transitions, local_points):
         attached = visible_waypoints(nodes, safe, *local, k=opts.attach_k)
@@ -154,6 +152,46 @@ def build_camera_graph(
         "graph_components": graph_components(len(nodes), edges),
     }
     return graph, stats
+
+
+TRIM_ROUNDS = 3  # with a waypoint budget, the times a camera thins its GNG nodes when the join overflows it
+
+
+def _waypoints(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray, safe: np.ndarray,
+               local_points: list[tuple[float, float]], opts: MappingOptions) -> tuple[np.ndarray, np.ndarray]:
+    """A camera's waypoints and edges from its GNG and its corners: pruned, every sizeable free area
+    seeded, transition points no waypoint sees made waypoints, blind spots covered, sight edges
+    added and the pieces joined (local coordinates)."""
+    nodes, edges = prune(raw_nodes, raw_edges, safe)
+    nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
+    nodes = np.vstack([nodes.reshape(-1, 2), corners.reshape(-1, 2)])
+    # a transition point that no waypoint sees (a narrow gap) becomes a waypoint itself
+    unseen = [p for p in local_points if point_free(safe, *p) and not visible_waypoints(nodes, safe, *p, k=1)]
+    if unseen:
+        nodes = np.vstack([nodes.reshape(-1, 2), np.array(unseen)])
+    nodes = cover_blind_spots(nodes, safe)
+    # sight edges before the join too: corner waypoints have no GNG edges, and joined alone each
+    # would be a piece of its own, walked to along the grid with waypoints at every turn
+    edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
+    before = len(nodes)
+    nodes, edges = join_pieces(nodes, edges, safe)
+    if len(nodes) > before:
+        edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
+    return nodes, edges
+
+
+def _thin(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray, drop: int) -> tuple[np.ndarray, np.ndarray]:
+    """The GNG nodes without the `drop` ones nearest another GNG node or corner, and their edges
+    re-indexed. Why the nearest: a node beside another adds the least a route could snap to or
+    turn at, and thinning the trained GNG costs the stages after it, not a second training."""
+    both = np.vstack([raw_nodes.reshape(-1, 2), corners.reshape(-1, 2)])
+    gap = np.hypot(*(raw_nodes[:, None, :] - both[None, :, :]).transpose(2, 0, 1))
+    gap[np.arange(len(raw_nodes)), np.arange(len(raw_nodes))] = np.inf
+    keep = np.ones(len(raw_nodes), dtype=bool)
+    keep[np.argsort(gap.min(axis=1), kind="stable")[:drop]] = False
+    index = np.cumsum(keep) - 1
+    edges = raw_edges[keep[raw_edges].all(axis=1)] if len(raw_edges) else raw_edges
+    return raw_nodes[keep], index[edges]
 
 
 def build_camera_graphs(

@@ -87,101 +87,52 @@ def gng_seconds(free: np.ndarray, grid: tuple[int, int], opts: MappingOptions) -
     return time.perf_counter() - began
 
 
-OUTLINE_TOLERANCES = (0.7, 1.0, 1.5, 2.0, 3.0)  # with --nodes, the corner outlines' tolerances tried (px)
-FIT_BUILDS = 4  # with --nodes, the builds that size each tolerance's GNG to the budget
-SELECT_PAIRS = 100  # with --nodes, the random pairs a mix is chosen on (a query seed of their own)
-SELECT_STREAM = 1  # ... drawn with SeedSequence([--seed, this]), never the measured pairs' --seed
+NODES_TOLERANCE = 1.5  # with --nodes and no --corner-tolerance, the corner outlines' tolerance (px)
 
 
 @dataclass(frozen=True)
 class Budget:
-    """How a map's waypoints are made: GNG nodes per camera and the corners' spacing or outline
-    tolerance, with what choosing them cost (untimed builds and scored queries, seconds)."""
+    """How a map's waypoints are made: GNG nodes per camera (at most), the corners' spacing or
+    outline tolerance, the waypoints per camera at most (None: no cap), and what choosing them cost
+    outside the timed build (seconds)."""
 
     gng_nodes: int
     corner_spacing: int
     corner_tolerance: float
+    max_waypoints: int | None = None
     choose_s: float = 0.0
 
 
 def node_budget(args: argparse.Namespace, free: np.ndarray) -> Budget:
     """--max-nodes, --corner-spacing and --corner-tolerance as given, or for --nodes (waypoints for
-    the whole map at most) the best mix that fits: per outline tolerance (OUTLINE_TOLERANCES, or
-    --corner-tolerance alone), as many GNG nodes as the budget leaves once the corners and the
-    join's waypoints are in (FIT_BUILDS untimed builds), scored by the mean D-A* route after
-    shortcutting over SELECT_PAIRS random pairs of a seed of their own (`selection_seed`, so the
-    measured pairs never choose), all solved; the least nodes break ties (when no mix fits, the one
-    with the fewest waypoints).
+    the whole map at most) a budget each camera keeps within its own build (`MappingOptions.max_waypoints`,
+    --nodes over the cameras): its GNG gets what its corners leave, and when the join overflows it
+    the GNG is thinned and the stages after it rerun, so nothing is chosen by untimed builds and the
+    build time is all it takes to get a graph at that count. The corners' outline tolerance is
+    --corner-tolerance or NODES_TOLERANCE.
 
-    Why so: at a small budget the corners are where routes bend and the GNG nodes in the open are
-    what starts and goals snap to; too few of the first and routes wrap obstacles through detours,
-    too few of the second and a query snaps to a waypoint behind it. Which share is best depends on
-    the map (at clearance 3 and SWAGGER's node counts the turtlebot3 world's pillars choose 1 px and
-    36 GNG nodes, the depot 1.5 px and 140, the AWS warehouse's shelves 2 px and 150), and the
-    join's count is only known once it ran, hence the trials.
+    Why 1.5 px: the previous rule built every mix of tolerance (0.7-3 px) and GNG count and kept the
+    one that routed best on pairs of its own seed, which cost 1-7 s a map against SWAGGER's 0.06-0.5 s
+    build; with the budget kept in the build, 1.5 px was within 0.0035 of the best of 1, 1.5 and 2 px
+    (mean route after shortcut, 200 pairs of query seeds 1 and 2, AWS warehouse and depot at
+    clearance 3 and 6, turtlebot3 world at 3) and the best in 5 of those 10.
     """
     if getattr(args, "nodes", None) is None:
         return Budget(args.max_nodes, args.corner_spacing, args.corner_tolerance)
     if args.nodes < 1:
         raise InputError(f"--nodes must be at least 1, got {args.nodes}")
     began = time.perf_counter()
-    cams, least = args.grid[0] * args.grid[1], GngParams().n_start_nodes
-    if not args.corner_waypoints:
-        return Budget(max(least, args.nodes // cams), args.corner_spacing, 0.0, time.perf_counter() - began)
-    queries, best, fewest = None, None, None
-    for tolerance in (args.corner_tolerance,) if args.corner_tolerance > 0 else OUTLINE_TOLERANCES:
-        gng, count, (safe, graphs) = _fit_gng(args, free, tolerance, cams, least)
-        mix = Budget(gng, args.corner_spacing, tolerance)
-        if fewest is None or count < fewest[0]:
-            fewest = count, mix
-        if count > args.nodes:
-            continue
-        if queries is None:
-            queries = random_queries(safe, SELECT_PAIRS, selection_seed(args.seed))
-        doc = evaluate(Planners.from_cameras(graphs), safe, queries, names=("dastar",))["planners"]["dastar"]
-        if doc["solved"] == 1.0 and (best is None or (doc["mean_ratio_shortcut"], count) < best[0]):
-            best = (doc["mean_ratio_shortcut"], count), mix
-    chosen = best[1] if best is not None else fewest[1]  # none fits (or solves all): the fewest waypoints
-    return Budget(chosen.gng_nodes, chosen.corner_spacing, chosen.corner_tolerance, time.perf_counter() - began)
-
-
-def _fit_gng(args: argparse.Namespace, free: np.ndarray, tolerance: float, cams: int,
-             least: int) -> tuple[int, int, tuple[np.ndarray, list]]:
-    """The most GNG nodes per camera found in FIT_BUILDS builds whose graphs hold at most --nodes
-    waypoints at this tolerance, with the waypoints and that build (the GNG's start nodes, and
-    more waypoints than --nodes, when even they overflow)."""
-    def build(gng: int) -> tuple[int, tuple[np.ndarray, list]]:
-        out = map_cameras(free, args.grid, None, 20, mapping_options(args, Budget(gng, args.corner_spacing, tolerance)),
-                          progress=False)
-        return sum(len(g.waypoints) for g in out[1]), out
-
-    count, built = build(least)
-    fits, over = (least, count, built), None
-    if count > args.nodes:
-        return fits
-    for _ in range(FIT_BUILDS - 1):
-        gng = fits[0] + max(1, (args.nodes - fits[1]) // cams)
-        if over is not None:
-            gng = min(gng, (fits[0] + over) // 2)
-        if gng <= fits[0]:
-            break
-        count, built = build(gng)
-        if count <= args.nodes:
-            fits = gng, count, built
-        else:
-            over = gng
-    return fits
-
-
-def selection_seed(seed: int) -> int:
-    """The seed of the pairs --nodes chooses its mix on: apart from the measured pairs' `seed`."""
-    return int(np.random.SeedSequence([seed, SELECT_STREAM]).generate_state(1)[0])
+    per_camera = max(1, args.nodes // (args.grid[0] * args.grid[1]))
+    tolerance = args.corner_tolerance if args.corner_tolerance > 0 or not args.corner_waypoints else NODES_TOLERANCE
+    return Budget(max(GngParams().n_start_nodes, per_camera), args.corner_spacing, tolerance, per_camera,
+                  time.perf_counter() - began)
 
 
 def mapping_options(args: argparse.Namespace, budget: Budget) -> MappingOptions:
     return MappingOptions(epochs=args.epochs, params=GngParams(max_nodes=budget.gng_nodes), seed=args.seed,
                           clearance=args.clearance, sight_k=args.sight_k, corner_waypoints=args.corner_waypoints,
-                          corner_spacing=budget.corner_spacing, corner_tolerance=budget.corner_tolerance)
+                          corner_spacing=budget.corner_spacing, corner_tolerance=budget.corner_tolerance,
+                          max_waypoints=budget.max_waypoints)
 
 
 def measure(name: str, free: np.ndarray, args: argparse.Namespace) -> dict:
@@ -197,7 +148,8 @@ def measure(name: str, free: np.ndarray, args: argparse.Namespace) -> dict:
     return {
         "map": name, "size": [int(free.shape[1]), int(free.shape[0])], "gng_nodes_per_camera": budget.gng_nodes,
         "corner_spacing": budget.corner_spacing, "corner_tolerance": budget.corner_tolerance,
-        "choose_s": budget.choose_s,
+        "max_waypoints_per_camera": budget.max_waypoints, "choose_s": budget.choose_s,
+        "build_choose_s": build + budget.choose_s,
         "nodes": sum(len(g.waypoints) for g in graphs), "edges": sum(len(g.edges) for g in graphs),
         "free_areas": len(pieces), "max_pieces_per_area": max(pieces, default=0),
         "mean_pieces_per_area": float(np.mean(pieces)) if pieces else 0.0,
