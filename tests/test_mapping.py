@@ -221,3 +221,18 @@ def test_waypoint_budget_is_kept_in_the_build(shared_dir):
         assert len(uncapped.waypoints) > 200 >= len(g.waypoints) > 150
         pieces, areas = check_camera(g)
         assert pieces <= areas
+
+
+def test_pocket_centres_keep_a_budget_the_corners_overflow(shared_dir):
+    """The turtlebot3 world at clearance 6: pillars grown until only narrow gaps join the pockets
+    between them. At 47 waypoints (SWAGGER's count there) corners and the join alone overflow the
+    budget, so the camera puts its waypoints at the pockets' centres instead, and still keeps one
+    piece per free area, every waypoint and edge clear."""
+    free = _real_maps(shared_dir)["nav2_turtlebot3_world"]
+    layout = grid_layout((free.shape[1], free.shape[0]), 1, 1)
+    opts = MappingOptions(clearance=6, corner_tolerance=1.5)
+    (uncapped,), _, _ = build_camera_graphs(free, layout, opts, "cpu", progress=False)
+    (g,), _, _ = build_camera_graphs(free, layout, MappingOptions(clearance=6, corner_tolerance=1.5, max_waypoints=47),
+                                     "cpu", progress=False)
+    assert len(uncapped.waypoints) > 60 and 30 < len(g.waypoints) <= 47
+    assert check_camera(g) == (1, 1)

@@ -26,7 +26,7 @@ from discmahn.lineofsight import inflate_obstacles
 from discmahn.sources import compose, views_from_map
 from discmahn.waypoints import (
     CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, free_components, graph_components,
-    join_pieces, point_free, prune, seed_orphan_components, visible_waypoints,
+    join_pieces, pocket_centres, point_free, prune, seed_orphan_components, visible_waypoints,
 )
 
 
@@ -127,18 +127,13 @@ def build_camera_graph(
     local_points = [(t.point[0] - origin[0], t.point[1] - origin[1]) for t in transitions]
     corners = (corner_waypoints(safe, opts.corner_spacing, opts.corner_tolerance) if opts.corner_waypoints
                else np.zeros((0, 2)))
-    if opts.max_waypoints is not None:  # the GNG gets what the corners leave of the budget
-        opts = replace(opts, params=replace(opts.params, max_nodes=max(opts.params.n_start_nodes,
-                                                                       opts.max_waypoints - len(corners))))
-    raw_nodes, raw_edges = train_waypoints(safe, opts, camera_seed(opts.seed, cam_id), backend, on_epoch)
-    nodes, edges = _waypoints(raw_nodes, raw_edges, corners, safe, local_points, opts)
-    for _ in range(TRIM_ROUNDS if opts.max_waypoints is not None else 0):
-        surplus = len(nodes) - opts.max_waypoints
-        if surplus <= 0 or len(raw_nodes) <= opts.params.n_start_nodes:
-            break
-        raw_nodes, raw_edges = _thin(raw_nodes, raw_edges, corners,
-                                     min(surplus, len(raw_nodes) - opts.params.n_start_nodes))
-        nodes, edges = _waypoints(raw_nodes, raw_edges, corners, safe, local_points, opts)
+    raw_nodes, nodes, edges = _budgeted(safe, corners, local_points, opts, camera_seed(opts.seed, cam_id), backend,
+                                        on_epoch)
+    if opts.max_waypoints is not None and opts.corner_waypoints and len(nodes) > opts.max_waypoints:
+        # the corners and the join alone overflow the budget: pocket centres instead of corners
+        pocket = _budgeted(safe, pocket_centres(safe), local_points, opts, camera_seed(opts.seed, cam_id), backend)
+        if len(pocket[1]) < len(nodes):
+            raw_nodes, nodes, edges = pocket
     tps = []
     for t, local in zip(transitions, local_points):
         attached = visible_waypoints(nodes, safe, *local, k=opts.attach_k)
@@ -155,6 +150,32 @@ def build_camera_graph(
 
 
 TRIM_ROUNDS = 3  # with a waypoint budget, the times a camera thins its GNG nodes when the join overflows it
+THIN_OVERSHOOT = 1.2  # ... each thinning drops this times the overflow (fewer GNG nodes leave more blind spots)
+
+
+
+def _budgeted(safe: np.ndarray, corners: np.ndarray, local_points: list[tuple[float, float]], opts: MappingOptions,
+              seed: int, backend: Backend, on_epoch: Callable[[int], None] | None = None,
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The GNG nodes, waypoints and edges of a view from its GNG and these corners; with
+    `opts.max_waypoints`, the GNG gets what the corners leave of it and is thinned (`_thin`, at most
+    TRIM_ROUNDS times, by THIN_OVERSHOOT times the overflow) while the join overflows it. Why thin
+    rather than train again: the stages after the GNG cost about as much as its training, and a
+    second training would cost both; the join's own waypoints vary little with the GNG's count (the
+    depot at clearance 3: about 170 from 140 to 320 GNG nodes), so one thinning mostly fits."""
+    if opts.max_waypoints is not None:
+        opts = replace(opts, params=replace(opts.params, max_nodes=max(opts.params.n_start_nodes,
+                                                                       opts.max_waypoints - len(corners))))
+    raw_nodes, raw_edges = train_waypoints(safe, opts, seed, backend, on_epoch)
+    nodes, edges = _waypoints(raw_nodes, raw_edges, corners, safe, local_points, opts)
+    for _ in range(TRIM_ROUNDS if opts.max_waypoints is not None else 0):
+        surplus = len(nodes) - opts.max_waypoints
+        if surplus <= 0 or len(raw_nodes) <= opts.params.n_start_nodes:
+            break
+        raw_nodes, raw_edges = _thin(raw_nodes, raw_edges, corners,
+                                     min(math.ceil(THIN_OVERSHOOT * surplus), len(raw_nodes) - opts.params.n_start_nodes))
+        nodes, edges = _waypoints(raw_nodes, raw_edges, corners, safe, local_points, opts)
+    return raw_nodes, nodes, edges
 
 
 def _waypoints(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray, safe: np.ndarray,

@@ -476,6 +476,35 @@ def _seen_pairs(free: np.ndarray, pts: np.ndarray, near: np.ndarray) -> np.ndarr
     return out[:found]
 
 
+POCKET_RADIUS_PX = 3  # pocket_centres: a centre is the farthest pixel from obstacles within this (Chebyshev)
+
+
+def pocket_centres(free: np.ndarray) -> np.ndarray:
+    """(x, y) of free pixels farthest from any obstacle within POCKET_RADIUS_PX: the local maxima of
+    the distance to the nearest occupied pixel, one per plateau (local coordinates).
+
+    Why: where grown obstacles leave only narrow gaps between pockets of free space (the turtlebot3
+    world's pillars at clearance 6), a route goes pocket to pocket through the gaps, and the centre
+    of each pocket sees its neighbours' through the gap between them, along the middle where the
+    passage is widest; corners there line every gap with waypoints that do not see past the next
+    pillar, and the join then walks each gap with a waypoint at every turn. A few pocket centres
+    (18 on that map) do what 60-80 corner and join waypoints did.
+    """
+    depth = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, 5)
+    window = np.ones((2 * POCKET_RADIUS_PX + 1, 2 * POCKET_RADIUS_PX + 1), np.uint8)
+    peak = (depth >= cv2.dilate(depth, window)) & free
+    count, labels, _, centres = cv2.connectedComponentsWithStats(peak.astype(np.uint8), connectivity=8)
+    ys, xs = np.nonzero(peak)
+    # each plateau's centroid, or where that is not on it (a bent ridge), its pixel nearest the centroid
+    off = np.hypot(xs - centres[labels[ys, xs], 0], ys - centres[labels[ys, xs], 1])
+    order = np.lexsort((off, labels[ys, xs]))
+    _, first = np.unique(labels[ys, xs][order], return_index=True)
+    out = centres[1:count].copy()
+    on = peak[np.round(out[:, 1]).astype(int), np.round(out[:, 0]).astype(int)]
+    out[~on] = np.column_stack([xs[order][first], ys[order][first]])[~on]
+    return out
+
+
 COVER_NEAREST = 16  # a pixel that does not see its nearest waypoint by the grid tries this many by distance
 
 

@@ -165,13 +165,15 @@ def _fmt(value: float | None) -> str:
 
 
 def warm_up(args: argparse.Namespace) -> None:
-    """One untimed build of a small room with a pillar, so the first map's build time does not carry
-    the loading of numba's compiled functions (as a comparison with another tool warms its JIT too)."""
+    """One untimed build of a small room with a pillar, with the corners the maps get, so the first
+    map's build time does not carry the loading of numba's compiled functions (as a comparison with
+    another tool warms its JIT too)."""
     room = np.ones((48, 48), dtype=bool)
     room[20:28, 20:28] = False
+    budget = node_budget(args, room)
     opts = MappingOptions(epochs=1, clearance=min(args.clearance, 2.0), sight_k=args.sight_k,
-                          corner_waypoints=args.corner_waypoints, corner_spacing=args.corner_spacing,
-                          corner_tolerance=args.corner_tolerance)
+                          corner_waypoints=args.corner_waypoints, corner_spacing=budget.corner_spacing,
+                          corner_tolerance=budget.corner_tolerance)
     map_cameras(room, (2, 2), None, 8, opts, progress=False)
 
 
