@@ -127,9 +127,13 @@ def build_camera_graph(
     local_points = [(t.point[0] - origin[0], t.point[1] - origin[1]) for t in transitions]
     corners = (corner_waypoints(safe, opts.corner_spacing, opts.corner_tolerance) if opts.corner_waypoints
                else np.zeros((0, 2)))
+    capped = opts.max_waypoints is not None and opts.corner_waypoints
+    pockets = capped and len(corners) >= opts.max_waypoints  # the corners alone fill the budget: pocket centres at once
+    if pockets:
+        corners = pocket_centres(safe)
     raw_nodes, nodes, edges = _budgeted(safe, corners, local_points, opts, camera_seed(opts.seed, cam_id), backend,
                                         on_epoch)
-    if opts.max_waypoints is not None and opts.corner_waypoints and len(nodes) > opts.max_waypoints:
+    if capped and not pockets and len(nodes) > opts.max_waypoints:
         # the corners and the join alone overflow the budget: pocket centres instead of corners
         pocket = _budgeted(safe, pocket_centres(safe), local_points, opts, camera_seed(opts.seed, cam_id), backend)
         if len(pocket[1]) < len(nodes):
@@ -150,7 +154,7 @@ def build_camera_graph(
 
 
 TRIM_ROUNDS = 3  # with a waypoint budget, the times a camera thins its GNG nodes when the join overflows it
-THIN_OVERSHOOT = 1.2  # ... each thinning drops this times the overflow (fewer GNG nodes leave more blind spots)
+THIN_OVERSHOOT = 1.25  # ... each thinning drops this times the overflow (fewer GNG nodes leave more blind spots)
 
 
 
