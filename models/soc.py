@@ -1,6 +1,7 @@
 """Register-level model of hw/rtl/gng_soc.v, the loop with its DMA: gng_loop's register file (forwarded
 below SOC_DMA_BASE), the DMA registers, a DDR image, and an epoch run on CTRL start through
 discmahn_models.dma (the samples read, the tables written) and discmahn_models.loop (the loop itself).
+With LAMBDA on, the loop inserts nodes (NODES reads the slots in use).
 It stands in for the device behind the driver's MMIO window, as discmahn_models.device does for
 gng_accel. What it does not model: the wall-clock cycles of an epoch (EPOCH_CYCLES), which depend on the
 memory's wait states; it reports the loop's working cycles of the epoch there, a lower bound.
@@ -15,7 +16,10 @@ LOOP_REGS = {name[len("LOOP_REG_"):]: value for name, value in SPEC.items() if n
 SOC_REGS = {name[len("SOC_REG_"):]: value for name, value in SPEC.items() if name.startswith("SOC_REG_")}
 _PARAMS = {"N_ACTIVE": ("n_active", SPEC["N_ACTIVE_BITS"]), "RATE_WIN": ("rate_win", SPEC["RATE_BITS"]),
            "RATE_NEIGH": ("rate_neigh", SPEC["RATE_BITS"]), "DECAY": ("decay", SPEC["RATE_BITS"]),
-           "MAX_AGE": ("max_age", SPEC["AGE_BITS"])}
+           "MAX_AGE": ("max_age", SPEC["AGE_BITS"]), "LAMBDA": ("lam", SPEC["N_ACTIVE_BITS"]),
+           "MAX_NODES": ("max_nodes", SPEC["N_ACTIVE_BITS"]), "SPLIT": ("split", SPEC["RATE_BITS"])}
+# LAMBDA and MAX_NODES are 16-bit fields in gng_loop, as wide as N_ACTIVE (N_ACTIVE_BITS)
+_READ_BACK = ("N_ACTIVE", "MAX_AGE", "LAMBDA", "MAX_NODES", "SPLIT")  # gng_loop reads these back; rates read 0
 _ADDR_MASK = (1 << SPEC["DMA_ADDR_BITS"]) - 1
 _LEN_MASK = (1 << SPEC["DMA_LEN_BITS"]) - 1
 
@@ -28,7 +32,8 @@ class SocModel:
         self.lanes, self.n_max = lanes, n_max
         self.loop = LoopModel(lanes, n_max, deg)
         self.memory = bytearray(memory_bytes)
-        self.cfg = {"n_active": 0, "rate_win": 0, "rate_neigh": 0, "decay": 0, "min_dist2": 0, "max_age": 0}
+        self.cfg = {"n_active": 0, "rate_win": 0, "rate_neigh": 0, "decay": 0, "min_dist2": 0, "max_age": 0,
+                    "lam": 0, "max_nodes": 0, "split": 0}
         self.regs = {name: 0 for name in ("CMD", "ARG0", "ARG1", "ARG2", "ARG3")}
         self.dma = {name: 0 for name in ("MM2S_ADDR", "MM2S_LEN", "S2MM_ADDR", "S2MM_LEN")}
         self.pending = self.irq_en = False
@@ -108,7 +113,8 @@ class SocModel:
                     "STATUS": self.status, "S2MM_BYTES": self.bytes, "EPOCH_CYCLES": self.epoch_cycles}.get(name, 0)
         name = next((k for k, v in LOOP_REGS.items() if v == offset), None)
         if name in _PARAMS:
-            return self.cfg[_PARAMS[name][0]] if name in ("N_ACTIVE", "MAX_AGE") else 0
+            return self.cfg[_PARAMS[name][0]] if name in _READ_BACK else 0
         ctrl = int(self.loop_pending) << SPEC["LOOP_CTRL_IRQ_BIT"] | int(self.loop_irq_en) << SPEC["LOOP_CTRL_IRQ_EN_BIT"]
         return {"CTRL": ctrl, "CYCLES": self.loop.cycles & SPEC["WORD_MASK"],
-                "INFO": self.n_max << SPEC["INFO_NMAX_LSB"] | self.lanes}.get(name, 0)
+                "INFO": self.n_max << SPEC["INFO_NMAX_LSB"] | self.lanes,
+                "NODES": self.loop.n_cur}.get(name, 0)

@@ -109,7 +109,7 @@ def test_bad_params_become_input_errors(shared_dir):
         AccelBackend("fpga")
 
 
-def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarray):
+def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarray, **ins: int):
     from discmahn.gng.accel import loop_device
     from discmahn_driver.accelerator import NodeWord
     from discmahn_driver.loop import LoopDriver, table_words
@@ -117,9 +117,13 @@ def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarra
     dev = loop_device(kind, lanes=4, n_max=16, sim=sim)
     try:
         drv = LoopDriver(dev, dev.allocate(4096), dev.allocate(table_words(16, 8)), interrupt=dev)
-        drv.configure(len(nodes), 26214, 393, 65209, 0, 50)  # the paper's rates in Q1.16, max_age 50
+        drv.configure(len(nodes), 26214, 393, 65209, 0, 50, **ins)  # the paper's rates in Q1.16, max_age 50
         drv.load([NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in nodes])
-        return [drv.run_epoch(p) for p in points], drv.cycles()[0]
+        tables, counts = [], []
+        for p in points:
+            tables.append(drv.run_epoch(p))
+            counts.append(drv.nodes())
+        return tables, drv.cycles()[0], counts
     finally:
         dev.close()
 
@@ -133,7 +137,25 @@ def test_loop_driver_on_the_rtl_equals_the_model(shared_dir, sim):
     rng = np.random.default_rng(8)
     nodes = samples[rng.choice(len(samples), 16, replace=False)]
     points = [samples[rng.permutation(len(samples))[:150]] for _ in range(2)]
-    model, model_cycles = _loop_epochs("model", sim, points, nodes)
-    rtl, rtl_cycles = _loop_epochs("rtl", sim, points, nodes)
+    model, model_cycles, _ = _loop_epochs("model", sim, points, nodes)
+    rtl, rtl_cycles, _ = _loop_epochs("rtl", sim, points, nodes)
     assert rtl == model and rtl_cycles == model_cycles
     assert any(len(t.edges) for t in rtl) and model[0] != model[1]
+
+
+@pytest.mark.sim
+def test_loop_driver_with_insertion_on_the_rtl_equals_the_model(shared_dir):
+    """Insertion on (lambda 40, max_nodes 12, the paper's split 0.5 in Q1.16) from 3 nodes, gng_soc under
+    Verilator and the model behind the same driver: the node count grows over three epochs to the cap,
+    the tables and the loop's cycles are equal, and NODES reads back the slots of each write-back."""
+    samples = _crop_samples(shared_dir, 40, 30).astype(np.int64)
+    rng = np.random.default_rng(9)
+    nodes = samples[rng.choice(len(samples), 3, replace=False)]
+    points = [samples[rng.permutation(len(samples))[:200]] for _ in range(3)]
+    ins = {"lam": 40, "max_nodes": 12, "split": 32768}
+    model, model_cycles, model_counts = _loop_epochs("model", "verilator", points, nodes, **ins)
+    rtl, rtl_cycles, rtl_counts = _loop_epochs("rtl", "verilator", points, nodes, **ins)
+    assert rtl == model and rtl_cycles == model_cycles and rtl_counts == model_counts
+    assert rtl_counts == [len(t.nodes) for t in rtl]
+    live = [int(t.nodes[:, 3].sum()) for t in rtl]
+    assert 3 < live[0] < live[-1] == 12, live

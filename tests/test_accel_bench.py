@@ -57,8 +57,10 @@ def test_bench_accel_json(capsys, shared_dir):
     # at least a sample's sweep, sequencer and overheads: ceil(N / L) + log2 L + 41 (a skipped sample)
     assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + 41
     a = doc["arm_epoch"]
-    assert (a["writes"], a["reads"]) == (13, 3)  # parameters 7, descriptors and start 5, ack 1; status, bytes, CTRL
-    assert math.isclose(a["bus_us"], 13 * 0.160 + 3 * 0.300, abs_tol=1e-3) and a["irq_us"] == 30
+    # parameters 10 (lambda, max_nodes and split too since hw-int), descriptors and start 5, ack 1;
+    # status, bytes, CTRL
+    assert (a["writes"], a["reads"]) == (16, 3)
+    assert math.isclose(a["bus_us"], 16 * 0.160 + 3 * 0.300, abs_tol=1e-3) and a["irq_us"] == 30
     assert math.isclose(a["us_per_epoch"], a["bus_us"] + 30 + 8 * a["software_us"], rel_tol=1e-3)
     assert math.isclose(loop4["projected_us_per_sample"],
                         loop4["wall_cycles_per_sample"] / 100 + a["us_per_epoch"] / doc["epoch_samples"], abs_tol=1e-3)

@@ -237,6 +237,43 @@ def test_loop_driver_epochs_equal_the_loop_model():
         assert dead > 0  # max_age 3 kills nodes: the valid bits are decoded, not assumed
 
 
+def test_loop_driver_with_insertion_grows_the_graph_like_the_loop_model():
+    """lambda, max_nodes and split through the driver: from 3 nodes the table grows by insertion to the
+    cap (and stays there), each epoch's tables equal the loop model run directly with the same
+    parameters, the slot count decoded from the frame equals NODES, and the registers read back."""
+    from discmahn_models.loop import LoopModel, sample_word
+
+    rng = np.random.default_rng(5)
+    nodes = [NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in rng.integers(0, 64, (3, 2))]
+    cfg = {"n_active": 3, "rate_win": 13107, "rate_neigh": 393, "decay": 65209, "min_dist2": 0, "max_age": 20}
+    ins = {"lam": 25, "max_nodes": 11, "split": 32768}
+    dev, _, drv = _loop_driver()
+    drv.configure(**cfg, **ins)
+    assert [dev.read(SPEC[f"LOOP_REG_{r}"]) for r in ("LAMBDA", "MAX_NODES", "SPLIT")] == [25, 11, 32768]
+    drv.load(nodes)
+    assert drv.nodes() == 3
+    ref = LoopModel(4, 16, SPEC["DEG_MAX"])
+    ref.host(SPEC["OP_CLEAR"] << SPEC["CMD_OP_LSB"], (0, 0, 0, 0), {**cfg, **ins})
+    ref.clear_edges()
+    for slot, n in enumerate(nodes):
+        ref.host(SPEC["OP_WRITE"] << SPEC["CMD_OP_LSB"], (slot | 1 << SPEC["ARG0_VALID_BIT"], n.x, n.y, 0),
+                 {**cfg, **ins})
+    counts = []
+    for _ in range(3):
+        points = rng.integers(0, 64, (120, 2))
+        got = drv.run_epoch(points)
+        frame = [ref.sample(sample_word(int(x), int(y)), k == len(points) - 1, {**cfg, **ins})
+                 for k, (x, y) in enumerate(points)][-1]
+        n = ref.n_cur
+        want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(n)]
+        assert got.nodes.tolist() == want and got.bytes == 4 * len(frame)
+        assert len(got.edges) == frame[-1] & 0xFFFF
+        assert drv.nodes() == len(got.nodes) == n
+        counts.append(int(got.nodes[:, 3].sum()))
+    assert counts[0] > 3 and counts[-1] == 11  # grown by insertion, held at max_nodes
+    assert ref.outcomes["new"] > 0 and ref.outcomes["cap"] > 0
+
+
 def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
     _, mmio, drv = _loop_driver()
     drv.configure(4, 30000, 3000, 65000, 0, 10)
@@ -257,6 +294,10 @@ def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
     lambda d: d.configure(17, 0, 0, 0, 0, 0),
     lambda d: d.configure(4, SPEC["RATE_ONE"] + 1, 0, 0, 0, 0),
     lambda d: d.configure(4, 0, 0, 0, 0, 256),
+    lambda d: d.configure(4, 0, 0, 0, 0, 0, lam=1 << 16),
+    lambda d: d.configure(4, 0, 0, 0, 0, 0, lam=10, max_nodes=17),
+    lambda d: d.configure(4, 0, 0, 0, 0, 0, lam=10, max_nodes=1),
+    lambda d: d.configure(4, 0, 0, 0, 0, 0, split=SPEC["RATE_ONE"] + 1),
     lambda d: d.load([NodeWord(0, 0, 0, True)]),
     lambda d: d.load([NodeWord(1 << 20, 0, 0, True)] * 2),
 ])
@@ -274,11 +315,11 @@ def test_loop_tables_that_are_not_a_whole_frame_are_device_errors():
 
     end, edge = 3 << 30, 2 << 30
     nodes = [1 << 31 | 5, 6, 7] * 2
-    good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0, end | 1]), 2, 36)
+    good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0, end | 1]), 36)
     assert good.nodes.tolist() == [[5, 6, 7, 1]] * 2 and good.edges.tolist() == [[1, 0, 0]]
     for bad in (nodes + [edge, end | 2], nodes + [edge, 1 << 30, end | 2], nodes + [end, edge], nodes[:5] + [end]):
         with pytest.raises(DeviceError):
-            decode_tables(np.array(bad), 2, 4 * len(bad))
+            decode_tables(np.array(bad), 4 * len(bad))
 
 
 def test_loop_driver_refuses_a_table_buffer_too_small_and_reports_dma_errors():

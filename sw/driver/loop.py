@@ -12,8 +12,9 @@ One epoch (`run_epoch`): the samples into the sample buffer (one word each, `LOO
 and flushed; MM2S_ADDR, MM2S_LEN, S2MM_ADDR, S2MM_LEN; CTRL start with the irq enabled; wait; STATUS and
 S2MM_BYTES; the table buffer invalidated and decoded (per slot {valid, x}, y, error; the edges; END);
 CTRL irq acknowledge: six register writes and three reads an epoch whatever its length, plus the
-parameters (`configure`: 7 writes) and, when the graph is not kept on chip, its load (`load`: a clear of
-the nodes and of the edges, then 6 writes and a poll per node).
+parameters (`configure`: 10 writes, insertion's lambda, max_nodes and split included) and, when the
+graph is not kept on chip, its load (`load`: a clear of the nodes and of the edges, then 6 writes and a
+poll per node).
 """
 from __future__ import annotations
 
@@ -60,7 +61,7 @@ class Interrupt(Protocol):
 
 @dataclass(frozen=True, eq=False)
 class LoopTables:
-    """An epoch's write-back, decoded: per slot below n_active (invalid ones included) a row
+    """An epoch's write-back, decoded: per slot in use (NODES; invalid ones included) a row
     [x Q12.8, y Q12.8, error Q24.8, valid], the edges as rows [a, b, age] with a < b in slot order, and
     the bytes the S2MM engine wrote."""
 
@@ -115,19 +116,27 @@ class LoopDriver:
 
     # ------------------------------------------------------------------ once per epoch or less
     def configure(self, n_active: int, rate_win: int, rate_neigh: int, decay: int, min_dist2: int,
-                  max_age: int) -> None:
-        """The loop's parameters (fixed point: Q1.16 rates, Q25.16 min_dist2); held until changed."""
+                  max_age: int, *, lam: int = 0, max_nodes: int | None = None, split: int = 0) -> None:
+        """The loop's parameters (fixed point as hw/gng_spec.toml says: Q1.16 rates and split, Q25.16
+        min_dist2); held until changed. `lam` is NeuPy's n_iter_before_neuron_added (0, gng_loop's reset
+        value, turns insertion off), `max_nodes` the cap on live nodes (n_active when not given),
+        `split` after_split_error_decay_rate. All ten registers are written every time, so nothing of
+        an earlier configuration survives."""
         one = SPEC["RATE_ONE"]
+        cap = n_active if max_nodes is None else max_nodes
         checks = (("n_active", n_active, 2, self.n_max), ("rate_win", rate_win, 0, one),
                   ("rate_neigh", rate_neigh, 0, one), ("decay", decay, 0, one),
                   ("min_dist2", min_dist2, 0, (1 << SPEC["DIST2_BITS"]) - 1),
-                  ("max_age", max_age, 0, (1 << SPEC["AGE_BITS"]) - 1))
+                  ("max_age", max_age, 0, (1 << SPEC["AGE_BITS"]) - 1),
+                  ("lam", lam, 0, (1 << SPEC["N_ACTIVE_BITS"]) - 1), ("max_nodes", cap, 2, self.n_max),
+                  ("split", split, 0, one))
         for name, value, low, high in checks:
             if not low <= value <= high:
                 raise DriverInputError(f"{name} {value} is outside {low}..{high}")
-        if table_words(n_active, SPEC["DEG_MAX"]) * BEAT_BYTES > self.tables.nbytes:
+        slots = max(n_active, cap) if lam else n_active  # insertion grows the table up to the cap
+        if table_words(slots, SPEC["DEG_MAX"]) * BEAT_BYTES > self.tables.nbytes:
             raise DriverInputError(f"the table buffer ({self.tables.nbytes} bytes) cannot hold the write-back "
-                                   f"of {n_active} slots")
+                                   f"of {slots} slots")
         w = self.mmio.write
         w(LOOP_REGS["N_ACTIVE"], n_active)
         w(LOOP_REGS["RATE_WIN"], rate_win)
@@ -136,7 +145,14 @@ class LoopDriver:
         w(LOOP_REGS["MIN_DIST2_LO"], min_dist2 & SPEC["WORD_MASK"])
         w(LOOP_REGS["MIN_DIST2_HI"], min_dist2 >> SPEC["WORD_BITS"])
         w(LOOP_REGS["MAX_AGE"], max_age)
+        w(LOOP_REGS["LAMBDA"], lam)
+        w(LOOP_REGS["MAX_NODES"], cap)
+        w(LOOP_REGS["SPLIT"], split)
         self.n_active = n_active
+
+    def nodes(self) -> int:
+        """The slots in use now (NODES: n_active as loaded, grown by insertions); one read."""
+        return self.mmio.read(LOOP_REGS["NODES"])
 
     def load(self, nodes: list[NodeWord]) -> None:
         """Clear the node table and the edges, then write the nodes into slots 0.. (only when the graph
@@ -176,7 +192,7 @@ class LoopDriver:
             raise DeviceError(f"the epoch's DMA reported STATUS {status:#x} (MM2S [2:0], S2MM [6:4]: "
                               "descriptor, response, overflow)")
         self.tables.invalidate()
-        return decode_tables(np.asarray(self.tables[:written // BEAT_BYTES]), self.n_active, written)
+        return decode_tables(np.asarray(self.tables[:written // BEAT_BYTES]), written)
 
     def cycles(self) -> tuple[int, int]:
         """(the loop's working cycles since reset, the last epoch's cycles from start to done)."""
@@ -205,23 +221,26 @@ class LoopDriver:
         raise DeviceError(f"the epoch did not finish within {self.max_polls} polls")
 
 
-def decode_tables(words: np.ndarray, n_active: int, written: int) -> LoopTables:
+def decode_tables(words: np.ndarray, written: int) -> LoopTables:
     """The write-back, decoded with array operations (a Python loop over its thousands of words would be
     most of the ARM's time an epoch): WORDS_PER_NODE words per slot, then EDGE words and END (gng_update's
-    format); a frame that is not whole (no END last, another tag, a count that disagrees) is a DeviceError."""
+    format). The slot count is not read from NODES but taken from the frame (its words less END and
+    END's edge count, WORDS_PER_NODE a slot), which keeps the epoch at three reads; a frame that is not
+    whole (no END last, another tag, counts that do not add up) is a DeviceError."""
     ws = np.asarray(words, np.int64)
-    if len(ws) < WORDS_PER_NODE * n_active + 1:
-        raise DeviceError(f"{len(ws)} table words for {n_active} slots")
-    node = ws[:WORDS_PER_NODE * n_active].reshape(n_active, WORDS_PER_NODE)
+    if len(ws) < 1 or ws[-1] >> SPEC["UPD_TAG_LSB"] != SPEC["UPD_TAG_END"]:
+        raise DeviceError("the table frame does not end with END")
+    n_edges = int(ws[-1]) & _LOW16
+    n_slots, rest_words = divmod(len(ws) - 1 - n_edges, WORDS_PER_NODE)
+    if n_slots < 2 or rest_words:
+        raise DeviceError(f"{len(ws)} table words with END counting {n_edges} edges are not whole "
+                          f"{WORDS_PER_NODE}-word slots (at least 2) and the edges")
+    node = ws[:WORDS_PER_NODE * n_slots].reshape(n_slots, WORDS_PER_NODE)
     nodes = np.stack([node[:, 0] & _COORD_MASK, node[:, 1] & _COORD_MASK, node[:, 2],
                       node[:, 0] >> _VALID_BIT & 1], axis=1)
-    rest = ws[WORDS_PER_NODE * n_active:]
-    tags = rest >> SPEC["UPD_TAG_LSB"]
-    body, end = rest[:-1], int(rest[-1])
-    if tags[-1] != SPEC["UPD_TAG_END"] or (tags[:-1] != SPEC["UPD_TAG_EDGE"]).any():
+    body = ws[WORDS_PER_NODE * n_slots:-1]
+    if (body >> SPEC["UPD_TAG_LSB"] != SPEC["UPD_TAG_EDGE"]).any():
         raise DeviceError("the table frame is not EDGE words then END")
-    if end & _LOW16 != len(body):
-        raise DeviceError(f"END counts {end & _LOW16} edges, the buffer holds {len(body)}")
     edges = np.stack([(body >> SPEC["UPD_EDGE_A_LSB"]) & _NODE, body & _NODE,
                       (body >> SPEC["UPD_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)], axis=1)
     return LoopTables(nodes, edges.reshape(-1, 3), written)
