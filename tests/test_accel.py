@@ -1,5 +1,7 @@
-"""The `model` and `rtl` backends end to end: the backend protocol, RTL == model bit for bit under both
-simulators, `discmahn-soc map --backend model|rtl` byte-identical, and missing simulators reported."""
+"""The `model` and `rtl` backends end to end: the map's backends on the loop in fabric (LoopBackend: graph
+on chip, RTL == model bit for bit, `discmahn-soc map --backend model|rtl` byte-identical), the per-sample
+design `bench accel` keeps as a comparison row (AccelBackend: RTL == model under both simulators), the
+per-epoch driver on gng_soc, and missing simulators reported."""
 from __future__ import annotations
 
 import os
@@ -11,8 +13,9 @@ import pytest
 
 from discmahn.cli import main
 from discmahn.errors import InputError
-from discmahn.gng.accel import AccelBackend
+from discmahn.gng.accel import AccelBackend, LoopBackend, loop_device
 from discmahn.gng.params import GngParams, GngState
+from discmahn_driver.mmio import CountingMmio
 from discmahn_sim import simulator
 from discmahn_sim.errors import SimulatorError
 
@@ -69,7 +72,9 @@ def test_rtl_equals_model_bit_for_bit(shared_dir, sim, n_samples):
 
 @pytest.mark.sim
 def test_map_cli_model_and_rtl_write_identical_graphs(tmp_path, shared_dir):
-    common = ["map", "--movingai", str(shared_dir / "movingai" / "maze-32-32-4.map"), "--cell-px", "2",
+    # the loop design since hw-int (make_backend("model" | "rtl") is a LoopBackend); one pixel a cell (was
+    # two) keeps the RTL run at about 15 s: 44 waypoints still, from 60 GNG nodes
+    common = ["map", "--movingai", str(shared_dir / "movingai" / "maze-32-32-4.map"), "--cell-px", "1",
               "--grid", "1x1", "--epochs", "2", "--max-nodes", "60", "--quiet", "--seed", "3"]
     before = set(_children())
     for backend in ("model", "rtl"):
@@ -159,3 +164,82 @@ def test_loop_driver_with_insertion_on_the_rtl_equals_the_model(shared_dir):
     assert rtl_counts == [len(t.nodes) for t in rtl]
     live = [int(t.nodes[:, 3].sum()) for t in rtl]
     assert 3 < live[0] < live[-1] == 12, live
+
+
+# ---------------------------------------------------------------- the map's backends: the loop in fabric
+class _CountedSoc(CountingMmio):
+    """A device whose register accesses are counted (its DDR allocator and irq passed through)."""
+
+    def __init__(self, dev):
+        super().__init__(dev)
+        self.allocate, self.wait, self.close = dev.allocate, dev.wait, dev.close
+
+
+def test_map_backends_are_the_loop_design():
+    from discmahn.gng.backends import make_backend
+
+    assert all(isinstance(make_backend(kind), LoopBackend) for kind in ("model", "rtl"))
+
+
+def test_loop_trainer_keeps_the_graph_on_chip(shared_dir):
+    """Three epochs from two nodes: the graph grows by insertion in the fabric up to max_nodes, comes back
+    compact (valid slots, edges i < j within range), n_updates counts the samples (min distance 0: none
+    skipped), the mean distance is NaN (not in the write-back), and epochs after the first are 6 writes
+    and 3 reads (no reload, no parameters: the graph and the configuration stay on chip)."""
+    from discmahn_driver.loop_training import LoopTrainer
+
+    samples = _crop_samples(shared_dir, 60, 40)
+    state, order = _start(samples, 1)
+    params = GngParams(max_nodes=40, n_iter_before_neuron_added=50)
+    dev = _CountedSoc(loop_device("model", lanes=4, n_max=64))
+    trainer = LoopTrainer(dev)
+    w, e, g, n = state.weights, state.errors, state.edges, state.n_updates
+    sizes, counts = [], []
+    for _ in range(3):
+        dev.reset_counts()
+        r = trainer.train_epoch(w, e, g, n, order, params)
+        counts.append((dev.writes, dev.reads))
+        w, e, g, n = r.weights, r.errors, r.edges, r.n_updates
+        sizes.append(len(w))
+        assert np.isnan(r.mean_distance) and len(e) == len(w)
+        assert np.all(g[:, 0] < g[:, 1]) and g[:, 1].max() < len(w)
+    assert 2 < sizes[0] < sizes[-1] == 40 and n == 3 * len(samples)
+    assert counts[1:] == [(6, 3), (6, 3)] and counts[0][0] > 6
+
+
+def test_loop_backend_refuses_what_the_loop_cannot_take(shared_dir):
+    samples = _crop_samples(shared_dir, 40, 30)
+    state, order = _start(samples, 0)
+    backend = LoopBackend("model", lanes=4, n_max=64)
+    with_edges = GngState(state.weights, state.errors, np.array([[0, 1, 0]]), 0)
+    with pytest.raises(InputError, match="cannot load edges"):
+        backend.train_epoch(with_edges, order, GngParams(max_nodes=30))
+    with pytest.raises(InputError, match="max_nodes"):
+        backend.train_epoch(state, order, GngParams(max_nodes=100))
+    with pytest.raises(InputError, match="integer"):
+        backend.train_epoch(state, order + 0.5, GngParams(max_nodes=30))
+    with pytest.raises(InputError):
+        LoopBackend("fpga")
+
+
+@pytest.mark.sim
+def test_loop_backend_rtl_equals_model_bit_for_bit(shared_dir):
+    """Two epochs with insertion on, the graph kept in gng_soc under Verilator (L = 16, N_MAX 1024, the
+    map's build) and in the model: the same compact graph (weights, errors, edges with ages)."""
+    samples = _crop_samples(shared_dir, 40, 30)
+    state, order = _start(samples, 4)
+    params = GngParams(max_nodes=30, n_iter_before_neuron_added=40)
+    got = {}
+    for kind in ("model", "rtl"):
+        backend = LoopBackend(kind)
+        try:
+            s = state
+            for _ in range(2):
+                s, _ = backend.train_epoch(s, order, params)
+        finally:
+            backend.close()
+        got[kind] = s
+    m, r = got["model"], got["rtl"]
+    assert len(m.weights) == 30 and len(m.edges) > 0
+    assert np.array_equal(m.weights, r.weights) and np.array_equal(m.errors, r.errors)
+    assert np.array_equal(m.edges, r.edges) and m.n_updates == r.n_updates == 2 * len(samples)

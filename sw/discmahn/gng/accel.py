@@ -4,9 +4,10 @@ backend protocol the estimator calls (`train_epoch(state, samples, params)`).
 `model` runs the bit-accurate kernel model in-process; `rtl` runs the same driver code against the
 Verilog in a simulator (Verilator by default), started on first use and stopped by close() or at exit.
 
-`loop_device(kind, ...)` opens the sample loop in fabric (gng_soc) the same two ways, for the per-epoch
-driver (discmahn_driver.loop). The map's backends stay on the per-sample design until the loop has
-insertion: at a fixed node count it cannot run Fritzke's GNG.
+`loop_device(kind, ...)` opens the sample loop in fabric (gng_soc) the same two ways, and `LoopBackend`
+runs the estimator's epochs on it (discmahn_driver.loop_training: the graph kept on chip, insertion in
+the fabric); `make_backend("model" | "rtl")` gives a LoopBackend. `AccelBackend`, the per-sample MMIO
+design, stays only as the comparison row of `bench accel`.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from discmahn.errors import DiscmahnError, InputError
 from discmahn.gng.params import GngParams, GngState
 from discmahn_driver.accelerator import Accelerator
 from discmahn_driver.errors import DeviceError, DriverError
+from discmahn_driver.loop_training import LoopTrainer
 from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
 from discmahn_sim.model_mmio import ModelMmio
@@ -26,14 +28,19 @@ from discmahn_sim.model_mmio import ModelMmio
 KINDS = ("model", "rtl")
 
 
-def loop_device(kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
-                sim: str = "verilator"):
-    """gng_soc behind MMIO with its DDR allocator and irq: the model in-process or the RTL in a simulator
-    (close() it)."""
+def _check_kind(kind: str, lanes: int, n_max: int) -> None:
+    """Refused before anything starts: an unknown kind, a lane count the RTL does not build."""
     if kind not in KINDS:
         raise InputError(f"unknown accelerator backend {kind!r}: choose one of {', '.join(KINDS)}")
     if lanes not in (1, 2, 4, 8, 16, 32, 64) or lanes > n_max:
         raise InputError(f"lanes must be a power of two up to 64 and at most n_max, got {lanes}")
+
+
+def loop_device(kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
+                sim: str = "verilator"):
+    """gng_soc behind MMIO with its DDR allocator and irq: the model in-process or the RTL in a simulator
+    (close() it)."""
+    _check_kind(kind, lanes, n_max)
     from discmahn_sim.soc import ModelSoc, RtlSoc
 
     return ModelSoc(lanes, n_max) if kind == "model" else RtlSoc(lanes, n_max, sim)
@@ -44,10 +51,7 @@ class AccelBackend:
 
     def __init__(self, kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
                  sim: str = "verilator"):
-        if kind not in KINDS:
-            raise InputError(f"unknown accelerator backend {kind!r}: choose one of {', '.join(KINDS)}")
-        if lanes not in (1, 2, 4, 8, 16, 32, 64) or lanes > n_max:
-            raise InputError(f"lanes must be a power of two up to 64 and at most n_max, got {lanes}")
+        _check_kind(kind, lanes, n_max)
         self.name = kind
         self.lanes, self.n_max, self.sim = lanes, n_max, sim
         self._mmio = None
@@ -81,4 +85,44 @@ class AccelBackend:
         if self._mmio is not None:
             self._mmio.close()
         self._mmio = None
+        self._trainer = None
+
+
+class LoopBackend:
+    """GNG epochs on the sample loop in fabric (model or simulated RTL of gng_soc), the graph kept on chip
+    from one epoch to the next. Its mean distance is NaN and its n_updates the samples streamed
+    (exact with min_distance_for_update 0): discmahn_driver.loop_training says why."""
+
+    def __init__(self, kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
+                 sim: str = "verilator"):
+        _check_kind(kind, lanes, n_max)
+        self.name = kind
+        self.lanes, self.n_max, self.sim = lanes, n_max, sim
+        self._device = None
+        self._trainer: LoopTrainer | None = None
+
+    def _ensure(self) -> LoopTrainer:
+        if self._trainer is None:
+            self._device = loop_device(self.name, self.lanes, self.n_max, self.sim)
+            if self.name == "rtl":
+                atexit.register(self.close)
+            self._trainer = LoopTrainer(self._device)
+        return self._trainer
+
+    def train_epoch(self, state: GngState, samples: np.ndarray, params: GngParams) -> tuple[GngState, float]:
+        """One epoch on the loop; the graph comes back in float64, compacted."""
+        try:
+            result = self._ensure().train_epoch(state.weights, state.errors, state.edges, state.n_updates,
+                                                samples, params)
+        except DeviceError as exc:
+            raise DiscmahnError(f"accelerator ({self.name}): {exc}") from exc
+        except DriverError as exc:
+            raise InputError(f"accelerator ({self.name}): {exc}") from exc
+        return GngState(result.weights, result.errors, result.edges, result.n_updates), result.mean_distance
+
+    def close(self) -> None:
+        """Stop the simulator, if one runs (safe to call more than once); the graph on chip is gone."""
+        if self._device is not None:
+            self._device.close()
+        self._device = None
         self._trainer = None

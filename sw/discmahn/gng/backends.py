@@ -24,13 +24,14 @@ class Backend(Protocol):
 
 
 def make_backend(name: str) -> Backend:
-    """A backend by name: `cpu` (float, Numba), `model` (fixed-point model), `rtl` (simulated RTL)."""
+    """A backend by name: `cpu` (float, Numba), `model` / `rtl`: the sample loop in fabric (gng_soc)
+    as its model or its RTL in a simulator."""
     if name == "cpu":
         from discmahn.gng.cpu import CpuBackend
 
         return CpuBackend()
     if name in ("model", "rtl"):
-        from discmahn.gng.accel import AccelBackend
+        from discmahn.gng.accel import LoopBackend
 
-        return AccelBackend(kind=name)
+        return LoopBackend(kind=name)
     raise InputError(f"unknown GNG backend {name!r}: choose one of {', '.join(BACKENDS)}")

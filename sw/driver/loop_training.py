@@ -1,0 +1,103 @@
+"""GNG training on the sample loop in fabric (gng_soc): the graph stays on chip across epochs.
+
+The first epoch (or one whose graph is not the one this trainer returned last) loads it: `configure`
+(10 writes) and `load` (the nodes; the edges cleared). Every epoch after that is the samples buffer,
+the DMA descriptors and start, the irq and the write-back read (6 writes + 3 reads, nothing per sample);
+insertion, edge ageing and removal, decay and the max_nodes cap all run in the fabric. The write-back
+is compacted into the estimator's form: valid slots in slot order, edges renumbered.
+
+What the write-back does not carry, and how the trainer gets it:
+- `n_updates` (NeuPy's count of samples not skipped): with min_distance_for_update 0 no sample is ever
+  skipped (a squared distance is never below 0), so it is the samples streamed, exact. With a larger
+  minimum the ARM cannot tell which samples the fabric skipped; the figure is then the samples streamed,
+  an upper bound (the fabric's own insertion timing does not depend on it: it counts its updates itself).
+- the mean winner distance of the epoch: not computed by the fabric and not recoverable on the ARM
+  without a per-sample result, so it is NaN (the estimator's early stop then never fires: NaN compares
+  false).
+- the insertion phase: the fabric counts updates from the load, so a graph loaded with n_updates not a
+  multiple of lambda inserts at another phase than NeuPy would; from a fresh fit (n_updates 0) it agrees.
+Edges cannot be loaded (the loop has no edge write), so a graph with edges that is not the one on chip
+is refused.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from discmahn_driver.accelerator import NodeWord
+from discmahn_driver.errors import DeviceError, DriverInputError
+from discmahn_driver.fixedpoint import (COORD_SCALE, ERR_SCALE, coords_to_fixed, errors_to_fixed,
+                                        min_dist2_fixed, rate_to_fixed, samples_to_fixed)
+from discmahn_driver.loop import BEAT_BYTES, LoopDriver, LoopTables, table_words
+from discmahn_driver.training import EpochResult, _check_params
+from discmahn_models.spec import SPEC
+
+
+class LoopTrainer:
+    """NeuPy-GNG epochs on gng_soc behind `device` (MMIO `read`/`write`, PYNQ-style `allocate`, the
+    irq's `wait`): discmahn_sim.soc's ModelSoc or RtlSoc off the board."""
+
+    def __init__(self, device):
+        self.device = device
+        n_max = device.read(SPEC["LOOP_REG_INFO"]) >> SPEC["INFO_NMAX_LSB"]
+        self._tables = device.allocate(table_words(n_max, SPEC["DEG_MAX"]))
+        self._samples = device.allocate(1)
+        self.driver = LoopDriver(device, self._samples, self._tables, interrupt=device)
+        self._held: EpochResult | None = None  # the graph on chip, as last returned
+        self._params = None
+
+    def holds(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray) -> bool:
+        """True when these are the arrays of the last result: the graph on chip is that graph."""
+        h = self._held
+        return h is not None and weights is h.weights and errors is h.errors and edges is h.edges
+
+    def train_epoch(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray, n_updates: int,
+                    samples: np.ndarray, params) -> EpochResult:
+        """One pass over `samples` (integer pixels, in the order given) from the given graph."""
+        k = len(weights)
+        _check_params(params, k, self.driver.n_max)
+        points = samples_to_fixed(samples)
+        if len(points) == 0:
+            raise DriverInputError("an epoch needs at least one sample")
+        if not self.holds(weights, errors, edges):
+            if len(np.asarray(edges).reshape(-1, 3)):
+                raise DriverInputError("the loop in fabric cannot load edges: it starts a graph without "
+                                       "them and keeps its own on chip (train a graph with edges on cpu)")
+            self._configure(k, params)
+            self.driver.load([NodeWord(int(x), int(y), int(e), True)
+                              for (x, y), e in zip(coords_to_fixed(weights), errors_to_fixed(errors))])
+        elif params != self._params:
+            self._configure(k, params)  # N_ACTIVE is taken only at a load: the graph on chip stays
+        self._ensure_samples(len(points))
+        tables = self.driver.run_epoch(points)
+        self._held = _compact(tables, n_updates + len(points))
+        return self._held
+
+    def _configure(self, k: int, params) -> None:
+        self.driver.configure(
+            k, rate_to_fixed("step", params.step), rate_to_fixed("neighbour_step", params.neighbour_step),
+            rate_to_fixed("error_decay_rate", params.error_decay_rate),
+            min_dist2_fixed(params.min_distance_for_update), params.max_edge_age,
+            lam=params.n_iter_before_neuron_added, max_nodes=params.max_nodes,
+            split=rate_to_fixed("after_split_error_decay_rate", params.after_split_error_decay_rate))
+        self._params = params
+
+    def _ensure_samples(self, count: int) -> None:
+        """A sample buffer of at least `count` words (a new one when the epoch is longer than any before)."""
+        if self._samples.nbytes < count * BEAT_BYTES:
+            self._samples = self.device.allocate(count)
+            self.driver.samples = self._samples
+
+
+def _compact(tables: LoopTables, n_updates: int) -> EpochResult:
+    """The write-back as the estimator's graph: valid slots in slot order, edges renumbered (i < j, sorted)."""
+    valid = tables.nodes[:, 3] == 1
+    index = np.cumsum(valid) - 1
+    live = tables.nodes[valid]
+    e = tables.edges
+    if len(e) and not (valid[e[:, 0]].all() and valid[e[:, 1]].all()):
+        raise DeviceError("the write-back has an edge to a slot that is not valid")
+    a, b = index[e[:, 0]], index[e[:, 1]]
+    rows = np.stack([np.minimum(a, b), np.maximum(a, b), e[:, 2]], axis=1).reshape(-1, 3).astype(np.int64)
+    rows = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
+    return EpochResult(live[:, :2].astype(np.float64) / COORD_SCALE, live[:, 2].astype(np.float64) / ERR_SCALE,
+                       rows, n_updates, float("nan"))
