@@ -5,7 +5,8 @@ through the forwarded loop registers, the samples written to a DDR buffer, the t
 start, wait for irq, the tables read from DDR. Compared with discmahn_models.loop: the table words in
 DDR, the per-sample search results (trace), the loop's working cycles (its CYCLES register, read through
 the forwarding), the bytes written; and STATUS, the irq line against CTRL, the bytes around the table
-buffer untouched. Epochs back to back without reloading, a table buffer too small (overflow), refused
+buffer untouched; NODES against the model's slots in use. Epochs back to back without reloading, with
+insertion on from 3 nodes to the cap, a table buffer too small (overflow), refused
 descriptors (nothing read or written), a reset in mid-epoch."""
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ SAMPLES_AT, TABLES_AT = 0x1000, 0x20000  # DDR buffers (the table buffer's first
 GUARD = 64
 START, ACK, IRQ_EN = (1 << SPEC[f"SOC_CTRL_{b}_BIT"] for b in ("START", "DONE", "IRQ_EN"))
 PARAMS = {"n_active": "N_ACTIVE", "rate_win": "RATE_WIN", "rate_neigh": "RATE_NEIGH", "decay": "DECAY",
-          "max_age": "MAX_AGE"}
+          "max_age": "MAX_AGE", "lam": "LAMBDA", "max_nodes": "MAX_NODES", "split": "SPLIT"}
 
 
 class Soc:
@@ -68,17 +69,20 @@ class Soc:
         self.model.reset()
         self.trace = []
 
-    async def configure(self, n_active: int, max_age: int) -> None:
+    async def configure(self, n_active: int, max_age: int, **ins: int) -> None:
+        """Random rates; insertion (lam, max_nodes, split) only when given, else off (LAMBDA's reset 0)."""
         cfg = {"n_active": n_active, "rate_win": self.rng.randrange(0, 1 << 16),
                "rate_neigh": self.rng.randrange(0, 1 << 13), "decay": self.rng.randrange(60000, 1 << 16),
-               "min_dist2": self.rng.choice([0, 9 << 16]), "max_age": max_age}
+               "min_dist2": self.rng.choice([0, 9 << 16]), "max_age": max_age, **ins}
         for name, value in cfg.items():
             if name == "min_dist2":
                 await self.port.write(LOOP["MIN_DIST2_LO"], value & 0xFFFFFFFF)
                 await self.port.write(LOOP["MIN_DIST2_HI"], value >> 32)
             else:
                 await self.port.write(LOOP[PARAMS[name]], value)
-        assert await self.port.read(LOOP["N_ACTIVE"]) == n_active  # read back through the forwarding
+        for name in ("n_active", "lam", "max_nodes", "split"):  # read back through the forwarding
+            if name in cfg:
+                assert await self.port.read(LOOP[PARAMS[name]]) == cfg[name], name
         self.cfg = cfg
 
     async def _idle(self) -> None:
@@ -132,6 +136,7 @@ class Soc:
         assert got == bytes(expect), f"{ctx}: bytes outside the table buffer changed"
         assert self.trace[start:] == self.model.trace[first:], f"{ctx}: search results differ"
         assert await self.port.read(LOOP["CYCLES"]) == self.model.cycles, f"{ctx}: loop cycles"
+        assert await self.port.read(LOOP["NODES"]) == self.model.n_cur, f"{ctx}: NODES"
         cycles = await self.port.read(SOC["EPOCH_CYCLES"])
         self.dut._log.info(f"{ctx}: {cycles} cycles from start to irq, {len(want)} table words, "
                            f"{cycles / len(words):.1f} a sample (loop's working cycles "
@@ -179,6 +184,25 @@ async def epochs_through_ddr(dut) -> None:
         await soc.run(_points(rng, per, 64))
     # the table buffer too small: the write-back stops at its end, STATUS says so, the rest is untouched
     await soc.run(_points(rng, per, 64), table_bytes=8 * BEAT)
+
+
+@cocotb.test()
+async def insertion_through_ddr(dut) -> None:
+    """Insertion on, from 3 nodes, epochs back to back: the table grows (NODES and the frame's length with
+    it) to the cap and stays there; every table word, trace entry and cycle count as the model's."""
+    soc = Soc(dut, 51)
+    await soc.reset()
+    rng = random.Random(52)
+    cap = min(10, N_MAX)
+    await soc.configure(3, 20, lam=15, max_nodes=cap, split=rng.randrange(1 << 15, 1 << 16))
+    await soc.load(_points(rng, 3, 64))
+    per = max(N_SAMPLES // 2, 1)
+    sizes = []
+    for _ in range(3):
+        await soc.run(_points(rng, per, 64))
+        sizes.append(soc.model.n_cur)
+    assert 3 < sizes[0] and soc.model.outcomes["new"] > 0, sizes
+    assert N_SAMPLES < 300 or soc.model.outcomes["cap"] > 0, soc.model.outcomes
 
 
 @cocotb.test()

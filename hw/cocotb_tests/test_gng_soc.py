@@ -27,4 +27,4 @@ def test_gng_soc(sim: str, n_max: int) -> None:
     results = simulator.run("gng_soc", sim, params, "tb_gng_soc", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
-    assert total == 2 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    assert total == 3 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
