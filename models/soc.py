@@ -18,7 +18,7 @@ _PARAMS = {"N_ACTIVE": ("n_active", SPEC["N_ACTIVE_BITS"]), "RATE_WIN": ("rate_w
            "RATE_NEIGH": ("rate_neigh", SPEC["RATE_BITS"]), "DECAY": ("decay", SPEC["RATE_BITS"]),
            "MAX_AGE": ("max_age", SPEC["AGE_BITS"]), "LAMBDA": ("lam", SPEC["N_ACTIVE_BITS"]),
            "MAX_NODES": ("max_nodes", SPEC["N_ACTIVE_BITS"]), "SPLIT": ("split", SPEC["RATE_BITS"])}
-# LAMBDA and MAX_NODES are 16-bit fields in gng_loop, as wide as N_ACTIVE (N_ACTIVE_BITS)
+# LAMBDA, MAX_NODES and NODES are N_ACTIVE_BITS wide in gng_loop, as N_ACTIVE
 _READ_BACK = ("N_ACTIVE", "MAX_AGE", "LAMBDA", "MAX_NODES", "SPLIT")  # gng_loop reads these back; rates read 0
 _ADDR_MASK = (1 << SPEC["DMA_ADDR_BITS"]) - 1
 _LEN_MASK = (1 << SPEC["DMA_LEN_BITS"]) - 1

@@ -54,9 +54,9 @@ module gng_loop #(
     reg [`GNG_RATE_BITS-1:0]     rate_win, rate_neigh, decay;
     reg [`GNG_DIST2_BITS-1:0]    min_dist2;
     reg [`GNG_AGE_BITS-1:0]      max_age;
-    reg [15:0]                   lam, max_nodes;
+    reg [`GNG_N_ACTIVE_BITS-1:0] lam, max_nodes;
     reg [`GNG_RATE_BITS-1:0]     split;
-    wire [15:0]                  n_nodes;
+    wire [`GNG_N_ACTIVE_BITS-1:0] n_nodes;
     /* verilator lint_off UNUSEDSIGNAL */  // the insertion trace is the core bench's
     wire                         trace_ins;
     wire [$clog2(N_MAX)-1:0]     trace_ins_slot;
@@ -129,8 +129,8 @@ module gng_loop #(
             decay <= 0;
             min_dist2 <= 0;
             max_age <= 0;
-            lam <= 16'd0;
-            max_nodes <= 16'd0;
+            lam <= 0;
+            max_nodes <= 0;
             split <= 0;
             start_req <= 1'b0;
             clear_req <= 1'b0;
@@ -162,8 +162,8 @@ module gng_loop #(
                     `GNG_LOOP_REG_MIN_DIST2_LO: min_dist2[31:0] <= wdata;
                     `GNG_LOOP_REG_MIN_DIST2_HI: min_dist2[`GNG_DIST2_BITS-1:32] <= wdata[`GNG_DIST2_BITS-33:0];
                     `GNG_LOOP_REG_MAX_AGE: max_age <= wdata[`GNG_AGE_BITS-1:0];
-                    `GNG_LOOP_REG_LAMBDA: lam <= wdata[15:0];
-                    `GNG_LOOP_REG_MAX_NODES: max_nodes <= wdata[15:0];
+                    `GNG_LOOP_REG_LAMBDA: lam <= wdata[`GNG_N_ACTIVE_BITS-1:0];
+                    `GNG_LOOP_REG_MAX_NODES: max_nodes <= wdata[`GNG_N_ACTIVE_BITS-1:0];
                     `GNG_LOOP_REG_SPLIT: split <= wdata[`GNG_RATE_BITS-1:0];
                     default: ;
                 endcase
@@ -183,10 +183,10 @@ module gng_loop #(
             `GNG_LOOP_REG_MAX_AGE: rmux = {{(32 - `GNG_AGE_BITS){1'b0}}, max_age};
             `GNG_LOOP_REG_N_ACTIVE: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, n_active};
             `GNG_LOOP_REG_CYCLES: rmux = cycles;
-            `GNG_LOOP_REG_LAMBDA: rmux = {16'd0, lam};
-            `GNG_LOOP_REG_MAX_NODES: rmux = {16'd0, max_nodes};
+            `GNG_LOOP_REG_LAMBDA: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, lam};
+            `GNG_LOOP_REG_MAX_NODES: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, max_nodes};
             `GNG_LOOP_REG_SPLIT: rmux = {{(32 - `GNG_RATE_BITS){1'b0}}, split};
-            `GNG_LOOP_REG_NODES: rmux = {16'd0, n_nodes};
+            `GNG_LOOP_REG_NODES: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, n_nodes};
             `GNG_LOOP_REG_INFO: rmux = (N_MAX << `GNG_INFO_NMAX_LSB) | LANES;
             default: rmux = 32'd0;
         endcase

@@ -43,8 +43,8 @@ module gng_loop_core #(
     input  wire [`GNG_RATE_BITS-1:0]     decay,
     input  wire [`GNG_DIST2_BITS-1:0]    min_dist2,
     input  wire [`GNG_AGE_BITS-1:0]      max_age,
-    input  wire [15:0]                   lam,        // insert every lam updates; 0: never
-    input  wire [15:0]                   max_nodes,  // no insertion with this many nodes live (<= N_MAX)
+    input  wire [`GNG_N_ACTIVE_BITS-1:0] lam,        // insert every lam updates; 0: never
+    input  wire [`GNG_N_ACTIVE_BITS-1:0] max_nodes,  // no insertion with this many nodes live (<= N_MAX)
     input  wire [`GNG_RATE_BITS-1:0]     split,      // the split error decay, Q1.16
     // host commands while idle
     input  wire                          host_start,
@@ -62,7 +62,7 @@ module gng_loop_core #(
     output wire [31:0]                   trace_result, //   (the kernel's RES_WIN word)
     output wire                          trace_ins,    // a node inserted, in slot trace_ins_slot
     output wire [$clog2(N_MAX)-1:0]      trace_ins_slot,
-    output reg  [15:0]                   n_nodes,      // the slots in use
+    output reg  [`GNG_N_ACTIVE_BITS-1:0] n_nodes,      // the slots in use
     // AXI4-Stream in: samples, TLAST on the epoch's last
     /* verilator lint_off UNUSEDSIGNAL */  // bits [31:24] of a sample word are zero
     input  wire [31:0]                   s_axis_tdata,
@@ -113,7 +113,7 @@ module gng_loop_core #(
 
     // ---------------------------------------------------------------- insertion state
     reg [15:0]   n_cur;                  // slots in use: swept, written back
-    reg [15:0]   lam_cnt, lam_m1;        // updates since the last insertion point; lam - 1
+    reg [`GNG_N_ACTIVE_BITS-1:0] lam_cnt, lam_m1;  // updates since the last insertion point; lam - 1
     reg          lam_hit, lam_en;        // registered: lam_cnt >= lam - 1, lam != 0
     reg [N_MAX-1:0] freem;               // killed slots, free for reuse
     reg [15:0]   free_cnt, live_r;
@@ -279,7 +279,7 @@ module gng_loop_core #(
             n_cur <= 16'd0;
             n_last <= 16'd0;
             n_nodes <= 16'd0;
-            lam_cnt <= 16'd0;
+            lam_cnt <= 0;
             lam_m1 <= 16'd0;
             lam_hit <= 1'b0;
             lam_en <= 1'b0;
@@ -300,7 +300,7 @@ module gng_loop_core #(
         end else begin
             if (irq_ack) irq <= 1'b0;
             if (!wait_in && !held) cycles <= cycles + 32'd1;
-            lam_m1 <= lam - 16'd1;
+            lam_m1 <= lam - 1'b1;
             lam_en <= |lam;
             lam_hit <= (lam_cnt >= lam_m1);  // >=: a smaller lam written mid-run is due at once
             n_last <= n_cur - 16'd1;
@@ -312,7 +312,7 @@ module gng_loop_core #(
             case (state)
                 S_IDLE: if (host_start) begin
                     n_cur <= n_active;   // a graph load: its node count, nothing free, a new phase
-                    lam_cnt <= 16'd0;
+                    lam_cnt <= 0;
                     freem <= {N_MAX{1'b0}};
                     free_cnt <= 16'd0;
                     cmd_r <= host_cmd;
@@ -402,7 +402,7 @@ module gng_loop_core #(
                     case (phase)
                         P_SAMPLE: begin
                             pend <= s_updated;
-                            if (s_updated && lam_en) lam_cnt <= lam_hit ? 16'd0 : lam_cnt + 16'd1;
+                            if (s_updated && lam_en) lam_cnt <= lam_hit ? 0 : lam_cnt + 1'b1;
                             if (s_updated && lam_en && lam_hit) begin
                                 state <= S_ICHK;  // the lam-th update: an insertion is due
                             end else if (last_r) begin  // the flush sweep: the last marks and decay, no search

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from numba import njit
 
 from discmahn.config import GngParams, LiveOptions, MappingOptions
 from discmahn.gng import GrowingNeuralGas
@@ -30,8 +29,8 @@ from discmahn.gng.backends import Backend
 from discmahn.lineofsight import segment_clear
 from discmahn.mapping import auto_scale, gng_samples
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, join_pieces, point_free, prune,
-    seed_orphan_components, visible_waypoints,
+    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, join_pieces, piece_labels, point_free,
+    prune, seed_orphan_components, visible_waypoints,
 )
 
 Box = tuple[int, int, int, int]  # x0, y0, x1, y1 (exclusive), local pixels
@@ -305,31 +304,11 @@ class FreeAreas:
         if len(nodes) == 0:
             return not self.big.any()
         area = self._area_of(nodes)
-        piece = _pieces(len(nodes), np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2))
+        piece = piece_labels(len(nodes), edges)
         on_floor = area > 0
         pairs = np.unique(area[on_floor] * len(nodes) + piece[on_floor])
         per_area = np.bincount(pairs // len(nodes), minlength=self.n)
         return bool((per_area[self.big] == 1).all())
-
-
-@njit(cache=True)
-def _pieces(n: int, edges: np.ndarray) -> np.ndarray:
-    """The piece label of every node (connected components of the edge list, by union-find; a
-    piece is labelled by its lowest node)."""
-    parent = np.arange(n)
-    for k in range(len(edges)):
-        a, b = edges[k, 0], edges[k, 1]
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        while parent[b] != b:
-            parent[b] = parent[parent[b]]
-            b = parent[b]
-        if a != b:
-            parent[max(a, b)] = min(a, b)
-    for v in range(n):  # ascending, so each node's root is already final
-        parent[v] = parent[parent[v]]
-    return parent
 
 
 def _reattach(tps: list[TransitionPoint], remap: np.ndarray, origin: np.ndarray, nodes: np.ndarray,

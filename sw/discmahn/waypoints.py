@@ -608,14 +608,14 @@ def free_components(free: np.ndarray) -> int:
 
 def graph_components(n_nodes: int, edges: np.ndarray) -> int:
     """Number of connected components of a graph given as an edge list."""
-    return len(set(_piece_labels(n_nodes, edges)))
+    return len(set(piece_labels(n_nodes, edges).tolist()))
 
 
-def _piece_labels(n_nodes: int, edges: np.ndarray) -> list[int]:
+def piece_labels(n_nodes: int, edges: np.ndarray) -> np.ndarray:
     """The connected piece each node belongs to, numbered from 0 in node order (compiled union-find:
     a graph with sight edges has tens of edges per node, and building a networkx graph of them
     for the mapping's statistics took a seventh of a 500-waypoint build)."""
-    return _union_find(n_nodes, np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2)).tolist()
+    return _union_find(n_nodes, np.ascontiguousarray(edges, dtype=np.int64).reshape(-1, 2))
 
 
 @njit(cache=True)
@@ -665,7 +665,7 @@ def pieces_per_area(cam: CameraGraph, min_pixels: int) -> list[int]:
     many connected pieces of its graph hold a waypoint in it (1 everywhere is what mapping promises)."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(cam.free.astype(np.uint8), connectivity=4)
     local = np.rint(cam.to_local(cam.waypoints)).astype(np.int64).reshape(-1, 2)
-    piece = _piece_labels(len(local), cam.edges)
+    piece = piece_labels(len(local), cam.edges).tolist()
     held: dict[int, set[int]] = {}
     for i, (x, y) in enumerate(local.tolist()):
         held.setdefault(int(labels[y, x]), set()).add(piece[i])

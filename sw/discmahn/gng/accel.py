@@ -46,27 +46,27 @@ def loop_device(kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int
     return ModelSoc(lanes, n_max) if kind == "model" else RtlSoc(lanes, n_max, sim)
 
 
-class AccelBackend:
-    """GNG epochs on the accelerator (model or simulated RTL) with `lanes` distance lanes."""
+class _DeviceBackend:
+    """What both accelerator backends share: the kind checked, the device opened on first use (a
+    simulator stopped at exit), one epoch through the trainer with the driver's errors mapped."""
 
     def __init__(self, kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
                  sim: str = "verilator"):
         _check_kind(kind, lanes, n_max)
         self.name = kind
         self.lanes, self.n_max, self.sim = lanes, n_max, sim
-        self._mmio = None
-        self._trainer: GngTrainer | None = None
+        self._device = None
+        self._trainer = None
 
-    def _ensure(self) -> GngTrainer:
+    def _open(self) -> tuple:
+        """(device, trainer) of this backend's design."""
+        raise NotImplementedError
+
+    def _ensure(self):
         if self._trainer is None:
-            if self.name == "model":
-                self._mmio = ModelMmio(self.lanes, self.n_max)
-            else:
-                from discmahn_sim.rtl_mmio import RtlMmio
-
-                self._mmio = RtlMmio(self.lanes, self.n_max, self.sim)
+            self._device, self._trainer = self._open()
+            if self.name == "rtl":
                 atexit.register(self.close)
-            self._trainer = GngTrainer(Accelerator(self._mmio))
         return self._trainer
 
     def train_epoch(self, state: GngState, samples: np.ndarray, params: GngParams) -> tuple[GngState, float]:
@@ -82,47 +82,30 @@ class AccelBackend:
 
     def close(self) -> None:
         """Stop the simulator, if one runs (safe to call more than once)."""
-        if self._mmio is not None:
-            self._mmio.close()
-        self._mmio = None
-        self._trainer = None
-
-
-class LoopBackend:
-    """GNG epochs on the sample loop in fabric (model or simulated RTL of gng_soc), the graph kept on chip
-    from one epoch to the next. Its mean distance is NaN and its n_updates the samples streamed
-    (exact with min_distance_for_update 0): discmahn_driver.loop_training says why."""
-
-    def __init__(self, kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
-                 sim: str = "verilator"):
-        _check_kind(kind, lanes, n_max)
-        self.name = kind
-        self.lanes, self.n_max, self.sim = lanes, n_max, sim
-        self._device = None
-        self._trainer: LoopTrainer | None = None
-
-    def _ensure(self) -> LoopTrainer:
-        if self._trainer is None:
-            self._device = loop_device(self.name, self.lanes, self.n_max, self.sim)
-            if self.name == "rtl":
-                atexit.register(self.close)
-            self._trainer = LoopTrainer(self._device)
-        return self._trainer
-
-    def train_epoch(self, state: GngState, samples: np.ndarray, params: GngParams) -> tuple[GngState, float]:
-        """One epoch on the loop; the graph comes back in float64, compacted."""
-        try:
-            result = self._ensure().train_epoch(state.weights, state.errors, state.edges, state.n_updates,
-                                                samples, params)
-        except DeviceError as exc:
-            raise DiscmahnError(f"accelerator ({self.name}): {exc}") from exc
-        except DriverError as exc:
-            raise InputError(f"accelerator ({self.name}): {exc}") from exc
-        return GngState(result.weights, result.errors, result.edges, result.n_updates), result.mean_distance
-
-    def close(self) -> None:
-        """Stop the simulator, if one runs (safe to call more than once); the graph on chip is gone."""
         if self._device is not None:
             self._device.close()
         self._device = None
         self._trainer = None
+
+
+class AccelBackend(_DeviceBackend):
+    """GNG epochs on the per-sample MMIO design (model or simulated RTL) with `lanes` distance lanes."""
+
+    def _open(self) -> tuple:
+        if self.name == "model":
+            mmio = ModelMmio(self.lanes, self.n_max)
+        else:
+            from discmahn_sim.rtl_mmio import RtlMmio
+
+            mmio = RtlMmio(self.lanes, self.n_max, self.sim)
+        return mmio, GngTrainer(Accelerator(mmio))
+
+
+class LoopBackend(_DeviceBackend):
+    """GNG epochs on the sample loop in fabric (model or simulated RTL of gng_soc), the graph kept on chip
+    from one epoch to the next (close() loses it). Its mean distance is NaN and its n_updates the samples
+    streamed (exact with min_distance_for_update 0): discmahn_driver.loop_training says why."""
+
+    def _open(self) -> tuple:
+        device = loop_device(self.name, self.lanes, self.n_max, self.sim)
+        return device, LoopTrainer(device)
