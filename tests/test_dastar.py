@@ -90,7 +90,8 @@ def test_searches_are_bounded_by_the_number_of_cameras():
     for name in ("greedy", "dastar", "cached", "flat"):
         with pytest.raises(PlanningError):
             planners.plan(name, start, goal)
-    # D-A* closes each camera of the start's half once and asks each of them at most once
+    # D-A* asks each (camera, entry point) of the start's half at most once: a camera again only from
+    # an entry that arrives clearly cheaper than its first expansion reached it
     link_counts = []
     network = planners.network
 
@@ -102,7 +103,9 @@ def test_searches_are_bounded_by_the_number_of_cameras():
 
     with pytest.raises(PlanningError):
         plan_dastar(Counting(network.handlers), planners.hierarchy.parent, start, goal)
-    assert link_counts[0].stats.requests <= 18 + 2
+    half = [cam for cam in cams if cam.id % 6 < 3]
+    entries = 1 + sum(len(cam.transition_points) for cam in half)
+    assert link_counts[0].stats.requests <= entries + 2
 
 
 def test_agents_built_one_camera_at_a_time_give_the_same_paths():

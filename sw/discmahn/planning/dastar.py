@@ -5,10 +5,17 @@ Our reading of the pseudo-code where it leaves room:
   start's waypoint); its g is the cost from the start to that entry. Expanding it is one request to
   the camera (Algorithm 1): the cost of crossing it from the entry to each transition point toward
   its neighbours, each such exit giving the neighbour's node entered there.
-- Closing: as in A* over P, a camera is closed once expanded and not reopened, whichever entry
-  reaches it later. One generalisation: when walls split a camera's graph into parts, each part
-  is closed on its own (the camera's reply says which entries its answer covered), because a path
-  through a maze may cross one view several times in different corridors.
+- Closing: a camera part (the entries its graph connects; walls may split a view into several,
+  and a path through a maze may cross one view several times in different corridors) is expanded
+  from the first of its entries popped, and its reply costs every transition point it reaches. A
+  later entry into that part at one of those points at cost g2, where the first expansion reached
+  it at G, is expanded again only when g2 * (1 + DASTAR_REOPEN_MARGIN) < G. Why that is enough:
+  by the triangle inequality inside the camera's graph the first expansion reaches every exit x
+  at no more than G + c(k, x), and G + c(k, x) <= (1 + margin) (g2 + c(k, x)), so a refused entry
+  costs at most that factor from there on, and a margin of 0 is exact A* over the transition points.
+  The paper's A* over cameras read literally (each part closed for good after one expansion) asked
+  about 20 % fewer requests but returned paths up to 1.61x the optimum on ht_chantry at 2 px per
+  cell (1.03 now); a margin of 0 asks 2-3.6x as often.
 - Line 15: when an exit leads into the goal camera, its cost also holds the goal camera's cost from
   that transition point to the goal, offered to the terminal node "goal"; popping "goal" ends the
   search. We ask the goal camera once per query for its costs from the goal to all its transition
@@ -19,12 +26,13 @@ Our reading of the pseudo-code where it leaves room:
   centres' distance gave about the same requests and lengths in our runs).
 - Algorithm 2: the path is rebuilt from the goal camera back to the start, one `local_path`
   request to each camera of the parent path for its part between entry and exit.
-Each camera part is expanded at most once, so the search ends after at most that many requests.
+Each (camera, entry) is expanded at most once, so the search ends after at most that many requests.
 """
 from __future__ import annotations
 
 import math
 
+from discmahn.config import DASTAR_REOPEN_MARGIN
 from discmahn.errors import PlanningError
 from discmahn.hierarchy import ParentGraph
 from discmahn.planning.links import Link, Network
@@ -57,8 +65,10 @@ class _Search:
         first: Node = (s.camera, None)
         self.cost: dict[Node, float] = {first: 0.0}
         self.came_from: dict[Node, tuple[Node, str] | None] = {first: None}
-        self.closed_cameras: set[int] = set()
-        self.closed_entries: set[Node] = set()
+        self.expanded: set[Node] = set()
+        # the cost at which an expansion reached each (camera, transition point): entering that
+        # camera there again must clearly beat it
+        self.reached: dict[Node, float] = {}
         self.frontier: Frontier[Node] = Frontier()
         self.expansions = 0
         self._goal_costs: dict[str, float | None] | None = None
@@ -68,15 +78,16 @@ class _Search:
             if direct["cost"] is not None:
                 self._offer(GOAL, direct["cost"], None, None)
 
-    def _closed(self, node: Node) -> bool:
-        return node[0] in self.closed_cameras or node in self.closed_entries
+    def _closed(self, node: Node, g_cost: float = -math.inf) -> bool:
+        """Expanded already, or reached by an expansion at a cost `g_cost` does not clearly beat."""
+        return node in self.expanded or g_cost * (1.0 + DASTAR_REOPEN_MARGIN) >= self.reached.get(node, math.inf)
 
     def _push(self, node: Node, g_cost: float, point: tuple[float, float] | None) -> None:
         h = 0.0 if point is None else math.hypot(point[0] - self.gx, point[1] - self.gy)
         self.frontier.push(g_cost + h, node)
 
     def _offer(self, node: Node, g_cost: float, via: tuple[Node, str] | None, point: tuple[float, float] | None) -> None:
-        if self._closed(node) or g_cost >= self.cost.get(node, math.inf):
+        if self._closed(node, g_cost) or g_cost >= self.cost.get(node, math.inf):
             return
         self.cost[node] = g_cost
         self.came_from[node] = via
@@ -94,7 +105,7 @@ class _Search:
             _, node = self.frontier.pop()
             if node == GOAL:
                 return
-            if self._closed(node):
+            if self._closed(node, self.cost[node]):
                 continue
             self.expansions += 1
             self._expand(node)
@@ -103,22 +114,17 @@ class _Search:
     def _expand(self, node: Node) -> None:
         camera, key = node
         entry = {"wp": self.s.waypoint} if key is None else {"tp": key}
-        # exits into wholly closed cameras could change nothing, so they are not asked for
-        toward = [n for n in self.parent.neighbours[camera] if n not in self.closed_cameras or n == self.g.camera]
-        reply = self.link.request(camera, "crossing", {"entry": entry, "toward": toward})
-        if reply["component"] is None:
-            self.closed_cameras.add(camera)
-        else:
-            self.closed_entries.update((camera, k) for k in reply["component"])
-            self.closed_entries.add(node)
+        reply = self.link.request(camera, "crossing", {"entry": entry, "toward": list(self.parent.neighbours[camera])})
+        self.expanded.add(node)
         base = self.cost[node]
         for n, exit_key, cost, x, y in reply["exits"]:
+            here = (camera, exit_key)
+            self.reached[here] = min(self.reached.get(here, math.inf), base + cost)
             if n == self.g.camera:
                 rest = self.goal_costs().get(exit_key)
                 if rest is not None:
                     self._offer(GOAL, base + cost + rest, (node, exit_key), None)
             self._offer((n, exit_key), base + cost, (node, exit_key), (x, y))
-
 
 def _rebuild(link: Link, s: Anchor, g: Anchor, came_from: dict[Node, tuple[Node, str] | None]) -> Path:
     """Algorithm 2: from the goal camera back to the start camera, each camera gives its segment."""
