@@ -134,3 +134,16 @@ def test_a_view_split_by_a_wall_is_crossed_twice():
         assert path.points[:, 0].min() < 50  # round the wall's end in camera 0
         assert path.cost >= best.cost * (1 - 1e-9)
     assert planners.plan("cached", (100.0, 10.0), (100.0, 50.0)).cost == pytest.approx(best.cost)
+
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_a_camera_entered_first_the_long_way_is_asked_again_from_the_short_way(seed):
+    # Closing each camera for good at its first expansion (the paper's A* over cameras read
+    # literally) made these queries up to 1.19-1.20x the flat optimum: a camera first entered from
+    # the side the heuristic favoured refused the cheaper entry found later.
+    cams = synthetic_cameras(3, 0.25, seed=seed)
+    planners = Planners.from_cameras(cams)
+    worst = max(planners.plan("dastar", s, g).cost / planners.plan("flat", s, g).cost
+                for s, g in random_queries(cams, 40, seed=seed))
+    assert worst <= 1.05
