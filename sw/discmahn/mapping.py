@@ -13,6 +13,7 @@ from typing import Callable
 
 import cv2
 import numpy as np
+from numba import njit
 
 from discmahn.clearance import check_room, grown_views
 from discmahn.config import MappingOptions
@@ -25,8 +26,9 @@ from discmahn.layout import Layout
 from discmahn.lineofsight import inflate_obstacles
 from discmahn.sources import compose, views_from_map
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, free_components, graph_components,
-    join_pieces, pocket_centres, point_free, prune, seed_orphan_components, visible_waypoints,
+    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_with_witnesses, free_components,
+    graph_components, join_pieces, pocket_centres, point_free, prune, seed_orphan_components, trim_waypoints,
+    visible_waypoints,
 )
 
 
@@ -61,12 +63,22 @@ def gng_samples(free_local: np.ndarray, scale: float | None) -> tuple[np.ndarray
     factor = free_local.shape[1] / max(1, round(free_local.shape[1] * scale))
     depth = cv2.distanceTransform(np.pad(free_local, 1).astype(np.uint8), cv2.DIST_L2, 5)[1:-1, 1:-1][ys, xs]
     block = (ys / factor).astype(np.int64) * (free_local.shape[1] + 1) + (xs / factor).astype(np.int64)
-    order = np.lexsort((-depth, block))  # per block, the deepest free pixel first (then raster order)
-    first = order[np.r_[True, block[order][1:] != block[order][:-1]]]
+    first = _deepest_per_block(block, depth.astype(np.float64), int(block.max()) + 1)
     picked = np.stack([xs[first], ys[first]], axis=1).astype(np.float64)
     return (picked + 0.5) / factor - 0.5, factor
 
 
+@njit(cache=True)
+def _deepest_per_block(block: np.ndarray, depth: np.ndarray, blocks: int) -> np.ndarray:
+    """Per block that holds a pixel, in block order, the index of its deepest pixel (the first in
+    raster order among equals; the pixels come in raster order). One pass instead of sorting every
+    free pixel by block and depth, which was a tenth of a 500-waypoint build."""
+    best = np.full(blocks, -1, dtype=np.int64)
+    for i in range(len(block)):
+        b = block[i]
+        if best[b] < 0 or depth[i] > depth[best[b]]:
+            best[b] = i
+    return best[best >= 0]
 
 
 def training_epochs(opts: MappingOptions, samples: int) -> int:
@@ -186,23 +198,43 @@ def _waypoints(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray
                local_points: list[tuple[float, float]], opts: MappingOptions) -> tuple[np.ndarray, np.ndarray]:
     """A camera's waypoints and edges from its GNG and its corners: pruned, every sizeable free area
     seeded, transition points no waypoint sees made waypoints, blind spots covered, sight edges
-    added and the pieces joined (local coordinates)."""
+    added and the pieces joined (local coordinates); with `opts.max_waypoints`, trimmed to it
+    (`_trimmed`) when the join overflows it."""
     nodes, edges = prune(raw_nodes, raw_edges, safe)
+    gng = len(nodes)
     nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
     nodes = np.vstack([nodes.reshape(-1, 2), corners.reshape(-1, 2)])
     # a transition point that no waypoint sees (a narrow gap) becomes a waypoint itself
     unseen = [p for p in local_points if point_free(safe, *p) and not visible_waypoints(nodes, safe, *p, k=1)]
     if unseen:
         nodes = np.vstack([nodes.reshape(-1, 2), np.array(unseen)])
-    nodes = cover_blind_spots(nodes, safe)
+    nodes, witness = cover_with_witnesses(nodes, safe)
     # sight edges before the join too: corner waypoints have no GNG edges, and joined alone each
     # would be a piece of its own, walked to along the grid with waypoints at every turn
     edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
     before = len(nodes)
     nodes, edges = join_pieces(nodes, edges, safe)
-    if len(nodes) > before:
+    if opts.max_waypoints is not None and len(nodes) > opts.max_waypoints:
+        nodes, edges = _trimmed(nodes, edges, safe, witness, gng, local_points, opts)
+    elif len(nodes) > before:
         edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
     return nodes, edges
+
+
+def _trimmed(nodes: np.ndarray, edges: np.ndarray, safe: np.ndarray, witness: np.ndarray, gng: int,
+             local_points: list[tuple[float, float]], opts: MappingOptions) -> tuple[np.ndarray, np.ndarray]:
+    """The joined graph without as many of its GNG nodes (the first `gng`) as it has over
+    `opts.max_waypoints`, each keeping the pieces and every pixel's sight of a waypoint
+    (`trim_waypoints`), then its sight edges. The waypoints a transition point attaches to stay.
+    Why: thinning the GNG and running the cover and the join again cost a pass each (two or three
+    on the depot), and the join's waypoints cannot be foreseen without one."""
+    removable = np.arange(len(nodes)) < gng
+    for p in local_points:
+        removable[visible_waypoints(nodes, safe, *p, k=opts.attach_k)] = False
+    kept = trim_waypoints(nodes, edges, safe, witness, removable, len(nodes) - opts.max_waypoints)
+    index = np.cumsum(kept) - 1
+    edges = index[edges[kept[edges].all(axis=1)]].reshape(-1, 2)
+    return nodes[kept], add_sight_edges(nodes[kept], edges, safe, opts.sight_k)
 
 
 def _thin(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray, drop: int) -> tuple[np.ndarray, np.ndarray]:

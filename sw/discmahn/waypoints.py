@@ -5,6 +5,7 @@ so graphs of neighbouring cameras can be drawn and joined without knowing the su
 """
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass, field
 
@@ -13,7 +14,7 @@ import networkx as nx
 import numpy as np
 from numba import njit
 
-from discmahn.lineofsight import segment_clear
+from discmahn.lineofsight import obstacle_distance_sq, segment_clear
 from discmahn.search import best_first
 
 
@@ -69,13 +70,26 @@ def prune(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray) -> tuple[np.nd
     Exact: segments are walked cell by cell (lineofsight.segment_clear), never sampled.
     Returns the kept nodes and their edges re-indexed.
     """
-    keep = np.array([point_free(free, x, y) for x, y in nodes], dtype=bool)
-    remap = np.cumsum(keep) - 1
-    kept_edges = [
-        (remap[i], remap[j]) for i, j in edges
-        if keep[i] and keep[j] and segment_clear(free, *nodes[i], *nodes[j])
-    ]
-    return nodes[keep], np.array(sorted(kept_edges), dtype=np.int64).reshape(-1, 2)
+    nodes = np.asarray(nodes, dtype=np.float64).reshape(-1, 2)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    keep, clear = _clear_parts(np.ascontiguousarray(free, dtype=np.bool_), np.ascontiguousarray(nodes),
+                               np.ascontiguousarray(edges))
+    kept = (np.cumsum(keep) - 1)[edges[clear]].reshape(-1, 2)
+    return nodes[keep], kept[np.lexsort((kept[:, 1], kept[:, 0]))]
+
+
+@njit(cache=True)
+def _clear_parts(free: np.ndarray, nodes: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which nodes are free points, and which edges join two of them along a clear segment
+    (compiled: one call per node and edge from Python cost more than the walks)."""
+    keep = np.empty(len(nodes), dtype=np.bool_)
+    for i in range(len(nodes)):
+        keep[i] = segment_clear(free, nodes[i, 0], nodes[i, 1], nodes[i, 0], nodes[i, 1])
+    clear = np.empty(len(edges), dtype=np.bool_)
+    for e in range(len(edges)):
+        i, j = edges[e, 0], edges[e, 1]
+        clear[e] = keep[i] and keep[j] and segment_clear(free, nodes[i, 0], nodes[i, 1], nodes[j, 0], nodes[j, 1])
+    return keep, clear
 
 
 JOIN_STRETCH = 1.2  # a grid path becomes edges when the graph's way round is this much longer
@@ -112,7 +126,8 @@ def join_pieces(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray) -> tuple
     points = [tuple(p) for p in nodes.tolist()]
     adjacency: dict[int, dict[int, float]] = {i: {} for i in range(n)}
     for i, j in edges.tolist():
-        _link(adjacency, points, i, j)
+        adjacency[i][j] = adjacency[j][i] = math.dist(points[i], points[j])
+    links = []
     for steps, a, pa, b, pb in _touching_pairs(seed, dist, px):
         if b in adjacency[a] or _graph_distance(adjacency, points, a, b, JOIN_STRETCH * steps) <= JOIN_STRETCH * steps:
             continue
@@ -124,15 +139,10 @@ def join_pieces(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray) -> tuple
             adjacency[len(points) - 1] = {}
             ids.append(len(points) - 1)
         for u, v in zip(ids, ids[1:] + [b]):
-            _link(adjacency, points, u, v)
-    joined = sorted({(min(u, v), max(u, v)) for u, vs in adjacency.items() for v in vs})
-    return np.array(points, dtype=np.float64).reshape(-1, 2), np.array(joined, dtype=np.int64).reshape(-1, 2)
-
-
-def _link(adjacency: dict[int, dict[int, float]], points: list[tuple[float, float]], u: int, v: int) -> None:
-    cost = math.dist(points[u], points[v])
-    adjacency[u][v] = cost
-    adjacency[v][u] = cost
+            adjacency[u][v] = adjacency[v][u] = math.dist(points[u], points[v])
+            links.append((u, v))
+    joined = unique_edges(np.vstack([edges.reshape(-1, 2), np.array(links, dtype=np.int64).reshape(-1, 2)]), len(points))
+    return np.array(points, dtype=np.float64).reshape(-1, 2), joined
 
 
 def _graph_distance(adjacency: dict[int, dict[int, float]], points: list[tuple[float, float]],
@@ -149,26 +159,69 @@ def _touching_pairs(seed: np.ndarray, dist: np.ndarray, px: np.ndarray) -> list[
     touching pixel, node b, its touching pixel), one per pair, pixels as flat indices.
 
     Touching means two 4-adjacent pixels reached from different nodes (steps: both search
-    distances plus one), or a node whose own pixel another node's search claimed (0 steps, no
-    pixel on its own side: -1).
+    distances plus one; a is the left or upper pixel's node), or a node whose own pixel another
+    node's search claimed (0 steps, no pixel on its own side: -1). Of a pair's touchings the least
+    (steps, a, pa, b, pb) stands for it, and the pairs come in that order.
     """
+    rows = _least_touchings(seed, dist, np.ascontiguousarray(px, dtype=np.int64))
+    rows = rows[np.lexsort(rows.T[::-1])]
+    return [tuple(r) for r in rows.tolist()]
+
+
+@njit(cache=True)
+def _least_touchings(seed: np.ndarray, dist: np.ndarray, px: np.ndarray) -> np.ndarray:
+    """Every touching (steps, a, pa, b, pb) of `_touching_pairs`, reduced to the least per pair
+    (compiled: the 4-adjacent pixel pairs along every boundary between two nodes' searches are
+    tens of thousands, and sorting them all as rows was a tenth of a 500-waypoint build)."""
     h, w = seed.shape
-    flat = np.arange(h * w, dtype=np.int64).reshape(h, w)
-    cands = []
-    for sa, sb in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
-                   ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
-        touch = (seed[sa] >= 0) & (seed[sb] >= 0) & (seed[sa] != seed[sb])
-        cands.append(np.stack([(dist[sa] + dist[sb] + 1)[touch], seed[sa][touch], flat[sa][touch],
-                               seed[sb][touch], flat[sb][touch]], axis=1))
-    owner = seed[px[:, 1], px[:, 0]]
-    shadowed = np.nonzero(owner != np.arange(len(px)))[0]
-    cands.append(np.stack([np.zeros(len(shadowed), dtype=np.int64), shadowed, np.full(len(shadowed), -1),
-                           owner[shadowed], flat[px[shadowed, 1], px[shadowed, 0]]], axis=1))
-    allc = np.concatenate(cands)
-    allc = allc[np.lexsort(allc.T[::-1])]  # cheapest first, ties by node and pixel
-    pair = np.minimum(allc[:, 1], allc[:, 3]) * len(px) + np.maximum(allc[:, 1], allc[:, 3])
-    _, first = np.unique(pair, return_index=True)
-    return [tuple(r) for r in allc[np.sort(first)].tolist()]
+    n = len(px)
+    total = 0
+    for y in range(h):
+        for x in range(w):
+            s = seed[y, x]
+            if s >= 0:
+                total += (x + 1 < w and seed[y, x + 1] >= 0 and seed[y, x + 1] != s)
+                total += (y + 1 < h and seed[y + 1, x] >= 0 and seed[y + 1, x] != s)
+    total += n
+    cand = np.empty((total, 5), dtype=np.int64)
+    c = 0
+    for y in range(h):
+        for x in range(w):
+            s = seed[y, x]
+            if s >= 0 and x + 1 < w and seed[y, x + 1] >= 0 and seed[y, x + 1] != s:
+                cand[c, 0], cand[c, 1], cand[c, 2] = dist[y, x] + dist[y, x + 1] + 1, s, y * w + x
+                cand[c, 3], cand[c, 4] = seed[y, x + 1], y * w + x + 1
+                c += 1
+            if s >= 0 and y + 1 < h and seed[y + 1, x] >= 0 and seed[y + 1, x] != s:
+                cand[c, 0], cand[c, 1], cand[c, 2] = dist[y, x] + dist[y + 1, x] + 1, s, y * w + x
+                cand[c, 3], cand[c, 4] = seed[y + 1, x], (y + 1) * w + x
+                c += 1
+    for k in range(n):
+        owner = seed[px[k, 1], px[k, 0]]
+        if owner != k:
+            cand[c, 0], cand[c, 1], cand[c, 2], cand[c, 3], cand[c, 4] = 0, k, -1, owner, px[k, 1] * w + px[k, 0]
+            c += 1
+    cand = cand[:c]
+    pair = np.minimum(cand[:, 1], cand[:, 3]) * n + np.maximum(cand[:, 1], cand[:, 3])
+    order = np.argsort(pair)
+    out = np.empty((c, 5), dtype=np.int64)
+    found = 0
+    i = 0
+    while i < c:
+        best = order[i]
+        j = i + 1
+        while j < c and pair[order[j]] == pair[best]:
+            r = order[j]
+            for col in range(5):
+                if cand[r, col] != cand[best, col]:
+                    if cand[r, col] < cand[best, col]:
+                        best = r
+                    break
+            j += 1
+        out[found] = cand[best]
+        found += 1
+        i = j
+    return out[:found]
 
 
 @njit(cache=True)
@@ -419,9 +472,15 @@ def add_sight_edges(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray, k: i
     pts = np.ascontiguousarray(nodes, dtype=np.float64)
     near = _nearest(pts, min(k, n - 1))
     seen = _seen_pairs(np.ascontiguousarray(free, dtype=np.bool_), pts, near)
-    both = np.vstack([edges.reshape(-1, 2), seen.reshape(-1, 2)])
-    both = both[both[:, 0] != both[:, 1]]
-    return np.unique(np.sort(both, axis=1), axis=0).astype(np.int64).reshape(-1, 2)
+    return unique_edges(np.vstack([edges.reshape(-1, 2), seen.reshape(-1, 2)]), n)
+
+
+def unique_edges(pairs: np.ndarray, n: int) -> np.ndarray:
+    """The distinct edges among node pairs (i, j) of n nodes, each as i < j, sorted, no self-loops.
+    (One integer key per pair: np.unique over rows sorts them as records, ten times slower.)"""
+    pairs = np.sort(pairs.astype(np.int64).reshape(-1, 2), axis=1)
+    key = np.unique(pairs[pairs[:, 0] != pairs[:, 1]] @ np.array([n, 1], dtype=np.int64))
+    return np.stack([key // n, key % n], axis=1).astype(np.int64).reshape(-1, 2)
 
 
 @njit(cache=True)
@@ -506,6 +565,7 @@ def pocket_centres(free: np.ndarray) -> np.ndarray:
 
 
 COVER_NEAREST = 16  # a pixel that does not see its nearest waypoint by the grid tries this many by distance
+TOUCH_REACH_PX = 0.7072  # a pixel a segment touches has its centre within sqrt(2)/2 of the segment (rounded up)
 
 
 def cover_blind_spots(nodes: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -518,32 +578,64 @@ def cover_blind_spots(nodes: np.ndarray, free: np.ndarray) -> np.ndarray:
     shelf's end can be seen by none (1 query in 200 on the AWS warehouse). Each pixel first tries
     the node whose grid search reaches it first, then its COVER_NEAREST nearest; the blind pixels
     left are covered greedily in raster order, each new waypoint covering every blind pixel it sees.
+    A pixel farther from every obstacle (and the view's edge) than from that first node plus
+    TOUCH_REACH_PX sees it without a walk: every pixel the segment touches lies in that obstacle-free
+    disc (most of a hall's pixels; the walks were most of the cover's time).
     """
-    if len(nodes) == 0:
-        return nodes
+    return cover_with_witnesses(nodes, free)[0]
+
+
+def cover_with_witnesses(nodes: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`cover_blind_spots`, and per pixel the node it was found to see (its witness; -1 where its
+    area holds no node): what `trim_waypoints` needs to know which pixels a removal could blind."""
     grid = np.ascontiguousarray(free, dtype=np.bool_)
+    if len(nodes) == 0:
+        return nodes, np.full(grid.shape, -1, dtype=np.int64)
     px = np.rint(nodes).astype(np.int64)
     seed, _, _ = _grow_from_nodes(grid, px[:, 0], px[:, 1])
-    extra = _cover(grid, np.ascontiguousarray(nodes, dtype=np.float64), seed, COVER_NEAREST)
-    return np.vstack([nodes.reshape(-1, 2), extra]) if len(extra) else nodes
+    extra, witness = _cover(grid, np.ascontiguousarray(nodes, dtype=np.float64), seed, obstacle_room(grid),
+                            COVER_NEAREST)
+    return (np.vstack([nodes.reshape(-1, 2), extra]) if len(extra) else nodes), witness
+
+
+def obstacle_room(free: np.ndarray) -> np.ndarray:
+    """Per pixel, the squared distance to the nearest occupied pixel or beyond the view's edge
+    (contiguous, for the compiled sight tests' shortcut)."""
+    return np.ascontiguousarray(obstacle_distance_sq(np.pad(free, 1))[1:-1, 1:-1])
 
 
 @njit(cache=True)
-def _cover(free: np.ndarray, nodes: np.ndarray, seed: np.ndarray, k: int) -> np.ndarray:
+def _sees(free: np.ndarray, room: np.ndarray, x: int, y: int, px: float, py: float) -> bool:
+    """Whether pixel (x, y) sees point (px, py): without a walk when the point is nearer than the
+    nearest obstacle by TOUCH_REACH_PX (every pixel the segment touches then lies in that free disc)."""
+    reach = math.hypot(px - x, py - y) + TOUCH_REACH_PX
+    return reach * reach < room[y, x] or segment_clear(free, float(x), float(y), px, py)
+
+
+@njit(cache=True)
+def _cover(free: np.ndarray, nodes: np.ndarray, seed: np.ndarray, room: np.ndarray, k: int
+           ) -> tuple[np.ndarray, np.ndarray]:
     h, w = free.shape
+    witness = np.full((h, w), -1, dtype=np.int64)
     blind = []
+    near = np.empty(k, dtype=np.int64)
+    best = np.empty(k, dtype=np.float64)
+    every = np.ones(len(nodes), dtype=np.bool_)
     for y in range(h):
         for x in range(w):
             s = seed[y, x]
-            if s < 0 or segment_clear(free, float(x), float(y), nodes[s, 0], nodes[s, 1]):
+            if s < 0:
                 continue
-            d = (nodes[:, 0] - x) ** 2 + (nodes[:, 1] - y) ** 2
-            seen = False
-            for i in np.argsort(d)[:k]:
+            if _sees(free, room, x, y, nodes[s, 0], nodes[s, 1]):
+                witness[y, x] = s
+                continue
+            found = _k_nearest(nodes, every, float(x), float(y), near, best)
+            for m in range(found):
+                i = near[m]
                 if segment_clear(free, float(x), float(y), nodes[i, 0], nodes[i, 1]):
-                    seen = True
+                    witness[y, x] = i
                     break
-            if not seen:
+            if witness[y, x] < 0:
                 blind.append((x, y))
     added = np.empty((len(blind), 2), dtype=np.float64)
     covered = np.zeros(len(blind), dtype=np.bool_)
@@ -553,26 +645,203 @@ def _cover(free: np.ndarray, nodes: np.ndarray, seed: np.ndarray, k: int) -> np.
             continue
         ax, ay = blind[a]
         added[n, 0], added[n, 1] = ax, ay
-        n += 1
+        witness[ay, ax] = len(nodes) + n
         for b in range(a + 1, len(blind)):
             if not covered[b] and segment_clear(free, float(ax), float(ay), float(blind[b][0]), float(blind[b][1])):
                 covered[b] = True
-    return added[:n]
+                witness[blind[b][1], blind[b][0]] = len(nodes) + n
+        n += 1
+    return added[:n], witness
+
+
+TRIM_HOPS = 3  # trim_waypoints: a removed node's graph neighbours must reach each other within this many hops
+
+
+def trim_waypoints(nodes: np.ndarray, edges: np.ndarray, free: np.ndarray, witness: np.ndarray,
+                   removable: np.ndarray, drop: int) -> np.ndarray:
+    """Which nodes to keep when up to `drop` of the `removable` ones go, each removal keeping the
+    graph's pieces and every pixel's sight of a waypoint (local coordinates; `witness` from
+    `cover_with_witnesses`, for the nodes' first indices). Most crowded first: the node nearest
+    another kept node (recomputed as nodes go).
+
+    A node goes only when its kept graph neighbours still reach each other without it, within
+    TRIM_HOPS hops, so every path through it has a way round and no piece splits; and when every
+    pixel whose witness it is sees another kept node (one of those neighbours, or its COVER_NEAREST
+    nearest; the exact cell walk), which becomes the pixel's witness. Why: a capped build whose
+    join overflows the cap used to thin the GNG and run the cover and the join again, two or three
+    times a map, each pass as costly as the GNG; this touches only the removed nodes' pixels.
+    """
+    n = len(nodes)
+    if n == 0 or drop <= 0:
+        return np.ones(n, dtype=bool)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    both = np.concatenate([edges, edges[:, ::-1]])
+    both = both[np.argsort(both[:, 0], kind="stable")]
+    indptr = np.searchsorted(both[:, 0], np.arange(n + 1))
+    grid = np.ascontiguousarray(free, dtype=np.bool_)
+    return _trim(grid, obstacle_room(grid), np.ascontiguousarray(nodes, dtype=np.float64), indptr.astype(np.int64),
+                 np.ascontiguousarray(both[:, 1]), np.ascontiguousarray(witness, dtype=np.int64).ravel(),
+                 np.asarray(removable, dtype=np.bool_), drop, COVER_NEAREST, TRIM_HOPS)
+
+
+@njit(cache=True)
+def _trim(free: np.ndarray, room: np.ndarray, nodes: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
+          witness: np.ndarray, removable: np.ndarray, drop: int, k: int, hops: int) -> np.ndarray:
+    h, w = free.shape
+    n = len(nodes)
+    kept = np.ones(n, dtype=np.bool_)
+    head = np.full(n, -1, dtype=np.int64)  # each node's witnessed pixels, as linked lists
+    nxt = np.full(h * w, -1, dtype=np.int64)
+    for p in range(h * w):
+        if 0 <= witness[p] < n:
+            nxt[p] = head[witness[p]]
+            head[witness[p]] = p
+    heap = [(math.inf, -1)]  # typed by its first item, which goes at once
+    heap.pop()
+    for i in range(n):
+        if removable[i]:
+            heapq.heappush(heap, (_nearest_kept(nodes, kept, i), i))
+    stamp = np.zeros(n, dtype=np.int64)
+    mate = np.zeros(n, dtype=np.int64)
+    level = np.zeros(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    near = np.empty(k, dtype=np.int64)
+    best = np.empty(k, dtype=np.float64)
+    moved_px = np.empty(h * w, dtype=np.int64)
+    moved_to = np.empty(h * w, dtype=np.int64)
+    removed, tried = 0, 0
+    while removed < drop and len(heap) > 0:
+        d, r = heapq.heappop(heap)
+        now = _nearest_kept(nodes, kept, r)
+        if now > d:  # its neighbour went: back in line at its new distance
+            heapq.heappush(heap, (now, r))
+            continue
+        tried += 1
+        kept[r] = False
+        # its kept neighbours must reach each other without it, within `hops`
+        first, want = -1, 0
+        for e in range(indptr[r], indptr[r + 1]):
+            if kept[indices[e]] and mate[indices[e]] != tried:
+                mate[indices[e]] = tried
+                want += 1
+                if first < 0:
+                    first = indices[e]
+        ok = True
+        if want >= 2:
+            stamp[first] = tried
+            level[first] = 0
+            queue[0] = first
+            head_q, tail_q, reached = 0, 1, 1
+            while head_q < tail_q and reached < want:
+                u = queue[head_q]
+                head_q += 1
+                if level[u] == hops:
+                    continue
+                for e in range(indptr[u], indptr[u + 1]):
+                    v = indices[e]
+                    if kept[v] and stamp[v] != tried:
+                        stamp[v] = tried
+                        level[v] = level[u] + 1
+                        queue[tail_q] = v
+                        tail_q += 1
+                        reached += mate[v] == tried
+            ok = reached == want
+        # every pixel it witnessed must see another kept node
+        moved = 0
+        p = head[r]
+        last = -1
+        while ok and p >= 0:
+            x, y = p % w, p // w
+            to = -1
+            if last >= 0 and _sees(free, room, x, y, nodes[last, 0], nodes[last, 1]):
+                to = last  # the node the pixel before it (mostly a neighbour) sees
+            for e in range(indptr[r], indptr[r + 1] if to < 0 else indptr[r]):
+                q = indices[e]
+                if kept[q] and _sees(free, room, x, y, nodes[q, 0], nodes[q, 1]):
+                    to = q
+                    break
+            if to < 0:
+                found = _k_nearest(nodes, kept, float(x), float(y), near, best)
+                for m in range(found):
+                    q = near[m]
+                    if segment_clear(free, float(x), float(y), nodes[q, 0], nodes[q, 1]):
+                        to = q
+                        break
+            if to < 0:
+                ok = False
+                break
+            moved_px[moved] = p
+            moved_to[moved] = to
+            last = to
+            moved += 1
+            p = nxt[p]
+        if not ok:
+            kept[r] = True
+            continue
+        head[r] = -1
+        for m in range(moved):
+            p, q = moved_px[m], moved_to[m]
+            nxt[p] = head[q]
+            head[q] = p
+        removed += 1
+    return kept
+
+
+@njit(cache=True)
+def _nearest_kept(nodes: np.ndarray, kept: np.ndarray, i: int) -> float:
+    """The squared distance from node i to the nearest other kept node (infinity: none)."""
+    best = math.inf
+    for j in range(len(nodes)):
+        if j != i and kept[j]:
+            d = (nodes[i, 0] - nodes[j, 0]) ** 2 + (nodes[i, 1] - nodes[j, 1]) ** 2
+            if d < best:
+                best = d
+    return best
+
+
+@njit(cache=True)
+def _k_nearest(pts: np.ndarray, kept: np.ndarray, x: float, y: float, near: np.ndarray, best: np.ndarray) -> int:
+    """Fill `near` with the indices of the len(near) kept points nearest (x, y), nearest first (ties
+    to the lower index), and return how many there are: one pass keeping a sorted buffer, not a
+    sort of every point per pixel."""
+    k = len(near)
+    filled = 0
+    for j in range(len(pts)):
+        if not kept[j]:
+            continue
+        d = (pts[j, 0] - x) ** 2 + (pts[j, 1] - y) ** 2
+        if filled == k and d >= best[k - 1]:
+            continue
+        at = filled if filled < k else k - 1
+        while at > 0 and best[at - 1] > d:
+            if at < k:
+                best[at] = best[at - 1]
+                near[at] = near[at - 1]
+            at -= 1
+        best[at] = d
+        near[at] = j
+        filled = min(filled + 1, k)
+    return filled
 
 
 def seed_orphan_components(nodes: np.ndarray, free: np.ndarray, min_pixels: int) -> np.ndarray:
     """Add a node at the most interior pixel of every free component of at least `min_pixels`
     that holds no node, so no sizeable free area is left unreachable by the graph."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(free.astype(np.uint8), connectivity=4)
-    covered = {int(labels[int(round(y)), int(round(x))]) for x, y in nodes}
-    depth = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, 5)
+    px = np.rint(np.asarray(nodes, dtype=np.float64).reshape(-1, 2)).astype(np.int64)
+    held = np.zeros(n, dtype=bool)
+    held[labels[px[:, 1], px[:, 0]]] = True
+    depth = None
     extra = []
-    for k in range(1, n):
-        if k in covered or stats[k, cv2.CC_STAT_AREA] < min_pixels:
+    for k in np.nonzero(~held & (stats[:, cv2.CC_STAT_AREA] >= min_pixels))[0].tolist():
+        if k == 0:
             continue
-        ys, xs = np.nonzero(labels == k)
-        best = int(np.argmax(depth[ys, xs]))
-        extra.append((float(xs[best]), float(ys[best])))
+        if depth is None:
+            depth = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, 5)
+        x0, y0, w, h = stats[k, :4]  # the component's box: its pixels in the same raster order, fewer to look at
+        ys, xs = np.nonzero(labels[y0 : y0 + h, x0 : x0 + w] == k)
+        best = int(np.argmax(depth[y0 : y0 + h, x0 : x0 + w][ys, xs]))
+        extra.append((float(xs[best] + x0), float(ys[best] + y0)))
     if not extra:
         return nodes
     return np.vstack([nodes.reshape(-1, 2), np.array(extra)])
