@@ -326,6 +326,40 @@ def test_every_free_pixel_sees_a_waypoint_once_blind_spots_are_covered():
         assert any(walk_clear(free, (x, y), tuple(p)) for p in nodes), (x, y)
 
 
+def test_trimmed_waypoints_keep_every_pixel_in_sight_and_one_piece_per_area():
+    """trim_waypoints on a crowded graph (a waypoint every 3 px) of two rooms joined by a door, with
+    a pillar, a shelf and a closed-off closet: most of the crowd goes, and still every free pixel
+    sees a kept waypoint, every area is one piece, and the closet keeps its lone waypoint."""
+    from discmahn.waypoints import add_sight_edges, cover_with_witnesses, join_pieces, trim_waypoints
+
+    free = np.ones((40, 64), bool)
+    free[:, 30:32] = False
+    free[18:22, 30:32] = True  # the door
+    free[8:14, 10:16] = False  # a pillar
+    free[30, 36:60] = False  # a low shelf with nooks under it
+    free[:12, 52:54] = free[12:14, 52:] = False  # the closet, top right
+    free[:12, 54:] = True
+    ys, xs = np.nonzero(free[::3, ::3])
+    nodes = np.stack([xs * 3, ys * 3], axis=1).astype(float)
+    nodes, witness = cover_with_witnesses(nodes, free)
+    nodes, edges = join_pieces(nodes, add_sight_edges(nodes, np.zeros((0, 2), int), free, 8), free)
+    closet = [i for i, (x, y) in enumerate(nodes) if x >= 54 and y < 12]
+    removable = np.ones(len(nodes), bool)
+    kept = trim_waypoints(nodes, edges, free, witness, removable, len(nodes))
+    assert kept.sum() < 0.4 * len(nodes) and kept[closet].sum() >= 1
+    local, index = nodes[kept], np.cumsum(kept) - 1
+    graph = nx.Graph()
+    graph.add_nodes_from(range(len(local)))
+    graph.add_edges_from(map(tuple, index[edges[kept[edges].all(axis=1)]].tolist()))
+    labels = areas(free)
+    for comp in nx.connected_components(graph):
+        assert len({labels[int(round(local[i, 1])), int(round(local[i, 0]))] for i in comp}) == 1
+    assert nx.number_connected_components(graph) == len(set(labels[free].tolist()) - {0})
+    for y, x in np.argwhere(free):
+        nearest = local[np.argsort(np.hypot(local[:, 0] - x, local[:, 1] - y))]
+        assert any(walk_clear(free, (x, y), tuple(p)) for p in nearest), (x, y)
+
+
 def test_routes_through_two_cell_maze_corridors_stay_near_the_optimum(shared_dir):
     """maze-128-128-2's corridors at 4 px per cell, where routes along the GNG's own edges ran 9 %
     over the exact 8-connected optimum: sight edges and corner waypoints bring them under 5 %."""

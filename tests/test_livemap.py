@@ -181,3 +181,24 @@ def test_a_border_closed_and_opened_again_takes_its_edge_out_of_p_and_back():
                 found = False
             seen.append((linked, bool(live.transitions[(0, 1)]), found))
     assert seen == [([[1], [0]], True, True), ([[], []], False, False), ([[1], [0]], True, True)], seen
+
+
+def test_a_capped_camera_keeps_its_cap_through_a_repair():
+    """With `max_waypoints`, a repair whose relearned region gets the camera's density, its corners
+    and the join's waypoints would overflow the cap (108 of 100 on camera 0 here, a shelf taken away
+    beside a new pallet): the repaired graph is trimmed back to the cap and keeps every promise."""
+    opts = MappingOptions(epochs=3, max_waypoints=100)
+    world = World(warehouse(2, 2, (320, 240), 20, seed=0), [Event("remove", 0.1, rect=(40, 236, 30, 40)),
+                  Event("pallet", 0.1, rect=(60, 95, 30, 20)), Event("remove", 0.1, rect=(400, 100, 60, 60))], seed=1)
+    frames = simulated_frames(world, LAYOUT, fps=10, seconds=0.2)
+    live = LiveMap(LAYOUT, next(frames), opts, LiveOptions(persist_s=0.0))
+    for frame in frames:
+        live.step(frame)
+    repaired = [g for g in live.graphs if live.versions[g.id] >= 1]
+    assert len(repaired) >= 2 and all(len(g.waypoints) <= 100 for g in live.graphs)
+    hall_seen = composed(live)
+    for g in repaired:
+        x, y, w, h = g.subview
+        seen = hall_seen.copy()
+        seen[y : y + h, x : x + w] = live.cameras[g.id].view
+        check_graphs(seen, [g], opts.clearance)

@@ -199,7 +199,7 @@ def _waypoints(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray
     """A camera's waypoints and edges from its GNG and its corners: pruned, every sizeable free area
     seeded, transition points no waypoint sees made waypoints, blind spots covered, sight edges
     added and the pieces joined (local coordinates); with `opts.max_waypoints`, trimmed to it
-    (`_trimmed`) when the join overflows it."""
+    (`trimmed`, among the GNG's nodes) when the join overflows it."""
     nodes, edges = prune(raw_nodes, raw_edges, safe)
     gng = len(nodes)
     nodes = seed_orphan_components(nodes, safe, opts.min_component_px)
@@ -215,26 +215,27 @@ def _waypoints(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray
     before = len(nodes)
     nodes, edges = join_pieces(nodes, edges, safe)
     if opts.max_waypoints is not None and len(nodes) > opts.max_waypoints:
-        nodes, edges = _trimmed(nodes, edges, safe, witness, gng, local_points, opts)
+        nodes, edges, _ = trimmed(nodes, edges, safe, witness, np.arange(len(nodes)) < gng, local_points, opts)
     elif len(nodes) > before:
         edges = add_sight_edges(nodes, edges, safe, opts.sight_k)
     return nodes, edges
 
 
-def _trimmed(nodes: np.ndarray, edges: np.ndarray, safe: np.ndarray, witness: np.ndarray, gng: int,
-             local_points: list[tuple[float, float]], opts: MappingOptions) -> tuple[np.ndarray, np.ndarray]:
-    """The joined graph without as many of its GNG nodes (the first `gng`) as it has over
-    `opts.max_waypoints`, each keeping the pieces and every pixel's sight of a waypoint
-    (`trim_waypoints`), then its sight edges. The waypoints a transition point attaches to stay.
-    Why: thinning the GNG and running the cover and the join again cost a pass each (two or three
-    on the depot), and the join's waypoints cannot be foreseen without one."""
-    removable = np.arange(len(nodes)) < gng
+def trimmed(nodes: np.ndarray, edges: np.ndarray, safe: np.ndarray, witness: np.ndarray, removable: np.ndarray,
+            local_points: list[tuple[float, float]], opts: MappingOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The graph without as many of its `removable` nodes as it has over `opts.max_waypoints`, each
+    keeping the pieces and every pixel's sight of a waypoint (`trim_waypoints`), then its sight
+    edges; and which nodes it kept. The waypoints a transition point attaches to stay.
+    Why: a capped build whose join overflows the cap thinned the GNG and ran the cover and the join
+    again, a pass each time (two or three on the depot), as the join's waypoints cannot be foreseen;
+    and a repair's relearned region may overflow it too."""
+    removable = np.array(removable, dtype=bool)
     for p in local_points:
         removable[visible_waypoints(nodes, safe, *p, k=opts.attach_k)] = False
     kept = trim_waypoints(nodes, edges, safe, witness, removable, len(nodes) - opts.max_waypoints)
     index = np.cumsum(kept) - 1
     edges = index[edges[kept[edges].all(axis=1)]].reshape(-1, 2)
-    return nodes[kept], add_sight_edges(nodes[kept], edges, safe, opts.sight_k)
+    return nodes[kept], add_sight_edges(nodes[kept], edges, safe, opts.sight_k), kept
 
 
 def _thin(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray, drop: int) -> tuple[np.ndarray, np.ndarray]:

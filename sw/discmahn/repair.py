@@ -13,7 +13,8 @@ The mapping pipeline's steps, each run on the changed part only (local view coor
    piece cut off beyond the window), `join_pieces` runs on the whole view; then the window's
    sight edges (`add_sight_edges`); before the join, the window's pixels that no waypoint sees get
    waypoints (`cover_blind_spots`);
-4. transition points near the change, or whose waypoints went, are attached again.
+4. with `MappingOptions.max_waypoints`, a graph over it is trimmed back (`mapping.trimmed`);
+5. transition points near the change, or whose waypoints went, are attached again.
 """
 from __future__ import annotations
 
@@ -27,10 +28,10 @@ from discmahn.config import GngParams, LiveOptions, MappingOptions
 from discmahn.gng import GrowingNeuralGas
 from discmahn.gng.backends import Backend
 from discmahn.lineofsight import segment_clear
-from discmahn.mapping import auto_scale, gng_samples
+from discmahn.mapping import auto_scale, gng_samples, trimmed
 from discmahn.waypoints import (
-    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, join_pieces, piece_labels, point_free,
-    prune, seed_orphan_components, visible_waypoints,
+    CameraGraph, TransitionPoint, add_sight_edges, corner_waypoints, cover_blind_spots, cover_with_witnesses, join_pieces,
+    piece_labels, point_free, prune, seed_orphan_components, visible_waypoints,
 )
 
 Box = tuple[int, int, int, int]  # x0, y0, x1, y1 (exclusive), local pixels
@@ -88,10 +89,26 @@ def repair_graph(graph: CameraGraph, safe: np.ndarray, changed: np.ndarray, opts
     if full:
         all_nodes, all_edges = join_pieces(all_nodes, all_edges, safe)
     all_edges = _sight_in(all_nodes, all_edges, safe, window, opts.sight_k)
+    if opts.max_waypoints is not None and len(all_nodes) > opts.max_waypoints:
+        all_nodes, all_edges, remap = _capped(all_nodes, all_edges, safe, remap, graph.transition_points, origin, opts)
     tps = _reattach(graph.transition_points, remap, origin, all_nodes, safe, window, opts.attach_k)
     new = CameraGraph(graph.id, graph.subview, graph.neighbours, all_nodes + origin, _canonical(all_edges), tps,
                       safe.copy())
-    return RepairResult(new, int(inside.sum()), len(all_nodes) - len(keep), full)
+    removed = int((remap < 0).sum())
+    return RepairResult(new, removed, len(all_nodes) - (len(nodes) - removed), full)
+
+
+def _capped(nodes: np.ndarray, edges: np.ndarray, safe: np.ndarray, remap: np.ndarray, tps: list[TransitionPoint],
+            origin: np.ndarray, opts: MappingOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The repaired graph back within `opts.max_waypoints` (`mapping.trimmed`, any node but those a
+    transition point attaches to; every pixel's witness from a cover of the whole view), and the old
+    nodes' new indices (-1: gone). Why: the relearned region gets the camera's node density plus its
+    corners, the cover's and the join's waypoints, so a capped camera's repair overflowed its cap."""
+    _, witness = cover_with_witnesses(nodes, safe)
+    points = [(tp.point[0] - origin[0], tp.point[1] - origin[1]) for tp in tps]
+    nodes, edges, kept = trimmed(nodes, _canonical(edges), safe, witness, np.ones(len(nodes), dtype=bool), points, opts)
+    index = np.where(kept, np.cumsum(kept) - 1, -1)
+    return nodes, edges, np.where(remap >= 0, index[remap], -1)
 
 
 def attach_transition_points(graph: CameraGraph, points: list[TransitionPoint], opts: MappingOptions) -> CameraGraph:
