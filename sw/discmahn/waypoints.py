@@ -345,10 +345,10 @@ def outline_corners(free: np.ndarray, tolerance: float) -> np.ndarray:
     on a straight-sided obstacle (a shelf) the corners stay diagonal to its corner pixels. Every
     corner is a free point; whether two see each other is left to the exact cell walk of the edges.
     """
-    h, w = free.shape
-    occupied = np.pad(~np.asarray(free, dtype=bool), 1, constant_values=True).astype(np.uint8)
+    grid = np.ascontiguousarray(free, dtype=np.bool_)
+    occupied = np.pad(~grid, 1, constant_values=True).astype(np.uint8)
     contours, hierarchy = cv2.findContours(occupied, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
-    out: list[tuple[float, float]] = []
+    out: list[np.ndarray] = []
     for k, contour in enumerate(contours):
         ring = contour.reshape(-1, 2).astype(np.float64) - 1.0
         vertices = _outline_vertices(contour, cv2.approxPolyDP(contour, tolerance, True).reshape(-1, 2))
@@ -357,15 +357,12 @@ def outline_corners(free: np.ndarray, tolerance: float) -> np.ndarray:
         # the polygon's inside is left of its edges when its area is positive; it is free space
         # for a hole border (a free area inside an obstacle), the obstacle for an outer one
         free_left = (cv2.contourArea(contour, oriented=True) > 0) == (hierarchy[0][k][3] >= 0)
-        edges = [_pushed_edge(ring, a, b, free_left) for a, b in zip(vertices, vertices[1:] + vertices[:1])]
-        for e, vertex in enumerate(vertices):
-            corner = _outline_corner(free, ring[vertex], edges[e - 1], edges[e], tolerance)
-            if corner is not None:
-                out.append(corner)
-    pts = np.array(out, dtype=np.float64).reshape(-1, 2)
+        out.append(_ring_corners(grid, ring, np.array(vertices, dtype=np.int64), free_left, tolerance))
+    pts = np.vstack(out) if out else np.zeros((0, 2))
     if len(pts) == 0:
         return pts
-    _, first = np.unique(np.rint(pts).astype(np.int64), axis=0, return_index=True)  # one per pixel
+    px = np.rint(pts).astype(np.int64)
+    _, first = np.unique(px[:, 1] * (grid.shape[1] + 1) + px[:, 0], return_index=True)  # one per pixel
     return pts[np.sort(first)]
 
 
@@ -387,47 +384,70 @@ def _outline_vertices(contour: np.ndarray, simplified: np.ndarray) -> list[int]:
     return found if len(set(found)) == len(found) else []
 
 
-_Edge = tuple[np.ndarray, np.ndarray, np.ndarray] | None  # a point on it, its direction, its free-side normal
+@njit(cache=True)
+def _ring_corners(free: np.ndarray, ring: np.ndarray, vertices: np.ndarray, free_left: bool,
+                  tolerance: float) -> np.ndarray:
+    """The corners of one simplified outline (contour indices `vertices` into `ring`, its border
+    pixel centres), in vertex order.
 
-
-def _pushed_edge(ring: np.ndarray, a: int, b: int, free_left: bool) -> _Edge:
-    """The outline edge from contour index a to b, moved toward the free side until every border
-    pixel between them is a pixel behind it: an axis-parallel edge then runs through the free pixel
-    centres beside the obstacle, and no edge meets a border pixel's square (half a diagonal, 0.71 px)."""
-    pa, pb = ring[a], ring[b]
-    length = math.dist(pa, pb)
-    if length == 0:
-        return None
-    d = (pb - pa) / length
-    normal = np.array([-d[1], d[0]]) if free_left else np.array([d[1], -d[0]])
-    span = ring[a : b + 1] if a <= b else np.vstack([ring[a:], ring[: b + 1]])
-    push = max(0.0, float(((span - pa) @ normal).max()))
-    return pa + normal * (push + 1.0), d, normal
-
-
-def _outline_corner(free: np.ndarray, vertex: np.ndarray, before: _Edge, after: _Edge,
-                    tolerance: float) -> tuple[float, float] | None:
-    """Where the two pushed edges at an outline vertex meet, when the outline turns there round an
-    obstacle (away from the free side), moved on outward until it is a free point; else None."""
-    if before is None or after is None:
-        return None
-    (p0, d0, n0), (p1, d1, n1) = before, after
-    cross = d0[0] * d1[1] - d0[1] * d1[0]
-    if float(d1 @ n0) >= 0 or abs(cross) < 1e-9:  # turns toward the free side, or goes straight on
-        return None
-    out = n0 + n1
-    out /= max(float(np.hypot(*out)), 1e-9)
-    corner = p0 + d0 * (((p1[0] - p0[0]) * d1[1] - (p1[1] - p0[1]) * d1[0]) / cross)
-    if math.dist(corner, vertex) > OUTLINE_REACH_PX + tolerance:  # a hairpin: the edges meet far out
-        corner = vertex + out * (1.0 + tolerance)
+    Each edge, from vertex a to the next, b, is moved toward the free side until every border pixel
+    between them is a pixel behind it: an axis-parallel edge then runs through the free pixel
+    centres beside the obstacle, and no edge meets a border pixel's square (half a diagonal, 0.71
+    px). At each vertex where the outline turns round the obstacle (away from the free side) the two
+    moved edges meet; that point, moved on outward until it is a free point, is a corner (compiled:
+    a map's outlines have thousands of vertices, and this per vertex in Python was most of the
+    corners' time).
+    """
+    m, count = len(vertices), len(ring)
+    at = np.zeros((m, 2))
+    along = np.zeros((m, 2))
+    side = np.zeros((m, 2))
+    valid = np.zeros(m, dtype=np.bool_)
+    for e in range(m):
+        a, b = vertices[e], vertices[(e + 1) % m]
+        ax, ay = ring[a, 0], ring[a, 1]
+        length = math.hypot(ring[b, 0] - ax, ring[b, 1] - ay)
+        if length == 0:
+            continue
+        dx, dy = (ring[b, 0] - ax) / length, (ring[b, 1] - ay) / length
+        nx, ny = (-dy, dx) if free_left else (dy, -dx)
+        push = 0.0
+        i = a
+        while True:
+            push = max(push, (ring[i, 0] - ax) * nx + (ring[i, 1] - ay) * ny)
+            if i == b:
+                break
+            i = (i + 1) % count
+        at[e, 0], at[e, 1] = ax + nx * (push + 1.0), ay + ny * (push + 1.0)
+        along[e, 0], along[e, 1], side[e, 0], side[e, 1] = dx, dy, nx, ny
+        valid[e] = True
     h, w = free.shape
-    for _ in range(int(2 * OUTLINE_REACH_PX)):
-        if not (0 <= corner[0] <= w - 1 and 0 <= corner[1] <= h - 1):
-            return None
-        if point_free(free, float(corner[0]), float(corner[1])):
-            return float(corner[0]), float(corner[1])
-        corner = corner + out * 0.5
-    return None
+    out = np.empty((m, 2))
+    found = 0
+    for e in range(m):
+        f = (e - 1) % m  # the edge before the vertex
+        if not valid[f] or not valid[e]:
+            continue
+        cross = along[f, 0] * along[e, 1] - along[f, 1] * along[e, 0]
+        if along[e, 0] * side[f, 0] + along[e, 1] * side[f, 1] >= 0 or abs(cross) < 1e-9:
+            continue  # turns toward the free side, or goes straight on
+        ox, oy = side[f, 0] + side[e, 0], side[f, 1] + side[e, 1]
+        norm = max(math.hypot(ox, oy), 1e-9)
+        ox, oy = ox / norm, oy / norm
+        t = ((at[e, 0] - at[f, 0]) * along[e, 1] - (at[e, 1] - at[f, 1]) * along[e, 0]) / cross
+        cx, cy = at[f, 0] + along[f, 0] * t, at[f, 1] + along[f, 1] * t
+        vx, vy = ring[vertices[e], 0], ring[vertices[e], 1]
+        if math.hypot(cx - vx, cy - vy) > OUTLINE_REACH_PX + tolerance:  # a hairpin: the edges meet far out
+            cx, cy = vx + ox * (1.0 + tolerance), vy + oy * (1.0 + tolerance)
+        for _ in range(int(2 * OUTLINE_REACH_PX)):
+            if not (0 <= cx <= w - 1 and 0 <= cy <= h - 1):
+                break
+            if segment_clear(free, cx, cy, cx, cy):
+                out[found, 0], out[found, 1] = cx, cy
+                found += 1
+                break
+            cx, cy = cx + ox * 0.5, cy + oy * 0.5
+    return out[:found]
 
 
 @njit(cache=True)
