@@ -165,6 +165,7 @@ def build_camera_graph(
     return graph, stats
 
 
+TRIMMED_SIGHT_FACTOR = 2  # a trimmed graph's sight edges reach this times sight_k nearest waypoints
 TRIM_ROUNDS = 3  # with a waypoint budget, the times a camera thins its GNG nodes when the join overflows it
 THIN_OVERSHOOT = 1.25  # ... each thinning drops this times the overflow (fewer GNG nodes leave more blind spots)
 
@@ -174,11 +175,11 @@ def _budgeted(safe: np.ndarray, corners: np.ndarray, local_points: list[tuple[fl
               seed: int, backend: Backend, on_epoch: Callable[[int], None] | None = None,
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The GNG nodes, waypoints and edges of a view from its GNG and these corners; with
-    `opts.max_waypoints`, the GNG gets what the corners leave of it and is thinned (`_thin`, at most
-    TRIM_ROUNDS times, by THIN_OVERSHOOT times the overflow) while the join overflows it. Why thin
-    rather than train again: the stages after the GNG cost about as much as its training, and a
-    second training would cost both; the join's own waypoints vary little with the GNG's count (the
-    depot at clearance 3: about 170 from 140 to 320 GNG nodes), so one thinning mostly fits."""
+    `opts.max_waypoints`, the GNG gets what the corners leave of it, and a join that overflows it is
+    trimmed back (`_waypoints`, `trimmed`). Only should the trim find too few nodes it can take
+    (every one a cut vertex or a pixel's only sight) is the GNG thinned (`_thin`, at most
+    TRIM_ROUNDS times, by THIN_OVERSHOOT times the overflow) and the stages after it run again: on
+    the shared ROS maps at clearance 3 and 6 the trim always reaches the cap."""
     if opts.max_waypoints is not None:
         opts = replace(opts, params=replace(opts.params, max_nodes=max(opts.params.n_start_nodes,
                                                                        opts.max_waypoints - len(corners))))
@@ -225,17 +226,21 @@ def trimmed(nodes: np.ndarray, edges: np.ndarray, safe: np.ndarray, witness: np.
             local_points: list[tuple[float, float]], opts: MappingOptions) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The graph without as many of its `removable` nodes as it has over `opts.max_waypoints`, each
     keeping the pieces and every pixel's sight of a waypoint (`trim_waypoints`), then its sight
-    edges; and which nodes it kept. The waypoints a transition point attaches to stay.
+    edges to TRIMMED_SIGHT_FACTOR times sight_k nearest; and which nodes it kept. The waypoints a
+    transition point attaches to stay.
     Why: a capped build whose join overflows the cap thinned the GNG and ran the cover and the join
     again, a pass each time (two or three on the depot), as the join's waypoints cannot be foreseen;
-    and a repair's relearned region may overflow it too."""
+    and a repair's relearned region may overflow it too. Why the wider sight edges: the trim takes
+    the most crowded nodes, the ones routes ran straight through; reaching twice as many
+    neighbours, the depot's mean route after shortcut at clearance 3 went 0.9557-0.9610 -> 0.9541-0.9601
+    on query seeds 0-2 (SWAGGER 0.9573-0.9612) for about 5 ms."""
     removable = np.array(removable, dtype=bool)
     for p in local_points:
         removable[visible_waypoints(nodes, safe, *p, k=opts.attach_k)] = False
     kept = trim_waypoints(nodes, edges, safe, witness, removable, len(nodes) - opts.max_waypoints)
     index = np.cumsum(kept) - 1
     edges = index[edges[kept[edges].all(axis=1)]].reshape(-1, 2)
-    return nodes[kept], add_sight_edges(nodes[kept], edges, safe, opts.sight_k), kept
+    return nodes[kept], add_sight_edges(nodes[kept], edges, safe, TRIMMED_SIGHT_FACTOR * opts.sight_k), kept
 
 
 def _thin(raw_nodes: np.ndarray, raw_edges: np.ndarray, corners: np.ndarray, drop: int) -> tuple[np.ndarray, np.ndarray]:

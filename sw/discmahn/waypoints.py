@@ -767,6 +767,10 @@ def _trim(free: np.ndarray, room: np.ndarray, nodes: np.ndarray, indptr: np.ndar
                         reached += mate[v] == tried
             ok = reached == want
         # every pixel it witnessed must see another kept node
+        # (its neighbours least likely to go first, so a pixel seldom moves twice)
+        mates = np.array([q for q in indices[indptr[r] : indptr[r + 1]] if kept[q]], dtype=np.int64)
+        stay = np.array([math.inf if not removable[q] else _nearest_kept(nodes, kept, q) for q in mates])
+        mates = mates[np.argsort(-stay, kind="mergesort")]
         moved = 0
         p = head[r]
         last = -1
@@ -775,9 +779,8 @@ def _trim(free: np.ndarray, room: np.ndarray, nodes: np.ndarray, indptr: np.ndar
             to = -1
             if last >= 0 and _sees(free, room, x, y, nodes[last, 0], nodes[last, 1]):
                 to = last  # the node the pixel before it (mostly a neighbour) sees
-            for e in range(indptr[r], indptr[r + 1] if to < 0 else indptr[r]):
-                q = indices[e]
-                if kept[q] and _sees(free, room, x, y, nodes[q, 0], nodes[q, 1]):
+            for q in mates[: len(mates) if to < 0 else 0]:
+                if _sees(free, room, x, y, nodes[q, 0], nodes[q, 1]):
                     to = q
                     break
             if to < 0:
