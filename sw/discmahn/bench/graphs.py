@@ -164,16 +164,23 @@ def _fmt(value: float | None) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
+WARM_CAP = 8  # the warm-up's waypoints per camera with --nodes: its join overflows it, so the trim runs
+
+
 def warm_up(args: argparse.Namespace) -> None:
-    """One untimed build of a small room with a pillar, with the corners the maps get, so the first
-    map's build time does not carry the loading of numba's compiled functions (as a comparison with
-    another tool warms its JIT too)."""
+    """One untimed build of a small room with a pillar and walls, with the corners the maps get and,
+    with --nodes, a cap its join overflows (WARM_CAP: the trim, pocket centres and thinning all
+    run), so the first map's build time does not carry the loading of numba's compiled functions
+    (as a comparison with another tool warms its JIT too; without the cap the trim's loading, about
+    10 ms, fell in the turtlebot3 world's 20 ms build)."""
     room = np.ones((48, 48), dtype=bool)
     room[20:28, 20:28] = False
+    room[4:16, 8] = room[32:44, 40] = room[8, 30:44] = False  # walls with nooks behind them
     budget = node_budget(args, room)
     opts = MappingOptions(epochs=1, clearance=min(args.clearance, 2.0), sight_k=args.sight_k,
                           corner_waypoints=args.corner_waypoints, corner_spacing=budget.corner_spacing,
-                          corner_tolerance=budget.corner_tolerance)
+                          corner_tolerance=budget.corner_tolerance,
+                          max_waypoints=None if budget.max_waypoints is None else WARM_CAP)
     map_cameras(room, (2, 2), None, 8, opts, progress=False)
 
 
