@@ -209,8 +209,9 @@ def test_growth_rounds_zero_trains_every_epoch(tmp_path, capsys):
 
 
 def test_waypoint_budget_is_kept_in_the_build(shared_dir):
-    """max_waypoints caps each camera's waypoints (the GNG gets what the corners leave, thinned when
-    the join overflows), and the graphs still keep every promise: one piece per free area."""
+    """max_waypoints caps each camera's waypoints (the GNG gets what the corners leave, the joined
+    graph trimmed back when it overflows), and the graphs still keep every promise: one piece per
+    free area."""
     free = _real_maps(shared_dir)["aws_small_warehouse_005"]
     layout = grid_layout((free.shape[1], free.shape[0]), 1, 2)
     free_graphs, _, _ = build_camera_graphs(free, layout, MappingOptions(clearance=3, corner_tolerance=1.5), "cpu",
