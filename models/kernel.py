@@ -111,6 +111,7 @@ class KernelModel:
         self.win_pend, self.win_idx = False, 0
         self.prev_x = self.prev_y = 0
         self.cycles = 0
+        self.result_cycles = 0
         self.res_win = self.res_max = self.res_maxerr = self.dsum = 0
         self.res_x = self.res_y = self.res_err = self.res_valid = 0
 
@@ -132,7 +133,10 @@ class KernelModel:
         return (n + self.lanes - 1) // self.lanes
 
     def execute(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int]) -> int:
-        """Run one command word; return its cycle count (also kept in self.cycles)."""
+        """Run one command word; return its cycle count, start to done (also kept in self.cycles).
+        `result_cycles` is then start to the result strobe (`res_ready`): for a search sweep the cycle
+        its RES_WIN is there, before the square root and the winner's error add that it keeps busy
+        for; for any other command its done."""
         op = (cmd >> SPEC["CMD_OP_LSB"]) & ((1 << SPEC["CMD_OP_BITS"]) - 1)
         if op == SPEC["OP_SWEEP"]:
             cycles = self._sweep(cmd, cfg)
@@ -145,6 +149,8 @@ class KernelModel:
         else:
             cycles = SPEC["NOP_CYCLES"]
         self.cycles = cycles
+        if op != SPEC["OP_SWEEP"]:
+            self.result_cycles = cycles
         return cycles
 
     def _sweep(self, cmd: int, cfg: dict[str, int]) -> int:
@@ -163,8 +169,10 @@ class KernelModel:
         self.list_len = 0
         self.win_pend = False
         cycles = rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["SWEEP_OVERHEAD"]
+        self.result_cycles = cycles
         if not search:
             return cycles
+        self.result_cycles = rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["SEARCH_RESULT_OVERHEAD"]
         if not found2:
             self.res_win = 0
             return cycles

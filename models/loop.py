@@ -3,6 +3,12 @@ kernel's sweep with search (discmahn_models.kernel), then the loop sequencer (di
 the adjacency's UPDATE and the next sweep's marks, pushed into the kernel's list); after the epoch's last
 sample a flush sweep and the node and edge tables as output words. Cycles are the core's working cycles
 (hw/gng_spec.toml, LOOP_*), which the stream pauses do not change.
+
+The sequencer starts on the search's result strobe, while the kernel still takes the winner's square
+root and adds it to the winner's error (its marks are taken meanwhile); the next kernel command waits for
+that. The model keeps time in working cycles: `k_free` is the first cycle the kernel takes a command
+again, and every kernel start waits for it (the RTL counts the cycles it idles for a sample while the
+kernel finishes, so the count stays the same whatever the stream pauses).
 """
 from __future__ import annotations
 
@@ -33,6 +39,7 @@ class LoopModel:
         self.seq.reset()
         self.pend = False
         self.cycles = 0
+        self.k_free = 0              # the first working cycle the kernel takes a command again
         self.n_cur = 0               # slots in use (swept, written back); the host's n_active at a host command
         self.lam_cnt = 0             # updates since the last insertion point, mod lambda
         self.free: set[int] = set()  # killed slots (their rows empty), reused lowest first
@@ -56,7 +63,12 @@ class LoopModel:
         """One kernel command from the host (CLEAR, WRITE of a node, ...); it (re)loads the node count
         from n_active and forgets the free slots and the insertion phase (a graph load)."""
         self.n_cur, self.lam_cnt, self.free = cfg["n_active"], 0, set()
-        self.cycles += SPEC["LOOP_HOST_OVERHEAD"] + self.kernel.execute(cmd, args, self._cfg(cfg))
+        wait = self._wait(self.cycles + 1)
+        self.cycles += SPEC["LOOP_HOST_OVERHEAD"] + wait + self.kernel.execute(cmd, args, self._cfg(cfg))
+
+    def _wait(self, start: int) -> int:
+        """Cycles a kernel start in working cycle `start` waits for the kernel to finish the last search."""
+        return max(0, self.k_free - start)
 
     def clear_edges(self) -> None:
         """Every adjacency row emptied."""
@@ -68,7 +80,10 @@ class LoopModel:
         x, y = (word >> SPEC["LOOP_X_LSB"]) & smask, (word >> SPEC["LOOP_Y_LSB"]) & smask
         cmd = (SPEC["OP_SWEEP"] << SPEC["CMD_OP_LSB"]) | (1 << SPEC["CMD_SEARCH_BIT"]) \
             | (int(self.pend) << SPEC["CMD_DECAY_BIT"]) | (x << SPEC["CMD_X_LSB"]) | (y << SPEC["CMD_Y_LSB"])
-        k = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg))
+        wait = self._wait(self.cycles + 1)  # the kernel start: the cycle after the sample is taken
+        busy = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg))
+        self.k_free = self.cycles + 1 + wait + busy
+        k = wait + self.kernel.result_cycles  # the sequencer starts on the result
         self.trace.append(self.kernel.res_win)
         self.stamps.append(self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"] + k)
         s = self.seq.command(UPDATE, self.kernel.res_win, max_age=cfg["max_age"])
@@ -87,33 +102,36 @@ class LoopModel:
             due = self.lam_cnt >= cfg["lam"] - 1  # >=: a smaller lam written mid-run is due at once
             self.lam_cnt = 0 if due else self.lam_cnt + 1
             if due:
-                cost += self._insert(cfg)
+                cost += self._insert(cfg, self.cycles + cost)
         self.costs.append(cost)
         self.cycles += cost
         if not last:
             return None
         flush = (SPEC["OP_SWEEP"] << SPEC["CMD_OP_LSB"]) | (int(self.pend) << SPEC["CMD_DECAY_BIT"])
-        self.cycles += SPEC["LOOP_FLUSH_OVERHEAD"] + self.kernel.execute(flush, (0, 0, 0, 0), self._cfg(cfg))
+        self.cycles += SPEC["LOOP_FLUSH_OVERHEAD"] + self._wait(self.cycles) \
+            + self.kernel.execute(flush, (0, 0, 0, 0), self._cfg(cfg))
         self.pend = False
         return self._write_back(cfg)
 
-    def _kernel(self, op: str, args: tuple[int, int, int, int], cfg: dict[str, int]) -> int:
-        """One kernel command of the insertion: its start cycle and the kernel's cycles."""
-        return 1 + self.kernel.execute(SPEC[op] << SPEC["CMD_OP_LSB"], args, self._cfg(cfg))
+    def _kernel(self, op: str, args: tuple[int, int, int, int], cfg: dict[str, int], wait: int = 0) -> int:
+        """One kernel command of the insertion: its start cycle, `wait` cycles for the kernel (only its
+        first, the sweep, can wait: for the last search's root) and the kernel's cycles."""
+        return 1 + wait + self.kernel.execute(SPEC[op] << SPEC["CMD_OP_LSB"], args, self._cfg(cfg))
 
-    def _insert(self, cfg: dict[str, int]) -> int:
+    def _insert(self, cfg: dict[str, int], start: int) -> int:
         """NeuPy's insertion in the driver's fixed point (sw/driver/training.py `_insert`), after an
         update that is the lambda-th: if fewer than max_nodes nodes live, a sweep without search or
         decay applies the pending moves and kills and gives the largest-error node; its largest-error
         neighbour (ties: the lower slot); errors of both times `split` (Q1.16, floored), the new node
         at the floored midpoint with error 0 in the lowest free slot (else slot n_cur), the edge split.
-        The update's decay stays pending for the next sweep, as in NeuPy. Returns the cycles."""
+        The update's decay stays pending for the next sweep, as in NeuPy. `start` is the working cycle
+        it begins in. Returns the cycles."""
         kern = self.kernel
         cycles = SPEC["LOOP_INS_CHECK"]
         if self.n_cur - len(self.free) >= cfg["max_nodes"]:
             self.outcomes["cap"] += 1
             return cycles + SPEC["LOOP_INS_END"]
-        cycles += self._kernel("OP_SWEEP", (0, 0, 0, 0), cfg)
+        cycles += self._kernel("OP_SWEEP", (0, 0, 0, 0), cfg, self._wait(start + cycles))
         if not kern.res_max >> SPEC["RES_FOUND_BIT"]:
             self.outcomes["none"] += 1
             return cycles + SPEC["LOOP_INS_END"]

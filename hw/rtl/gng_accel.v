@@ -44,6 +44,9 @@ module gng_accel #(
     reg [31:0] mark_word;
 
     wire        kbusy, kdone;
+    /* verilator lint_off UNUSEDSIGNAL */  // the host polls done: a search's early result is gng_loop_core's
+    wire        kres, ktail;
+    /* verilator lint_on UNUSEDSIGNAL */
     wire [4:0]  list_count;
     wire [31:0] cycles, res_win, res_max;
     wire [EW-1:0] res_maxerr, res_err;
@@ -60,7 +63,7 @@ module gng_accel #(
         .arg0(arg0), .arg1(arg1), .arg2(arg2), .arg3(arg3),
         .n_active(n_active), .rate_win(rate_win), .rate_neigh(rate_neigh), .decay(decay),
         .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
-        .busy(kbusy), .done(kdone), .list_count(list_count), .cycles(cycles),
+        .busy(kbusy), .done(kdone), .res_ready(kres), .tail(ktail), .list_count(list_count), .cycles(cycles),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid)
     );

@@ -1,6 +1,9 @@
-// GNG kernel: node memory in LANES banks, a fused sweep (apply pending moves, kills, the previous
-// winner's error, decay; nearest-two search and arg-max error), node write/read, clear.
+// GNG kernel: node memory in LANES banks, a fused sweep (apply pending moves, kills, decay; nearest-two
+// search and arg-max error; then the winner's error += sqrt(dist2)), node write/read, clear.
 // Node n lives in bank n % LANES, row n / LANES. Cycle counts are in docs/accelerator.md.
+// A search's result (res_win) is there, with a one-cycle res_ready, SQRT_CYCLES + SEARCH_EXTRA + 1 cycles
+// before its done: the square root and the winner's error add run on (`tail`), and marks for the next
+// sweep are taken meanwhile, so gng_loop_core's sequencer works on the result while they finish.
 `timescale 1ns / 1ps
 `include "gng_spec.vh"
 
@@ -28,6 +31,8 @@ module gng_kernel #(
     input  wire [31:0]                   mark_word,
     output wire                          busy,
     output reg                           done,
+    output reg                           res_ready,  // a search's res_win is valid (one cycle, before done)
+    output wire                          tail,       // busy with that search's root and error add, done not yet due
     output wire [4:0]                    list_count,
     output reg  [31:0]                   cycles,
     output reg  [31:0]                   res_win,
@@ -137,6 +142,7 @@ module gng_kernel #(
                                     big_r ? ROWS[CNTW-1:0] - 1'b1 : nm1_sh[CNTW-1:0];
 
     assign busy = (state != S_IDLE);
+    assign tail = win_phase;
     assign list_count = list_len;
 
     // ---------------------------------------------------------------- per-lane datapath
@@ -481,6 +487,7 @@ module gng_kernel #(
         pc <= {m1[KN-1:IW] <= root1[KN-1:IW], m2[KN-1:IW] <= root1[KN-1:IW], m1[KN-1:IW] <= root2[KN-1:IW]};
         pmc <= mm[KM-1:IW] >= rootm[KM-1:IW];
         done <= 1'b0;
+        res_ready <= 1'b0;
         if (rst) begin
             state <= S_IDLE;
             cmd_r <= 32'd0;
@@ -537,7 +544,7 @@ module gng_kernel #(
             e_row <= d_row;
             f_valid <= e_valid;
             f_row <= e_row;
-            if (mark_push && state == S_IDLE) begin
+            if (mark_push && (state == S_IDLE || win_phase || state == S_DONE)) begin  // the list is the next sweep's
                 /* verilator lint_off WIDTHEXPAND */
                 for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
                     if (p < mark_count && list_len + p < LM) begin
@@ -576,6 +583,7 @@ module gng_kernel #(
                         res_maxerr <= run_max[KM-1] ? run_max[IW +: EW] : {EW{1'b0}};
                         list_len <= 5'd0;
                         win_pend <= 1'b0;
+                        res_ready <= f_search;
                         if (f_search) begin
                             res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, run2[IW-1:0],
                                                  skip, {(`GNG_INDEX_BITS-IW){1'b0}}, run1[IW-1:0]} : 32'd0;

@@ -2,8 +2,10 @@
 // samples arrive on an AXI4-Stream and each runs, with no host access in between:
 //   1. gng_kernel's fused sweep with search (the marks of the previous sample applied first, the errors
 //      decayed if the previous sample was an update);
-//   2. gng_loop_seq on the search result: the adjacency's UPDATE(winner, second) and the marks of the
-//      next sweep (the winner's surviving neighbours move, the nodes left without edges are killed).
+//   2. gng_loop_seq on the search result, as soon as the kernel has it (res_ready): the adjacency's
+//      UPDATE(winner, second) and the marks of the next sweep (the winner's surviving neighbours move,
+//      the nodes left without edges are killed), while the kernel takes the winner's square root and
+//      adds it to its error; the next kernel command waits for that (S_KSTART).
 // After the epoch's last sample (TLAST) a flush sweep (no search) applies the last marks and decay, then
 // the node and edge tables go out on the output stream, TLAST on the last word, and irq rises (until
 // irq_ack).
@@ -23,7 +25,10 @@
 // CLEAR, WRITE of a node, ...) and takes n_active as the slots in use (a graph load: the free slots and
 // the insertion phase are forgotten); host_clear_edges empties the adjacency.
 // `cycles` counts the working cycles (not those waiting for a sample, not those with an output word held
-// by TREADY low): a sample costs the kernel's sweep + the sequencer's command + LOOP_SAMPLE_OVERHEAD.
+// by TREADY low): a sample costs the kernel's sweep up to its result + the sequencer's command +
+// LOOP_SAMPLE_OVERHEAD, + the cycles its kernel start waits for the last search's root (after a sample
+// without an update); the cycles idle for a sample while the kernel is on a root count too, so the
+// count does not depend on the stream's pauses.
 // Reset clears the registers, not the node and edge memories (block RAM): clear both first.
 `timescale 1ns / 1ps
 `default_nettype none
@@ -140,13 +145,13 @@ module gng_loop_core #(
     wire wait_in = (state == S_IDLE) && !take && !host_start && !host_clear_edges;
 
     // ---------------------------------------------------------------- the kernel and the sequencer
-    wire        kdone, sdone, s_updated, mark_push, mark_kill;
+    wire        kdone, kres, ktail, kbusy, sdone, s_updated, mark_push, mark_kill;
     wire [31:0] mark_word, res_win;
     wire [CB-1:0] res_x, res_y;
     wire [`GNG_ERR_BITS-1:0] res_err;
     wire        res_valid;
     /* verilator lint_off UNUSEDSIGNAL */  // the loop sequences on done; the other results are the host's later
-    wire        kbusy, sbusy;
+    wire        sbusy;
     wire [4:0]  list_count;
     wire [31:0] kcycles, res_max;
     wire [`GNG_ERR_BITS-1:0] res_maxerr;
@@ -161,7 +166,7 @@ module gng_loop_core #(
         .arg0(arg0_r), .arg1(arg1_r), .arg2(arg2_r), .arg3(arg3_r),
         .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .decay(decay),
         .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
-        .busy(kbusy), .done(kdone), .list_count(list_count), .cycles(kcycles),
+        .busy(kbusy), .done(kdone), .res_ready(kres), .tail(ktail), .list_count(list_count), .cycles(kcycles),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid));
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
@@ -299,7 +304,9 @@ module gng_loop_core #(
             m_axis_tlast <= 1'b0;
         end else begin
             if (irq_ack) irq <= 1'b0;
-            if (!wait_in && !held) cycles <= cycles + 32'd1;
+            // idle for a sample counts while the kernel finishes a search (not its done cycle): a sample
+            // taken then waits for it in S_KSTART, so the count is the same whatever the stream pauses
+            if (!(wait_in && !ktail) && !held) cycles <= cycles + 32'd1;
             lam_m1 <= lam - 1'b1;
             lam_en <= |lam;
             lam_hit <= (lam_cnt >= lam_m1);  // >=: a smaller lam written mid-run is due at once
@@ -334,8 +341,8 @@ module gng_loop_core #(
                     phase <= P_SAMPLE;
                     state <= S_KSTART;
                 end
-                S_KSTART: state <= S_KWAIT;  // the kernel takes the command
-                S_KWAIT: if (kdone) begin
+                S_KSTART: if (!kbusy) state <= S_KWAIT;  // the kernel takes the command (once a search's root is in)
+                S_KWAIT: if (phase == P_SAMPLE ? kres : kdone) begin  // a search: on to the sequencer at its result
                     case (phase)
                         P_SAMPLE: state <= S_SSTART;
                         P_FLUSH: begin  // the write-back: READ slot 0
