@@ -54,8 +54,9 @@ def test_bench_accel_json(capsys, shared_dir):
     assert loop4["cycles_per_sample"] == loop4["model_cycles_per_sample"]
     assert loop4["wall_cycles_per_sample"] >= loop4["cycles_per_sample"]
     assert loop16["cycles_per_sample"] is None and loop16["model_cycles_per_sample"] < loop4["model_cycles_per_sample"]
-    # at least a sample's sweep, sequencer and overheads: ceil(N / L) + log2 L + 41 (a skipped sample)
-    assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + 41
+    # at least a sample's sweep to its result and overheads: ceil(N / L) + log2 L + 36 (a skipped sample's
+    # 16 and the next kernel start's 20-cycle wait for its root; an update costs + 38 + words)
+    assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + 36
     a = doc["arm_epoch"]
     # parameters 10 (lambda, max_nodes and split too since hw-int), descriptors and start 5, ack 1;
     # status, bytes, CTRL
