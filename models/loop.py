@@ -1,7 +1,8 @@
 """Model of hw/rtl/gng_loop_core.v, the GNG sample loop in fabric with a fixed node count: per sample the
 kernel's sweep with search (discmahn_models.kernel), then the loop sequencer (discmahn_models.loop_seq:
 the adjacency's UPDATE and the next sweep's marks, pushed into the kernel's list); after the epoch's last
-sample a flush sweep and the node and edge tables as output words. Cycles are the core's working cycles
+sample a flush sweep and the node and edge tables as output words, with the epoch's update count and
+winner distance sum before END. Cycles are the core's working cycles
 (hw/gng_spec.toml, LOOP_*), which the stream pauses do not change.
 """
 from __future__ import annotations
@@ -33,6 +34,9 @@ class LoopModel:
         self.seq.reset()
         self.pend = False
         self.cycles = 0
+        self.in_epoch = False        # a sample taken since the last write-back
+        self.n_upd = 0               # the epoch's updates (samples not skipped)
+        self.dsum_base = 0           # the kernel's dsum at the epoch's first sample
         self.n_cur = 0               # slots in use (swept, written back); the host's n_active at a host command
         self.lam_cnt = 0             # updates since the last insertion point, mod lambda
         self.free: set[int] = set()  # killed slots (their rows empty), reused lowest first
@@ -64,6 +68,8 @@ class LoopModel:
 
     def sample(self, word: int, last: bool, cfg: dict[str, int]) -> list[int] | None:
         """One sample word; returns the epoch's output frame after its last sample, else None."""
+        if not self.in_epoch:
+            self.in_epoch, self.n_upd, self.dsum_base = True, 0, self.kernel.dsum
         smask = SPEC["SAMPLE_MAX"]
         x, y = (word >> SPEC["LOOP_X_LSB"]) & smask, (word >> SPEC["LOOP_Y_LSB"]) & smask
         cmd = (SPEC["OP_SWEEP"] << SPEC["CMD_OP_LSB"]) | (1 << SPEC["CMD_SEARCH_BIT"]) \
@@ -81,6 +87,7 @@ class LoopModel:
                 self.free |= {(mark >> (p * bits)) & (self.n_max - 1)
                               for p in range(min(mark >> SPEC["MARK_COUNT_LSB"], per))}
         self.pend = self.seq.updated
+        self.n_upd += int(self.pend)
         cost = SPEC["LOOP_SAMPLE_OVERHEAD"] + k + s
         self.inserted.append(-1)
         if self.pend and cfg.get("lam", 0):
@@ -171,6 +178,8 @@ class LoopModel:
                     out.append(edge_word(row, int(nb[j]), int(age[j])))
                     self.cycles += SPEC["UPD_WORD_CYCLES"]
                     edges += 1
-        out.append(END_WORD | edges)
-        self.cycles += SPEC["LOOP_END_CYCLES"]
+        dsum = (self.kernel.dsum - self.dsum_base) % (1 << SPEC["DSUM_BITS"])
+        out += [self.n_upd & SPEC["WORD_MASK"], dsum & SPEC["WORD_MASK"], dsum >> SPEC["WORD_BITS"], END_WORD | edges]
+        self.cycles += SPEC["LOOP_END_CYCLES"] + SPEC["LOOP_STAT_WORDS"]  # each next word as the last is taken
+        self.in_epoch = False
         return out

@@ -15,6 +15,7 @@ from discmahn.cli import main
 from discmahn.errors import InputError
 from discmahn.gng.accel import AccelBackend, LoopBackend, loop_device
 from discmahn.gng.params import GngParams, GngState
+from discmahn_driver.fixedpoint import min_dist2_fixed
 from discmahn_driver.mmio import CountingMmio
 from discmahn_sim import simulator
 from discmahn_sim.errors import SimulatorError
@@ -114,7 +115,8 @@ def test_bad_params_become_input_errors(shared_dir):
         AccelBackend("fpga")
 
 
-def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarray, **ins: int):
+def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarray, min_dist2: int = 0,
+                 **ins: int):
     from discmahn.gng.accel import loop_device
     from discmahn_driver.accelerator import NodeWord
     from discmahn_driver.loop import LoopDriver, table_words
@@ -122,7 +124,7 @@ def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarra
     dev = loop_device(kind, lanes=4, n_max=16, sim=sim)
     try:
         drv = LoopDriver(dev, dev.allocate(4096), dev.allocate(table_words(16, 8)), interrupt=dev)
-        drv.configure(len(nodes), 26214, 393, 65209, 0, 50, **ins)  # the paper's rates in Q1.16, max_age 50
+        drv.configure(len(nodes), 26214, 393, 65209, min_dist2, 50, **ins)  # the paper's rates in Q1.16, max_age 50
         drv.load([NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in nodes])
         tables, counts = [], []
         for p in points:
@@ -137,15 +139,19 @@ def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarra
 @pytest.mark.parametrize("sim", ["verilator", "icarus"])
 def test_loop_driver_on_the_rtl_equals_the_model(shared_dir, sim):
     """The per-epoch driver against gng_soc in the simulator (DDR an AxiRam, the irq waited for) and
-    against the model: the same tables after each of two epochs on the paper's subview, graph kept."""
+    against the model: the same tables after each of two epochs on the paper's subview, graph kept, with a
+    minimum distance of 1.5 px (Q25.16 squared) that skips some samples: the tail's update count and
+    distance sum equal too."""
     samples = _crop_samples(shared_dir, 40, 30).astype(np.int64)
     rng = np.random.default_rng(8)
     nodes = samples[rng.choice(len(samples), 16, replace=False)]
     points = [samples[rng.permutation(len(samples))[:150]] for _ in range(2)]
-    model, model_cycles, _ = _loop_epochs("model", sim, points, nodes)
-    rtl, rtl_cycles, _ = _loop_epochs("rtl", sim, points, nodes)
-    assert rtl == model and rtl_cycles == model_cycles
+    min_dist2 = min_dist2_fixed(1.5)
+    model, model_cycles, _ = _loop_epochs("model", sim, points, nodes, min_dist2)
+    rtl, rtl_cycles, _ = _loop_epochs("rtl", sim, points, nodes, min_dist2)
+    assert rtl == model and rtl_cycles == model_cycles  # LoopTables' == compares updates and distance_sum
     assert any(len(t.edges) for t in rtl) and model[0] != model[1]
+    assert all(0 < t.updates < len(p) and t.distance_sum > 0 for t, p in zip(rtl, points)), [t.updates for t in rtl]
 
 
 @pytest.mark.sim
@@ -184,8 +190,9 @@ def test_map_backends_are_the_loop_design():
 def test_loop_trainer_keeps_the_graph_on_chip(shared_dir):
     """Three epochs from two nodes: the graph grows by insertion in the fabric up to max_nodes, comes back
     compact (valid slots, edges i < j within range), n_updates counts the samples (min distance 0: none
-    skipped), the mean distance is NaN (not in the write-back), and epochs after the first are 6 writes
-    and 3 reads (no reload, no parameters: the graph and the configuration stay on chip)."""
+    skipped), the mean distance (from the write-back's tail) falls as the graph grows, and epochs after
+    the first are 6 writes and 3 reads (no reload, no parameters: the graph and the configuration stay on
+    chip)."""
     from discmahn_driver.loop_training import LoopTrainer
 
     samples = _crop_samples(shared_dir, 60, 40)
@@ -194,17 +201,55 @@ def test_loop_trainer_keeps_the_graph_on_chip(shared_dir):
     dev = _CountedSoc(loop_device("model", lanes=4, n_max=64))
     trainer = LoopTrainer(dev)
     w, e, g, n = state.weights, state.errors, state.edges, state.n_updates
-    sizes, counts = [], []
+    sizes, counts, means = [], [], []
     for _ in range(3):
         dev.reset_counts()
         r = trainer.train_epoch(w, e, g, n, order, params)
         counts.append((dev.writes, dev.reads))
         w, e, g, n = r.weights, r.errors, r.edges, r.n_updates
         sizes.append(len(w))
-        assert np.isnan(r.mean_distance) and len(e) == len(w)
+        means.append(r.mean_distance)
+        assert len(e) == len(w)
         assert np.all(g[:, 0] < g[:, 1]) and g[:, 1].max() < len(w)
     assert 2 < sizes[0] < sizes[-1] == 40 and n == 3 * len(samples)
+    assert 0 < means[-1] < means[0], means
     assert counts[1:] == [(6, 3), (6, 3)] and counts[0][0] > 6
+
+
+def test_loop_trainer_counts_updates_and_distances_as_the_cpu_backend(shared_dir):
+    """One epoch with min_distance_for_update 1.5 px (samples skipped) and no insertion, on the model and
+    on the cpu backend from the same four nodes: the same choices (edges, n_updates exactly), and the mean
+    distance within the fixed point's bound: each distance is off by less than 1/256 px (the floored root)
+    plus the winner's distance from its float twin, and m moves put a node at most
+    m * (sqrt(2)/512 + sqrt(2) * 2**-17 * span) px from its twin (rounded moves, Q1.16 rates); m <= the
+    updates."""
+    from discmahn.gng.cpu import CpuBackend
+    from discmahn_driver.loop_training import LoopTrainer
+
+    samples = _crop_samples(shared_dir, 40, 30)
+    rng = np.random.default_rng(2)
+    start = GngState(samples[rng.choice(len(samples), 4, replace=False)], np.zeros(4), np.zeros((0, 3), np.int64), 0)
+    order = samples[rng.permutation(len(samples))[:120]]
+    params = GngParams(min_distance_for_update=1.5, n_iter_before_neuron_added=10_000, max_nodes=4)
+    cpu, cpu_mean = CpuBackend().train_epoch(start.copy(), order, params)
+    fab = LoopTrainer(loop_device("model", lanes=4, n_max=16)).train_epoch(
+        start.weights, start.errors, start.edges, 0, order, params)
+    assert 0 < fab.n_updates == cpu.n_updates < len(order)  # some skipped, the same ones
+    assert np.array_equal(fab.edges[:, :2], cpu.edges[:, :2])
+    span = np.hypot(40, 30)
+    bound = 1 / 256 + cpu.n_updates * (np.sqrt(2) / 512 + np.sqrt(2) * 2.0 ** -17 * span)
+    assert abs(fab.mean_distance - cpu_mean) <= bound, (fab.mean_distance, cpu_mean, bound)
+
+
+def test_tol_stops_the_loop_backend_early(shared_dir):
+    """The estimator's early stop on the model backend: the mean distances are numbers, so `tol` fires."""
+    from discmahn.gng.estimator import GrowingNeuralGas
+
+    samples = _crop_samples(shared_dir, 40, 30)
+    gng = GrowingNeuralGas(GngParams(max_nodes=20, n_iter_before_neuron_added=30), epochs=30, seed=1,
+                           backend=LoopBackend("model", lanes=4, n_max=32), tol=0.2, n_iter_no_change=1)
+    gng.fit(samples)
+    assert gng.stopped_early_ and len(gng.history_) < 30 and np.isfinite(gng.history_).all(), gng.history_
 
 
 def test_loop_backend_refuses_what_the_loop_cannot_take(shared_dir):

@@ -230,8 +230,9 @@ def test_loop_driver_epochs_equal_the_loop_model():
                      for k, (x, y) in enumerate(points)][-1]
             want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(12)]
             assert got.nodes.tolist() == want
-            edges = [[(w >> 10) & 0x3FF, w & 0x3FF, (w >> 20) & 0xFF] for w in frame[36:-1]]
+            edges = [[(w >> 10) & 0x3FF, w & 0x3FF, (w >> 20) & 0xFF] for w in frame[36:-4]]
             assert got.edges.tolist() == edges and len(edges) == frame[-1] & 0xFFFF and got.bytes == 4 * len(frame)
+            assert (got.updates, got.distance_sum) == (frame[-4], frame[-3] | frame[-2] << 32)
             assert all(a < b for a, b, _ in edges)
             dead += int((got.nodes[:, 3] == 0).sum())
         assert dead > 0  # max_age 3 kills nodes: the valid bits are decoded, not assumed
@@ -315,9 +316,12 @@ def test_loop_tables_that_are_not_a_whole_frame_are_device_errors():
 
     end, edge = 3 << 30, 2 << 30
     nodes = [1 << 31 | 5, 6, 7] * 2
-    good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0, end | 1]), 36)
+    stats = [9, 0xFFFF_FFFF, 0x1234]  # updates, distance sum low and high
+    good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0] + stats + [end | 1]), 44)
     assert good.nodes.tolist() == [[5, 6, 7, 1]] * 2 and good.edges.tolist() == [[1, 0, 0]]
-    for bad in (nodes + [edge, end | 2], nodes + [edge, 1 << 30, end | 2], nodes + [end, edge], nodes[:5] + [end]):
+    assert good.updates == 9 and good.distance_sum == 0x1234_FFFF_FFFF
+    for bad in (nodes + [edge] + stats + [end | 2], nodes + [edge, 1 << 30] + stats + [end | 2],
+                nodes + [end, edge] + stats, nodes[:5] + stats + [end], nodes + [edge, end | 1]):
         with pytest.raises(DeviceError):
             decode_tables(np.array(bad), 4 * len(bad))
 

@@ -18,7 +18,9 @@
 // Sample word (hw/gng_spec.toml [fields], LOOP_*): x [11:0], y [23:12] (integer pixels).
 // Output frame: per slot < n_active three words: {valid [31], x [19:0]}, y [19:0], error [31:0]; then one
 // EDGE word per edge (gng_update's format: tag 2 [31:30], b [9:0], a [19:10], age [27:20], a < b, rows in
-// slot order); then END (tag 3, edge count [15:0], TLAST).
+// slot order); then LOOP_STAT_WORDS words: the epoch's updates (samples not skipped), the low and high
+// words of its winners' distance sum (the kernel's dsum, Q40.8: its difference since the epoch's first
+// sample; the kernel clears dsum only at CLEAR and reset); then END (tag 3, edge count [15:0], TLAST).
 // Host port (while idle, the stream waits): host_start runs one kernel command (host_cmd, host_arg*:
 // CLEAR, WRITE of a node, ...) and takes n_active as the slots in use (a graph load: the free slots and
 // the insertion phase are forgotten); host_clear_edges empties the adjacency.
@@ -84,6 +86,9 @@ module gng_loop_core #(
     generate
         if (N_MAX < 4 || N_MAX < LANES || N_MAX > (1 << `GNG_MARK_ENTRY_BITS) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
             GNG_LOOP_N_MAX_must_be_a_power_of_two_from_max_4_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
+        end
+        if (`GNG_LOOP_STAT_WORDS != 3 || `GNG_DSUM_BITS <= 32 || `GNG_DSUM_BITS > 64) begin : g_bad_stats
+            GNG_LOOP_STAT_WORDS_must_be_3_updates_and_a_DSUM_of_33_to_64_bits_in_two_words bad_parameter();
         end
     endgenerate
 
@@ -254,6 +259,38 @@ module gng_loop_core #(
         enc = scan_base;
         for (q = 0; q < FW; q = q + 1)
             if (fw_oh[q]) enc = enc | q[IW-1:0];
+    end
+
+    // ---------------------------------------------------------------- the epoch's statistics (the tail)
+    // The updates since the epoch's first sample and the kernel's dsum then (held apart from the sample
+    // flow: they only watch it). The epoch's distance sum is dsum less that base, in two halves over two
+    // register stages (no carry chain longer than the kernel's own halves); dsum is still from the flush
+    // sweep on, many cycles before the tail goes out.
+    localparam DB = `GNG_DSUM_BITS;
+    localparam DH = DB / 2;
+    reg          in_epoch;
+    reg [31:0]   n_upd;
+    reg [DB-1:0] dsum_base;
+    reg [DH:0]   dd_lo;           // the low halves' difference, its borrow on top
+    reg [DB-DH-1:0] dd_hi, dd_hi2;  // the high halves' difference, then less the borrow
+    wire [DB-1:0] dd = {dd_hi2, dd_lo[DH-1:0]};
+    always @(posedge clk) begin
+        dd_lo <= {1'b0, dsum[DH-1:0]} - {1'b0, dsum_base[DH-1:0]};
+        dd_hi <= dsum[DB-1:DH] - dsum_base[DB-1:DH];
+        dd_hi2 <= dd_hi - {{(DB-DH-1){1'b0}}, dd_lo[DH]};
+        if (rst) begin
+            in_epoch <= 1'b0;
+            n_upd <= 32'd0;
+            dsum_base <= {DB{1'b0}};
+        end else if (take && !in_epoch) begin
+            in_epoch <= 1'b1;
+            n_upd <= 32'd0;
+            dsum_base <= dsum;
+        end else if (state == S_SWAIT && sdone && phase == P_SAMPLE && s_updated) begin
+            n_upd <= n_upd + 32'd1;
+        end else if (state == S_ENDOUT && m_axis_tready && m_axis_tlast) begin
+            in_epoch <= 1'b0;
+        end
     end
 
     localparam [31:0] OP_SWEEP = `GNG_OP_SWEEP, OP_READ = `GNG_OP_READ, OP_WRITE = `GNG_OP_WRITE;
@@ -536,6 +573,7 @@ module gng_loop_core #(
                 end
                 S_EDGES: if (emask == 0) begin
                     if ({{(16 - IW){1'b0}}, slot} == n_last) begin
+                        wsel <= 2'd0;  // the tail: the statistics, then END
                         state <= S_END;
                     end else begin
                         slot <= slot + 1'b1;
@@ -555,19 +593,29 @@ module gng_loop_core #(
                     m_axis_tvalid <= 1'b0;
                     state <= S_EDGES;
                 end
-                S_END: begin
-                    m_axis_tdata <= ({30'd0, TAG_END} << `GNG_UPD_TAG_LSB) | {16'd0, edges};
+                S_END: begin  // the tail's first word: the updates
+                    m_axis_tdata <= n_upd;
                     m_axis_tvalid <= 1'b1;
-                    m_axis_tlast <= 1'b1;
+                    m_axis_tlast <= 1'b0;
                     state <= S_ENDOUT;
                 end
-                S_ENDOUT: if (m_axis_tready) begin
-                    m_axis_tvalid <= 1'b0;
-                    m_axis_tlast <= 1'b0;
-                    edges <= 16'd0;
-                    irq <= 1'b1;
-                    phase <= P_SAMPLE;
-                    state <= S_IDLE;
+                S_ENDOUT: if (m_axis_tready) begin  // each next word loaded as the last is taken; END last
+                    if (m_axis_tlast) begin
+                        m_axis_tvalid <= 1'b0;
+                        m_axis_tlast <= 1'b0;
+                        edges <= 16'd0;
+                        irq <= 1'b1;
+                        phase <= P_SAMPLE;
+                        state <= S_IDLE;
+                    end else begin
+                        case (wsel)
+                            2'd0: m_axis_tdata <= dd[31:0];
+                            2'd1: m_axis_tdata <= {{(64 - DB){1'b0}}, dd[DB-1:32]};
+                            default: m_axis_tdata <= ({30'd0, TAG_END} << `GNG_UPD_TAG_LSB) | {16'd0, edges};
+                        endcase
+                        m_axis_tlast <= (wsel == 2'd2);
+                        wsel <= wsel + 2'd1;
+                    end
                 end
                 default: state <= S_IDLE;
             endcase

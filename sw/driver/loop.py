@@ -10,7 +10,8 @@ hw/gng_spec.toml (`LOOP_REG_*`, `SOC_REG_*`, `[dma]`).
 
 One epoch (`run_epoch`): the samples into the sample buffer (one word each, `LOOP_X_LSB` / `LOOP_Y_LSB`)
 and flushed; MM2S_ADDR, MM2S_LEN, S2MM_ADDR, S2MM_LEN; CTRL start with the irq enabled; wait; STATUS and
-S2MM_BYTES; the table buffer invalidated and decoded (per slot {valid, x}, y, error; the edges; END);
+S2MM_BYTES; the table buffer invalidated and decoded (per slot {valid, x}, y, error; the edges; the
+epoch's update count and winner distance sum; END);
 CTRL irq acknowledge: six register writes and three reads an epoch whatever its length, plus the
 parameters (`configure`: 10 writes, insertion's lambda, max_nodes and split included) and, when the
 graph is not kept on chip, its load (`load`: a clear of the nodes and of the edges, then 6 writes and a
@@ -32,6 +33,7 @@ LOOP_REGS = {name[len("LOOP_REG_"):]: value for name, value in SPEC.items() if n
 SOC_REGS = {name[len("SOC_REG_"):]: value for name, value in SPEC.items() if name.startswith("SOC_REG_")}
 BEAT_BYTES = SPEC["DMA_DATA_BITS"] // 8
 WORDS_PER_NODE = SPEC["LOOP_NODE_WORDS"]
+STAT_WORDS = SPEC["LOOP_STAT_WORDS"]  # before END: the updates, the distance sum's low and high words
 _START, _ACK, _IRQ_EN = (1 << SPEC[f"SOC_CTRL_{b}_BIT"] for b in ("START", "DONE", "IRQ_EN"))
 _COORD_MASK = (1 << SPEC["COORD_BITS"]) - 1
 _MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
@@ -62,15 +64,20 @@ class Interrupt(Protocol):
 @dataclass(frozen=True, eq=False)
 class LoopTables:
     """An epoch's write-back, decoded: per slot in use (NODES; invalid ones included) a row
-    [x Q12.8, y Q12.8, error Q24.8, valid], the edges as rows [a, b, age] with a < b in slot order, and
-    the bytes the S2MM engine wrote."""
+    [x Q12.8, y Q12.8, error Q24.8, valid], the edges as rows [a, b, age] with a < b in slot order, the
+    epoch's updates (samples not skipped by min_dist2), the sum of its winners' distances (every sample's,
+    skipped ones too, each floor(sqrt(dist2)) in Q.8 pixels: the kernel's dsum, Q40.8) and the bytes the
+    S2MM engine wrote."""
 
     nodes: np.ndarray
     edges: np.ndarray
+    updates: int
+    distance_sum: int
     bytes: int
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, LoopTables) and self.bytes == other.bytes
+        return (isinstance(other, LoopTables) and self.bytes == other.bytes and self.updates == other.updates
+                and self.distance_sum == other.distance_sum
                 and np.array_equal(self.nodes, other.nodes) and np.array_equal(self.edges, other.edges))
 
     __hash__ = None
@@ -78,8 +85,8 @@ class LoopTables:
 
 def table_words(n_active: int, deg: int) -> int:
     """The most words a write-back of n_active slots can take: the node words, every slot's full row of
-    edges counted once (each edge sits in two rows), END."""
-    return WORDS_PER_NODE * n_active + (n_active * deg) // 2 + 1
+    edges counted once (each edge sits in two rows), the statistics, END."""
+    return WORDS_PER_NODE * n_active + (n_active * deg) // 2 + STAT_WORDS + 1
 
 
 def sample_words(points: np.ndarray) -> np.ndarray:
@@ -223,24 +230,26 @@ class LoopDriver:
 
 def decode_tables(words: np.ndarray, written: int) -> LoopTables:
     """The write-back, decoded with array operations (a Python loop over its thousands of words would be
-    most of the ARM's time an epoch): WORDS_PER_NODE words per slot, then EDGE words and END (gng_update's
-    format). The slot count is not read from NODES but taken from the frame (its words less END and
-    END's edge count, WORDS_PER_NODE a slot), which keeps the epoch at three reads; a frame that is not
-    whole (no END last, another tag, counts that do not add up) is a DeviceError."""
+    most of the ARM's time an epoch): WORDS_PER_NODE words per slot, then EDGE words (gng_update's
+    format), STAT_WORDS (updates, distance sum low, high) and END. The slot count is not read from NODES
+    but taken from the frame (its words less the tail and END's edge count, WORDS_PER_NODE a slot), which
+    keeps the epoch at three reads; a frame that is not whole (no END last, another tag, counts that do
+    not add up) is a DeviceError."""
     ws = np.asarray(words, np.int64)
     if len(ws) < 1 or ws[-1] >> SPEC["UPD_TAG_LSB"] != SPEC["UPD_TAG_END"]:
         raise DeviceError("the table frame does not end with END")
     n_edges = int(ws[-1]) & _LOW16
-    n_slots, rest_words = divmod(len(ws) - 1 - n_edges, WORDS_PER_NODE)
+    n_slots, rest_words = divmod(len(ws) - 1 - STAT_WORDS - n_edges, WORDS_PER_NODE)
     if n_slots < 2 or rest_words:
         raise DeviceError(f"{len(ws)} table words with END counting {n_edges} edges are not whole "
                           f"{WORDS_PER_NODE}-word slots (at least 2) and the edges")
     node = ws[:WORDS_PER_NODE * n_slots].reshape(n_slots, WORDS_PER_NODE)
     nodes = np.stack([node[:, 0] & _COORD_MASK, node[:, 1] & _COORD_MASK, node[:, 2],
                       node[:, 0] >> _VALID_BIT & 1], axis=1)
-    body = ws[WORDS_PER_NODE * n_slots:-1]
+    body = ws[WORDS_PER_NODE * n_slots:-1 - STAT_WORDS]
     if (body >> SPEC["UPD_TAG_LSB"] != SPEC["UPD_TAG_EDGE"]).any():
         raise DeviceError("the table frame is not EDGE words then END")
     edges = np.stack([(body >> SPEC["UPD_EDGE_A_LSB"]) & _NODE, body & _NODE,
                       (body >> SPEC["UPD_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)], axis=1)
-    return LoopTables(nodes, edges.reshape(-1, 3), written)
+    updates, low, high = (int(w) for w in ws[-1 - STAT_WORDS:-1])
+    return LoopTables(nodes, edges.reshape(-1, 3), updates, low | high << SPEC["WORD_BITS"], written)

@@ -6,14 +6,17 @@ the DMA descriptors and start, the irq and the write-back read (6 writes + 3 rea
 insertion, edge ageing and removal, decay and the max_nodes cap all run in the fabric. The write-back
 is compacted into the estimator's form: valid slots in slot order, edges renumbered.
 
-What the write-back does not carry, and how the trainer gets it:
-- `n_updates` (NeuPy's count of samples not skipped): with min_distance_for_update 0 no sample is ever
-  skipped (a squared distance is never below 0), so it is the samples streamed, exact. With a larger
-  minimum the ARM cannot tell which samples the fabric skipped; the figure is then the samples streamed,
-  an upper bound (the fabric's own insertion timing does not depend on it: it counts its updates itself).
-- the mean winner distance of the epoch: not computed by the fabric and not recoverable on the ARM
-  without a per-sample result, so it is NaN (the estimator's early stop then never fires: NaN compares
-  false).
+The write-back's tail carries the epoch's statistics the estimator needs:
+- its updates (samples not skipped by min_distance_for_update), added to `n_updates`: exact with any
+  minimum distance;
+- the sum of its winners' distances (each floor(sqrt(dist2)) in Q.8 pixels, skipped samples included, as
+  the cpu backend sums them), so the mean distance is that sum over the samples: the estimator's `tol`
+  early stop works as on the cpu backend. Against the float GNG making the same choices (winners, edges,
+  skips), each distance is off by less than 1/256 px (the floored root) plus the distance of the winner
+  from its float twin (each move rounds a coordinate by at most 1/512 px and the Q1.16 rates are off by at
+  most 2**-17, so m moves put a node at most m * (sqrt(2)/512 + 2**-17 * sqrt(2) * span) px from its twin,
+  span the largest sample-to-node distance).
+What it does not carry:
 - the insertion phase: the fabric counts updates from the load, so a graph loaded with n_updates not a
   multiple of lambda inserts at another phase than NeuPy would; from a fresh fit (n_updates 0) it agrees.
 Edges cannot be loaded (the loop has no edge write), so a graph with edges that is not the one on chip
@@ -69,7 +72,7 @@ class LoopTrainer:
             self._configure(k, params)  # N_ACTIVE is taken only at a load: the graph on chip stays
         self._ensure_samples(len(points))
         tables = self.driver.run_epoch(points)
-        self._held = _compact(tables, n_updates + len(points))
+        self._held = _compact(tables, n_updates + tables.updates, len(points))
         return self._held
 
     def _configure(self, k: int, params) -> None:
@@ -88,8 +91,9 @@ class LoopTrainer:
             self.driver.samples = self._samples
 
 
-def _compact(tables: LoopTables, n_updates: int) -> EpochResult:
-    """The write-back as the estimator's graph: valid slots in slot order, edges renumbered (i < j, sorted)."""
+def _compact(tables: LoopTables, n_updates: int, n_samples: int) -> EpochResult:
+    """The write-back as the estimator's graph (valid slots in slot order, edges renumbered, i < j, sorted)
+    with the epoch's mean winner distance."""
     valid = tables.nodes[:, 3] == 1
     index = np.cumsum(valid) - 1
     live = tables.nodes[valid]
@@ -100,4 +104,4 @@ def _compact(tables: LoopTables, n_updates: int) -> EpochResult:
     rows = np.stack([np.minimum(a, b), np.maximum(a, b), e[:, 2]], axis=1).reshape(-1, 3).astype(np.int64)
     rows = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
     return EpochResult(live[:, :2].astype(np.float64) / COORD_SCALE, live[:, 2].astype(np.float64) / ERR_SCALE,
-                       rows, n_updates, float("nan"))
+                       rows, n_updates, tables.distance_sum / COORD_SCALE / n_samples)

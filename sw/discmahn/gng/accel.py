@@ -103,8 +103,8 @@ class AccelBackend(_DeviceBackend):
 
 class LoopBackend(_DeviceBackend):
     """GNG epochs on the sample loop in fabric (model or simulated RTL of gng_soc), the graph kept on chip
-    from one epoch to the next (close() loses it). Its mean distance is NaN and its n_updates the samples
-    streamed (exact with min_distance_for_update 0): discmahn_driver.loop_training says why."""
+    from one epoch to the next (close() loses it). Its n_updates and mean distance come from the
+    write-back's tail (discmahn_driver.loop_training), so `tol` stops it early as it does the cpu one."""
 
     def _open(self) -> tuple:
         device = loop_device(self.name, self.lanes, self.n_max, self.sim)
