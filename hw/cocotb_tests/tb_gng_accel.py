@@ -9,7 +9,7 @@ import os
 import random
 
 import cocotb
-from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge, with_timeout
+from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
 
 from discmahn_models.device import GngDeviceModel
 from discmahn_models.spec import SPEC
@@ -246,33 +246,15 @@ async def reset_mid_command(dut) -> None:
         await h.read_node(idx)
 
 
-async def _send_channel(channel, **fields) -> None:
-    """Queue one beat on an AW or W source of the cocotbext-axi master and wait until it is accepted."""
-    beat = channel._transaction_obj()
-    for name, value in fields.items():
-        setattr(beat, name, value)
-    await channel.send(beat)
-    await channel.wait()
-
-
 @cocotb.test()
 @cocotb.parametrize(first=["aw", "w"], gap=[1, 3])
 async def split_write_is_not_lost(dut, first: str, gap: int) -> None:
     """Regression: AW accepted `gap` cycles before W (and W before AW) still writes, with one BRESP.
     The first slave lost such a write: it raised AWREADY without WVALID and never answered it."""
     h = await setup(dut)
-    write_if = h.bus.master.write_if
     value = 0x5A5A0000 | gap << 4 | (first == "aw")
-    beats = {"aw": (write_if.aw_channel, {"awaddr": R["REG_CMD"], "awprot": 0}),
-             "w": (write_if.w_channel, {"wdata": value, "wstrb": 0xF})}
-    second = "w" if first == "aw" else "aw"
-    await _send_channel(beats[first][0], **beats[first][1])
-    await ClockCycles(dut.clk, gap)
-    await _send_channel(beats[second][0], **beats[second][1])
-    resp = await with_timeout(write_if.b_channel.recv(), 20 * (gap + 5), "ns")
-    assert int(resp.bresp) == 0
+    await h.bus.split_write(R["REG_CMD"], value, first, gap)  # one OKAY, no second response
     assert await h.bus.read(R["REG_CMD"]) == value
-    assert write_if.b_channel.empty(), "more than one write response"
 
 
 class HandshakeLog:

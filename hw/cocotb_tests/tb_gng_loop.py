@@ -90,3 +90,14 @@ async def insertion(dut) -> None:
     h = await _start(dut, 9, harness=AxilHarness)
     await insertion_epochs_on(h)
     assert await h.port.read(REG["NODES"]) == h.model.n_cur  # the slots in use after the insertions
+
+
+@cocotb.test()
+@cocotb.parametrize(first=["aw", "w"], gap=[1, 3])
+async def split_write_is_not_lost(dut, first: str, gap: int) -> None:
+    """gng_accel's regression on this top's slave (gng_axil_regs): AW accepted `gap` cycles before W (and
+    W before AW) still writes, with one BRESP."""
+    h = await _start(dut, 10, harness=AxilHarness)
+    value = 0x5A5A0000 | gap << 4 | (first == "aw")
+    await h.port.split_write(REG["LAMBDA"], value, first, gap)
+    assert await h.port.read(REG["LAMBDA"]) == value & SPEC["N_ACTIVE_MASK"]

@@ -88,3 +88,14 @@ async def info_and_irq_enable(dut) -> None:
     await h.epoch(_pairs(h.rng, min(10, N_MAX), 30), 5)
     await FallingEdge(dut.clk)
     assert not int(dut.irq.value)
+
+
+@cocotb.test()
+@cocotb.parametrize(first=["aw", "w"], gap=[1, 3])
+async def split_write_is_not_lost(dut, first: str, gap: int) -> None:
+    """gng_accel's regression on this top's slave (gng_axil_regs): AW accepted `gap` cycles before W (and
+    W before AW) still writes, with one BRESP."""
+    h = await _start(dut, 44, harness=AxilHarness)
+    value = 0x5A5A0000 | gap << 4 | (first == "aw")
+    await h.port.split_write(MAX_AGE, value, first, gap)
+    assert await h.port.read(MAX_AGE) == value & ((1 << SPEC["AGE_BITS"]) - 1)

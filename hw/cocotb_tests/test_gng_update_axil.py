@@ -30,4 +30,17 @@ def test_gng_update_axil(sim: str, n_max: int) -> None:
     results = simulator.run("gng_update_axil", sim, params, "tb_gng_update_axil", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
-    assert total == 3 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    assert total == 7 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("sim", [s for s in ("verilator", "icarus") if (s, 16) not in SWEEP])
+def test_gng_update_axil_split_write(sim: str) -> None:
+    """The AXI4-Lite slave's regression (split_write_is_not_lost, gng_axil_regs) on the simulator the sweep
+    above leaves out, so it runs under both; four short tests on the small build."""
+    params = {"N_MAX": 16, "DEG": SPEC["DEG_MAX"]}
+    env = {"GNG_N_MAX": "16", "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_PAIRS": "20",
+           "COCOTB_TEST_FILTER": "split_write_is_not_lost"}
+    results = simulator.run("gng_update_axil", sim, params, "tb_gng_update_axil", HERE, extra_env=env, results_name="split.xml")
+    total, failed = get_results(results)
+    assert total == 4 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"

@@ -96,3 +96,18 @@ def test_loop_core_bad_parameters_stop_elaboration(lanes: int, n_max: int, rule:
 def test_loop_peripheral_lint_clean(lanes: int, n_max: int) -> None:
     done = _lint(0, n_max, "gng_loop", (f"-GLANES={lanes}",))
     assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("addr_bits, rule", [(8, ""), (3, ""), (2, "ADDR_BITS_must_be"), (17, "ADDR_BITS_must_be")])
+def test_register_slave_lint_and_parameters(addr_bits: int, rule: str) -> None:
+    """gng_axil_regs (the tops' AXI4-Lite slave) on its own: lint clean in range, elaboration stopped
+    outside it with the rule named."""
+    env = simulator.simulator_env()
+    simulator.check_simulator("verilator")
+    cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", f"-GADDR_BITS={addr_bits}", "--top-module",
+           "gng_axil_regs", *[str(RTL / f) for f in simulator.SOURCES["gng_axil_regs"]]]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if rule:
+        assert done.returncode != 0 and rule in done.stderr, done.stderr
+    else:
+        assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr

@@ -1,5 +1,6 @@
 // GNG accelerator top: AXI4-Lite slave with the register map of hw/gng_spec.toml around gng_kernel.
 // Any write while a command runs is dropped and sets CTRL.drop (sticky; write CTRL bit 4 to clear).
+// The bus side is gng_axil_regs (AW and W independent, one BRESP a write, RREADY backpressure).
 `timescale 1ns / 1ps
 `include "gng_spec.vh"
 
@@ -13,20 +14,18 @@ module gng_accel #(
     input  wire        s_axil_awvalid,
     output wire        s_axil_awready,
     input  wire [31:0] s_axil_wdata,
-    /* verilator lint_off UNUSEDSIGNAL */
     input  wire [3:0]  s_axil_wstrb,     // registers are written whole
-    /* verilator lint_on UNUSEDSIGNAL */
     input  wire        s_axil_wvalid,
     output wire        s_axil_wready,
     output wire [1:0]  s_axil_bresp,
-    output reg         s_axil_bvalid,
+    output wire        s_axil_bvalid,
     input  wire        s_axil_bready,
     input  wire [7:0]  s_axil_araddr,
     input  wire        s_axil_arvalid,
     output wire        s_axil_arready,
-    output reg  [31:0] s_axil_rdata,
+    output wire [31:0] s_axil_rdata,
     output wire [1:0]  s_axil_rresp,
-    output reg         s_axil_rvalid,
+    output wire        s_axil_rvalid,
     input  wire        s_axil_rready,
     output wire        irq
 );
@@ -65,51 +64,27 @@ module gng_accel #(
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid)
     );
 
-    assign s_axil_bresp = 2'b00;
-    assign s_axil_rresp = 2'b00;
     assign irq = ap_done;
 
-    // Write channels: AW and W are accepted independently (AXI lets either lead by any number of
-    // cycles); each is held in its own register until the other has arrived and the B channel is
-    // free. The readies depend only on those registers, never on a valid.
-    reg        aw_held, w_held;
-    reg [7:0]  aw_addr_r;
-    reg [31:0] w_data_r;
-    assign s_axil_awready = !aw_held;
-    assign s_axil_wready = !w_held;
-    wire       aw_have = aw_held || s_axil_awvalid;
-    wire       w_have = w_held || s_axil_wvalid;
-    wire       wr_fire = aw_have && w_have && (!s_axil_bvalid || s_axil_bready);
-    wire [7:0] waddr = aw_held ? aw_addr_r : s_axil_awaddr;
-    wire [31:0] wdata = w_held ? w_data_r : s_axil_wdata;
+    wire        wr_fire;
+    wire [7:0]  waddr, raddr;
+    wire [31:0] wdata;
+    reg  [31:0] rmux;
+    /* verilator lint_off UNUSEDSIGNAL */  // reads have no side effect here
+    wire        rd_fire;
+    /* verilator lint_on UNUSEDSIGNAL */
+    gng_axil_regs #(.ADDR_BITS(8)) u_regs (
+        .clk(clk), .rst(rst),
+        .s_axil_awaddr(s_axil_awaddr), .s_axil_awvalid(s_axil_awvalid), .s_axil_awready(s_axil_awready),
+        .s_axil_wdata(s_axil_wdata), .s_axil_wstrb(s_axil_wstrb), .s_axil_wvalid(s_axil_wvalid),
+        .s_axil_wready(s_axil_wready), .s_axil_bresp(s_axil_bresp), .s_axil_bvalid(s_axil_bvalid),
+        .s_axil_bready(s_axil_bready), .s_axil_araddr(s_axil_araddr), .s_axil_arvalid(s_axil_arvalid),
+        .s_axil_arready(s_axil_arready), .s_axil_rdata(s_axil_rdata), .s_axil_rresp(s_axil_rresp),
+        .s_axil_rvalid(s_axil_rvalid), .s_axil_rready(s_axil_rready),
+        .wr_en(wr_fire), .wr_addr(waddr), .wr_data(wdata), .rd_en(rd_fire), .rd_addr(raddr), .rd_data(rmux));
 
     always @(posedge clk) begin
         if (rst) begin
-            aw_held <= 1'b0;
-            w_held <= 1'b0;
-            aw_addr_r <= 8'd0;
-            w_data_r <= 32'd0;
-        end else begin
-            if (wr_fire) aw_held <= 1'b0;
-            else if (s_axil_awvalid && !aw_held) begin
-                aw_held <= 1'b1;
-                aw_addr_r <= s_axil_awaddr;
-            end
-            if (wr_fire) w_held <= 1'b0;
-            else if (s_axil_wvalid && !w_held) begin
-                w_held <= 1'b1;
-                w_data_r <= s_axil_wdata;
-            end
-        end
-    end
-
-    // read channel: single beat, ready whenever the previous response is gone or leaving this cycle
-    assign s_axil_arready = !s_axil_rvalid || s_axil_rready;
-    wire rd_fire = s_axil_arvalid && s_axil_arready;
-
-    always @(posedge clk) begin
-        if (rst) begin
-            s_axil_bvalid <= 1'b0;
             cmd_r <= 32'd0;
             arg0 <= 32'd0;
             arg1 <= 32'd0;
@@ -130,9 +105,7 @@ module gng_accel #(
             kstart <= 1'b0;
             mark_push <= 1'b0;
             if (kdone) ap_done <= 1'b1;
-            if (s_axil_bvalid && s_axil_bready) s_axil_bvalid <= 1'b0;
             if (wr_fire) begin
-                s_axil_bvalid <= 1'b1;
                 if (waddr == `GNG_REG_CTRL) begin
                     if (wdata[`GNG_CTRL_DROP_BIT]) drop <= 1'b0;
                     if (wdata[`GNG_CTRL_START_BIT]) begin
@@ -177,9 +150,8 @@ module gng_accel #(
         end
     end
 
-    reg [31:0] rmux;
     always @* begin
-        case (s_axil_araddr)
+        case (raddr)
             `GNG_REG_CTRL: rmux = {4'd0, res_win[`GNG_RES_SECOND_LSB +: `GNG_CTRL_INDEX_BITS],
                                    res_win[`GNG_CTRL_INDEX_BITS-1:0], 1'b0, res_win[`GNG_RES_FOUND_BIT],
                                    res_win[`GNG_RES_SKIP_BIT], drop, 1'b0, !busy_any, ap_done, busy_any};
@@ -198,18 +170,5 @@ module gng_accel #(
             `GNG_REG_INFO: rmux = (N_MAX << `GNG_INFO_NMAX_LSB) | LANES;
             default: rmux = 32'd0;
         endcase
-    end
-
-    always @(posedge clk) begin
-        if (rst) begin
-            s_axil_rvalid <= 1'b0;
-            s_axil_rdata <= 32'd0;
-        end else begin
-            if (s_axil_rvalid && s_axil_rready) s_axil_rvalid <= 1'b0;
-            if (rd_fire) begin
-                s_axil_rvalid <= 1'b1;
-                s_axil_rdata <= rmux;
-            end
-        end
     end
 endmodule

@@ -3,8 +3,8 @@
 // epoch's parameters, one host command (CMD, ARG0..3: the kernel's CLEAR, WRITE, READ of a node), CTRL
 // (command start, clear edges, irq acknowledge and enable; status), CYCLES, INFO. The ARM writes the
 // parameters and loads the graph once, then nothing per sample. No insertion in this version.
-// The AXI4-Lite write handling is gng_accel's: AW and W accepted independently, each held until the
-// other has arrived and the B channel is free, so either may lead and BREADY low never loses a write.
+// The AXI4-Lite side is gng_axil_regs: AW and W accepted independently, each held until the other has
+// arrived and the B channel is free, so either may lead and BREADY low never loses a write.
 // A command start or clear written while the loop is busy waits until it is idle (the stream stalls).
 `timescale 1ns / 1ps
 `default_nettype none
@@ -21,20 +21,18 @@ module gng_loop #(
     input  wire        s_axil_awvalid,
     output wire        s_axil_awready,
     input  wire [31:0] s_axil_wdata,
-    /* verilator lint_off UNUSEDSIGNAL */
     input  wire [3:0]  s_axil_wstrb,     // registers are written whole
-    /* verilator lint_on UNUSEDSIGNAL */
     input  wire        s_axil_wvalid,
     output wire        s_axil_wready,
     output wire [1:0]  s_axil_bresp,
-    output reg         s_axil_bvalid,
+    output wire        s_axil_bvalid,
     input  wire        s_axil_bready,
     input  wire [7:0]  s_axil_araddr,
     input  wire        s_axil_arvalid,
     output wire        s_axil_arready,
-    output reg  [31:0] s_axil_rdata,
+    output wire [31:0] s_axil_rdata,
     output wire [1:0]  s_axil_rresp,
-    output reg         s_axil_rvalid,
+    output wire        s_axil_rvalid,
     input  wire        s_axil_rready,
     input  wire [31:0] s_axis_tdata,
     input  wire        s_axis_tvalid,
@@ -78,46 +76,28 @@ module gng_loop #(
         .m_axis_tdata(m_axis_tdata), .m_axis_tvalid(m_axis_tvalid), .m_axis_tlast(m_axis_tlast),
         .m_axis_tready(m_axis_tready));
 
-    assign s_axil_bresp = 2'b00;
-    assign s_axil_rresp = 2'b00;
     assign irq = pending && irq_en;
     assign trace_cycles = cycles;
 
-    // write channels (as gng_accel): the readies depend only on the holding registers, never on a valid
-    reg        aw_held, w_held;
-    reg [7:0]  aw_addr_r;
-    reg [31:0] w_data_r;
-    assign s_axil_awready = !aw_held;
-    assign s_axil_wready = !w_held;
-    wire       aw_have = aw_held || s_axil_awvalid;
-    wire       w_have = w_held || s_axil_wvalid;
-    wire       wr_fire = aw_have && w_have && (!s_axil_bvalid || s_axil_bready);
-    wire [7:0] waddr = aw_held ? aw_addr_r : s_axil_awaddr;
-    wire [31:0] wdata = w_held ? w_data_r : s_axil_wdata;
+    wire        wr_fire;
+    wire [7:0]  waddr, raddr;
+    wire [31:0] wdata;
+    reg  [31:0] rmux;
+    /* verilator lint_off UNUSEDSIGNAL */  // reads have no side effect here
+    wire        rd_fire;
+    /* verilator lint_on UNUSEDSIGNAL */
+    gng_axil_regs #(.ADDR_BITS(8)) u_regs (
+        .clk(clk), .rst(rst),
+        .s_axil_awaddr(s_axil_awaddr), .s_axil_awvalid(s_axil_awvalid), .s_axil_awready(s_axil_awready),
+        .s_axil_wdata(s_axil_wdata), .s_axil_wstrb(s_axil_wstrb), .s_axil_wvalid(s_axil_wvalid),
+        .s_axil_wready(s_axil_wready), .s_axil_bresp(s_axil_bresp), .s_axil_bvalid(s_axil_bvalid),
+        .s_axil_bready(s_axil_bready), .s_axil_araddr(s_axil_araddr), .s_axil_arvalid(s_axil_arvalid),
+        .s_axil_arready(s_axil_arready), .s_axil_rdata(s_axil_rdata), .s_axil_rresp(s_axil_rresp),
+        .s_axil_rvalid(s_axil_rvalid), .s_axil_rready(s_axil_rready),
+        .wr_en(wr_fire), .wr_addr(waddr), .wr_data(wdata), .rd_en(rd_fire), .rd_addr(raddr), .rd_data(rmux));
 
     always @(posedge clk) begin
         if (rst) begin
-            aw_held <= 1'b0;
-            w_held <= 1'b0;
-            aw_addr_r <= 8'd0;
-            w_data_r <= 32'd0;
-        end else begin
-            if (wr_fire) aw_held <= 1'b0;
-            else if (s_axil_awvalid && !aw_held) begin
-                aw_held <= 1'b1;
-                aw_addr_r <= s_axil_awaddr;
-            end
-            if (wr_fire) w_held <= 1'b0;
-            else if (s_axil_wvalid && !w_held) begin
-                w_held <= 1'b1;
-                w_data_r <= s_axil_wdata;
-            end
-        end
-    end
-
-    always @(posedge clk) begin
-        if (rst) begin
-            s_axil_bvalid <= 1'b0;
             cmd <= 32'd0;
             arg0 <= 32'd0;
             arg1 <= 32'd0;
@@ -140,9 +120,7 @@ module gng_loop #(
             irq_ack <= 1'b0;
             if (start_req && !busy) start_req <= 1'b0;                     // the core takes it in this cycle
             else if (clear_req && !busy) clear_req <= 1'b0;
-            if (s_axil_bvalid && s_axil_bready) s_axil_bvalid <= 1'b0;
             if (wr_fire) begin
-                s_axil_bvalid <= 1'b1;
                 case (waddr)
                     `GNG_LOOP_REG_CTRL: begin
                         if (wdata[`GNG_LOOP_CTRL_START_BIT]) start_req <= 1'b1;
@@ -171,12 +149,8 @@ module gng_loop #(
         end
     end
 
-    // read channel: single beat, ready whenever the previous response is gone or leaving this cycle
-    assign s_axil_arready = !s_axil_rvalid || s_axil_rready;
-    wire rd_fire = s_axil_arvalid && s_axil_arready;
-    reg [31:0] rmux;
     always @* begin
-        case (s_axil_araddr)
+        case (raddr)
             `GNG_LOOP_REG_CTRL: rmux = ({31'd0, pending} << `GNG_LOOP_CTRL_IRQ_BIT)
                                      | ({31'd0, irq_en} << `GNG_LOOP_CTRL_IRQ_EN_BIT)
                                      | ({31'd0, busy || start_req || clear_req} << `GNG_LOOP_CTRL_BUSY_BIT);
@@ -190,17 +164,5 @@ module gng_loop #(
             `GNG_LOOP_REG_INFO: rmux = (N_MAX << `GNG_INFO_NMAX_LSB) | LANES;
             default: rmux = 32'd0;
         endcase
-    end
-    always @(posedge clk) begin
-        if (rst) begin
-            s_axil_rvalid <= 1'b0;
-            s_axil_rdata <= 32'd0;
-        end else begin
-            if (s_axil_rvalid && s_axil_rready) s_axil_rvalid <= 1'b0;
-            if (rd_fire) begin
-                s_axil_rvalid <= 1'b1;
-                s_axil_rdata <= rmux;
-            end
-        end
     end
 endmodule

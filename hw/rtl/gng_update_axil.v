@@ -1,8 +1,8 @@
 // The streaming update engine (gng_update) as a peripheral: its AXI4-Stream ports, irq, and an AXI4-Lite
 // register file for the ARM (hw/gng_spec.toml, UPD_REG_*): CTRL (clear, irq acknowledge and enable,
 // status), MAX_AGE, CYCLES, INFO. The ARM writes MAX_AGE and CTRL once per epoch and nothing per pair.
-// The AXI4-Lite write handling is gng_accel's: AW and W accepted independently, each held until the
-// other has arrived and the B channel is free, so either may lead and BREADY low never loses a write.
+// The AXI4-Lite side is gng_axil_regs: AW and W accepted independently, each held until the other has
+// arrived and the B channel is free, so either may lead and BREADY low never loses a write.
 // A clear written while the engine is busy waits until it is idle (the input stream stalls meanwhile).
 `timescale 1ns / 1ps
 `default_nettype none
@@ -18,20 +18,18 @@ module gng_update_axil #(
     input  wire        s_axil_awvalid,
     output wire        s_axil_awready,
     input  wire [31:0] s_axil_wdata,
-    /* verilator lint_off UNUSEDSIGNAL */
     input  wire [3:0]  s_axil_wstrb,     // registers are written whole
-    /* verilator lint_on UNUSEDSIGNAL */
     input  wire        s_axil_wvalid,
     output wire        s_axil_wready,
     output wire [1:0]  s_axil_bresp,
-    output reg         s_axil_bvalid,
+    output wire        s_axil_bvalid,
     input  wire        s_axil_bready,
     input  wire [7:0]  s_axil_araddr,
     input  wire        s_axil_arvalid,
     output wire        s_axil_arready,
-    output reg  [31:0] s_axil_rdata,
+    output wire [31:0] s_axil_rdata,
     output wire [1:0]  s_axil_rresp,
-    output reg         s_axil_rvalid,
+    output wire        s_axil_rvalid,
     input  wire        s_axil_rready,
     input  wire [31:0] s_axis_tdata,
     input  wire        s_axis_tvalid,
@@ -58,47 +56,27 @@ module gng_update_axil #(
         .m_axis_tdata(m_axis_tdata), .m_axis_tvalid(m_axis_tvalid), .m_axis_tlast(m_axis_tlast),
         .m_axis_tready(m_axis_tready));
 
-    assign s_axil_bresp = 2'b00;
-    assign s_axil_rresp = 2'b00;
     assign irq = pending && irq_en;
 
-    // write channels (as gng_accel): the readies depend only on the holding registers, never on a valid
-    reg        aw_held, w_held;
-    reg [7:0]  aw_addr_r;
-    reg [31:0] w_data_r;
-    assign s_axil_awready = !aw_held;
-    assign s_axil_wready = !w_held;
-    wire       aw_have = aw_held || s_axil_awvalid;
-    wire       w_have = w_held || s_axil_wvalid;
-    wire       wr_fire = aw_have && w_have && (!s_axil_bvalid || s_axil_bready);
-    wire [7:0] waddr = aw_held ? aw_addr_r : s_axil_awaddr;
-    /* verilator lint_off UNUSEDSIGNAL */  // the registers are narrower than a word
-    wire [31:0] wdata = w_held ? w_data_r : s_axil_wdata;
+    wire        wr_fire;
+    wire [7:0]  waddr, raddr;
+    /* verilator lint_off UNUSEDSIGNAL */  // the registers are narrower than a word; reads have no side effect
+    wire [31:0] wdata;
+    wire        rd_fire;
     /* verilator lint_on UNUSEDSIGNAL */
+    reg  [31:0] rmux;
+    gng_axil_regs #(.ADDR_BITS(8)) u_regs (
+        .clk(clk), .rst(rst),
+        .s_axil_awaddr(s_axil_awaddr), .s_axil_awvalid(s_axil_awvalid), .s_axil_awready(s_axil_awready),
+        .s_axil_wdata(s_axil_wdata), .s_axil_wstrb(s_axil_wstrb), .s_axil_wvalid(s_axil_wvalid),
+        .s_axil_wready(s_axil_wready), .s_axil_bresp(s_axil_bresp), .s_axil_bvalid(s_axil_bvalid),
+        .s_axil_bready(s_axil_bready), .s_axil_araddr(s_axil_araddr), .s_axil_arvalid(s_axil_arvalid),
+        .s_axil_arready(s_axil_arready), .s_axil_rdata(s_axil_rdata), .s_axil_rresp(s_axil_rresp),
+        .s_axil_rvalid(s_axil_rvalid), .s_axil_rready(s_axil_rready),
+        .wr_en(wr_fire), .wr_addr(waddr), .wr_data(wdata), .rd_en(rd_fire), .rd_addr(raddr), .rd_data(rmux));
 
     always @(posedge clk) begin
         if (rst) begin
-            aw_held <= 1'b0;
-            w_held <= 1'b0;
-            aw_addr_r <= 8'd0;
-            w_data_r <= 32'd0;
-        end else begin
-            if (wr_fire) aw_held <= 1'b0;
-            else if (s_axil_awvalid && !aw_held) begin
-                aw_held <= 1'b1;
-                aw_addr_r <= s_axil_awaddr;
-            end
-            if (wr_fire) w_held <= 1'b0;
-            else if (s_axil_wvalid && !w_held) begin
-                w_held <= 1'b1;
-                w_data_r <= s_axil_wdata;
-            end
-        end
-    end
-
-    always @(posedge clk) begin
-        if (rst) begin
-            s_axil_bvalid <= 1'b0;
             max_age <= {AW{1'b0}};
             clear_req <= 1'b0;
             irq_ack <= 1'b0;
@@ -106,9 +84,7 @@ module gng_update_axil #(
         end else begin
             irq_ack <= 1'b0;
             if (clear_req && !busy) clear_req <= 1'b0;  // the engine takes it in this cycle
-            if (s_axil_bvalid && s_axil_bready) s_axil_bvalid <= 1'b0;
             if (wr_fire) begin
-                s_axil_bvalid <= 1'b1;
                 case (waddr)
                     `GNG_UPD_REG_CTRL: begin
                         if (wdata[`GNG_UPD_CTRL_CLEAR_BIT]) clear_req <= 1'b1;
@@ -122,12 +98,8 @@ module gng_update_axil #(
         end
     end
 
-    // read channel: single beat, ready whenever the previous response is gone or leaving this cycle
-    assign s_axil_arready = !s_axil_rvalid || s_axil_rready;
-    wire rd_fire = s_axil_arvalid && s_axil_arready;
-    reg [31:0] rmux;
     always @* begin
-        case (s_axil_araddr)
+        case (raddr)
             `GNG_UPD_REG_CTRL: rmux = ({31'd0, pending} << `GNG_UPD_CTRL_IRQ_BIT)
                                     | ({31'd0, busy || clear_req} << `GNG_UPD_CTRL_BUSY_BIT)
                                     | ({31'd0, irq_en} << `GNG_UPD_CTRL_IRQ_EN_BIT);
@@ -136,17 +108,5 @@ module gng_update_axil #(
             `GNG_UPD_REG_INFO: rmux = (N_MAX << `GNG_INFO_NMAX_LSB) | DEG;
             default: rmux = 32'd0;
         endcase
-    end
-    always @(posedge clk) begin
-        if (rst) begin
-            s_axil_rvalid <= 1'b0;
-            s_axil_rdata <= 32'd0;
-        end else begin
-            if (s_axil_rvalid && s_axil_rready) s_axil_rvalid <= 1'b0;
-            if (rd_fire) begin
-                s_axil_rvalid <= 1'b1;
-                s_axil_rdata <= rmux;
-            end
-        end
     end
 endmodule

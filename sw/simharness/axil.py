@@ -13,7 +13,7 @@ import random
 from collections.abc import Iterator
 
 from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, FallingEdge
+from cocotb.triggers import ClockCycles, FallingEdge, with_timeout
 from cocotbext.axi import AxiLiteBus, AxiLiteMaster
 
 from discmahn_models.spec import SPEC
@@ -68,3 +68,30 @@ class AxilPort:
 
     async def read(self, offset: int) -> int:
         return await self.master.read_dword(offset)
+
+    async def split_write(self, offset: int, value: int, first: str, gap: int) -> None:
+        """One write whose AW (`first` "aw") or W beat is accepted `gap` cycles before the other, as AXI
+        allows; returns once its one OKAY response is back and no second one has come. The first slave
+        (gng_accel's) lost such a write: it raised AWREADY without WVALID and never answered it."""
+        self.stalls(False)  # the gap is the test's, not a random pause's
+        write_if = self.master.write_if
+        beats = {"aw": (write_if.aw_channel, {"awaddr": offset, "awprot": 0}),
+                 "w": (write_if.w_channel, {"wdata": value & SPEC["WORD_MASK"], "wstrb": 0xF})}
+        second = "w" if first == "aw" else "aw"
+        await _send_channel(beats[first][0], **beats[first][1])
+        await ClockCycles(self.dut.clk, gap)
+        await _send_channel(beats[second][0], **beats[second][1])
+        resp = await with_timeout(write_if.b_channel.recv(), CLOCK_NS * 2 * (gap + 5), "ns")
+        assert int(resp.bresp) == 0, f"BRESP {int(resp.bresp)}"
+        await ClockCycles(self.dut.clk, 2)
+        assert write_if.b_channel.empty(), "more than one write response"
+        self.stalls(self.pause_share > 0)
+
+
+async def _send_channel(channel, **fields) -> None:
+    """Queue one beat on an AW or W source of the cocotbext-axi master and wait until it is accepted."""
+    beat = channel._transaction_obj()
+    for name, value in fields.items():
+        setattr(beat, name, value)
+    await channel.send(beat)
+    await channel.wait()

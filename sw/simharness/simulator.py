@@ -20,16 +20,17 @@ from discmahn_sim.errors import SimulatorError
 REPO_ROOT = Path(__file__).resolve().parents[2]
 RTL_DIR = REPO_ROOT / "hw" / "rtl"
 BUILD_ROOT = REPO_ROOT / "build"
-SOURCES = {"gng_accel": ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"], "gng_isqrt": ["gng_isqrt.v"],
+SOURCES = {"gng_accel": ["gng_isqrt.v", "gng_kernel.v", "gng_axil_regs.v", "gng_accel.v"], "gng_isqrt": ["gng_isqrt.v"],
+           "gng_axil_regs": ["gng_axil_regs.v"],
            "gng_adjacency": ["gng_adjacency.v"], "gng_update": ["gng_adjacency.v", "gng_update.v"],
-           "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_update_axil.v"],
+           "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_axil_regs.v", "gng_update_axil.v"],
            "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"],
            "gng_loop_core": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v"],
            "gng_loop": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
-                        "gng_loop.v"],
+                        "gng_axil_regs.v", "gng_loop.v"],
            "gng_mm2s": ["gng_mm2s.v"], "gng_s2mm": ["gng_s2mm.v"],
            "gng_soc": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
-                       "gng_loop.v", "gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]}
+                       "gng_axil_regs.v", "gng_loop.v", "gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]}
 SIMULATORS = ("verilator", "icarus")
 VERILATOR_MIN = (5, 36)
 

@@ -39,12 +39,12 @@ from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
 from discmahn_sim.model_mmio import ModelMmio
+from discmahn_sim.simulator import SOURCES
 
 ZYNQ_7020 = {"LUT": 53200, "FF": 106400, "DSP": 220, "BRAM36": 140}
 # Zynq UltraScale+ ZU3EG (DS891): 70,560 LUTs, 141,120 FFs, 360 DSP48E2, 216 BRAM36, no UltraRAM
 ZU3EG = {"LUT": 70560, "FF": 141120, "DSP": 360, "BRAM36": 216}
 DEVICES = {"xc7": ("Zynq-7020", ZYNQ_7020), "xcup": ("ZU3EG", ZU3EG)}  # synth_xilinx -family: budget
-RTL_SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"]
 SYNTH_DIR = REPO_ROOT / "build" / "synth"
 NEIGHBOURS_PER_SAMPLE = 6  # a 2-D GNG keeps about six edges per node
 PATH_BOUND_CELLS = 10      # the longest register-to-register path (Yosys ltp) that 100 MHz allows
@@ -426,10 +426,11 @@ def _synthesis(args: argparse.Namespace, bar) -> tuple[list[dict], dict | None]:
     return resources, fmax
 
 
-def _cached(name: str, script: list[str], produce, files: list[str] = RTL_SOURCES) -> dict:
-    """Run a tool once per revision of the RTL `files`; the result is kept in build/synth/<name>.json."""
+def _cached(name: str, script: list[str], produce, top: str) -> dict:
+    """Run a tool once per revision of `top`'s RTL (discmahn_sim.simulator.SOURCES, with the spec header)
+    and of the script; the result is kept in build/synth/<name>.json."""
     SYNTH_DIR.mkdir(parents=True, exist_ok=True)
-    text = "".join((REPO_ROOT / "hw" / "rtl" / f).read_text() for f in files + ["gng_spec.vh"])
+    text = "".join((REPO_ROOT / "hw" / "rtl" / f).read_text() for f in SOURCES[top] + ["gng_spec.vh"])
     key = hashlib.sha256((text + "\n".join(script)).encode()).hexdigest()  # the RTL's and the script's hash
     cache = SYNTH_DIR / f"{name}.json"
     if cache.is_file():
@@ -441,9 +442,19 @@ def _cached(name: str, script: list[str], produce, files: list[str] = RTL_SOURCE
     return result
 
 
-def _yosys(script: list[str], log: Path, sources: list[Path] | None = None) -> str:
+def rtl_paths(top: str) -> list[Path]:
+    """`top`'s Verilog sources, the list the simulators build (discmahn_sim.simulator.SOURCES)."""
+    return [REPO_ROOT / "hw" / "rtl" / f for f in SOURCES[top]]
+
+
+def _synth(name: str, script: list[str], top: str) -> dict:
+    """xilinx_report of `top` under `name`, cached per revision of its RTL."""
+    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", rtl_paths(top)), top)
+
+
+def _yosys(script: list[str], log: Path, sources: list[Path]) -> str:
     rtl = REPO_ROOT / "hw" / "rtl"
-    reads = [f"read_verilog -I{rtl} {f}" for f in (sources or [rtl / f for f in RTL_SOURCES])]
+    reads = [f"read_verilog -I{rtl} {f}" for f in sources]
     proc = subprocess.run(["yosys", "-q", "-l", str(log), "-p", "; ".join(reads + script)],
                           capture_output=True, text=True, check=False)
     if proc.returncode != 0:
@@ -459,12 +470,7 @@ def _xilinx(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict
     """Resources and the longest register-to-register path of gng_accel (cached per RTL revision)."""
     name = f"xilinx_{family}_L{lanes}_N{n_max}"
     script = xilinx_script("gng_accel", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_accel")
-    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log"))
-
-
-EDGE_SOURCES = {"gng_adjacency": ["gng_adjacency.v"], "gng_update": ["gng_adjacency.v", "gng_update.v"],
-                "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_update_axil.v"],
-                "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"]}
+    return _synth(name, script, "gng_accel")
 
 
 def xilinx_edges(top: str = "gng_adjacency", n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
@@ -475,12 +481,7 @@ def xilinx_edges(top: str = "gng_adjacency", n_max: int = SPEC["N_MAX"], family:
     revision of their RTL."""
     name = f"xilinx_{family}_{top}_N{n_max}"
     script = xilinx_script(top, family, f"chparam -set N_MAX {n_max} {top}")
-    sources = [REPO_ROOT / "hw" / "rtl" / f for f in EDGE_SOURCES[top]]
-    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources),
-                   EDGE_SOURCES[top])
-
-
-LOOP_SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v", "gng_loop.v"]
+    return _synth(name, script, top)
 
 
 def xilinx_loop(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
@@ -488,11 +489,7 @@ def xilinx_loop(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> 
     AXI4-Lite register file (kernel, sequencer and adjacency inside); cached per revision of its RTL."""
     name = f"xilinx_{family}_gng_loop_L{lanes}_N{n_max}"
     script = xilinx_script("gng_loop", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_loop")
-    sources = [REPO_ROOT / "hw" / "rtl" / f for f in LOOP_SOURCES]
-    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), LOOP_SOURCES)
-
-
-DMA_SOURCES = {"gng_mm2s": ["gng_mm2s.v"], "gng_s2mm": ["gng_s2mm.v"]}
+    return _synth(name, script, "gng_loop")
 
 
 def xilinx_dma(top: str, family: str = "xc7") -> dict:
@@ -500,11 +497,7 @@ def xilinx_dma(top: str, family: str = "xc7") -> dict:
     spec's widths and burst length; cached per revision of its RTL."""
     name = f"xilinx_{family}_{top}"
     script = xilinx_script(top, family)
-    sources = [REPO_ROOT / "hw" / "rtl" / f for f in DMA_SOURCES[top]]
-    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), DMA_SOURCES[top])
-
-
-SOC_SOURCES = LOOP_SOURCES + ["gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]
+    return _synth(name, script, top)
 
 
 def xilinx_soc(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
@@ -512,8 +505,7 @@ def xilinx_soc(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> d
     engines, with the AXI4-Lite forwarding and the DMA registers; cached per revision of its RTL."""
     name = f"xilinx_{family}_gng_soc_L{lanes}_N{n_max}"
     script = xilinx_script("gng_soc", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_soc")
-    sources = [REPO_ROOT / "hw" / "rtl" / f for f in SOC_SOURCES]
-    return _cached(name, script, lambda: xilinx_report(script, SYNTH_DIR / f"{name}.log", sources), SOC_SOURCES)
+    return _synth(name, script, "gng_soc")
 
 
 def xilinx_script(top: str, family: str = "xc7", chparam: str = "") -> list[str]:
@@ -527,7 +519,7 @@ def xilinx_script(top: str, family: str = "xc7", chparam: str = "") -> list[str]
         "stat -tech xilinx", "delete t:FD* t:RAMB* t:URAM*", "ltp"]
 
 
-def xilinx_report(script: list[str], log: Path, sources: list[Path] | None = None) -> dict:
+def xilinx_report(script: list[str], log: Path, sources: list[Path]) -> dict:
     """Run a xilinx_script; LUTs (LUT RAM and shift registers in LUTs), FFs, DSPs, BRAM36, longest path."""
     SYNTH_DIR.mkdir(parents=True, exist_ok=True)
     text = _yosys(script, log, sources)
@@ -562,7 +554,7 @@ def _ice40_run(top: str, params: list[str]) -> dict:
     script = params + [f"synth_ice40 -top {top} -json {json_path}"]
 
     def produce() -> dict:
-        _yosys(script, SYNTH_DIR / f"ice40_{top}_yosys.log")
+        _yosys(script, SYNTH_DIR / f"ice40_{top}_yosys.log", rtl_paths(top))
         log = SYNTH_DIR / f"ice40_{top}_pnr.log"
         proc = subprocess.run(["nextpnr-ice40", "--hx8k", "--package", "ct256", "--json", str(json_path),
                                "--freq", "50", "--seed", "1", "--timing-allow-fail", "--log", str(log)],
@@ -574,7 +566,7 @@ def _ice40_run(top: str, params: list[str]) -> dict:
         mhz = float(found[-1]) if proc.returncode == 0 and found else None
         return {"mhz": mhz, "lcs": lcs, "capacity": capacity}
 
-    return _cached(f"ice40_{top}", script, produce)
+    return _cached(f"ice40_{top}", script, produce, top)
 
 
 def _print(doc: dict) -> None:
