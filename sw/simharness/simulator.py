@@ -31,6 +31,7 @@ SOURCES = {"gng_accel": ["gng_isqrt.v", "gng_kernel.v", "gng_axil_regs.v", "gng_
            "gng_mm2s": ["gng_mm2s.v"], "gng_s2mm": ["gng_s2mm.v"],
            "gng_soc": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
                        "gng_axil_regs.v", "gng_loop.v", "gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]}
+HEADER = "gng_spec.vh"  # generated from hw/gng_spec.toml; every source includes it
 SIMULATORS = ("verilator", "icarus")
 VERILATOR_MIN = (5, 36)
 
@@ -86,10 +87,27 @@ def build_dir(toplevel: str, sim: str, parameters: dict[str, int]) -> Path:
     return BUILD_ROOT / f"{toplevel}_{sim}{'_' + tags if tags else ''}"
 
 
+def source_key(toplevel: str) -> str:
+    """A hash of what `toplevel`'s build reads: its sources (SOURCES) and, of the generated spec header,
+    only the `define lines of the GNG_ constants they use, so an edit of a spec constant the design does
+    not use leaves its builds and synthesis results valid (the header is one line per constant, and no
+    constant is defined through another)."""
+    digest = hashlib.sha256()
+    used: set[str] = set()
+    for name in SOURCES[toplevel]:
+        text = (RTL_DIR / name).read_text()
+        digest.update(name.encode() + b"\0" + text.encode() + b"\0")
+        used |= set(re.findall(r"`GNG_(\w+)", text))
+    for line in (RTL_DIR / HEADER).read_text().splitlines():
+        match = re.match(r"`define GNG_(\w+)\s", line)
+        if match and match[1] in used:
+            digest.update(line.encode() + b"\n")
+    return digest.hexdigest()
+
+
 def _fingerprint(toplevel: str, sim: str, parameters: dict[str, int], waves: bool) -> str:
     digest = hashlib.sha256(f"{toplevel}{sim}{sorted(parameters.items())}{waves}".encode())
-    for path in sorted(RTL_DIR.glob("*.v*")):
-        digest.update(path.read_bytes())
+    digest.update(source_key(toplevel).encode())
     return digest.hexdigest()
 
 

@@ -39,7 +39,7 @@ from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
 from discmahn_sim.model_mmio import ModelMmio
-from discmahn_sim.simulator import SOURCES
+from discmahn_sim.simulator import SOURCES, source_key
 
 ZYNQ_7020 = {"LUT": 53200, "FF": 106400, "DSP": 220, "BRAM36": 140}
 # Zynq UltraScale+ ZU3EG (DS891): 70,560 LUTs, 141,120 FFs, 360 DSP48E2, 216 BRAM36, no UltraRAM
@@ -427,11 +427,10 @@ def _synthesis(args: argparse.Namespace, bar) -> tuple[list[dict], dict | None]:
 
 
 def _cached(name: str, script: list[str], produce, top: str) -> dict:
-    """Run a tool once per revision of `top`'s RTL (discmahn_sim.simulator.SOURCES, with the spec header)
-    and of the script; the result is kept in build/synth/<name>.json."""
+    """Run a tool once per revision of what `top` reads (its sources and the spec constants they use:
+    discmahn_sim.simulator.source_key) and of the script; the result is kept in build/synth/<name>.json."""
     SYNTH_DIR.mkdir(parents=True, exist_ok=True)
-    text = "".join((REPO_ROOT / "hw" / "rtl" / f).read_text() for f in SOURCES[top] + ["gng_spec.vh"])
-    key = hashlib.sha256((text + "\n".join(script)).encode()).hexdigest()  # the RTL's and the script's hash
+    key = hashlib.sha256((source_key(top) + "\n".join(script)).encode()).hexdigest()
     cache = SYNTH_DIR / f"{name}.json"
     if cache.is_file():
         saved = json.loads(cache.read_text())
