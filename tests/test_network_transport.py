@@ -178,10 +178,11 @@ def test_full_queue_answers_busy_at_once_and_abandoned_work_is_dropped(pair):
 
     late = busy_replies(pending[QUEUE_LIMIT + 1:])
     assert time.monotonic() - t0 < 2.0  # 75 s if queued behind 1 s jobs
-    # one running, QUEUE_LIMIT queued (a second may start before the queue fills), the rest refused;
-    # queries sent together may reach the queue out of order, so a refused one can be among the first
+    # one running, QUEUE_LIMIT queued, the rest refused: 10; 9 when a second starts before the queue
+    # fills, 11 when the worker has not taken the first one yet (seen once on a loaded CI run); queries
+    # sent together may reach the queue out of order, so a refused one can be among the first
     busy = late + busy_replies(pending[:QUEUE_LIMIT + 1])
-    assert busy in (9, 10) and busy == server.busy and late >= 8
+    assert busy in (9, 10, 11) and busy == server.busy and late >= 8
     deadline = time.monotonic() + 10.0
     while server.expired + server.served < sent - busy and time.monotonic() < deadline:
         time.sleep(0.05)

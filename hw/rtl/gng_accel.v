@@ -40,6 +40,7 @@ module gng_accel #(
     reg [DW-1:0] min_dist2;
     reg        kstart, ap_done, drop;
     reg        mark_push, mark_kill;
+    reg        mark_chk;    // a mark word written last cycle: its overflow is flagged now (a register off the path)
     reg [31:0] mark_word;
 
     wire        kbusy, kdone;
@@ -55,7 +56,6 @@ module gng_accel #(
     wire        busy_any = kbusy | kstart;
     // list length once a push still in flight to the kernel has landed (the kernel clamps it)
     wire [5:0]  list_sum = {1'b0, list_count} + (mark_push ? {4'b0000, mark_word[`GNG_MARK_COUNT_LSB +: 2]} : 6'd0);
-    wire [5:0]  list_pending = (list_sum > `GNG_LIST_MAX) ? `GNG_LIST_MAX : list_sum;
 
     gng_kernel #(.LANES(LANES), .N_MAX(N_MAX)) u_kernel (
         .clk(clk), .rst(rst), .start(kstart), .cmd(cmd_r),
@@ -103,10 +103,15 @@ module gng_accel #(
             drop <= 1'b0;
             mark_push <= 1'b0;
             mark_kill <= 1'b0;
+            mark_chk <= 1'b0;
             mark_word <= 32'd0;
         end else begin
             kstart <= 1'b0;
             mark_push <= 1'b0;
+            mark_chk <= 1'b0;
+            // entries beyond LIST_MAX are dropped: the cycle after the write, its push still in flight,
+            // list_sum is the length it asks for; the flag is set before any read can see the list
+            if (mark_chk && list_sum > `GNG_LIST_MAX) drop <= 1'b1;
             if (kdone) ap_done <= 1'b1;
             if (wr_fire) begin
                 if (waddr == `GNG_REG_CTRL) begin
@@ -136,9 +141,7 @@ module gng_accel #(
                             mark_push <= 1'b1;
                             mark_kill <= (waddr == `GNG_REG_MARK_KILL);
                             mark_word <= wdata;
-                            // entries beyond LIST_MAX are dropped; flag it now so a read sees it
-                            if (list_pending + {3'b000, wdata[`GNG_MARK_COUNT_LSB +: 2]} > `GNG_LIST_MAX)
-                                drop <= 1'b1;
+                            mark_chk <= 1'b1;
                         end
                         `GNG_REG_N_ACTIVE: n_active <= wdata[`GNG_N_ACTIVE_BITS-1:0];
                         `GNG_REG_RATE_WIN: rate_win <= wdata[RW-1:0];

@@ -175,15 +175,20 @@ module gng_kernel #(
     wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE) || (state == S_WADD2 && !skip_r);
     wire [EW-SW-1:0] w_hi_inc = w_hi + {{(EW-SW-1){1'b0}}, w_lo[SW]};
     wire [EW-1:0] w_sum = (w_hi_ones && w_lo[SW]) ? {EW{1'b1}} : {w_hi_inc, w_lo[SW-1:0]};
-    // marks: the row part of each entry is compared once for all lanes
-    wire [LM-1:0] row_hit;
-    genvar r;
-    generate
-        for (r = 0; r < LM; r = r + 1) begin : mark_row
-            assign row_hit[r] = (r < list_len) &&
-                                (list_idx[r][MEB-1:LB] == {{(MEB-LB-ROWW){1'b0}}, s1_row});
-        end
-    endgenerate
+    // marks and the pending winner: the row part of each entry is compared once for all lanes, a cycle
+    // ahead against the row being read (rd_row, which s1_row takes), so stage A starts from a register;
+    // the list and the pending winner do not change while a sweep reads its rows
+    reg [LM-1:0] row_hit;
+    reg          win_row_hit;
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [31:0]  win_row_w = {{(32-IW){1'b0}}, win_idx} >> LB;
+    /* verilator lint_on UNUSEDSIGNAL */
+    integer r;
+    always @(posedge clk) begin
+        for (r = 0; r < LM; r = r + 1)
+            row_hit[r] <= (r < list_len) && (list_idx[r][MEB-1:LB] == {{(MEB-LB-ROWW){1'b0}}, rd_row[ROWW-1:0]});
+        win_row_hit <= win_pend && (win_row_w[ROWW-1:0] == rd_row[ROWW-1:0]);
+    end
 
     genvar g;
     generate
@@ -199,10 +204,8 @@ module gng_kernel #(
 
             localparam [31:0] G32 = g;
             /* verilator lint_off UNUSEDSIGNAL */
-            wire [31:0] node1_w = ({{(32-ROWW){1'b0}}, s1_row} << LB) | G32;
             wire [31:0] nodeg_w = ({{(32-ROWW){1'b0}}, f_row} << LB) | G32;
             /* verilator lint_on UNUSEDSIGNAL */
-            wire [IW-1:0] node1 = node1_w[IW-1:0];
             wire [IW-1:0] nodeg = nodeg_w[IW-1:0];
 
             // stage A: pending operations on the row just read (row match shared by all lanes)
@@ -218,7 +221,7 @@ module gng_kernel #(
                     end
                 end
             end
-            wire is_w = win_pend && (node1 == win_idx);
+            wire is_w = win_row_hit && (LANES == 1 || win_idx[LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
             wire signed [CW:0] dx1 = $signed({1'b0, prev_x, {FRAC{1'b0}}}) - $signed({1'b0, q_x});
             wire signed [CW:0] dy1 = $signed({1'b0, prev_y, {FRAC{1'b0}}}) - $signed({1'b0, q_y});
             (* keep *) reg signed [CW:0] a_dx, a_dy;  // keep: the registers around the multipliers
