@@ -505,28 +505,16 @@ def unique_edges(pairs: np.ndarray, n: int) -> np.ndarray:
 
 @njit(cache=True)
 def _nearest(pts: np.ndarray, k: int) -> np.ndarray:
-    """Per node, its k nearest other nodes (ties to the lower index), by one pass over all nodes
-    keeping a sorted buffer of k: O(n^2) distances, no n x n matrix."""
+    """Per node, its k nearest other nodes (ties to the lower index): `_k_nearest` with the node
+    itself left out, O(n^2) distances, no n x n matrix."""
     n = len(pts)
     near = np.empty((n, k), dtype=np.int64)
     best = np.empty(k, dtype=np.float64)
+    others = np.ones(n, dtype=np.bool_)
     for i in range(n):
-        filled = 0
-        for j in range(n):
-            if j == i:
-                continue
-            d = (pts[i, 0] - pts[j, 0]) ** 2 + (pts[i, 1] - pts[j, 1]) ** 2
-            if filled == k and d >= best[k - 1]:
-                continue
-            at = filled if filled < k else k - 1
-            while at > 0 and best[at - 1] > d:
-                if at < k:
-                    best[at] = best[at - 1]
-                    near[i, at] = near[i, at - 1]
-                at -= 1
-            best[at] = d
-            near[i, at] = j
-            filled = min(filled + 1, k)
+        others[i] = False
+        _k_nearest(pts, others, pts[i, 0], pts[i, 1], near[i], best)
+        others[i] = True
     return near
 
 
