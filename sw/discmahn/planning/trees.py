@@ -34,14 +34,18 @@ class Csr:
         arcs = np.array([pair for row in adjacency for pair in row], dtype=np.float64).reshape(-1, 2)
         return cls(indptr, arcs[:, 0].astype(np.int64), arcs[:, 1])
 
-    def trees(self, sources: np.ndarray | list[int]) -> tuple[np.ndarray, np.ndarray]:
-        """Costs (inf: unreachable) and predecessors (-1: none) from each source: (len(sources), n) each."""
-        return _dijkstra_rows(self.indptr, self.indices, self.weights, np.asarray(sources, dtype=np.int64), self.n)
+    def trees(self, sources: np.ndarray | list[int],
+              allowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Costs (inf: unreachable) and predecessors (-1: none) from each source: (len(sources), n) each;
+        only through `allowed` nodes when given (a robot's corridor), the sources always."""
+        ok = np.ones(self.n, dtype=np.bool_) if allowed is None else np.asarray(allowed, dtype=np.bool_)
+        return _dijkstra_rows(self.indptr, self.indices, self.weights, np.asarray(sources, dtype=np.int64),
+                              self.n, ok)
 
 
 @njit(cache=True)
 def _dijkstra_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, sources: np.ndarray,
-                   n: int) -> tuple[np.ndarray, np.ndarray]:
+                   n: int, allowed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     dist = np.full((len(sources), n), np.inf)
     pred = np.full((len(sources), n), -1, dtype=np.int64)
     for s in range(len(sources)):
@@ -58,6 +62,8 @@ def _dijkstra_rows(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray,
             du = d[u]
             for k in range(indptr[u], indptr[u + 1]):
                 v = indices[k]
+                if not allowed[v]:
+                    continue
                 nd = du + weights[k]
                 if nd < d[v]:
                     d[v] = nd

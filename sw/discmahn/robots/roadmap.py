@@ -20,15 +20,14 @@ node a conflicting robot is leaving; the simulator's ground truth checks the bod
 """
 from __future__ import annotations
 
-import heapq
 import math
 
 import cv2
 import numpy as np
-from numba import njit
 
 from discmahn.config import RobotOptions, TrafficOptions
 from discmahn.layout import Layout
+from discmahn.planning.trees import Csr
 
 MOVES = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
 STEP_COST = 100.0  # a plan step's cost in the search; moving adds its length in px, so time comes first
@@ -158,9 +157,8 @@ class Roadmap:
             indptr[1:] = np.cumsum([len(n) for n in self.neighbours])
             to = np.array([v for n in self.neighbours for v, _, _ in n], dtype=np.int64)
             cost = np.array([STEP_COST + length for n in self.neighbours for _, length, _ in n], dtype=np.float64)
-            self._csr = (indptr, to, cost)
-        ok = np.ones(len(self.points), dtype=np.bool_) if allowed is None else allowed.astype(np.bool_)
-        return _dijkstra(*self._csr, goal, ok)
+            self._csr = Csr(indptr, to, cost)
+        return self._csr.trees([goal], allowed)[0][0]
 
     def near_path(self, path: np.ndarray, width: float) -> np.ndarray:
         """Nodes within `width` px of a polyline (global px): the corridor round a route."""
@@ -198,28 +196,6 @@ def owners(layout: Layout, points: np.ndarray) -> np.ndarray:
         take = inside & (d < best)
         best[take], out[take] = d[take], cam.id
     return out
-
-
-@njit(cache=True)
-def _dijkstra(indptr: np.ndarray, to: np.ndarray, cost: np.ndarray, goal: int, allowed: np.ndarray) -> np.ndarray:
-    """Costs to `goal` over the (symmetric) move graph in CSR form, through allowed nodes only."""
-    n = len(indptr) - 1
-    dist = np.full(n, np.inf)
-    dist[goal] = 0.0
-    heap = [(0.0, goal)]
-    while heap:
-        d, u = heapq.heappop(heap)
-        if d > dist[u]:
-            continue
-        for e in range(indptr[u], indptr[u + 1]):
-            v = to[e]
-            if not allowed[v]:
-                continue
-            nd = d + cost[e]
-            if nd < dist[v]:
-                dist[v] = nd
-                heapq.heappush(heap, (nd, v))
-    return dist
 
 
 def _sample(clear: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
