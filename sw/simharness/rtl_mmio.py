@@ -18,7 +18,8 @@ from pathlib import Path
 from discmahn_driver.regmap import WORD_MASK
 from discmahn_sim import simulator
 from discmahn_sim.errors import SimulatorError
-from discmahn_sim.rtl_server import OP_QUIT, OP_READ, OP_WRITE, REPLY, REQUEST
+from discmahn_sim.rtl_server import (OP_MEM_READ, OP_MEM_WRITE, OP_QUIT, OP_READ, OP_WAIT_IRQ, OP_WRITE, REPLY,
+                                     REQUEST)
 from discmahn_models.spec import SPEC
 
 TOPLEVEL = "gng_accel"
@@ -88,6 +89,28 @@ class RtlMmio:
 
     def write(self, offset: int, value: int) -> None:
         self._request(OP_WRITE, offset, value)
+
+    def mem_write(self, address: int, data: bytes) -> None:
+        """Bytes into the simulated DDR (a top served with `ddr_bytes`)."""
+        self._request(OP_MEM_WRITE, address, len(data))
+        self._stream.write(data)
+
+    def mem_read(self, address: int, count: int) -> bytes:
+        """Bytes out of the simulated DDR."""
+        self._request(OP_MEM_READ, address, count)
+        try:
+            self._stream.flush()
+            data = self._stream.read(count)
+        except OSError as exc:
+            raise SimulatorError(f"the {self.sim} simulation went away: see {self.log_path}") from exc
+        if len(data) < count:
+            raise SimulatorError(f"the {self.sim} simulation went away: see {self.log_path}")
+        return data
+
+    def wait_irq(self, max_cycles: int) -> bool:
+        """Run the simulation until the irq line rises; False if it did not within `max_cycles`."""
+        self._request(OP_WAIT_IRQ, 0, max_cycles)
+        return bool(self._reply())
 
     def close(self) -> None:
         """Ask the simulation to finish and wait for it (idempotent)."""

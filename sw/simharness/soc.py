@@ -13,7 +13,6 @@ import numpy as np
 from discmahn_models.soc import SocModel
 from discmahn_models.spec import SPEC
 from discmahn_sim.errors import SimulatorError
-from discmahn_sim.rtl_server import OP_MEM_READ, OP_MEM_WRITE, OP_WAIT_IRQ
 from discmahn_sim.rtl_mmio import RtlMmio
 
 DDR_BYTES = 1 << 22         # the simulated DDR: 4 MB, enough for an epoch's samples and tables
@@ -96,21 +95,14 @@ class RtlSoc(_Allocator):
         self.rtl.write(offset, value)
 
     def mem_write(self, address: int, data: bytes) -> None:
-        self.rtl._request(OP_MEM_WRITE, address, len(data))
-        self.rtl._stream.write(data)
+        self.rtl.mem_write(address, data)
 
     def mem_read(self, address: int, count: int) -> bytes:
-        self.rtl._request(OP_MEM_READ, address, count)
-        self.rtl._stream.flush()
-        data = self.rtl._stream.read(count)
-        if len(data) < count:
-            raise SimulatorError(f"the {self.rtl.sim} simulation went away: see {self.rtl.log_path}")
-        return data
+        return self.rtl.mem_read(address, count)
 
     def wait(self) -> None:
         """The interrupt: the simulation runs until the irq line rises."""
-        self.rtl._request(OP_WAIT_IRQ, 0, IRQ_WAIT_CYCLES)
-        if not self.rtl._reply():
+        if not self.rtl.wait_irq(IRQ_WAIT_CYCLES):
             raise SimulatorError(f"no irq within {IRQ_WAIT_CYCLES} cycles")
 
     def close(self) -> None:
