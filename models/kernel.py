@@ -13,6 +13,8 @@ from discmahn_models.spec import SPEC
 COORD_MASK = SPEC["COORD_MAX"]
 ERR_MAX = SPEC["ERR_MAX"]
 FRAC = SPEC["COORD_FRAC_BITS"]
+SFRAC = SPEC["SEARCH_FRAC_BITS"]
+SSHIFT = SPEC["SEARCH_SHIFT"]
 RFRAC = SPEC["RATE_FRAC_BITS"]
 DSUM_MASK = (1 << SPEC["DSUM_BITS"]) - 1
 RES_FOUND = 1 << SPEC["RES_FOUND_BIT"]
@@ -51,8 +53,8 @@ def sweep(x, y, e, v, n_slots, list_idx, list_kill, list_len, win_pend, win_idx,
     max_e = 0
     px = prev_x << FRAC
     py = prev_y << FRAC
-    sx = smp_x << FRAC
-    sy = smp_y << FRAC
+    sx = smp_x << SFRAC
+    sy = smp_y << SFRAC
     for n in range(n_slots):
         is_n = False
         is_k = False
@@ -76,9 +78,11 @@ def sweep(x, y, e, v, n_slots, list_idx, list_kill, list_len, win_pend, win_idx,
         e[n] = err
         if v[n] == 0:
             continue
-        dx = sx - x[n]
-        dy = sy - y[n]
-        dist = dx * dx + dy * dy
+        # the search runs on Q12.5: the node floored to 1/32 px, so each square is one 18x18 product;
+        # the sum shifted back to dist2's Q25.16
+        dx = sx - (x[n] >> SSHIFT)
+        dy = sy - (y[n] >> SSHIFT)
+        dist = (dx * dx + dy * dy) << (2 * SSHIFT)
         if best1 < 0 or dist < d1:
             best2, d2 = best1, d1
             best1, d1 = n, dist

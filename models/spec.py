@@ -32,9 +32,17 @@ def derived(c: dict[str, int]) -> dict[str, int]:
     """Widths that follow from the base format (kept out of the TOML so they cannot disagree)."""
     coord_bits = c["COORD_INT_BITS"] + c["COORD_FRAC_BITS"]
     sqrt_bits = (c["DIST2_BITS"] + 1) // 2
+    search_shift = c["COORD_FRAC_BITS"] - c["SEARCH_FRAC_BITS"]
+    search_diff = c["COORD_INT_BITS"] + c["SEARCH_FRAC_BITS"] + 1  # signed: sample - floored node
+    # the largest sum of two squares, (2**(search_diff-1) - 1)**2 * 2, shifted back to Q.16, must fit dist2
+    if not 0 <= search_shift or 2 * search_diff - 1 + 2 * search_shift > c["DIST2_BITS"] \
+            or c["SAMPLE_BITS"] != c["COORD_INT_BITS"]:
+        raise ValueError("SEARCH_FRAC_BITS must be at most COORD_FRAC_BITS and the search's sum fit DIST2_BITS")
     return {
         "COORD_BITS": coord_bits,
         "DIFF_BITS": coord_bits + 1,
+        "SEARCH_SHIFT": search_shift,      # node coordinate bits dropped before the search's difference
+        "SEARCH_DIFF_BITS": search_diff,   # the search's difference to the sample, signed
         "SQRT_BITS": sqrt_bits,
         "SQRT_CYCLES": math.ceil(sqrt_bits / c["SQRT_BITS_PER_CYCLE"]),
         "RATE_ONE": 1 << c["RATE_FRAC_BITS"],

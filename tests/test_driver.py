@@ -17,6 +17,7 @@ from discmahn_driver.errors import DriverInputError
 from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.regmap import REGS
 from discmahn_driver.training import GngTrainer
+from discmahn_models.kernel import KernelModel
 from discmahn_models.spec import SPEC
 from discmahn_sim.model_mmio import ModelMmio
 
@@ -64,6 +65,25 @@ def test_ctrl_fields_do_not_overlap():
         assert not used & mask and lsb + bits <= SPEC["WORD_BITS"], f"field at bit {lsb} overlaps"
         used |= mask
     assert 1 << width >= SPEC["N_MAX"], "CTRL's index fields cannot name every node slot"
+
+
+def test_the_search_floors_each_node_to_its_fraction():
+    """The kernel searches on Q12.5 (SEARCH_FRAC_BITS): node 0, 1 + 7/256 px from the sample, is floored to
+    1 px and ties node 1 at exactly 1 px, so the lower index wins where exact distances would pick node 1;
+    dist2 stays Q25.16 (1 px is 1 << 16: skipped only by a larger MIN_DIST2)."""
+    kernel = KernelModel(4, 16)
+    op, valid = SPEC["CMD_OP_LSB"], 1 << SPEC["ARG0_VALID_BIT"]
+    frac = SPEC["COORD_FRAC_BITS"]
+    search = (SPEC["OP_SWEEP"] << op) | (1 << SPEC["CMD_SEARCH_BIT"]) | (10 << SPEC["CMD_X_LSB"]) \
+        | (10 << SPEC["CMD_Y_LSB"])
+    one_px = 1 << (2 * frac)
+    for min_dist2, skipped in ((one_px, 0), (one_px + 1, 1)):
+        cfg = {"n_active": 2, "rate_win": 0, "rate_neigh": 0, "decay": SPEC["RATE_ONE"], "min_dist2": min_dist2}
+        kernel.execute(SPEC["OP_WRITE"] << op, (valid, (11 << frac) + (1 << SPEC["SEARCH_SHIFT"]) - 1, 10 << frac, 0), cfg)
+        kernel.execute(SPEC["OP_WRITE"] << op, (1 | valid, 9 << frac, 10 << frac, 0), cfg)
+        kernel.execute(search, (0, 0, 0, 0), cfg)
+        assert kernel.res_win == (1 << SPEC["RES_FOUND_BIT"]) | (1 << SPEC["RES_SECOND_LSB"]) \
+            | (skipped << SPEC["RES_SKIP_BIT"]), hex(kernel.res_win)
 
 
 @pytest.mark.parametrize("call", [

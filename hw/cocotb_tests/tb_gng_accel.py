@@ -201,6 +201,15 @@ async def ties_and_limits(dut) -> None:
     assert (await h.bus.read(R["REG_RES_WIN"])) >> R["RES_SKIP_BIT"] & 1 == 1
     await h.command(sweep_word(1, 1, False, True))
     assert (await h.bus.read(R["REG_RES_WIN"])) >> R["RES_SKIP_BIT"] & 1 == 0
+    # the search floors each node to 1/2**SEARCH_FRAC_BITS px: node 0, 1 + 7/256 px from (10, 10), is
+    # searched at 1 px, ties node 1 at exactly 1 px and wins as the lower index (exact distances: node 1)
+    await h.command(sweep_word(0, 0, False, False))  # the last winner's move done first
+    await h.write("REG_MIN_DIST2_LO", 0)
+    await h.write_node(0, (11 << 8) + (1 << R["SEARCH_SHIFT"]) - 1, 10 << 8, 0)
+    await h.write_node(1, 9 << 8, 10 << 8, 0)
+    await h.command(sweep_word(10, 10, False, True))
+    res = await h.bus.read(R["REG_RES_WIN"])
+    assert res == (1 << 31) | (1 << 16) | 0, f"floored tie {res:#x}"
 
 
 @cocotb.test()

@@ -51,6 +51,10 @@ module gng_kernel #(
     localparam SW = `GNG_SQRT_BITS;
     localparam FRAC = `GNG_COORD_FRAC_BITS;
     localparam RFRAC = `GNG_RATE_FRAC_BITS;
+    localparam SFRAC = `GNG_SEARCH_FRAC_BITS;       // the search on Q12.5: node floored, sample exact
+    localparam SSH = `GNG_SEARCH_SHIFT;             // node coordinate bits dropped before the difference
+    localparam XW = `GNG_SEARCH_DIFF_BITS;          // the difference, signed: 18 bits, a DSP48E1 port
+    localparam SUMW = DW - 2 * SSH;                 // the sum of the two squares, before << 2*SSH
     localparam IW = $clog2(N_MAX);
     localparam ROWS = N_MAX / LANES;
     localparam ROWW = (ROWS > 1) ? $clog2(ROWS) : 1;
@@ -74,7 +78,7 @@ module gng_kernel #(
 
     localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_SQRT = 4'd3, S_WADD1 = 4'd4,
                S_WADD2 = 4'd5, S_NODE1 = 4'd6, S_NODE2 = 4'd7, S_CLEAR = 4'd8, S_DONE = 4'd9;
-    localparam DLO = (DW + 1) / 2;                   // the distance sum is added in two halves
+    localparam DLO = (SUMW + 1) / 2;                 // the distance sum is added in two halves
     localparam [KN-1:0] NEAR_NONE = {KN{1'b1}};     // neutral keys: no node, never chosen
     localparam [KM-1:0] MAX_NONE = {KM{1'b0}};
     localparam DRAIN_CYCLES = `GNG_SWEEP_PIPE + LB;  // last row read to the merged result
@@ -152,10 +156,10 @@ module gng_kernel #(
     //   A (c1): BRAM output; the marks' match; the move differences prev - q
     //   B (c2): the move products (rate) and the decay product (DSPs)
     //   C (c3): rounded move added, kill, decay chosen
-    //   D (c4): write-back of the row; difference to the new sample
-    //   E (c5): squares (DSPs)
+    //   D (c4): write-back of the row; difference to the new sample, on Q12.5 (XW bits)
+    //   E (c5): squares (XW x XW: one DSP48E1 each)
     //   F (c6): the two halves of dx^2 + dy^2
-    //   G (c7): carry into the upper half; the lane's keys
+    //   G (c7): carry into the upper half; the lane's keys (the sum << 2*SSH: dist2 in Q25.16)
     // then one cycle per level of the lane tree (log2 L), one for the root's comparison with the running
     // result and one to merge it: the running result includes row c0 from cycle c0 + 10 + log2 L.
     // The registers before and after each multiplier carry (* keep *): Yosys would otherwise pack them
@@ -303,9 +307,9 @@ module gng_kernel #(
                 end
             end
 
-            wire signed [CW:0] dx2 = $signed({1'b0, smp_x, {FRAC{1'b0}}}) - $signed({1'b0, c_x});
-            wire signed [CW:0] dy2 = $signed({1'b0, smp_y, {FRAC{1'b0}}}) - $signed({1'b0, c_y});
-            (* keep *) reg signed [CW:0] d_dx, d_dy;
+            wire signed [XW-1:0] dx2 = $signed({1'b0, smp_x, {SFRAC{1'b0}}}) - $signed({1'b0, c_x[CW-1:SSH]});
+            wire signed [XW-1:0] dy2 = $signed({1'b0, smp_y, {SFRAC{1'b0}}}) - $signed({1'b0, c_y[CW-1:SSH]});
+            (* keep *) reg signed [XW-1:0] d_dx, d_dy;
             reg [EW-1:0] d_e;
             reg          d_v;
             always @(posedge clk) begin
@@ -317,37 +321,40 @@ module gng_kernel #(
 
             // stage E: squares
             /* verilator lint_off UNUSEDSIGNAL */
-            wire signed [2*CW+1:0] sq_x = d_dx * d_dx;
-            wire signed [2*CW+1:0] sq_y = d_dy * d_dy;
+            wire signed [2*XW-1:0] sq_x = d_dx * d_dx;
+            wire signed [2*XW-1:0] sq_y = d_dy * d_dy;
             /* verilator lint_on UNUSEDSIGNAL */
-            (* keep *) reg [DW-1:0] e_sx, e_sy;
+            (* keep *) reg [SUMW-1:0] e_sx, e_sy;   // each square < 2^(2*XW-2): the sum fits SUMW
             reg [EW-1:0] e_e;
             reg          e_v;
             always @(posedge clk) begin
-                e_sx <= sq_x[DW-1:0];
-                e_sy <= sq_y[DW-1:0];
+                e_sx <= sq_x[SUMW-1:0];
+                e_sy <= sq_y[SUMW-1:0];
                 e_e <= d_e;
                 e_v <= d_v;
             end
 
             // stage F: the sum in two halves; stage G: the carry, and the keys (neutral when no row)
             reg [DLO:0]      f_lo;
-            reg [DW-DLO-1:0] f_hi;
+            reg [SUMW-DLO-1:0] f_hi;
             reg [EW-1:0]     f_e;
             reg              f_v;
             reg [KN-1:0]     k_near;
             reg [KM-1:0]     k_max;
-            wire [DW-DLO-1:0] f_hi_c = f_hi + {{(DW-DLO-1){1'b0}}, f_lo[DLO]};
+            wire [SUMW-DLO-1:0] f_hi_c = f_hi + {{(SUMW-DLO-1){1'b0}}, f_lo[DLO]};
+            /* verilator lint_off WIDTHEXPAND */  // the SUMW-bit sum widened to Q25.16, low bits 0
+            wire [DW-1:0]      f_d2 = {f_hi_c, f_lo[DLO-1:0]} << (2 * SSH);
+            /* verilator lint_on WIDTHEXPAND */
             always @(posedge clk) begin
                 f_lo <= {1'b0, e_sx[DLO-1:0]} + {1'b0, e_sy[DLO-1:0]};
-                f_hi <= e_sx[DW-1:DLO] + e_sy[DW-1:DLO];
+                f_hi <= e_sx[SUMW-1:DLO] + e_sy[SUMW-1:DLO];
                 f_e <= e_e;
                 f_v <= e_v;
                 if (rst || !f_valid) begin
                     k_near <= NEAR_NONE;
                     k_max <= MAX_NONE;
                 end else begin
-                    k_near <= {~f_v, f_hi_c, f_lo[DLO-1:0], nodeg};
+                    k_near <= {~f_v, f_d2, nodeg};
                     k_max <= {f_v, f_e, ~nodeg};
                 end
             end

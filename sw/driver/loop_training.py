@@ -12,8 +12,9 @@ The write-back's tail carries the epoch's statistics the estimator needs:
 - the sum of its winners' distances (each floor(sqrt(dist2)) in Q.8 pixels, skipped samples included, as
   the cpu backend sums them), so the mean distance is that sum over the samples: the estimator's `tol`
   early stop works as on the cpu backend. Against the float GNG making the same choices (winners, edges,
-  skips), each distance is off by less than 1/256 px (the floored root) plus the distance of the winner
-  from its float twin (each move rounds a coordinate by at most 1/512 px and the Q1.16 rates are off by at
+  skips), each distance is off by less than 1/256 px (the floored root), plus sqrt(2) * 7/256 px (the
+  search floors the node to 1/32 px, SEARCH_FRAC_BITS), plus the distance of the winner from its float
+  twin (each move rounds a coordinate by at most 1/512 px and the Q1.16 rates are off by at
   most 2**-17, so m moves put a node at most m * (sqrt(2)/512 + 2**-17 * sqrt(2) * span) px from its twin,
   span the largest sample-to-node distance).
 What it does not carry:
