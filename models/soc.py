@@ -24,6 +24,12 @@ _ADDR_MASK = (1 << SPEC["DMA_ADDR_BITS"]) - 1
 _LEN_MASK = (1 << SPEC["DMA_LEN_BITS"]) - 1
 
 
+def max_nodes_held(value: int, n_max: int) -> int:
+    """What gng_loop's MAX_NODES register holds after a write of the 32-bit `value`: at most N_MAX (a larger
+    word saturates, so the cap stops insertion before the next slot index would wrap)."""
+    return min(value & SPEC["WORD_MASK"], n_max)
+
+
 class SocModel:
     """gng_soc's registers and its DDR (`memory`, byte 0 at address 0)."""
 
@@ -50,7 +56,9 @@ class SocModel:
             self._write_dma(offset, value)
             return
         name = next((k for k, v in LOOP_REGS.items() if v == offset), None)
-        if name in _PARAMS:
+        if name == "MAX_NODES":
+            self.cfg["max_nodes"] = max_nodes_held(value, self.n_max)
+        elif name in _PARAMS:
             key, bits = _PARAMS[name]
             self.cfg[key] = value & ((1 << bits) - 1)
         elif name == "MIN_DIST2_LO":

@@ -3,13 +3,18 @@ tb_gng_loop_core (cocotbext-axi stream source and sink with random pauses; every
 per-sample search results and cycles compared with discmahn_models.loop), but the parameters, the host
 commands (CLEAR, node WRITEs), the edge clear, irq acknowledge and CYCLES go through the AXI4-Lite
 register file with cocotbext-axi's AxiLiteMaster, every channel stalled at random (discmahn_sim.axil);
-the irq line is checked against CTRL's pending bit; parameters and INFO read back."""
+the irq line is checked against CTRL's pending bit; parameters and INFO read back; MAX_NODES above
+N_MAX holds N_MAX (discmahn_models.soc.max_nodes_held) and the cap then stops insertion at N_MAX."""
 from __future__ import annotations
+
+import random
 
 import cocotb
 from discmahn_sim.axil import AxilPort
-from tb_gng_loop_core import LANES, N_MAX, Harness, _start, corners_on, insertion_epochs_on, random_epochs_on
+from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, insertion_epochs_on,
+                              random_epochs_on)
 
+from discmahn_models.soc import max_nodes_held
 from discmahn_models.spec import SPEC
 
 REG = {k[len("LOOP_REG_"):]: v for k, v in SPEC.items() if k.startswith("LOOP_REG_")}
@@ -101,3 +106,22 @@ async def split_write_is_not_lost(dut, first: str, gap: int) -> None:
     value = 0x5A5A0000 | gap << 4 | (first == "aw")
     await h.port.split_write(REG["LAMBDA"], value, first, gap)
     assert await h.port.read(REG["LAMBDA"]) == value & SPEC["N_ACTIVE_MASK"]
+
+
+@cocotb.test()
+async def max_nodes_above_n_max(dut) -> None:
+    """MAX_NODES written above N_MAX holds N_MAX and reads it back (the model's register); an epoch that
+    inserts at every update then fills every slot and stops at N_MAX, as the model does (the register
+    used to hold the word, and the insertion after N_MAX slots wrote slot N_MAX mod N_MAX, slot 0)."""
+    h = await _start(dut, 11, harness=AxilHarness)
+    for value in (N_MAX - 1, N_MAX, N_MAX + 1, SPEC["N_ACTIVE_MASK"], SPEC["WORD_MASK"]):
+        await h.port.write(REG["MAX_NODES"], value)
+        assert await h.port.read(REG["MAX_NODES"]) == max_nodes_held(value, N_MAX), value
+    rng = random.Random(12)
+    await h.configure(4, 50, lam=1, max_nodes=N_MAX, split=1 << 15)
+    await h.port.write(REG["MAX_NODES"], SPEC["N_ACTIVE_MASK"])  # what the driver would refuse
+    h.cfg["max_nodes"] = max_nodes_held(SPEC["N_ACTIVE_MASK"], N_MAX)
+    await h.load(_samples(rng, 4, 64))
+    await h.epoch(_samples(rng, 2 * N_MAX + 20, 64))
+    assert h.model.outcomes["cap"] and h.model.n_cur == N_MAX, (h.model.outcomes, h.model.n_cur)
+    assert await h.port.read(REG["NODES"]) == N_MAX

@@ -2,7 +2,7 @@
 // streams and irq, and an AXI4-Lite register file for the ARM (hw/gng_spec.toml, LOOP_REG_*): the
 // epoch's parameters, one host command (CMD, ARG0..3: the kernel's CLEAR, WRITE, READ of a node), CTRL
 // (command start, clear edges, irq acknowledge and enable; status), CYCLES, INFO. The ARM writes the
-// parameters and loads the graph once, then nothing per sample. No insertion in this version.
+// parameters and loads the graph once, then nothing per sample. MAX_NODES holds at most N_MAX.
 // The AXI4-Lite side is gng_axil_regs: AW and W accepted independently, each held until the other has
 // arrived and the B channel is free, so either may lead and BREADY low never loses a write.
 // A command start or clear written while the loop is busy waits until it is idle (the stream stalls).
@@ -141,7 +141,10 @@ module gng_loop #(
                     `GNG_LOOP_REG_MIN_DIST2_HI: min_dist2[`GNG_DIST2_BITS-1:32] <= wdata[`GNG_DIST2_BITS-33:0];
                     `GNG_LOOP_REG_MAX_AGE: max_age <= wdata[`GNG_AGE_BITS-1:0];
                     `GNG_LOOP_REG_LAMBDA: lam <= wdata[`GNG_N_ACTIVE_BITS-1:0];
-                    `GNG_LOOP_REG_MAX_NODES: max_nodes <= wdata[`GNG_N_ACTIVE_BITS-1:0];
+                    // at most N_MAX: a larger word holds N_MAX (the cap then stops insertion before the
+                    // slot index would wrap), and reads back as N_MAX
+                    `GNG_LOOP_REG_MAX_NODES: max_nodes <= (wdata > N_MAX) ? N_MAX[`GNG_N_ACTIVE_BITS-1:0]
+                                                                          : wdata[`GNG_N_ACTIVE_BITS-1:0];
                     `GNG_LOOP_REG_SPLIT: split <= wdata[`GNG_RATE_BITS-1:0];
                     default: ;
                 endcase
