@@ -2,6 +2,21 @@
 
 The RTL is the definition; this module restates it node by node (the RTL's lane and row order does not
 matter because every key is unique: ties in distance go to the lower node index).
+
+A search's winner error add (error += floor(sqrt(dist2))) is not a read-modify-write after the search: it
+is a pending add, applied by a later sweep's stage C when that sweep reads the winner's row, after its
+decay: the first non-search sweep after the search (insertion, flush), else the second search sweep
+after it. It is pre-decayed: applied after nd decays since its search (the applying sweep's included), it
+adds r_nd, r_0 = the root, r_{i+1} = floor(r_i * decay / 2**16), so the error holds decay**nd * root as in
+NeuPy's order (add, then decay), whichever sweep applies it; only the rounding differs (floored once per
+decay on each part instead of on the sum). At most two adds are pending.
+A search sweep may run before all marks of the previous sample are known (gng_loop_core's early start):
+kills pushed as `late` go to a second list the sweep does not apply. Its result waits until `hold` ends
+(the sequencer's update finished); if its winner or second is a late kill the result is void and a
+replay pass searches again applying only the late kills (no moves, no decay, no adds: the first pass
+applied those); otherwise the late kills stay in the list for the next sweep. Exact: a late-killed node
+has no edges, so it is never moved nor a neighbour; if it is neither winner nor second, removing it
+changes neither, and the search sweep's arg-max is not used.
 """
 from __future__ import annotations
 
@@ -38,8 +53,9 @@ def move_toward(coord: int, target: int, rate: int) -> int:
 
 @numba.njit(cache=True)
 def sweep(x, y, e, v, n_slots, list_idx, list_kill, list_len, win_pend, win_idx,
-          prev_x, prev_y, rate_win, rate_neigh, decay, do_decay, smp_x, smp_y):
-    """One sweep over slots 0..n_slots-1: apply marks, the previous winner's move, decay; search; arg-max.
+          prev_x, prev_y, rate_win, rate_neigh, decay, do_decay, smp_x, smp_y, add_idx, add_val, n_add):
+    """One sweep over slots 0..n_slots-1: apply marks, the previous winner's move, decay, the pending error
+    adds (after the decay, saturating; a kill wins); search; arg-max.
 
     Returns (found2, winner, second, winner_dist2, max_found, max_index, max_error).
     """
@@ -71,8 +87,12 @@ def sweep(x, y, e, v, n_slots, list_idx, list_kill, list_len, win_pend, win_idx,
         if is_k:
             err = 0
             v[n] = 0
-        elif do_decay:
-            err = ((err * decay) >> RFRAC) & ERR_MAX
+        else:
+            if do_decay:
+                err = ((err * decay) >> RFRAC) & ERR_MAX
+            for a in range(n_add):
+                if add_idx[a] == n:
+                    err = min(err + add_val[a], ERR_MAX)
         e[n] = err
         if v[n] == 0:
             continue
@@ -103,25 +123,39 @@ class KernelModel:
         self.v = np.zeros(n_max, np.int64)
         self.list_idx = np.zeros(SPEC["LIST_MAX"], np.int64)
         self.list_kill = np.zeros(SPEC["LIST_MAX"], np.int64)
+        self.late: list[int] = []
         self.reset()
 
     def reset(self) -> None:
         """Synchronous reset: every register, not the node memories (they are block RAM)."""
         self.list_len = 0
+        self.late = []
         self.win_pend, self.win_idx = False, 0
         self.prev_x = self.prev_y = 0
         self.cycles = 0
         self.result_cycles = 0
+        self.replayed = False
         self.res_win = self.res_max = self.res_maxerr = self.dsum = 0
         self.res_x = self.res_y = self.res_err = self.res_valid = 0
+        # pending error adds, oldest first: [node, (r0, r1, r2), decays so far, seen by a search start,
+        # the working cycle its values are ready (None: no clock kept, the MMIO design)]
+        self.adds: list[list] = []
+        self.sqrt_free = 0  # the cycle the square root takes a value again (when a clock is kept)
 
-    def push_marks(self, word: int, kill: bool) -> bool:
-        """Append up to MARKS_PER_WORD entries; False if the list overflowed (extra entries dropped)."""
+    def push_marks(self, word: int, kill: bool, late: bool = False) -> bool:
+        """Append up to MARKS_PER_WORD entries; False if the list overflowed (extra entries dropped).
+        A late kill goes to the late list (gng_loop_core's early start), which never overflows: the loop
+        checks 2 (DEG + 1) <= LIST_MAX at elaboration, and so does this model."""
         count = (word >> SPEC["MARK_COUNT_LSB"]) & 3
         bits = SPEC["MARK_ENTRY_BITS"]
-        for p in range(min(count, SPEC["MARKS_PER_WORD"])):
+        entries = [(word >> (p * bits)) & ((1 << bits) - 1) for p in range(min(count, SPEC["MARKS_PER_WORD"]))]
+        if late and kill:
+            self.late += entries
+            assert len(self.late) <= SPEC["LIST_MAX"], "late list overflow"
+            return True
+        for p, slot in enumerate(entries):
             if self.list_len + p < SPEC["LIST_MAX"]:
-                self.list_idx[self.list_len + p] = (word >> (p * bits)) & ((1 << bits) - 1)
+                self.list_idx[self.list_len + p] = slot
                 self.list_kill[self.list_len + p] = int(kill)
         total = self.list_len + count
         self.list_len = min(total, SPEC["LIST_MAX"])
@@ -132,15 +166,18 @@ class KernelModel:
         n = min(max(n_active, 1), self.n_max)
         return (n + self.lanes - 1) // self.lanes
 
-    def execute(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int]) -> int:
-        """Run one command word; return its cycle count, start to done (also kept in self.cycles).
-        `result_cycles` is then start to the result strobe (`res_ready`): for a search sweep the cycle
-        its RES_WIN is there, before the square root and the winner's error add that it keeps busy
-        for; for any other command its done."""
+    def execute(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int],
+                now: int | None = None, hold_until: int = 0) -> int:
+        """Run one command word; return its cycles, start to done. `cycles` is then the kernel's count
+        (REG_CYCLES: the same, and for a search on while its root unit runs, as gng_accel's host waits
+        for both), `result_cycles` start to the result strobe (`res_ready`; for any command but a search its
+        done). `now` is the working cycle of the start (gng_loop_core keeps one; it checks that every
+        pending add a sweep applies is ready by then), `hold_until` the first cycle of the command (its
+        start is 1) in which `hold` is low."""
         op = (cmd >> SPEC["CMD_OP_LSB"]) & ((1 << SPEC["CMD_OP_BITS"]) - 1)
         if op == SPEC["OP_SWEEP"]:
-            cycles = self._sweep(cmd, cfg)
-        elif op in (SPEC["OP_WRITE"], SPEC["OP_READ"]):
+            return self._sweep(cmd, cfg, now, hold_until)
+        if op in (SPEC["OP_WRITE"], SPEC["OP_READ"]):
             self._node(op, args)
             cycles = SPEC["NODE_OP_CYCLES"]
         elif op == SPEC["OP_CLEAR"]:
@@ -148,43 +185,89 @@ class KernelModel:
             cycles = self.rows + SPEC["CLEAR_OVERHEAD"]
         else:
             cycles = SPEC["NOP_CYCLES"]
-        self.cycles = cycles
-        if op != SPEC["OP_SWEEP"]:
-            self.result_cycles = cycles
+        self.cycles = self.result_cycles = cycles
         return cycles
 
-    def _sweep(self, cmd: int, cfg: dict[str, int]) -> int:
+    def _pass(self, rows: int, list_idx, list_kill, list_len: int, win_pend: bool, do_decay: bool,
+              adds: list[tuple[int, int]], cfg: dict[str, int], smp_x: int, smp_y: int) -> tuple:
+        add_idx = np.array([a for a, _ in adds] + [-1], np.int64)
+        add_val = np.array([v for _, v in adds] + [0], np.int64)
+        return sweep(self.x, self.y, self.e, self.v, rows * self.lanes, list_idx, list_kill, list_len,
+                     win_pend, self.win_idx, self.prev_x, self.prev_y, cfg["rate_win"], cfg["rate_neigh"],
+                     cfg["decay"], do_decay, smp_x, smp_y, add_idx, add_val, len(adds))
+
+    def _sweep(self, cmd: int, cfg: dict[str, int], now: int | None, hold_until: int) -> int:
         smask = SPEC["SAMPLE_MAX"]
         smp_x = (cmd >> SPEC["CMD_X_LSB"]) & smask
         smp_y = (cmd >> SPEC["CMD_Y_LSB"]) & smask
         search = bool(cmd >> SPEC["CMD_SEARCH_BIT"] & 1)
+        do_decay = bool(cmd >> SPEC["CMD_DECAY_BIT"] & 1)
         rows = self.sweep_rows(cfg["n_active"])
-        found2, win, sec, wd2, mfound, midx, merr = sweep(
-            self.x, self.y, self.e, self.v, rows * self.lanes, self.list_idx, self.list_kill,
-            self.list_len, self.win_pend, self.win_idx, self.prev_x, self.prev_y,
-            cfg["rate_win"], cfg["rate_neigh"], cfg["decay"], bool(cmd >> SPEC["CMD_DECAY_BIT"] & 1),
-            smp_x, smp_y)
+        # the pending adds this pass applies: all for a plain sweep, those a search start has seen for a
+        # search; every pending add counts the pass's decay
+        applied = [a for a in self.adds if not search or a[3]]
+        for a in self.adds:
+            a[2] += int(do_decay)
+            a[3] = True
+        # an applied add whose values are not ready yet holds the start (S_RWAIT: counted by the loop,
+        # not by the kernel's own count)
+        rwait = 0 if now is None else max([0] + [a[4] - now for a in applied])
+        if now is not None:
+            now, hold_until = now + rwait, hold_until - rwait
+        self.adds = [a for a in self.adds if all(a is not b for b in applied)]
+        found2, win, sec, wd2, mfound, midx, merr = self._pass(
+            rows, self.list_idx, self.list_kill, self.list_len, self.win_pend, do_decay,
+            [(a[0], a[1][a[2]]) for a in applied], cfg, smp_x, smp_y)
         self.res_max = (RES_FOUND | midx) if mfound else 0
         self.res_maxerr = merr if mfound else 0
         self.list_len = 0
         self.win_pend = False
-        cycles = rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["SWEEP_OVERHEAD"]
-        self.result_cycles = cycles
+        pipe = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
+        self.replayed = False
         if not search:
-            return cycles
-        self.result_cycles = rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["SEARCH_RESULT_OVERHEAD"]
+            self.cycles = self.result_cycles = pipe + SPEC["SWEEP_OVERHEAD"] + rwait
+            return self.result_cycles
+        result = pipe + SPEC["SEARCH_RESULT_OVERHEAD"]
+        # the result waits (S_HOLD) for the hold, for the late kills' check, and for the root unit to be
+        # free (the last root and its add's values, when a clock is kept)
+        if now is not None:
+            hold_until = max(hold_until, self.sqrt_free - now + 1)
+        if self.late or hold_until > result:
+            result = max(result + 1, hold_until)
+            late = self.late
+            self.late = []
+            self.list_idx[:len(late)] = late
+            self.list_kill[:len(late)] = 1
+            self.list_len = len(late)
+            if found2 and (win in late or sec in late):  # void: the replay pass, the late kills only
+                self.replayed = True
+                found2, win, sec, wd2, _, _, _ = self._pass(
+                    rows, self.list_idx, self.list_kill, self.list_len, False, False, [], cfg, smp_x, smp_y)
+                self.list_len = 0
+                result += pipe + SPEC["REPLAY_OVERHEAD"]
+        self.result_cycles = result + rwait
+        # the kernel's count runs on while the root unit does (the MMIO host waits for both)
+        self.cycles = self.result_cycles + (SPEC["SQRT_CYCLES"] + SPEC["ADD_READY_CYCLES"] - 1 if found2 else 1)
         if not found2:
             self.res_win = 0
-            return cycles
+            return result + rwait + 1
         skip = wd2 < cfg["min_dist2"]
         self.res_win = RES_FOUND | (sec << SPEC["RES_SECOND_LSB"]) | (int(skip) << SPEC["RES_SKIP_BIT"]) | win
+        # the root in the background, from the result on: the distance sum, and the winner's pending add
         root = isqrt(wd2)
         self.dsum = (self.dsum + root) & DSUM_MASK
-        if not skip:  # the winner's error now; its move in the next sweep, with the neighbours'
-            self.e[win] = min(self.e[win] + root, ERR_MAX)
+        at = None if now is None else now + result - 1
+        ready = None if at is None else at + SPEC["SQRT_CYCLES"] + SPEC["ADD_READY_CYCLES"]
+        if ready is not None:
+            self.sqrt_free = ready
+        if not skip:  # the winner's move in the next sweep, with the neighbours'; its error add later
+            r1 = (root * cfg["decay"]) >> RFRAC
+            r2 = (r1 * cfg["decay"]) >> RFRAC
+            self.adds.append([win, (root, r1, r2), 0, False, ready])
+            assert len(self.adds) <= 2, "more than two pending adds"
             self.win_pend, self.win_idx = True, win
             self.prev_x, self.prev_y = smp_x, smp_y
-        return cycles + SPEC["SQRT_CYCLES"] + SPEC["SEARCH_EXTRA"]
+        return result + rwait + 1
 
     def _node(self, op: int, args: tuple[int, int, int, int]) -> None:
         idx = args[0] & (self.n_max - 1)
@@ -201,6 +284,8 @@ class KernelModel:
         for mem in (self.x, self.y, self.e, self.v):
             mem[:] = 0
         self.list_len = 0
+        self.late = []
+        self.adds = []
         self.win_pend = False
         self.dsum = 0
         self.prev_x = self.prev_y = 0

@@ -41,6 +41,7 @@ class LoopModel:
         self.pend = False
         self.cycles = 0
         self.k_free = 0              # the first working cycle the kernel takes a command again
+        self.hold_low = 0            # after an early start: the first cycle the kernel's hold is low
         self.in_epoch = False        # a sample taken since the last write-back
         self.n_upd = 0               # the epoch's updates (samples not skipped)
         self.dsum_base = 0           # the kernel's dsum at the epoch's first sample
@@ -58,6 +59,7 @@ class LoopModel:
         # the differences are what a bench measures between two results (the next sample's sweep
         # included, which is shorter when it finds fewer than two valid nodes)
         self.stamps: list[int] = []
+        self.replays: list[bool] = []  # per sample: its search was replayed (a late kill won)
 
     def _cfg(self, cfg: dict[str, int]) -> dict[str, int]:
         """The kernel sees the core's own node count."""
@@ -67,7 +69,7 @@ class LoopModel:
         """One kernel command from the host (CLEAR, WRITE of a node, ...); it (re)loads the node count
         from n_active and forgets the free slots and the insertion phase (a graph load)."""
         self.n_cur, self.lam_cnt, self.free = cfg["n_active"], 0, set()
-        wait = self._wait(self.cycles + 1)
+        wait = self._wait(self.cycles + 2)
         self.cycles += SPEC["LOOP_HOST_OVERHEAD"] + wait + self.kernel.execute(cmd, args, self._cfg(cfg))
 
     def _wait(self, start: int) -> int:
@@ -86,44 +88,57 @@ class LoopModel:
         x, y = (word >> SPEC["LOOP_X_LSB"]) & smask, (word >> SPEC["LOOP_Y_LSB"]) & smask
         cmd = (SPEC["OP_SWEEP"] << SPEC["CMD_OP_LSB"]) | (1 << SPEC["CMD_SEARCH_BIT"]) \
             | (int(self.pend) << SPEC["CMD_DECAY_BIT"]) | (x << SPEC["CMD_X_LSB"]) | (y << SPEC["CMD_Y_LSB"])
-        wait = self._wait(self.cycles + 1)  # the kernel start: the cycle after the sample is taken
-        busy = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg))
-        self.k_free = self.cycles + 1 + wait + busy
-        k = wait + self.kernel.result_cycles  # the sequencer starts on the result
+        wait = self._wait(self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"])  # the kernel start: after the take
+        start = self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"] + wait
+        # an early start: the result waits until the last sample's update is finished (hold low)
+        hold = max(0, self.hold_low - start + 1) if self.hold_low else 0
+        busy = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg), now=start, hold_until=hold)
+        self.k_free = start + busy
+        self.replays.append(self.kernel.replayed)
+        seq_start = start + self.kernel.result_cycles  # the sequencer starts on the result strobe
         self.trace.append(self.kernel.res_win)
-        self.stamps.append(self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"] + k)
+        self.stamps.append(seq_start)
         s = self.seq.command(UPDATE, self.kernel.res_win, max_age=cfg["max_age"])
+        self.pend = self.seq.updated
+        self.n_upd += int(self.pend)
+        due = False
+        if self.pend and cfg.get("lam", 0):
+            due = self.lam_cnt >= cfg["lam"] - 1  # >=: a smaller lam written mid-run is due at once
+            self.lam_cnt = 0 if due else self.lam_cnt + 1
+        # the next sample starts as soon as the moves are out, unless an insertion or the flush follows;
+        # the kills then go to the kernel's late list
+        early = self.pend and not due and not last
         per = SPEC["MARKS_PER_WORD"]
         self.marks += self.seq.marks
         for kill, mark in self.seq.marks:
-            self.kernel.push_marks(mark, kill)
+            self.kernel.push_marks(mark, kill, late=early)
             if kill:
                 bits = SPEC["MARK_ENTRY_BITS"]
                 self.free |= {(mark >> (p * bits)) & (self.n_max - 1)
                               for p in range(min(mark >> SPEC["MARK_COUNT_LSB"], per))}
-        self.pend = self.seq.updated
-        self.n_upd += int(self.pend)
-        cost = SPEC["LOOP_SAMPLE_OVERHEAD"] + k + s
+        self.hold_low = seq_start + s + SPEC["LOOP_HOLD_OVERHEAD"] if early else 0
+        end = seq_start + (self.seq.moved - 1 if early else s)
+        cost = end - self.cycles
         self.inserted.append(-1)
-        if self.pend and cfg.get("lam", 0):
-            due = self.lam_cnt >= cfg["lam"] - 1  # >=: a smaller lam written mid-run is due at once
-            self.lam_cnt = 0 if due else self.lam_cnt + 1
-            if due:
-                cost += self._insert(cfg, self.cycles + cost)
+        if due:
+            cost += self._insert(cfg, self.cycles + cost)
         self.costs.append(cost)
         self.cycles += cost
         if not last:
             return None
         flush = (SPEC["OP_SWEEP"] << SPEC["CMD_OP_LSB"]) | (int(self.pend) << SPEC["CMD_DECAY_BIT"])
-        self.cycles += SPEC["LOOP_FLUSH_OVERHEAD"] + self._wait(self.cycles) \
-            + self.kernel.execute(flush, (0, 0, 0, 0), self._cfg(cfg))
+        wait = self._wait(self.cycles + 1)
+        self.cycles += SPEC["LOOP_FLUSH_OVERHEAD"] + wait \
+            + self.kernel.execute(flush, (0, 0, 0, 0), self._cfg(cfg), now=self.cycles + 1 + wait)
         self.pend = False
         return self._write_back(cfg)
 
-    def _kernel(self, op: str, args: tuple[int, int, int, int], cfg: dict[str, int], wait: int = 0) -> int:
-        """One kernel command of the insertion: its start cycle, `wait` cycles for the kernel (only its
-        first, the sweep, can wait: for the last search's root) and the kernel's cycles."""
-        return 1 + wait + self.kernel.execute(SPEC[op] << SPEC["CMD_OP_LSB"], args, self._cfg(cfg))
+    def _kernel(self, op: str, args: tuple[int, int, int, int], cfg: dict[str, int], wait: int = 0,
+                now: int | None = None) -> int:
+        """One kernel command of the insertion: its start cycle, `wait` cycles for the kernel and the
+        kernel's cycles; `now` the working cycle before the start (the sweep checks its pending adds)."""
+        start = None if now is None else now + 1 + wait
+        return 1 + wait + self.kernel.execute(SPEC[op] << SPEC["CMD_OP_LSB"], args, self._cfg(cfg), now=start)
 
     def _insert(self, cfg: dict[str, int], start: int) -> int:
         """NeuPy's insertion in the driver's fixed point (sw/driver/training.py `_insert`), after an
@@ -138,7 +153,7 @@ class LoopModel:
         if self.n_cur - len(self.free) >= cfg["max_nodes"]:
             self.outcomes["cap"] += 1
             return cycles + SPEC["LOOP_INS_END"]
-        cycles += self._kernel("OP_SWEEP", (0, 0, 0, 0), cfg, self._wait(start + cycles))
+        cycles += self._kernel("OP_SWEEP", (0, 0, 0, 0), cfg, self._wait(start + cycles + 1), now=start + cycles)
         if not kern.res_max >> SPEC["RES_FOUND_BIT"]:
             self.outcomes["none"] += 1
             return cycles + SPEC["LOOP_INS_END"]

@@ -54,9 +54,11 @@ def test_bench_accel_json(capsys, shared_dir):
     assert loop4["cycles_per_sample"] == loop4["model_cycles_per_sample"]
     assert loop4["wall_cycles_per_sample"] >= loop4["cycles_per_sample"]
     assert loop16["cycles_per_sample"] is None and loop16["model_cycles_per_sample"] < loop4["model_cycles_per_sample"]
-    # at least a sample's sweep to its result and overheads: ceil(N / L) + log2 L + 36 (a skipped sample's
-    # 16 and the next kernel start's 20-cycle wait for its root; an update costs + 38 + words)
-    assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + 36
+    # at least a sample's sweep to its result and overheads: ceil(N / L) + log2 L + 16 (a skipped sample:
+    # the sweep to its result, the loop's overheads and the sequencer's skip; an update started early
+    # costs its sweep to the result + 2 + the sequencer's `moved`, at least 20 more than ceil(N / L) + log2 L)
+    assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + SPEC["SWEEP_PIPE"] \
+        + SPEC["SEARCH_RESULT_OVERHEAD"] + SPEC["LOOP_SAMPLE_OVERHEAD"] + SPEC["SEQ_SKIP_CYCLES"]
     a = doc["arm_epoch"]
     # parameters 10 (lambda, max_nodes and split too since hw-int), descriptors and start 5, ack 1;
     # status, bytes, CTRL
@@ -68,8 +70,9 @@ def test_bench_accel_json(capsys, shared_dir):
     # the per-sample design's comparison row, as before
     assert (mmio["design"], mmio["L"], mmio["N"]) == ("mmio", 4, 13)
     tree_levels = 2  # log2(L)
-    formula = math.ceil(13 / 4) + SPEC["SWEEP_PIPE"] + tree_levels + SPEC["SWEEP_OVERHEAD"] + SPEC["SQRT_CYCLES"] \
-        + SPEC["SEARCH_EXTRA"]
+    # the host waits for the search and its root unit (the root, the distance sum, the add's values)
+    formula = math.ceil(13 / 4) + SPEC["SWEEP_PIPE"] + tree_levels + SPEC["SEARCH_RESULT_OVERHEAD"] \
+        + SPEC["SQRT_CYCLES"] + SPEC["ADD_READY_CYCLES"] - 1
     assert mmio["cycles_per_sample"] == mmio["model_cycles_per_sample"] == formula
     m = doc["mmio"]
     assert math.isclose(m["us_per_sample"], m["writes"] * 0.160 + m["reads"] * 0.300, abs_tol=1e-3)

@@ -31,6 +31,7 @@ class AxilHarness(Harness):
         self.ins_signals = (self.dut.u_core.trace_ins, self.dut.u_core.trace_ins_slot)
         u_seq = self.dut.u_core.u_seq
         self.mark_signals = (u_seq.mark_push, u_seq.mark_kill, u_seq.mark_word)
+        self.replay_signal = self.dut.u_core.u_kernel.replay
 
     async def reset(self) -> None:
         """Reset clears the registers and the irq enable: written again, as a driver would."""

@@ -4,7 +4,8 @@ AxiStreamSink with random TREADY backpressure; the same samples through discmahn
 output word, the per-sample search result (winner, second, skipped, found) and the per-sample working
 cycles (differences of `cycles` between consecutive results), the epoch's cycles and irq compared.
 Random epochs back to back without reloading, N = 2, ties (nodes on the same spot), a reset in
-mid-epoch (then both memories cleared and reloaded, and model and RTL agree again)."""
+mid-epoch (then both memories cleared and reloaded, and model and RTL agree again), and searches
+replayed after an early start (a node killed by the last update won): the per-sample replays compared."""
 from __future__ import annotations
 
 import itertools
@@ -52,6 +53,7 @@ class Harness:
         self.trace: list[tuple[int, int]] = []
         self.ins: list[int] = []  # the slots the RTL inserted (trace_ins)
         self.marks: list[tuple[bool, int]] = []  # the sequencer's (kill, word) pushes: moved and killed nodes
+        self.replays: list[bool] = []  # per search result taken: a replay ran since the last one
         self.epochs = 0
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
         self.cfg: dict[str, int] = {}
@@ -65,6 +67,7 @@ class Harness:
         self.cycles_signal = dut.cycles
         self.ins_signals = (dut.trace_ins, dut.trace_ins_slot)
         self.mark_signals = (dut.u_seq.mark_push, dut.u_seq.mark_kill, dut.u_seq.mark_word)
+        self.replay_signal = dut.u_kernel.replay
         Clock(dut.clk, 10, unit="ns").start()
 
     async def set_params(self, cfg: dict[str, int]) -> None:
@@ -100,12 +103,18 @@ class Harness:
         self.dut.irq_ack.value = 0
 
     async def watch(self) -> None:
-        """Every search result the sequencer takes, with the cycle counter at that edge."""
+        """Every search result the sequencer takes, with the cycle counter at that edge, and whether a
+        replay pass started since the last one."""
         dut = self.dut
+        was, seen = False, False
         while True:
             await RisingEdge(dut.clk)
+            now = bool(int(self.replay_signal.value))
+            seen, was = seen or (now and not was), now
             if int(dut.trace_valid.value):
                 self.trace.append((int(dut.trace_result.value), int(self.cycles_signal.value)))
+                self.replays.append(seen)
+                seen = False
             if int(self.ins_signals[0].value):
                 self.ins.append(int(self.ins_signals[1].value))
             push, kill, word = self.mark_signals
@@ -129,6 +138,7 @@ class Harness:
         self.sink.clear()
         self.model.reset()
         self.trace = []
+        self.replays = []
 
     async def _idle(self) -> None:
         await FallingEdge(self.dut.clk)
@@ -173,6 +183,7 @@ class Harness:
         await self._idle()
         results = [r for r, _ in self.trace[first:]]
         assert results == self.model.trace[first:], f"{ctx}: search results differ"
+        assert self.replays[first:] == self.model.replays[first:], f"{ctx}: replayed searches differ"
         stamps = [c for _, c in self.trace[first:]]
         want_stamps = self.model.stamps[first:]
         for k in range(1, len(stamps)):
@@ -266,6 +277,29 @@ async def corners_on(h: Harness) -> None:
     await h.load(_samples(rng, 6, 64))
     await h.epoch(_samples(rng, 30, 64))
     await h.epoch(_samples(rng, 30, 64))
+
+
+async def replays_on(h: Harness) -> None:
+    """Searches replayed: groups of three nodes A (x, 10), B (x + 10, 10), C (x, 2) under max_age 1;
+    a sample between A and B links them, one between A and C links those and removes (A, B), so B,
+    left without edges, is killed late (the sweep of the next sample already runs); the next sample on
+    B finds B as its winner in the first pass, and the search is replayed without it. Shared with
+    tb_gng_loop."""
+    rng = random.Random(10)
+    groups = [10 + 50 * g for g in range(min(4, N_MAX // 4))]
+    nodes = [p for x in groups for p in ((x, 10), (x + 10, 10), (x, 2))]
+    await h.configure(len(nodes), 1)
+    h.cfg.update(rate_win=1 << 12, rate_neigh=1 << 10, min_dist2=0)
+    await h.set_params({"rate_win": 1 << 12, "rate_neigh": 1 << 10, "min_dist2": 0})
+    await h.load(nodes)
+    first = len(h.model.replays)
+    await h.epoch([p for x in groups for p in ((x + 4, 10), (x, 7), (x + 10, 10))] + _samples(rng, 10, 200))
+    assert sum(h.model.replays[first:]) >= len(groups), h.model.replays[first:]
+
+
+@cocotb.test()
+async def replays(dut) -> None:
+    await replays_on(await _start(dut, 11))
 
 
 @cocotb.test()

@@ -43,9 +43,10 @@ module gng_accel #(
     reg        mark_chk;    // a mark word written last cycle: its overflow is flagged now (a register off the path)
     reg [31:0] mark_word;
 
-    wire        kbusy, kdone;
+    wire        kbusy, kdone, kroot;
+    reg         kd_pend;    // the kernel done, its root unit still running: ap_done when it is idle
     /* verilator lint_off UNUSEDSIGNAL */  // the host polls done: a search's early result is gng_loop_core's
-    wire        kres, ktail;
+    wire        kres;
     /* verilator lint_on UNUSEDSIGNAL */
     wire [4:0]  list_count;
     wire [31:0] cycles, res_win, res_max;
@@ -53,7 +54,7 @@ module gng_accel #(
     wire [`GNG_DSUM_BITS-1:0] dsum;
     wire [CW-1:0] res_x, res_y;
     wire        res_valid;
-    wire        busy_any = kbusy | kstart;
+    wire        busy_any = kbusy | kstart | kd_pend | kroot;
     // list length once a push still in flight to the kernel has landed (the kernel clamps it)
     wire [5:0]  list_sum = {1'b0, list_count} + (mark_push ? {4'b0000, mark_word[`GNG_MARK_COUNT_LSB +: 2]} : 6'd0);
 
@@ -61,8 +62,9 @@ module gng_accel #(
         .clk(clk), .rst(rst), .start(kstart), .cmd(cmd_r),
         .arg0(arg0), .arg1(arg1), .arg2(arg2), .arg3(arg3),
         .n_active(n_active), .rate_win(rate_win), .rate_neigh(rate_neigh), .decay(decay),
-        .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
-        .busy(kbusy), .done(kdone), .res_ready(kres), .tail(ktail), .list_count(list_count), .cycles(cycles),
+        .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(1'b0),
+        .mark_word(mark_word), .hold(1'b0),
+        .busy(kbusy), .done(kdone), .res_ready(kres), .root_busy(kroot), .list_count(list_count), .cycles(cycles),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid)
     );
@@ -100,6 +102,7 @@ module gng_accel #(
             min_dist2 <= 0;
             kstart <= 1'b0;
             ap_done <= 1'b0;
+            kd_pend <= 1'b0;
             drop <= 1'b0;
             mark_push <= 1'b0;
             mark_kill <= 1'b0;
@@ -112,7 +115,12 @@ module gng_accel #(
             // entries beyond LIST_MAX are dropped: the cycle after the write, its push still in flight,
             // list_sum is the length it asks for; the flag is set before any read can see the list
             if (mark_chk && list_sum > `GNG_LIST_MAX) drop <= 1'b1;
-            if (kdone) ap_done <= 1'b1;
+            // a command is done when the kernel is and a search's root unit too (dsum final, the kernel free)
+            if (kdone) kd_pend <= 1'b1;
+            if ((kdone || kd_pend) && !kroot) begin
+                ap_done <= 1'b1;
+                kd_pend <= 1'b0;
+            end
             if (wr_fire) begin
                 if (waddr == `GNG_REG_CTRL) begin
                     if (wdata[`GNG_CTRL_DROP_BIT]) drop <= 1'b0;

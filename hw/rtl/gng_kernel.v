@@ -1,9 +1,20 @@
-// GNG kernel: node memory in LANES banks, a fused sweep (apply pending moves, kills, decay; nearest-two
-// search and arg-max error; then the winner's error += sqrt(dist2)), node write/read, clear.
+// GNG kernel: node memory in LANES banks, a fused sweep (apply pending moves, kills, decay and error adds;
+// nearest-two search and arg-max error), node write/read, clear.
 // Node n lives in bank n % LANES, row n / LANES. Cycle counts are in docs/accelerator.md.
-// A search's result (res_win) is there, with a one-cycle res_ready, SQRT_CYCLES + SEARCH_EXTRA + 1 cycles
-// before its done: the square root and the winner's error add run on (`tail`), and marks for the next
-// sweep are taken meanwhile, so gng_loop_core's sequencer works on the result while they finish.
+// A search's result (res_win) is there with a one-cycle res_ready, a cycle before its done. Its square
+// root runs on in the background (the distance sum, dsum) and the winner's error += root becomes a
+// pending add, applied after the decay by a later sweep's stage C when it reads the winner's row: the
+// first non-search sweep, else the second search sweep after it; pre-decayed (root * decay**nd, nd the
+// decays since its search, the applying sweep's included), so the error is NeuPy's whichever sweep
+// applies it. A sweep that applies an add whose values are not ready yet waits (S_RWAIT), and a result
+// waits while the root unit is busy with the last one (S_HOLD). At most two adds are pending. `cycles`
+// counts from the start to done and on while the search's root unit runs (root_busy; gng_accel's host
+// waits for it).
+// Early start (gng_loop_core): kills pushed with mark_late go to a late list that the running sweep
+// does not apply. A search's result waits while `hold` is high (the last sample's update still running)
+// or late kills exist (S_HOLD); then the late list becomes the mark list, and if the winner or second is
+// one of them the result is void and a replay pass searches again applying only those kills (no moves,
+// no decay, no adds: the first pass applied them); otherwise they stay for the next sweep.
 `timescale 1ns / 1ps
 `include "gng_spec.vh"
 
@@ -28,11 +39,13 @@ module gng_kernel #(
     input  wire [`GNG_DIST2_BITS-1:0]    min_dist2,
     input  wire                          mark_push,
     input  wire                          mark_kill,
+    input  wire                          mark_late,  // a kill pushed now goes to the late list
     input  wire [31:0]                   mark_word,
+    input  wire                          hold,       // a search's result waits while high
     output wire                          busy,
     output reg                           done,
     output reg                           res_ready,  // a search's res_win is valid (one cycle, before done)
-    output wire                          tail,       // busy with that search's root and error add, done not yet due
+    output wire                          root_busy,  // a search's root, its dsum add and its add's values running
     output wire [4:0]                    list_count,
     output reg  [31:0]                   cycles,
     output reg  [31:0]                   res_win,
@@ -72,8 +85,9 @@ module gng_kernel #(
         end
     endgenerate
 
-    localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_SQRT = 4'd3, S_WADD1 = 4'd4,
-               S_WADD2 = 4'd5, S_NODE1 = 4'd6, S_NODE2 = 4'd7, S_CLEAR = 4'd8, S_DONE = 4'd9;
+    localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_HOLD = 4'd3, S_RWAIT = 4'd4,
+               S_NODE1 = 4'd6, S_NODE2 = 4'd7, S_CLEAR = 4'd8, S_DONE = 4'd9;
+    localparam AW_ = SW + 1;                          // an applied add: one root's value, or two summed
     localparam DLO = (DW + 1) / 2;                   // the distance sum is added in two halves
     localparam [KN-1:0] NEAR_NONE = {KN{1'b1}};     // neutral keys: no node, never chosen
     localparam [KM-1:0] MAX_NONE = {KM{1'b0}};
@@ -93,30 +107,42 @@ module gng_kernel #(
     reg [`GNG_SAMPLE_BITS-1:0] prev_x, prev_y;
     reg           win_pend;
     reg [IW-1:0]  win_idx;
-    reg [SW-1:0]  root_r;
     reg [KN-1:0]  run1, run2;
     reg [KM-1:0]  run_max;
     reg [MEB-1:0] list_idx [0:LM-1];
     reg           list_k [0:LM-1];
     reg [4:0]     list_len;
-    // the winner's error += root, in two halves (low SW bits with carry, then the increment)
-    reg [EW-1:0]  e_sel_r;
-    reg [SW:0]    w_lo;
-    reg [EW-SW-1:0] w_hi;
-    reg           w_hi_ones;
+    reg [MEB-1:0] late_idx [0:LM-1];  // late kills (early start), the mark list once the result is released
+    reg [4:0]     late_len;
+    reg           hit_r;              // the winner or second is a late kill (registered from run1, run2)
+    reg           replay;             // the pass running is a replay
+    // pending error adds, two slots: node, decays so far (nd), seen by a search start, values ready,
+    // root * decay**0..2; app: the slots the sweep running applies, xv their values (same node: summed)
+    reg [1:0]     pa_v, pa_old, pa_rdy, app;
+    reg [IW-1:0]  pa_idx [0:1];
+    reg [1:0]     pa_nd [0:1];
+    reg [SW-1:0]  pa_r0 [0:1];
+    reg [SW-1:0]  pa_r1 [0:1];
+    reg [SW-1:0]  pa_r2 [0:1];
+    reg           same_r;
+    reg [AW_-1:0] xv0, xv1;
+    // the root unit: the distance sum in two halves, the root and its two decayed copies into a slot
+    reg [1:0]     rt_st;
+    reg           rt_busy;            // from a root's start to its add's values ready
+    reg           rt_has;
+    reg           rt_slot;
     reg           dcarry;
     // rows a sweep covers, precomputed from n_active (stable a cycle before any start)
     reg [`GNG_N_ACTIVE_BITS-1:0] nm1_r;
     reg           nz_r, big_r;
 
     wire [2:0]  op = cmd_r[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS];
-    wire        f_decay = cmd_r[`GNG_CMD_DECAY_BIT];
+    wire        f_decay = cmd_r[`GNG_CMD_DECAY_BIT] && !replay;  // a replay applies the late kills only
     wire        f_search = cmd_r[`GNG_CMD_SEARCH_BIT];
     wire [`GNG_SAMPLE_BITS-1:0] smp_x = cmd_r[`GNG_CMD_X_LSB +: `GNG_SAMPLE_BITS];
     wire [`GNG_SAMPLE_BITS-1:0] smp_y = cmd_r[`GNG_CMD_Y_LSB +: `GNG_SAMPLE_BITS];
-    // one node's slot: the argument of WRITE/READ, or the winner while its error is updated
-    wire          win_phase = (state == S_SQRT) || (state == S_WADD1) || (state == S_WADD2);
-    wire [IW-1:0] node_sel = win_phase ? run1[IW-1:0] : arg0[IW-1:0];
+    // one node's slot: the argument of WRITE/READ
+    wire [IW-1:0] node_sel = arg0[IW-1:0];
     wire [ROWW-1:0] node_row;
     wire [LB > 0 ? LB-1 : 0:0] node_lane;
     generate
@@ -142,7 +168,7 @@ module gng_kernel #(
                                     big_r ? ROWS[CNTW-1:0] - 1'b1 : nm1_sh[CNTW-1:0];
 
     assign busy = (state != S_IDLE);
-    assign tail = win_phase;
+    assign root_busy = rt_busy;
     assign list_count = list_len;
 
     // ---------------------------------------------------------------- per-lane datapath
@@ -163,31 +189,34 @@ module gng_kernel #(
     // holds, so the packed design would show paths that are in fact cut by registers.
     wire [LANES*KN-1:0] keys_near;
     wire [LANES*KM-1:0] keys_max;
-    wire            rd_en = (state == S_SWEEP) || (state == S_NODE1) || (state == S_SQRT);
+    wire            rd_en = (state == S_SWEEP) || (state == S_NODE1);
     wire [ROWW-1:0] rd_addr = (state == S_SWEEP) ? rd_row[ROWW-1:0] : node_row;
     wire [ROWW-1:0] wr_addr = (state == S_CLEAR) ? rd_row[ROWW-1:0] :
                               node_path ? node_row : c_row;
     wire [LANES*CW-1:0] q_x_all, q_y_all;
     wire [LANES*EW-1:0] q_e_all;
     wire [LANES-1:0]    q_v_all;
-    // the node write path (WRITE, and the winner's error += sqrt), one lane at a time
-    wire          node_path = (state == S_NODE1) || (state == S_WADD2);
-    wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE) || (state == S_WADD2 && !skip_r);
-    wire [EW-SW-1:0] w_hi_inc = w_hi + {{(EW-SW-1){1'b0}}, w_lo[SW]};
-    wire [EW-1:0] w_sum = (w_hi_ones && w_lo[SW]) ? {EW{1'b1}} : {w_hi_inc, w_lo[SW-1:0]};
+    // the node write path (WRITE), one lane at a time
+    wire          node_path = (state == S_NODE1);
+    wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE);
     // marks and the pending winner: the row part of each entry is compared once for all lanes, a cycle
     // ahead against the row being read (rd_row, which s1_row takes), so stage A starts from a register;
     // the list and the pending winner do not change while a sweep reads its rows
     reg [LM-1:0] row_hit;
     reg          win_row_hit;
+    reg [1:0]    add_row_hit;       // the same for the pending adds the sweep applies
     /* verilator lint_off UNUSEDSIGNAL */
     wire [31:0]  win_row_w = {{(32-IW){1'b0}}, win_idx} >> LB;
+    wire [31:0]  add_row_w0 = {{(32-IW){1'b0}}, pa_idx[0]} >> LB;
+    wire [31:0]  add_row_w1 = {{(32-IW){1'b0}}, pa_idx[1]} >> LB;
     /* verilator lint_on UNUSEDSIGNAL */
     integer r;
     always @(posedge clk) begin
         for (r = 0; r < LM; r = r + 1)
             row_hit[r] <= (r < list_len) && (list_idx[r][MEB-1:LB] == {{(MEB-LB-ROWW){1'b0}}, rd_row[ROWW-1:0]});
         win_row_hit <= win_pend && (win_row_w[ROWW-1:0] == rd_row[ROWW-1:0]);
+        add_row_hit[0] <= app[0] && (add_row_w0[ROWW-1:0] == rd_row[ROWW-1:0]);
+        add_row_hit[1] <= app[1] && !same_r && (add_row_w1[ROWW-1:0] == rd_row[ROWW-1:0]);
     end
 
     genvar g;
@@ -222,13 +251,17 @@ module gng_kernel #(
                 end
             end
             wire is_w = win_row_hit && (LANES == 1 || win_idx[LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
+            wire is_a0 = add_row_hit[0] && (LANES == 1 || pa_idx[0][LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
+            wire is_a1 = add_row_hit[1] && (LANES == 1 || pa_idx[1][LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
             wire signed [CW:0] dx1 = $signed({1'b0, prev_x, {FRAC{1'b0}}}) - $signed({1'b0, q_x});
             wire signed [CW:0] dy1 = $signed({1'b0, prev_y, {FRAC{1'b0}}}) - $signed({1'b0, q_y});
             (* keep *) reg signed [CW:0] a_dx, a_dy;  // keep: the registers around the multipliers
             reg [CW-1:0] a_x, a_y;
             (* keep *) reg [EW-1:0] a_e;              //   stay in the fabric (see the note above)
             reg          a_v, a_w, a_mv, a_k;
+            reg [AW_-1:0] a_add;                      // the error add of this node (0: none)
             always @(posedge clk) begin
+                a_add <= is_a0 ? xv0 : (is_a1 ? xv1 : {AW_{1'b0}});
                 a_dx <= dx1;
                 a_dy <= dy1;
                 a_x <= q_x;
@@ -253,7 +286,9 @@ module gng_kernel #(
             reg [EW-1:0] b_e;
             (* keep *) reg [EW-1:0] b_ep;
             reg          b_v, b_mv, b_k;
+            reg [AW_-1:0] b_add;
             always @(posedge clk) begin
+                b_add <= a_add;
                 b_tx <= px[RFRAC-1 +: CW+1];
                 b_ty <= py[RFRAC-1 +: CW+1];
                 b_x <= a_x;
@@ -265,32 +300,29 @@ module gng_kernel #(
                 b_k <= a_k;
             end
 
-            // stage C: moved coordinates, kill, decay
+            // stage C: moved coordinates, kill, decay, then the error add (saturating)
             /* verilator lint_off UNUSEDSIGNAL */
             wire [CW:0]  mx = {b_x, 1'b1} + b_tx;
             wire [CW:0]  my = {b_y, 1'b1} + b_ty;
             /* verilator lint_on UNUSEDSIGNAL */
+            wire [EW:0]  e_sum = {1'b0, f_decay ? b_ep : b_e} + {{(EW+1-AW_){1'b0}}, b_add};
             reg [CW-1:0] c_x, c_y;
             reg [EW-1:0] c_e;
             reg          c_v;
             always @(posedge clk) begin
                 c_x <= b_mv ? mx[CW:1] : b_x;
                 c_y <= b_mv ? my[CW:1] : b_y;
-                c_e <= b_k ? {EW{1'b0}} : (f_decay ? b_ep : b_e);
+                c_e <= b_k ? {EW{1'b0}} : (e_sum[EW] ? {EW{1'b1}} : e_sum[EW-1:0]);
                 c_v <= b_v && !b_k;
             end
 
             // stage D: write-back, and the difference to the new sample
             wire          we = (state == S_CLEAR) || (node_we && node_lane == g) ||
                                (c_valid && state != S_CLEAR && !node_path);
-            wire [CW-1:0] wx = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg1[CW-1:0] :
-                               (state == S_WADD2) ? q_x : c_x;
-            wire [CW-1:0] wy = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg2[CW-1:0] :
-                               (state == S_WADD2) ? q_y : c_y;
-            wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : (state == S_NODE1) ? arg3[EW-1:0] :
-                                   (state == S_WADD2) ? w_sum : c_e;
-            wire          wv = (state == S_CLEAR) ? 1'b0 : (state == S_NODE1) ? arg0[`GNG_ARG0_VALID_BIT] :
-                               (state == S_WADD2) ? 1'b1 : c_v;
+            wire [CW-1:0] wx = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg1[CW-1:0] : c_x;
+            wire [CW-1:0] wy = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg2[CW-1:0] : c_y;
+            wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : (state == S_NODE1) ? arg3[EW-1:0] : c_e;
+            wire          wv = (state == S_CLEAR) ? 1'b0 : (state == S_NODE1) ? arg0[`GNG_ARG0_VALID_BIT] : c_v;
 
             always @(posedge clk) begin
                 if (we) begin
@@ -451,25 +483,53 @@ module gng_kernel #(
     reg [KM-1:0] rowm_r;
     reg [2:0]    pc;                 // {run1 <= row1, run2 <= row1, run1 <= row2}
     reg          pmc;                // run_max >= row_max
-    wire         run_clear = (state == S_IDLE) && start;
+    // ---------------------------------------------------------------- the result and its hold
+    wire [DW-1:0] win_d2 = run1[IW +: DW];
+    wire          found2 = !run2[KN-1];
+    wire          skip = (win_d2 < min_dist2);
+    wire          finish = (state == S_DRAIN) && (drain == 0);
+    // a result waits for the hold, the late kills' check, and the root unit (the last root and its add)
+    wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
+    wire          hold_over = (state == S_HOLD) && !hold && !rt_busy;
+    // the result is released: a first pass that need not wait, a replay, or the wait over and no late
+    // kill among the winner and second
+    wire          res_now = (finish && f_search && (replay || !wait_late)) || (hold_over && !hit_r);
+    wire          replay_go = hold_over && hit_r;
+    wire          run_clear = ((state == S_IDLE) && start) || replay_go;
+    integer lh;
+    always @(posedge clk) begin  // run1, run2 are final from the finish on; the list is a cycle late
+        hit_r <= 1'b0;
+        for (lh = 0; lh < LM; lh = lh + 1)
+            if (lh < late_len && found2 && (late_idx[lh] == {{(MEB-IW){1'b0}}, run1[IW-1:0]} ||
+                                            late_idx[lh] == {{(MEB-IW){1'b0}}, run2[IW-1:0]}))
+                hit_r <= 1'b1;
+    end
+
     wire [KN-1:0] m1 = run_clear ? NEAR_NONE : pc[2] ? run1 : row1_r;
     wire [KN-1:0] m2 = run_clear ? NEAR_NONE :
                        pc[2] ? (pc[1] ? run2 : row1_r) : (pc[0] ? run1 : row2_r);
     wire [KM-1:0] mm = run_clear ? MAX_NONE : pmc ? run_max : rowm_r;
 
     // ---------------------------------------------------------------- square root of the winner
-    wire [DW-1:0] win_d2 = run1[IW +: DW];
-    wire          found2 = !run2[KN-1];
-    wire          skip = (win_d2 < min_dist2);
-    reg           skip_r;
-    wire          finish = (state == S_DRAIN) && (drain == 0);
-    wire          sqrt_start = finish && f_search && found2;
+    wire          sqrt_start = res_now && found2;
     wire          sqrt_done;
     wire [SW-1:0] sqrt_root;
     gng_isqrt #(.IN_BITS(DW), .PER_CYCLE(`GNG_SQRT_BITS_PER_CYCLE)) u_sqrt (
         .clk(clk), .rst(rst), .start(sqrt_start), .value(win_d2),
         .done(sqrt_done), .root(sqrt_root)
     );
+    (* keep *) reg [SW-1:0] root_r;                      // keep: the registers around the two multipliers
+    (* keep *) reg [SW-1:0] rp1, rp2;                    //   stay in the fabric (see the lane note)
+    /* verilator lint_off UNUSEDSIGNAL */  // floor(root * decay / 2**RFRAC) <= root: SW bits
+    wire [SW+RW-1:0] rp1_next = root_r * decay;
+    wire [SW+RW-1:0] rp2_next = rp1 * decay;
+    /* verilator lint_on UNUSEDSIGNAL */
+    // the values a sweep applies, by each slot's decay count; two adds of one node summed in slot 0
+    wire [SW-1:0] pv0 = (pa_nd[0] == 2'd0) ? pa_r0[0] : (pa_nd[0] == 2'd1) ? pa_r1[0] : pa_r2[0];
+    wire [SW-1:0] pv1 = (pa_nd[1] == 2'd0) ? pa_r0[1] : (pa_nd[1] == 2'd1) ? pa_r1[1] : pa_r2[1];
+    // a sweep's start: the slots it applies (all for a plain sweep, those a search start saw before)
+    wire [1:0]    app_next = cmd[`GNG_CMD_SEARCH_BIT] ? (pa_v & pa_old) : pa_v;
+    wire          new_slot = pa_v[0];                   // the slot a new add takes (one is free then)
 
     // ---------------------------------------------------------------- sequencing
     integer p;
@@ -479,8 +539,6 @@ module gng_kernel #(
         nz_r <= (n_active != 0);
         big_r <= (n_active > N_MAX[`GNG_N_ACTIVE_BITS-1:0]);
         lane_r <= node_lane;
-        skip_r <= skip;  // run1 is final from the last drain cycle on: used in S_SQRT and S_WADD2
-        e_sel_r <= sel_e;
         row1_r <= root1;
         row2_r <= root2;
         rowm_r <= rootm;
@@ -489,6 +547,10 @@ module gng_kernel #(
         run_max <= mm;
         pc <= {m1[KN-1:IW] <= root1[KN-1:IW], m2[KN-1:IW] <= root1[KN-1:IW], m1[KN-1:IW] <= root2[KN-1:IW]};
         pmc <= mm[KM-1:IW] >= rootm[KM-1:IW];
+        xv0 <= {1'b0, pv0} + (same_r ? {1'b0, pv1} : {AW_{1'b0}});
+        xv1 <= {1'b0, pv1};
+        rp1 <= rp1_next[RFRAC +: SW];
+        rp2 <= rp2_next[RFRAC +: SW];
         done <= 1'b0;
         res_ready <= 1'b0;
         if (rst) begin
@@ -511,7 +573,6 @@ module gng_kernel #(
             win_idx <= 0;
             root_r <= 0;
             lane_r <= 0;
-            skip_r <= 1'b0;
             row1_r <= NEAR_NONE;
             row2_r <= NEAR_NONE;
             rowm_r <= MAX_NONE;
@@ -521,6 +582,17 @@ module gng_kernel #(
             pc <= 3'b111;
             pmc <= 1'b1;
             list_len <= 5'd0;
+            late_len <= 5'd0;
+            replay <= 1'b0;
+            pa_v <= 2'b00;
+            pa_old <= 2'b00;
+            pa_rdy <= 2'b00;
+            app <= 2'b00;
+            same_r <= 1'b0;
+            rt_st <= 2'd0;
+            rt_busy <= 1'b0;
+            rt_has <= 1'b0;
+            rt_slot <= 1'b0;
             cycles <= 32'd0;
             res_win <= 32'd0;
             res_max <= 32'd0;
@@ -532,7 +604,8 @@ module gng_kernel #(
             res_err <= 0;
             res_valid <= 1'b0;
         end else begin
-            if (busy) cycles <= cycles + 32'd1;
+            // start to done, and on while a search's root unit runs (the MMIO host waits for both)
+            if (busy || rt_busy) cycles <= cycles + 32'd1;
             s1_valid <= (state == S_SWEEP);
             s1_row <= rd_row[ROWW-1:0];
             a_valid <= s1_valid;
@@ -547,7 +620,13 @@ module gng_kernel #(
             e_row <= d_row;
             f_valid <= e_valid;
             f_row <= e_row;
-            if (mark_push && (state == S_IDLE || win_phase || state == S_DONE)) begin  // the list is the next sweep's
+            if (mark_push && mark_late && mark_kill) begin  // a late kill: kept apart until the result
+                /* verilator lint_off WIDTHEXPAND */
+                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                    if (p < mark_count && late_len + p < LM) late_idx[late_len + p] <= mark_word[p*MEB +: MEB];
+                /* verilator lint_on WIDTHEXPAND */
+                late_len <= (late_len + mark_count > LM) ? LM[4:0] : late_len + mark_count;
+            end else if (mark_push && (state == S_IDLE || state == S_DONE)) begin  // the list is the next sweep's
                 /* verilator lint_off WIDTHEXPAND */
                 for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
                     if (p < mark_count && list_len + p < LM) begin
@@ -558,6 +637,31 @@ module gng_kernel #(
                 /* verilator lint_on WIDTHEXPAND */
                 list_len <= (list_len + mark_count > LM) ? LM[4:0] : list_len + mark_count;
             end
+            // the root unit: root, then the distance sum's halves and the two decayed copies
+            case (rt_st)
+                2'd0: if (sqrt_done) begin
+                    root_r <= sqrt_root;
+                    rt_st <= 2'd1;
+                end
+                2'd1: begin
+                    {dcarry, dsum[DSH-1:0]} <= {1'b0, dsum[DSH-1:0]} + {{(DSH+1-SW){1'b0}}, root_r};
+                    if (rt_has) pa_r0[rt_slot] <= root_r;
+                    rt_st <= 2'd2;
+                end
+                2'd2: begin
+                    dsum[`GNG_DSUM_BITS-1:DSH] <= dsum[`GNG_DSUM_BITS-1:DSH] + {{(`GNG_DSUM_BITS-DSH-1){1'b0}}, dcarry};
+                    if (rt_has) pa_r1[rt_slot] <= rp1;
+                    rt_st <= 2'd3;
+                end
+                default: begin
+                    if (rt_has) begin
+                        pa_r2[rt_slot] <= rp2;
+                        pa_rdy[rt_slot] <= 1'b1;
+                    end
+                    rt_busy <= 1'b0;
+                    rt_st <= 2'd0;
+                end
+            endcase
             case (state)
                 S_IDLE: if (start) begin
                     cmd_r <= cmd;
@@ -565,11 +669,26 @@ module gng_kernel #(
                     rd_row <= 0;
                     last_row <= last_row_next;
                     case (cmd[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS])
-                        `GNG_OP_SWEEP: state <= S_SWEEP;
+                        `GNG_OP_SWEEP: begin
+                            // the pending adds: the applied ones leave (their values stay for the
+                            // sweep), every one counts this sweep's decay, a search start marks them seen
+                            app <= app_next;
+                            same_r <= (&app_next) && pa_idx[0] == pa_idx[1];
+                            pa_v <= pa_v & ~app_next;
+                            if (cmd[`GNG_CMD_SEARCH_BIT]) pa_old <= pa_v;
+                            if (cmd[`GNG_CMD_DECAY_BIT]) begin
+                                if (pa_v[0]) pa_nd[0] <= pa_nd[0] + 2'd1;
+                                if (pa_v[1]) pa_nd[1] <= pa_nd[1] + 2'd1;
+                            end
+                            state <= ((app_next & ~pa_rdy) != 2'b00) ? S_RWAIT : S_SWEEP;
+                        end
                         `GNG_OP_WRITE, `GNG_OP_READ: state <= S_NODE1;
                         `GNG_OP_CLEAR: state <= S_CLEAR;
                         default: state <= S_DONE;
                     endcase
+                end
+                S_RWAIT: begin  // an applied add's root is not in yet: the sweep starts when it is
+                    if ((app & ~pa_rdy) == 2'b00) state <= S_SWEEP;
                 end
                 S_SWEEP: begin
                     rd_row <= rd_row + 1'b1;
@@ -582,38 +701,31 @@ module gng_kernel #(
                     if (drain != 5'd0) begin
                         drain <= drain - 5'd1;
                     end else begin
-                        res_max <= run_max[KM-1] ? {1'b1, {(31-IW){1'b0}}, ~run_max[IW-1:0]} : 32'd0;
-                        res_maxerr <= run_max[KM-1] ? run_max[IW +: EW] : {EW{1'b0}};
+                        if (!replay) begin
+                            res_max <= run_max[KM-1] ? {1'b1, {(31-IW){1'b0}}, ~run_max[IW-1:0]} : 32'd0;
+                            res_maxerr <= run_max[KM-1] ? run_max[IW +: EW] : {EW{1'b0}};
+                        end
                         list_len <= 5'd0;
                         win_pend <= 1'b0;
-                        res_ready <= f_search;
-                        if (f_search) begin
-                            res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, run2[IW-1:0],
-                                                 skip, {(`GNG_INDEX_BITS-IW){1'b0}}, run1[IW-1:0]} : 32'd0;
-                        end
-                        state <= sqrt_start ? S_SQRT : S_DONE;
+                        app <= 2'b00;
+                        replay <= 1'b0;
+                        state <= (f_search && !replay && wait_late) ? S_HOLD : S_DONE;
                     end
                 end
-                S_SQRT: if (sqrt_done) begin
-                    root_r <= sqrt_root;
-                    if (!skip_r) begin
-                        win_pend <= 1'b1;
-                        win_idx <= run1[IW-1:0];
-                        prev_x <= smp_x;
-                        prev_y <= smp_y;
+                S_HOLD: if (hold_over) begin  // the late kills become the list: applied by a replay or the next sweep
+                    for (p = 0; p < LM; p = p + 1) begin
+                        list_idx[p] <= late_idx[p];
+                        list_k[p] <= 1'b1;
                     end
-                    state <= S_WADD1;
-                end
-                S_WADD1: begin
-                    w_lo <= {1'b0, e_sel_r[SW-1:0]} + {1'b0, root_r};
-                    w_hi <= e_sel_r[EW-1:SW];
-                    w_hi_ones <= &e_sel_r[EW-1:SW];
-                    {dcarry, dsum[DSH-1:0]} <= {1'b0, dsum[DSH-1:0]} + {{(DSH+1-SW){1'b0}}, root_r};
-                    state <= S_WADD2;
-                end
-                S_WADD2: begin  // the winner's error += sqrt is written in this cycle
-                    dsum[`GNG_DSUM_BITS-1:DSH] <= dsum[`GNG_DSUM_BITS-1:DSH] + {{(`GNG_DSUM_BITS-DSH-1){1'b0}}, dcarry};
-                    state <= S_DONE;
+                    list_len <= late_len;
+                    late_len <= 5'd0;
+                    if (hit_r) begin
+                        replay <= 1'b1;
+                        rd_row <= 0;
+                        state <= S_SWEEP;
+                    end else begin
+                        state <= S_DONE;
+                    end
                 end
                 S_NODE1: state <= S_NODE2;
                 S_NODE2: begin
@@ -629,7 +741,9 @@ module gng_kernel #(
                     rd_row <= rd_row + 1'b1;
                     if (rd_row == ROWS[CNTW-1:0] - 1'b1) state <= S_DONE;
                     list_len <= 5'd0;
+                    late_len <= 5'd0;
                     win_pend <= 1'b0;
+                    pa_v <= 2'b00;
                     dsum <= 0;
                     prev_x <= 0;
                     prev_y <= 0;
@@ -639,6 +753,26 @@ module gng_kernel #(
                     state <= S_IDLE;
                 end
             endcase
+            // a released result: the pending winner's move for the next sweep, its root and error add
+            if (res_now) begin
+                res_ready <= 1'b1;
+                rt_busy <= found2;
+                res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, run2[IW-1:0],
+                                     skip, {(`GNG_INDEX_BITS-IW){1'b0}}, run1[IW-1:0]} : 32'd0;
+                rt_has <= found2 && !skip;
+                rt_slot <= new_slot;
+                if (found2 && !skip) begin
+                    win_pend <= 1'b1;
+                    win_idx <= run1[IW-1:0];
+                    prev_x <= smp_x;
+                    prev_y <= smp_y;
+                    pa_v[new_slot] <= 1'b1;
+                    pa_old[new_slot] <= 1'b0;
+                    pa_rdy[new_slot] <= 1'b0;
+                    pa_nd[new_slot] <= 2'd0;
+                    pa_idx[new_slot] <= run1[IW-1:0];
+                end
+            end
         end
     end
 endmodule

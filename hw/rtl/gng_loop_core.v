@@ -2,10 +2,16 @@
 // samples arrive on an AXI4-Stream and each runs, with no host access in between:
 //   1. gng_kernel's fused sweep with search (the marks of the previous sample applied first, the errors
 //      decayed if the previous sample was an update);
-//   2. gng_loop_seq on the search result, as soon as the kernel has it (res_ready): the adjacency's
-//      UPDATE(winner, second) and the marks of the next sweep (the winner's surviving neighbours move,
-//      the nodes left without edges are killed), while the kernel takes the winner's square root and
-//      adds it to its error; the next kernel command waits for that (S_KSTART).
+//   2. gng_loop_seq on the search result (res_ready): the adjacency's UPDATE(winner, second) and the
+//      marks of the next sweep (the winner's surviving neighbours move, the nodes left without edges are
+//      killed), while the kernel's square root runs in the background (the winner's error add is a
+//      pending item of a later sweep).
+// Early start: after an update that is neither an insertion point nor the epoch's last sample, the next
+// sample is taken as soon as the sequencer's moves are out (`moved`, row a final) and its sweep runs
+// beside the rest of the update; that update's kills go to the kernel's late list (mark_late) and the
+// sweep's result is held (k_hold) until the update is finished, in working cycles (see `cycles`): then a
+// late kill as winner or second replays the search (gng_kernel). The list takes the late kills and the
+// next sample's marks, 2 (DEG + 1) at most, checked against LIST_MAX.
 // After the epoch's last sample (TLAST) a flush sweep (no search) applies the last marks and decay, then
 // the node and edge tables go out on the output stream, TLAST on the last word, and irq rises (until
 // irq_ack).
@@ -28,9 +34,10 @@
 // the insertion phase are forgotten); host_clear_edges empties the adjacency.
 // `cycles` counts the working cycles (not those waiting for a sample, not those with an output word held
 // by TREADY low): a sample costs the kernel's sweep up to its result + the sequencer's command +
-// LOOP_SAMPLE_OVERHEAD, + the cycles its kernel start waits for the last search's root (after a sample
-// without an update); the cycles idle for a sample while the kernel is on a root count too, so the
-// count does not depend on the stream's pauses.
+// LOOP_SAMPLE_OVERHEAD, or after an early start up to the sequencer's `moved` and the next result
+// waits for the update's end. That end is taken in working cycles (the sequencer's cycle count
+// against the working cycles since its start), so neither the kill list nor the hold depends on the
+// stream's pauses.
 // Reset clears the registers, not the node and edge memories (block RAM): clear both first.
 `timescale 1ns / 1ps
 `default_nettype none
@@ -92,6 +99,9 @@ module gng_loop_core #(
         if (N_MAX < 4 || N_MAX < LANES || N_MAX > (1 << `GNG_MARK_ENTRY_BITS) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
             GNG_LOOP_N_MAX_must_be_a_power_of_two_from_max_4_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
         end
+        if (2 * (DEG + 1) > `GNG_LIST_MAX) begin : g_bad_list
+            GNG_LOOP_LIST_MAX_must_hold_two_samples_marks_2_DEG_plus_2 bad_parameter();
+        end
         if (`GNG_LOOP_STAT_WORDS != 3 || `GNG_DSUM_BITS <= 32 || `GNG_DSUM_BITS > 64) begin : g_bad_stats
             GNG_LOOP_STAT_WORDS_must_be_3_updates_and_a_DSUM_of_33_to_64_bits_in_two_words bad_parameter();
         end
@@ -101,7 +111,7 @@ module gng_loop_core #(
                      S_NOUT = 5'd5, S_EDGES = 5'd6, S_EOUT = 5'd7, S_END = 5'd8, S_ENDOUT = 5'd9,
                      S_ICHK = 5'd10, S_ICHK2 = 5'd11, S_INB = 5'd12, S_INB2 = 5'd13, S_ISCAN = 5'd14,
                      S_ISCAN2 = 5'd15, S_IENC = 5'd16, S_IMUL1 = 5'd17, S_IMUL2 = 5'd18, S_IFIN = 5'd19,
-                     S_IEND = 5'd20;
+                     S_IEND = 5'd20, S_EARLY = 5'd21;
     localparam [3:0] P_SAMPLE = 4'd0, P_FLUSH = 4'd1, P_HOST = 4'd2, P_NODE = 4'd3, P_ROW = 4'd4,
                      P_CLEAR = 4'd5, P_IFLUSH = 4'd6, P_IROW = 4'd7, P_INB = 4'd8, P_ITOP = 4'd9,
                      P_IWT = 4'd10, P_IWM = 4'd11, P_IWN = 4'd12, P_ISPLIT = 4'd13;
@@ -116,6 +126,10 @@ module gng_loop_core #(
     reg [3:0]    phase;
     reg [31:0]   cmd_r, arg0_r, arg1_r, arg2_r, arg3_r;
     reg          last_r, pend;
+    // the sample's update: booked (its first sequencer cycle), an insertion due after it, an early start
+    reg          booked, ins_due, early;
+    reg          k_hold, s_seen;   // the kernel's result held; the sequencer's done seen
+    reg [15:0]   vc;               // working cycles since the sequencer's start
     reg [IW-1:0] slot;
     reg [1:0]    wsel;
     reg [15:0]   edges;
@@ -143,20 +157,29 @@ module gng_loop_core #(
     // n_cur - 1, registered (n_cur changes only at a host command or an insertion, many cycles before the
     // write-back and the next scan read it)
     reg [15:0]  n_last;
-    assign s_axis_tready = (state == S_IDLE) && !host_start && !host_clear_edges;
+    wire early_go = (state == S_SWAIT) && (phase == P_SAMPLE) && early && s_moved;
+    // a search's result starts the sequencer at once (its RES_WIN is there with res_ready)
+    wire res_go = (state == S_KWAIT) && (phase == P_SAMPLE) && kres;
+    wire seq_go = (state == S_SSTART) || res_go;
+    assign s_axis_tready = ((state == S_IDLE) && !host_start && !host_clear_edges) || early_go || (state == S_EARLY);
     assign busy = (state != S_IDLE);
     wire take = s_axis_tvalid && s_axis_tready;
     wire held = m_axis_tvalid && !m_axis_tready;
-    wire wait_in = (state == S_IDLE) && !take && !host_start && !host_clear_edges;
+    wire wait_in = s_axis_tready && !take;
+    wire counted = !wait_in && !held;
+    wire [31:0] sample_cmd = (OP_SWEEP << `GNG_CMD_OP_LSB) | (32'd1 << `GNG_CMD_SEARCH_BIT)
+                             | ({31'd0, pend} << `GNG_CMD_DECAY_BIT)
+                             | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_X_LSB +: SB]} << `GNG_CMD_X_LSB)
+                             | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_Y_LSB +: SB]} << `GNG_CMD_Y_LSB);
 
     // ---------------------------------------------------------------- the kernel and the sequencer
-    wire        kdone, kres, ktail, kbusy, sdone, s_updated, mark_push, mark_kill;
+    wire        kdone, kres, kbusy, sdone, s_updated, s_moved, mark_push, mark_kill;
     wire [31:0] mark_word, res_win;
     wire [CB-1:0] res_x, res_y;
     wire [`GNG_ERR_BITS-1:0] res_err;
     wire        res_valid;
     /* verilator lint_off UNUSEDSIGNAL */  // the loop sequences on done; the other results are the host's later
-    wire        sbusy;
+    wire        sbusy, kroot;  // the kernel waits for its root unit itself
     wire [4:0]  list_count;
     wire [31:0] kcycles, res_max;
     wire [`GNG_ERR_BITS-1:0] res_maxerr;
@@ -170,20 +193,21 @@ module gng_loop_core #(
         .clk(clk), .rst(rst), .start(state == S_KSTART), .cmd(cmd_r),
         .arg0(arg0_r), .arg1(arg1_r), .arg2(arg2_r), .arg3(arg3_r),
         .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .decay(decay),
-        .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
-        .busy(kbusy), .done(kdone), .res_ready(kres), .tail(ktail), .list_count(list_count), .cycles(kcycles),
+        .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(early),
+        .mark_word(mark_word), .hold(k_hold),
+        .busy(kbusy), .done(kdone), .res_ready(kres), .root_busy(kroot), .list_count(list_count), .cycles(kcycles),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid));
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
                      (phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
                      (phase == P_ISPLIT) ? `GNG_ADJ_OP_SPLIT : `GNG_ADJ_OP_CLEAR;
     gng_loop_seq #(.N_MAX(N_MAX), .DEG(DEG)) u_seq (
-        .clk(clk), .rst(rst), .start(state == S_SSTART), .op(sop), .result(res_win), .node_a(slot),
+        .clk(clk), .rst(rst), .start(seq_go), .op(sop), .result(res_win), .node_a(slot),
         .node_b(mate), .node_c(new_slot),
-        .max_age(max_age), .busy(sbusy), .done(sdone), .cycles(scycles), .updated(s_updated),
+        .max_age(max_age), .busy(sbusy), .done(sdone), .cycles(scycles), .updated(s_updated), .moved(s_moved),
         .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
         .res_valid(s_valid), .res_nb(s_nb), .res_age(s_age));
-    assign trace_valid = (state == S_SSTART) && (phase == P_SAMPLE);
+    assign trace_valid = res_go;
     assign trace_result = res_win;
 
     // the lowest pending edge entry of the row read, one-hot, and its word (AND-OR)
@@ -291,7 +315,7 @@ module gng_loop_core #(
             in_epoch <= 1'b1;
             n_upd <= 32'd0;
             dsum_base <= dsum;
-        end else if (state == S_SWAIT && sdone && phase == P_SAMPLE && s_updated) begin
+        end else if (state == S_SWAIT && !booked && phase == P_SAMPLE && s_updated) begin
             n_upd <= n_upd + 32'd1;
         end else if (state == S_ENDOUT && m_axis_tready && m_axis_tlast) begin
             in_epoch <= 1'b0;
@@ -314,6 +338,12 @@ module gng_loop_core #(
             arg3_r <= 32'd0;
             last_r <= 1'b0;
             pend <= 1'b0;
+            booked <= 1'b0;
+            ins_due <= 1'b0;
+            early <= 1'b0;
+            k_hold <= 1'b0;
+            s_seen <= 1'b0;
+            vc <= 16'd0;
             slot <= 0;
             wsel <= 2'd0;
             edges <= 16'd0;
@@ -343,7 +373,12 @@ module gng_loop_core #(
             if (irq_ack) irq <= 1'b0;
             // idle for a sample counts while the kernel finishes a search (not its done cycle): a sample
             // taken then waits for it in S_KSTART, so the count is the same whatever the stream pauses
-            if (!(wait_in && !ktail) && !held) cycles <= cycles + 32'd1;
+            if (counted) cycles <= cycles + 32'd1;
+            // the update's end in working cycles: its sequencer done (seen) and as many working cycles
+            // since its start as it took (the same cycle without stream pauses)
+            if (counted) vc <= vc + 16'd1;
+            if (sdone) s_seen <= 1'b1;
+            if (k_hold && (sdone || s_seen) && vc >= scycles) k_hold <= 1'b0;
             lam_m1 <= lam - 1'b1;
             lam_en <= |lam;
             lam_hit <= (lam_cnt >= lam_m1);  // >=: a smaller lam written mid-run is due at once
@@ -370,18 +405,26 @@ module gng_loop_core #(
                     phase <= P_CLEAR;
                     state <= S_SSTART;
                 end else if (take) begin
-                    cmd_r <= (OP_SWEEP << `GNG_CMD_OP_LSB) | (32'd1 << `GNG_CMD_SEARCH_BIT)
-                             | ({31'd0, pend} << `GNG_CMD_DECAY_BIT)
-                             | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_X_LSB +: SB]} << `GNG_CMD_X_LSB)
-                             | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_Y_LSB +: SB]} << `GNG_CMD_Y_LSB);
+                    cmd_r <= sample_cmd;
                     last_r <= s_axis_tlast;
                     phase <= P_SAMPLE;
                     state <= S_KSTART;
                 end
+                S_EARLY: if (take) begin  // an early start waiting for its sample (cycles not counted)
+                    cmd_r <= sample_cmd;
+                    last_r <= s_axis_tlast;
+                    state <= S_KSTART;
+                end
                 S_KSTART: if (!kbusy) state <= S_KWAIT;  // the kernel takes the command (once a search's root is in)
-                S_KWAIT: if (phase == P_SAMPLE ? kres : kdone) begin  // a search: on to the sequencer at its result
+                S_KWAIT: if (phase == P_SAMPLE ? kres : kdone) begin  // a search: the sequencer starts on its result
                     case (phase)
-                        P_SAMPLE: state <= S_SSTART;
+                        P_SAMPLE: begin
+                            booked <= 1'b0;
+                            early <= 1'b0;
+                            s_seen <= 1'b0;
+                            vc <= 16'd1;
+                            state <= S_SWAIT;
+                        end
                         P_FLUSH: begin  // the write-back: READ slot 0
                             pend <= 1'b0;
                             slot <= 0;
@@ -442,15 +485,28 @@ module gng_loop_core #(
                     endcase
                 end
                 S_SSTART: state <= S_SWAIT;  // the sequencer takes the command
-                S_SWAIT: if (sdone) begin
+                S_SWAIT: if (phase == P_SAMPLE && !booked) begin  // the update known: its bookkeeping
+                    booked <= 1'b1;
+                    pend <= s_updated;
+                    if (s_updated && lam_en) lam_cnt <= lam_hit ? 0 : lam_cnt + 1'b1;
+                    ins_due <= s_updated && lam_en && lam_hit;  // the lam-th update: an insertion is due
+                    early <= s_updated && !(lam_en && lam_hit) && !last_r;
+                end else if (early_go) begin  // the moves are out: the next sample's sweep starts
+                    k_hold <= 1'b1;
+                    if (take) begin
+                        cmd_r <= sample_cmd;
+                        last_r <= s_axis_tlast;
+                        state <= S_KSTART;
+                    end else begin
+                        state <= S_EARLY;
+                    end
+                end else if (sdone) begin
                     case (phase)
                         P_SAMPLE: begin
-                            pend <= s_updated;
-                            if (s_updated && lam_en) lam_cnt <= lam_hit ? 0 : lam_cnt + 1'b1;
-                            if (s_updated && lam_en && lam_hit) begin
-                                state <= S_ICHK;  // the lam-th update: an insertion is due
+                            if (ins_due) begin
+                                state <= S_ICHK;
                             end else if (last_r) begin  // the flush sweep: the last marks and decay, no search
-                                cmd_r <= (OP_SWEEP << `GNG_CMD_OP_LSB) | ({31'd0, s_updated} << `GNG_CMD_DECAY_BIT);
+                                cmd_r <= (OP_SWEEP << `GNG_CMD_OP_LSB) | ({31'd0, pend} << `GNG_CMD_DECAY_BIT);
                                 phase <= P_FLUSH;
                                 state <= S_KSTART;
                             end else begin

@@ -7,14 +7,18 @@
 //     winner's neighbours after the update (row a's valid entries, in entry order) go out as MARK_MOVE
 //     words and the nodes the update left without edges (in task order) as MARK_KILL words, three to a
 //     word with the count in [31:30] (the format of the kernel's MARK registers), one word a cycle on
-//     the kernel's mark port (mark_push, mark_kill, mark_word). The winner's own move is the kernel's
-//     (its pending winner). `updated` says whether the result was an update (the next sweep decays).
+//     the kernel's mark port (mark_push, mark_kill, mark_word). The moves leave as soon as row a is
+//     final (the adjacency's `cycles` at ADJ_ROW_CYCLES), while its tasks still run, and `moved` rises
+//     after the last (gng_loop_core may start the next sweep then); the kills when the tasks are done.
+//     The winner's own move is the kernel's (its pending winner). `updated` says whether the result
+//     was an update (the next sweep decays).
 //   READ (ADJ_OP_READ): row node_a in res_* (for the end-of-epoch edge table). CLEAR: every row empty.
 //   SPLIT (ADJ_OP_SPLIT): the adjacency's SPLIT(node_a, node_b, node_c), an insertion's edge split.
 // Cycles from start to done (`cycles`): an update SEQ_UPDATE_OVERHEAD + the adjacency's UPDATE +
-// SEQ_WORD_CYCLES per mark word; READ / CLEAR / SPLIT SEQ_CMD_OVERHEAD + the adjacency's; anything else
-// SEQ_SKIP_CYCLES. At most DEG + 1 marks a sample (a's row, and b's dropped neighbour), so the kernel's
-// list (LIST_MAX) never overflows: DEG is checked against it.
+// SEQ_WORD_CYCLES per kill word, `moved` SEQ_MOVE_OVERHEAD + SEQ_WORD_CYCLES * max(1, move words) after
+// the start; READ / CLEAR / SPLIT SEQ_CMD_OVERHEAD + the adjacency's; anything else SEQ_SKIP_CYCLES.
+// At most DEG + 1 marks a sample (a's row, and b's dropped neighbour), so the kernel's list (LIST_MAX)
+// never overflows: DEG is checked against it (and gng_loop_core checks twice that, for its late kills).
 // Reset clears the registers, not the adjacency rows (block RAM): clear first.
 `timescale 1ns / 1ps
 `default_nettype none
@@ -39,6 +43,7 @@ module gng_loop_seq #(
     output reg                          done,
     output reg  [15:0]                  cycles,      // start to done of the last command
     output reg                          updated,     // the last SAMPLE went to the adjacency
+    output reg                          moved,       // its moves are all pushed (row a final); kills may follow
     output reg                          mark_push,   // the kernel's mark port: one word a cycle
     output reg                          mark_kill,
     output reg  [31:0]                  mark_word,
@@ -62,14 +67,14 @@ module gng_loop_seq #(
     endgenerate
 
     localparam [2:0] S_IDLE = 3'd0, S_ASTART = 3'd1, S_AWAIT = 3'd2, S_MOVE = 3'd3, S_KILL = 3'd4,
-                     S_DONE = 3'd5;
+                     S_DONE = 3'd5, S_KWAIT = 3'd6;
 
     reg [2:0]    state;
     reg [2:0]    op_r;
     reg [IW-1:0] a_r, b_r, c_r;
     reg [AW-1:0] max_r;
-    reg [DEG-1:0]      mv;        // row a's entries still to send as moves
-    reg [DEG*IW-1:0]   mv_node;
+    reg [DEG-1:0]      mv;        // row a's entries still to send as moves (res_nb holds their nodes)
+    reg                mv_first;  // the first move cycle: row a's valid bits straight from the adjacency
     reg [TASKS-1:0]    ki;        // isolated nodes still to send as kills
     reg [TASKS*IW-1:0] ki_node;
 
@@ -78,8 +83,8 @@ module gng_loop_seq #(
     wire         adj_done;
     /* verilator lint_off UNUSEDSIGNAL */  // the sequencer counts its own cycles
     wire         adj_busy;
-    wire [15:0]  adj_cycles;
     /* verilator lint_on UNUSEDSIGNAL */
+    wire [15:0]  adj_cycles;                // an UPDATE's row a is out at ADJ_ROW_CYCLES
     wire [TASKS-1:0]    adj_iso;
     wire [TASKS*IW-1:0] adj_iso_node;
     gng_adjacency #(.N_MAX(N_MAX), .DEG(DEG)) u_adj (
@@ -97,8 +102,8 @@ module gng_loop_seq #(
     reg [1:0]          count;
     integer p, j, k;
     always @* begin
-        pend = on_kill ? ki : {2'b00, mv};
-        nodes = on_kill ? ki_node : {{(2*IW){1'b0}}, mv_node};
+        pend = on_kill ? ki : {2'b00, mv_first ? res_valid : mv};
+        nodes = on_kill ? ki_node : {{(2*IW){1'b0}}, res_nb};
         rest = pend;
         sent = {TASKS{1'b0}};
         word = 32'd0;
@@ -125,13 +130,14 @@ module gng_loop_seq #(
             state <= S_IDLE;
             cycles <= 16'd0;
             updated <= 1'b0;
+            moved <= 1'b0;
             op_r <= 3'd0;
             a_r <= 0;
             b_r <= 0;
             c_r <= 0;
             max_r <= 0;
             mv <= 0;
-            mv_node <= 0;
+            mv_first <= 1'b0;
             ki <= 0;
             ki_node <= 0;
             mark_kill <= 1'b0;
@@ -141,6 +147,7 @@ module gng_loop_seq #(
             case (state)
                 S_IDLE: if (start) begin
                     cycles <= 16'd1;
+                    moved <= 1'b0;
                     op_r <= op;
                     max_r <= max_age;
                     if (op == `GNG_ADJ_OP_UPDATE) begin
@@ -159,25 +166,38 @@ module gng_loop_seq #(
                     end
                 end
                 S_ASTART: state <= S_AWAIT;  // the adjacency takes the command
-                S_AWAIT: if (adj_done) begin
-                    if (op_r == `GNG_ADJ_OP_UPDATE) begin
-                        mv <= res_valid;
-                        mv_node <= res_nb;
-                        ki <= adj_iso;
-                        ki_node <= adj_iso_node;
+                S_AWAIT: if (op_r == `GNG_ADJ_OP_UPDATE) begin
+                    if (adj_cycles == `GNG_ADJ_ROW_CYCLES - 1) begin  // row a out next cycle: its entries are the moves
+                        mv_first <= 1'b1;
                         state <= S_MOVE;
-                    end else begin
-                        state <= S_DONE;
                     end
+                end else if (adj_done) begin
+                    state <= S_DONE;
                 end
-                S_MOVE, S_KILL: if (pend == 0) begin
-                    state <= on_kill ? S_DONE : S_KILL;
+                S_KWAIT: if (adj_done) begin  // the tasks done: the nodes left without edges
+                    ki <= adj_iso;
+                    ki_node <= adj_iso_node;
+                    state <= S_KILL;
+                end
+                S_MOVE, S_KILL: if (pend == 0 || (!on_kill && (pend & ~sent) == 0)) begin
+                    // the list's end; the last move word leaves with `moved`
+                    if (pend != 0) begin
+                        mark_push <= 1'b1;
+                        mark_kill <= 1'b0;
+                        mark_word <= word;
+                    end
+                    mv_first <= 1'b0;
+                    if (!on_kill) moved <= 1'b1;
+                    state <= on_kill ? S_DONE : S_KWAIT;
                 end else begin
                     mark_push <= 1'b1;
                     mark_kill <= on_kill;
                     mark_word <= word;
                     if (on_kill) ki <= ki & ~sent;
-                    else mv <= mv & ~sent[DEG-1:0];
+                    else begin
+                        mv <= pend[DEG-1:0] & ~sent[DEG-1:0];
+                        mv_first <= 1'b0;
+                    end
                 end
                 default: begin  // S_DONE
                     done <= 1'b1;
