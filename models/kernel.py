@@ -233,7 +233,7 @@ class KernelModel:
         if now is not None:
             hold_until = max(hold_until, self.sqrt_free - now + 1)
         if self.late or hold_until > result:
-            result = max(result + 1, hold_until)
+            result = max(result + SPEC["HOLD_MIN_CYCLES"], hold_until)
             late = self.late
             self.late = []
             self.list_idx[:len(late)] = late

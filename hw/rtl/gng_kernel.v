@@ -74,6 +74,7 @@ module gng_kernel #(
     localparam LM = `GNG_LIST_MAX;
     localparam MEB = `GNG_MARK_ENTRY_BITS;
     localparam [CW-1:0] COORD_ZERO = 0;
+    localparam [`GNG_RATE_BITS-1:0] RATE_ONE = 1 << `GNG_RATE_FRAC_BITS;
 
     // parameter checks at elaboration (an unknown module names the broken rule in the error)
     generate
@@ -126,6 +127,7 @@ module gng_kernel #(
     reg [SW-1:0]  pa_r2 [0:1];
     reg           same_r;
     reg [AW_-1:0] xv0, xv1;
+    reg [RW-1:0]  dgain;              // the sweep's error gain: decay, or 1.0 (a replay, no decay flag)
     // the root unit: the distance sum in two halves, the root and its two decayed copies into a slot
     reg [1:0]     rt_st;
     reg           rt_busy;            // from a root's start to its add's values ready
@@ -175,9 +177,10 @@ module gng_kernel #(
     // Every register-to-register path is at most 10 Xilinx cells (Yosys ltp after synth_xilinx): a 42-bit
     // comparison is a LUT and four CARRY4s, so each cycle holds at most one comparison or one adder of up
     // to ~24 bits, plus a mux or two. A row read in cycle c0 goes through:
-    //   A (c1): BRAM output; the marks' match; the move differences prev - q
-    //   B (c2): the move products (rate) and the decay product (DSPs)
-    //   C (c3): rounded move added, kill, decay chosen
+    //   A (c1): BRAM output; the marks' match (and the pending adds'); the move differences prev - q
+    //   B (c2): the move products (rate) and the decay product (DSPs; gain 1.0 without decay), its
+    //           high part + 1
+    //   C (c3): rounded move added, kill, the pending add (its low bits' carry picks the high part)
     //   D (c4): write-back of the row; difference to the new sample
     //   E (c5): squares (DSPs)
     //   F (c6): the two halves of dx^2 + dy^2
@@ -279,40 +282,46 @@ module gng_kernel #(
             /* verilator lint_off UNUSEDSIGNAL */
             wire signed [CW+RW+1:0] px = a_dx * $signed({1'b0, rate});
             wire signed [CW+RW+1:0] py = a_dy * $signed({1'b0, rate});
-            wire [EW+RW-1:0] e_prod = a_e * decay;
+            // the decayed error (gain = decay, or 1.0 without decay), with its high part + 1 and all-ones
+            // flag ready for the add in stage C (the add's low AW_ bits then take one short carry chain)
+            wire [EW+RW-1:0] e_prod = a_e * dgain;
+            wire [EW-AW_-1:0] e_hi = e_prod[RFRAC+AW_ +: EW-AW_];
             /* verilator lint_on UNUSEDSIGNAL */
             (* keep *) reg [CW:0]   b_tx, b_ty;
             reg [CW-1:0] b_x, b_y;
-            reg [EW-1:0] b_e;
             (* keep *) reg [EW-1:0] b_ep;
-            reg          b_v, b_mv, b_k;
+            reg [EW-AW_-1:0] b_hi1;
+            reg          b_ones;
             reg [AW_-1:0] b_add;
+            reg          b_v, b_mv, b_k;
             always @(posedge clk) begin
-                b_add <= a_add;
                 b_tx <= px[RFRAC-1 +: CW+1];
                 b_ty <= py[RFRAC-1 +: CW+1];
                 b_x <= a_x;
                 b_y <= a_y;
-                b_e <= a_e;
                 b_ep <= e_prod[RFRAC +: EW];
+                b_hi1 <= e_hi + 1'b1;
+                b_ones <= &e_hi;
+                b_add <= a_add;
                 b_v <= a_v;
                 b_mv <= a_mv;
                 b_k <= a_k;
             end
 
-            // stage C: moved coordinates, kill, decay, then the error add (saturating)
+            // stage C: moved coordinates, kill, the error add (saturating)
             /* verilator lint_off UNUSEDSIGNAL */
             wire [CW:0]  mx = {b_x, 1'b1} + b_tx;
             wire [CW:0]  my = {b_y, 1'b1} + b_ty;
             /* verilator lint_on UNUSEDSIGNAL */
-            wire [EW:0]  e_sum = {1'b0, f_decay ? b_ep : b_e} + {{(EW+1-AW_){1'b0}}, b_add};
+            wire [AW_:0] e_lo = {1'b0, b_ep[AW_-1:0]} + {1'b0, b_add};
             reg [CW-1:0] c_x, c_y;
             reg [EW-1:0] c_e;
             reg          c_v;
             always @(posedge clk) begin
                 c_x <= b_mv ? mx[CW:1] : b_x;
                 c_y <= b_mv ? my[CW:1] : b_y;
-                c_e <= b_k ? {EW{1'b0}} : (e_sum[EW] ? {EW{1'b1}} : e_sum[EW-1:0]);
+                c_e <= b_k ? {EW{1'b0}} : !e_lo[AW_] ? {b_ep[EW-1:AW_], e_lo[AW_-1:0]} :
+                       b_ones ? {EW{1'b1}} : {b_hi1, e_lo[AW_-1:0]};
                 c_v <= b_v && !b_k;
             end
 
@@ -490,19 +499,26 @@ module gng_kernel #(
     wire          finish = (state == S_DRAIN) && (drain == 0);
     // a result waits for the hold, the late kills' check, and the root unit (the last root and its add)
     wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
-    wire          hold_over = (state == S_HOLD) && !hold && !rt_busy;
+    wire          hold_over = (state == S_HOLD) && held1 && !hold && !rt_busy;
     // the result is released: a first pass that need not wait, a replay, or the wait over and no late
     // kill among the winner and second
     wire          res_now = (finish && f_search && (replay || !wait_late)) || (hold_over && !hit_r);
     wire          replay_go = hold_over && hit_r;
     wire          run_clear = ((state == S_IDLE) && start) || replay_go;
+    // the check in two register stages (each entry's match, then their OR), so S_HOLD lasts at least
+    // two cycles: run1, run2 are final from the finish on, the late list's last push three cycles
+    // before the hold can end
+    reg [LM-1:0]  hm;
+    reg           held1;
     integer lh;
-    always @(posedge clk) begin  // run1, run2 are final from the finish on; the list is a cycle late
+    always @(posedge clk) begin
+        held1 <= (state == S_HOLD);
         hit_r <= 1'b0;
-        for (lh = 0; lh < LM; lh = lh + 1)
-            if (lh < late_len && found2 && (late_idx[lh] == {{(MEB-IW){1'b0}}, run1[IW-1:0]} ||
-                                            late_idx[lh] == {{(MEB-IW){1'b0}}, run2[IW-1:0]}))
-                hit_r <= 1'b1;
+        for (lh = 0; lh < LM; lh = lh + 1) begin
+            hm[lh] <= late_idx[lh] == {{(MEB-IW){1'b0}}, run1[IW-1:0]} ||
+                      late_idx[lh] == {{(MEB-IW){1'b0}}, run2[IW-1:0]};
+            if (lh < late_len && found2 && hm[lh]) hit_r <= 1'b1;
+        end
     end
 
     wire [KN-1:0] m1 = run_clear ? NEAR_NONE : pc[2] ? run1 : row1_r;
@@ -532,7 +548,7 @@ module gng_kernel #(
     wire          new_slot = pa_v[0];                   // the slot a new add takes (one is free then)
 
     // ---------------------------------------------------------------- sequencing
-    integer p;
+    integer p, ps;
     wire [4:0] mark_count = {3'b000, mark_word[`GNG_MARK_COUNT_LSB +: 2]};
     always @(posedge clk) begin
         nm1_r <= n_active - 1'b1;
@@ -549,6 +565,7 @@ module gng_kernel #(
         pmc <= mm[KM-1:IW] >= rootm[KM-1:IW];
         xv0 <= {1'b0, pv0} + (same_r ? {1'b0, pv1} : {AW_{1'b0}});
         xv1 <= {1'b0, pv1};
+        dgain <= f_decay ? decay : RATE_ONE;
         rp1 <= rp1_next[RFRAC +: SW];
         rp2 <= rp2_next[RFRAC +: SW];
         done <= 1'b0;
@@ -645,18 +662,22 @@ module gng_kernel #(
                 end
                 2'd1: begin
                     {dcarry, dsum[DSH-1:0]} <= {1'b0, dsum[DSH-1:0]} + {{(DSH+1-SW){1'b0}}, root_r};
-                    if (rt_has) pa_r0[rt_slot] <= root_r;
+                    for (ps = 0; ps < 2; ps = ps + 1)  // constant indices (a variable one is an adder)
+                        if (rt_has && rt_slot == ps[0]) pa_r0[ps] <= root_r;
                     rt_st <= 2'd2;
                 end
                 2'd2: begin
                     dsum[`GNG_DSUM_BITS-1:DSH] <= dsum[`GNG_DSUM_BITS-1:DSH] + {{(`GNG_DSUM_BITS-DSH-1){1'b0}}, dcarry};
-                    if (rt_has) pa_r1[rt_slot] <= rp1;
+                    for (ps = 0; ps < 2; ps = ps + 1)
+                        if (rt_has && rt_slot == ps[0]) pa_r1[ps] <= rp1;
                     rt_st <= 2'd3;
                 end
                 default: begin
-                    if (rt_has) begin
-                        pa_r2[rt_slot] <= rp2;
-                        pa_rdy[rt_slot] <= 1'b1;
+                    for (ps = 0; ps < 2; ps = ps + 1) begin
+                        if (rt_has && rt_slot == ps[0]) begin
+                            pa_r2[ps] <= rp2;
+                            pa_rdy[ps] <= 1'b1;
+                        end
                     end
                     rt_busy <= 1'b0;
                     rt_st <= 2'd0;
@@ -766,11 +787,15 @@ module gng_kernel #(
                     win_idx <= run1[IW-1:0];
                     prev_x <= smp_x;
                     prev_y <= smp_y;
-                    pa_v[new_slot] <= 1'b1;
-                    pa_old[new_slot] <= 1'b0;
-                    pa_rdy[new_slot] <= 1'b0;
-                    pa_nd[new_slot] <= 2'd0;
-                    pa_idx[new_slot] <= run1[IW-1:0];
+                    for (ps = 0; ps < 2; ps = ps + 1) begin
+                        if (new_slot == ps[0]) begin
+                            pa_v[ps] <= 1'b1;
+                            pa_old[ps] <= 1'b0;
+                            pa_rdy[ps] <= 1'b0;
+                            pa_nd[ps] <= 2'd0;
+                            pa_idx[ps] <= run1[IW-1:0];
+                        end
+                    end
                 end
             end
         end
