@@ -3,12 +3,13 @@ tb_gng_loop_core (cocotbext-axi stream source and sink with random pauses; every
 per-sample search results and cycles compared with discmahn_models.loop), but the parameters, the host
 commands (CLEAR, node WRITEs), the edge clear, irq acknowledge and CYCLES go through the AXI4-Lite
 register file with cocotbext-axi's AxiLiteMaster, every channel stalled at random (discmahn_sim.axil);
-the irq line is checked against CTRL's pending bit; parameters and INFO read back."""
+the irq line is checked against CTRL's pending bit; parameters and INFO read back; searches replayed
+after an early start, per sample, as in tb_gng_loop_core."""
 from __future__ import annotations
 
 import cocotb
 from discmahn_sim.axil import AxilPort
-from tb_gng_loop_core import LANES, N_MAX, Harness, _start, corners_on, insertion_epochs_on, random_epochs_on
+from tb_gng_loop_core import LANES, N_MAX, Harness, _start, corners_on, insertion_epochs_on, random_epochs_on, replays_on
 
 from discmahn_models.spec import SPEC
 
@@ -84,6 +85,11 @@ async def random_epochs(dut) -> None:
 @cocotb.test()
 async def two_nodes_ties_and_reset(dut) -> None:
     await corners_on(await _start(dut, 5, harness=AxilHarness))
+
+
+@cocotb.test()
+async def replays(dut) -> None:
+    await replays_on(await _start(dut, 11, harness=AxilHarness))
 
 
 @cocotb.test()

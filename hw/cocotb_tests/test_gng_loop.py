@@ -27,7 +27,7 @@ def test_gng_loop(sim: str, n_max: int) -> None:
     results = simulator.run("gng_loop", sim, params, "tb_gng_loop", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
-    assert total == 7 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    assert total == 8 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
 
 
 @pytest.mark.sim
