@@ -4,7 +4,8 @@ per-sample search results and cycles compared with discmahn_models.loop), but th
 commands (CLEAR, node WRITEs), the edge clear, irq acknowledge and CYCLES go through the AXI4-Lite
 register file with cocotbext-axi's AxiLiteMaster, every channel stalled at random (discmahn_sim.axil);
 the irq line is checked against CTRL's pending bit; parameters and INFO read back; MAX_NODES above
-N_MAX holds N_MAX (discmahn_models.soc.max_nodes_held) and the cap then stops insertion at N_MAX."""
+N_MAX holds N_MAX (discmahn_models.soc.max_nodes_held) and the cap then stops insertion at N_MAX;
+searches replayed after an early start, per sample, as in tb_gng_loop_core."""
 from __future__ import annotations
 
 import random
@@ -12,7 +13,7 @@ import random
 import cocotb
 from discmahn_sim.axil import AxilPort
 from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, insertion_epochs_on,
-                              random_epochs_on)
+                              random_epochs_on, replays_on)
 
 from discmahn_models.soc import max_nodes_held
 from discmahn_models.spec import SPEC
@@ -36,6 +37,7 @@ class AxilHarness(Harness):
         self.ins_signals = (self.dut.u_core.trace_ins, self.dut.u_core.trace_ins_slot)
         u_seq = self.dut.u_core.u_seq
         self.mark_signals = (u_seq.mark_push, u_seq.mark_kill, u_seq.mark_word)
+        self.replay_signal = self.dut.u_core.u_kernel.replay
 
     async def reset(self) -> None:
         """Reset clears the registers and the irq enable: written again, as a driver would."""
@@ -88,6 +90,11 @@ async def random_epochs(dut) -> None:
 @cocotb.test()
 async def two_nodes_ties_and_reset(dut) -> None:
     await corners_on(await _start(dut, 5, harness=AxilHarness))
+
+
+@cocotb.test()
+async def replays(dut) -> None:
+    await replays_on(await _start(dut, 11, harness=AxilHarness))
 
 
 @cocotb.test()
