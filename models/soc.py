@@ -24,9 +24,10 @@ _ADDR_MASK = (1 << SPEC["DMA_ADDR_BITS"]) - 1
 _LEN_MASK = (1 << SPEC["DMA_LEN_BITS"]) - 1
 
 
-def max_nodes_held(value: int, n_max: int) -> int:
-    """What gng_loop's MAX_NODES register holds after a write of the 32-bit `value`: at most N_MAX (a larger
-    word saturates, so the cap stops insertion before the next slot index would wrap)."""
+def count_held(value: int, n_max: int) -> int:
+    """What gng_loop's N_ACTIVE and MAX_NODES registers hold after a write of the 32-bit `value`: at most
+    N_MAX (a larger word saturates, so neither the write-back's slots nor an insertion's next slot index
+    can wrap onto slot 0)."""
     return min(value & SPEC["WORD_MASK"], n_max)
 
 
@@ -56,8 +57,8 @@ class SocModel:
             self._write_dma(offset, value)
             return
         name = next((k for k, v in LOOP_REGS.items() if v == offset), None)
-        if name == "MAX_NODES":
-            self.cfg["max_nodes"] = max_nodes_held(value, self.n_max)
+        if name in ("N_ACTIVE", "MAX_NODES"):
+            self.cfg[_PARAMS[name][0]] = count_held(value, self.n_max)
         elif name in _PARAMS:
             key, bits = _PARAMS[name]
             self.cfg[key] = value & ((1 << bits) - 1)

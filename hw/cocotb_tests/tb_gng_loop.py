@@ -4,7 +4,8 @@ per-sample search results and cycles compared with discmahn_models.loop), but th
 commands (CLEAR, node WRITEs), the edge clear, irq acknowledge and CYCLES go through the AXI4-Lite
 register file with cocotbext-axi's AxiLiteMaster, every channel stalled at random (discmahn_sim.axil);
 the irq line is checked against CTRL's pending bit; parameters and INFO read back; MAX_NODES above
-N_MAX holds N_MAX (discmahn_models.soc.max_nodes_held) and the cap then stops insertion at N_MAX;
+N_MAX holds N_MAX (discmahn_models.soc.count_held) and the cap then stops insertion at N_MAX, N_ACTIVE
+likewise and the write-back then stops at N_MAX slots;
 searches replayed after an early start, per sample, as in tb_gng_loop_core."""
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from discmahn_sim.axil import AxilPort
 from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, insertion_epochs_on,
                               random_epochs_on, replays_on)
 
-from discmahn_models.soc import max_nodes_held
+from discmahn_models.soc import count_held
 from discmahn_models.spec import SPEC
 
 REG = {k[len("LOOP_REG_"):]: v for k, v in SPEC.items() if k.startswith("LOOP_REG_")}
@@ -123,12 +124,30 @@ async def max_nodes_above_n_max(dut) -> None:
     h = await _start(dut, 11, harness=AxilHarness)
     for value in (N_MAX - 1, N_MAX, N_MAX + 1, SPEC["N_ACTIVE_MASK"], SPEC["WORD_MASK"]):
         await h.port.write(REG["MAX_NODES"], value)
-        assert await h.port.read(REG["MAX_NODES"]) == max_nodes_held(value, N_MAX), value
+        assert await h.port.read(REG["MAX_NODES"]) == count_held(value, N_MAX), value
     rng = random.Random(12)
     await h.configure(4, 50, lam=1, max_nodes=N_MAX, split=1 << 15)
     await h.port.write(REG["MAX_NODES"], SPEC["N_ACTIVE_MASK"])  # what the driver would refuse
-    h.cfg["max_nodes"] = max_nodes_held(SPEC["N_ACTIVE_MASK"], N_MAX)
+    h.cfg["max_nodes"] = count_held(SPEC["N_ACTIVE_MASK"], N_MAX)
     await h.load(_samples(rng, 4, 64))
     await h.epoch(_samples(rng, 2 * N_MAX + 20, 64))
     assert h.model.outcomes["cap"] and h.model.n_cur == N_MAX, (h.model.outcomes, h.model.n_cur)
+    assert await h.port.read(REG["NODES"]) == N_MAX
+
+
+@cocotb.test()
+async def n_active_above_n_max(dut) -> None:
+    """N_ACTIVE written above N_MAX holds N_MAX and reads it back (the model's register); a graph of N_MAX
+    nodes loaded under N_ACTIVE 0xFFFF then trains and writes back exactly N_MAX slots, as the model does
+    (the register used to hold the word: the loop took 0xFFFF slots and the write-back wrapped)."""
+    h = await _start(dut, 13, harness=AxilHarness)
+    for value in (N_MAX - 1, N_MAX, N_MAX + 1, SPEC["N_ACTIVE_MASK"], SPEC["WORD_MASK"]):
+        await h.port.write(REG["N_ACTIVE"], value)
+        assert await h.port.read(REG["N_ACTIVE"]) == count_held(value, N_MAX), value
+    rng = random.Random(14)
+    await h.configure(N_MAX, 20)
+    await h.port.write(REG["N_ACTIVE"], SPEC["N_ACTIVE_MASK"])  # what the driver would refuse
+    h.cfg["n_active"] = count_held(SPEC["N_ACTIVE_MASK"], N_MAX)
+    await h.load(_samples(rng, N_MAX, 64))
+    await h.epoch(_samples(rng, 3 * N_MAX, 64))
     assert await h.port.read(REG["NODES"]) == N_MAX

@@ -2,7 +2,7 @@
 // streams and irq, and an AXI4-Lite register file for the ARM (hw/gng_spec.toml, LOOP_REG_*): the
 // epoch's parameters, one host command (CMD, ARG0..3: the kernel's CLEAR, WRITE, READ of a node), CTRL
 // (command start, clear edges, irq acknowledge and enable; status), CYCLES, INFO. The ARM writes the
-// parameters and loads the graph once, then nothing per sample. MAX_NODES holds at most N_MAX.
+// parameters and loads the graph once, then nothing per sample. N_ACTIVE and MAX_NODES hold at most N_MAX.
 // The AXI4-Lite side is gng_axil_regs: AW and W accepted independently, each held until the other has
 // arrived and the B channel is free, so either may lead and BREADY low never loses a write.
 // A command start or clear written while the loop is busy waits until it is idle (the stream stalls).
@@ -133,7 +133,9 @@ module gng_loop #(
                     `GNG_LOOP_REG_ARG1: arg1 <= wdata;
                     `GNG_LOOP_REG_ARG2: arg2 <= wdata;
                     `GNG_LOOP_REG_ARG3: arg3 <= wdata;
-                    `GNG_LOOP_REG_N_ACTIVE: n_active <= wdata[`GNG_N_ACTIVE_BITS-1:0];
+                    // at most N_MAX: a larger word holds N_MAX (the write-back's slots would wrap)
+                    `GNG_LOOP_REG_N_ACTIVE: n_active <= (wdata > N_MAX) ? N_MAX[`GNG_N_ACTIVE_BITS-1:0]
+                                                                        : wdata[`GNG_N_ACTIVE_BITS-1:0];
                     `GNG_LOOP_REG_RATE_WIN: rate_win <= wdata[`GNG_RATE_BITS-1:0];
                     `GNG_LOOP_REG_RATE_NEIGH: rate_neigh <= wdata[`GNG_RATE_BITS-1:0];
                     `GNG_LOOP_REG_DECAY: decay <= wdata[`GNG_RATE_BITS-1:0];
