@@ -13,18 +13,18 @@ import pytest
 ROOT = Path(__file__).resolve().parent
 
 
-# Tests that build gng_accel share its builds (build/gng_accel_<sim>_L<L>_N<N>, one per
+# Tests that run gng_soc behind the driver share its builds (build/gng_soc_<sim>_L<L>_N<N>, one per
 # configuration), and network tests start camera processes on free ports: under `pytest -n 2
 # --dist loadgroup` (make test) each of these groups runs on one worker, in order, while the other
 # worker takes the rest (the other RTL benches build configurations no other test builds).
-ACCEL_BUILDERS = {"test_gng_accel.py", "test_accel.py", "test_accel_bench.py", "test_driver.py"}
+SOC_BUILDERS = {"test_accel.py", "test_accel_bench.py", "test_driver.py"}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         rel = Path(item.fspath).resolve().relative_to(ROOT)
-        if rel.name in ACCEL_BUILDERS:
-            item.add_marker(pytest.mark.xdist_group("gng_accel"))
+        if rel.name in SOC_BUILDERS:
+            item.add_marker(pytest.mark.xdist_group("gng_soc"))
         if rel.parts[:2] == ("hw", "cocotb_tests"):
             item.add_marker(pytest.mark.sim)
         elif rel.name.startswith("test_network"):

@@ -16,7 +16,14 @@ from __future__ import annotations
 from discmahn_models.kernel import KernelModel
 from discmahn_models.loop_seq import CLEAR, READ, SPLIT, UPDATE, LoopSequencerModel
 from discmahn_models.spec import SPEC
-from discmahn_models.update import END_WORD, edge_word
+
+END_WORD = SPEC["UPD_TAG_END"] << SPEC["UPD_TAG_LSB"]
+
+
+def edge_word(a: int, b: int, age: int) -> int:
+    """The write-back's EDGE word of edge a < b with its age."""
+    return (SPEC["UPD_TAG_EDGE"] << SPEC["UPD_TAG_LSB"]) | (age << SPEC["UPD_EDGE_AGE_LSB"]) \
+        | (a << SPEC["UPD_EDGE_A_LSB"]) | b
 
 
 def sample_word(x: int, y: int) -> int:
@@ -141,9 +148,9 @@ class LoopModel:
         return 1 + wait + self.kernel.execute(SPEC[op] << SPEC["CMD_OP_LSB"], args, self._cfg(cfg), now=start)
 
     def _insert(self, cfg: dict[str, int], start: int) -> int:
-        """NeuPy's insertion in the driver's fixed point (sw/driver/training.py `_insert`), after an
-        update that is the lambda-th: if fewer than max_nodes nodes live, a sweep without search or
-        decay applies the pending moves and kills and gives the largest-error node; its largest-error
+        """NeuPy's insertion in the fabric's fixed point, after an update that is the lambda-th: if fewer
+        than max_nodes nodes live, a sweep without search or decay applies the pending moves and kills
+        and gives the largest-error node; its largest-error
         neighbour (ties: the lower slot); errors of both times `split` (Q1.16, floored), the new node
         at the floored midpoint with error 0 in the lowest free slot (else slot n_cur), the edge split.
         The update's decay stays pending for the next sweep, as in NeuPy. `start` is the working cycle

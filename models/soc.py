@@ -2,9 +2,9 @@
 below SOC_DMA_BASE), the DMA registers, a DDR image, and an epoch run on CTRL start through
 discmahn_models.dma (the samples read, the tables written) and discmahn_models.loop (the loop itself).
 With LAMBDA on, the loop inserts nodes (NODES reads the slots in use).
-It stands in for the device behind the driver's MMIO window, as discmahn_models.device does for
-gng_accel. What it does not model: the wall-clock cycles of an epoch (EPOCH_CYCLES), which depend on the
-memory's wait states; it reports the loop's working cycles of the epoch there, a lower bound.
+It stands in for the device behind the driver's MMIO window. What it does not model: the wall-clock
+cycles of an epoch (EPOCH_CYCLES), which depend on the memory's wait states; it
+reports the loop's working cycles of the epoch there, a lower bound.
 """
 from __future__ import annotations
 

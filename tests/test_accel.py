@@ -1,7 +1,6 @@
 """The `model` and `rtl` backends end to end: the map's backends on the loop in fabric (LoopBackend: graph
-on chip, RTL == model bit for bit, `discmahn-soc map --backend model|rtl` byte-identical), the per-sample
-design `bench accel` keeps as a comparison row (AccelBackend: RTL == model under both simulators), the
-per-epoch driver on gng_soc, and missing simulators reported."""
+on chip, RTL == model bit for bit under both simulators, `discmahn-soc map --backend model|rtl`
+byte-identical), the per-epoch driver on gng_soc, and missing simulators reported."""
 from __future__ import annotations
 
 import os
@@ -13,7 +12,7 @@ import pytest
 
 from discmahn.cli import main
 from discmahn.errors import InputError
-from discmahn.gng.accel import AccelBackend, LoopBackend, loop_device
+from discmahn.gng.accel import LoopBackend, loop_device
 from discmahn.gng.params import GngParams, GngState
 from discmahn_driver.fixedpoint import min_dist2_fixed
 from discmahn_driver.mmio import CountingMmio
@@ -35,7 +34,7 @@ def _start(samples: np.ndarray, seed: int) -> tuple[GngState, np.ndarray]:
     return state, samples[rng.permutation(len(samples))]
 
 
-def _train(backend: AccelBackend, state: GngState, order: np.ndarray, params: GngParams, epochs: int):
+def _train(backend: LoopBackend, state: GngState, order: np.ndarray, params: GngParams, epochs: int):
     means = []
     try:
         for _ in range(epochs):
@@ -50,7 +49,7 @@ def test_model_backend_returns_a_compact_graph(shared_dir):
     samples = _crop_samples(shared_dir, 60, 40)
     state, order = _start(samples, 1)
     params = GngParams(max_nodes=40, n_iter_before_neuron_added=50)
-    out, means = _train(AccelBackend("model", lanes=4), state, order, params, 2)
+    out, means = _train(LoopBackend("model", lanes=4), state, order, params, 2)
     k = len(out.weights)
     assert 2 < k <= 40 and out.n_updates == 2 * len(samples)
     assert np.all(out.edges[:, 0] < out.edges[:, 1]) and out.edges[:, 1].max() < k
@@ -64,8 +63,8 @@ def test_rtl_equals_model_bit_for_bit(shared_dir, sim, n_samples):
     state, order = _start(samples, 2)
     order = order[:n_samples]
     params = GngParams(max_nodes=30, n_iter_before_neuron_added=40)
-    model, model_means = _train(AccelBackend("model", lanes=16), state, order, params, 2)
-    rtl, rtl_means = _train(AccelBackend("rtl", lanes=16, sim=sim), state, order, params, 2)
+    model, model_means = _train(LoopBackend("model", lanes=16), state, order, params, 2)
+    rtl, rtl_means = _train(LoopBackend("rtl", lanes=16, sim=sim), state, order, params, 2)
     assert np.array_equal(model.weights, rtl.weights)
     assert np.array_equal(model.errors, rtl.errors)
     assert np.array_equal(model.edges, rtl.edges)
@@ -109,18 +108,17 @@ def test_bad_params_become_input_errors(shared_dir):
     samples = _crop_samples(shared_dir, 40, 30)
     state, order = _start(samples, 0)
     with pytest.raises(InputError, match="step"):
-        AccelBackend("model").train_epoch(state, order, GngParams(step=1.5))
+        LoopBackend("model").train_epoch(state, order, GngParams(step=1.5))
     with pytest.raises(InputError, match="max_nodes"):
-        AccelBackend("model").train_epoch(state, order, GngParams(max_nodes=5000))
+        LoopBackend("model").train_epoch(state, order, GngParams(max_nodes=5000))
     with pytest.raises(InputError):
-        AccelBackend("fpga")
+        LoopBackend("fpga")
 
 
 def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarray, min_dist2: int = 0,
                  **ins: int):
     from discmahn.gng.accel import loop_device
-    from discmahn_driver.accelerator import NodeWord
-    from discmahn_driver.loop import LoopDriver, table_words
+    from discmahn_driver.loop import LoopDriver, NodeWord, table_words
 
     dev = loop_device(kind, lanes=4, n_max=16, sim=sim)
     try:

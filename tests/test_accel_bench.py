@@ -36,13 +36,13 @@ def test_bad_costs_are_input_errors(bad):
 @pytest.mark.sim
 def test_bench_accel_json(capsys, shared_dir):
     args = _parser().parse_args(["accel", "--json", "--no-synth", "--lanes", "4,16", "--rtl-lanes", "4",
-                                 "--nodes", "13", "--samples", "120", "--mmio-lanes", "4", "--sim", "icarus",
-                                 "--mmio-samples", "5", "--a9-slowdown", "8", "--irq-us", "30"])
+                                 "--nodes", "13", "--samples", "120", "--sim", "icarus", "--a9-slowdown", "8",
+                                 "--irq-us", "30"])
     assert args.func(args) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) >= {"rows", "resources", "clock_mhz", "mmio", "arm_epoch", "cpu_a9", "timing"}
+    assert set(doc) >= {"rows", "resources", "clock_mhz", "arm_epoch", "cpu_a9", "timing"}
     assert doc["clock_mhz"] == 100.0 and doc["loop_samples"] == 120
-    loop4, loop16, mmio = doc["rows"]
+    loop4, loop16 = doc["rows"]
     for row in doc["rows"]:
         assert set(row) >= {"L", "N", "cycles_per_sample", "model_cycles_per_sample", "projected_us_per_sample",
                             "cpu_us_per_sample", "model_us_per_sample", "cpu_a9_us_per_sample"}
@@ -67,17 +67,6 @@ def test_bench_accel_json(capsys, shared_dir):
     assert math.isclose(a["us_per_epoch"], a["bus_us"] + 30 + 8 * a["software_us"], rel_tol=1e-3)
     assert math.isclose(loop4["projected_us_per_sample"],
                         loop4["wall_cycles_per_sample"] / 100 + a["us_per_epoch"] / doc["epoch_samples"], abs_tol=1e-3)
-    # the per-sample design's comparison row, as before
-    assert (mmio["design"], mmio["L"], mmio["N"]) == ("mmio", 4, 13)
-    tree_levels = 2  # log2(L)
-    # the host waits for the search and its root unit (the root, the distance sum, the add's values)
-    formula = math.ceil(13 / 4) + SPEC["SWEEP_PIPE"] + tree_levels + SPEC["SEARCH_RESULT_OVERHEAD"] \
-        + SPEC["SQRT_CYCLES"] + SPEC["ADD_READY_CYCLES"] - 1
-    assert mmio["cycles_per_sample"] == mmio["model_cycles_per_sample"] == formula
-    m = doc["mmio"]
-    assert math.isclose(m["us_per_sample"], m["writes"] * 0.160 + m["reads"] * 0.300, abs_tol=1e-3)
-    assert m["software_us_per_sample"] > 0
-    assert math.isclose(m["arm_software_us_per_sample"], 8 * m["software_us_per_sample"], rel_tol=1e-2)
-    arm = m["us_per_sample"] + m["arm_software_us_per_sample"]
-    assert math.isclose(mmio["projected_us_per_sample"], formula / 100 + arm, abs_tol=1e-3)
+    assert math.isclose(loop4["ratio_projected_to_cpu"], loop4["projected_us_per_sample"] / loop4["cpu_us_per_sample"],
+                        rel_tol=1e-2)
     assert doc["timing"] is None  # no synthesis, no timing claim

@@ -23,18 +23,18 @@ def test_a_spec_constant_invalidates_only_the_designs_that_use_it(tmp_path, monk
     def run(top: str) -> dict:
         return accel._cached(f"t_{top}", ["synth"], lambda: runs.append(top) or {"run": len(runs)}, top)
 
-    first = {top: run(top) for top in ("gng_loop", "gng_accel")}
+    first = {top: run(top) for top in ("gng_loop", "gng_mm2s")}
     build = simulator._fingerprint("gng_loop", "icarus", {"LANES": 4}, False)  # a simulator build's stamp
     header = rtl / simulator.HEADER
     text = header.read_text()
-    # gng_accel's DSUM register: gng_loop does not read it
-    unused, used = _define("REG_RES_DSUM_LO"), _define("LOOP_REG_LAMBDA")
+    # the read DMA's outstanding bursts: gng_loop does not read it
+    unused, used = _define("DMA_MAX_OUTSTANDING"), _define("LOOP_REG_LAMBDA")
     assert unused in text and used in text
-    header.write_text(text.replace(unused, unused.replace(str(SPEC["REG_RES_DSUM_LO"]), "77")))
-    assert run("gng_loop") == first["gng_loop"] and runs == ["gng_loop", "gng_accel"]  # still valid
+    header.write_text(text.replace(unused, unused.replace(str(SPEC["DMA_MAX_OUTSTANDING"]), "7")))
+    assert run("gng_loop") == first["gng_loop"] and runs == ["gng_loop", "gng_mm2s"]  # still valid
     assert simulator._fingerprint("gng_loop", "icarus", {"LANES": 4}, False) == build
-    assert run("gng_accel") != first["gng_accel"] and runs[-1] == "gng_accel"        # synthesised again
-    # the loop's LAMBDA register: gng_loop reads it, gng_accel does not
+    assert run("gng_mm2s") != first["gng_mm2s"] and runs[-1] == "gng_mm2s"           # synthesised again
+    # the loop's LAMBDA register: gng_loop reads it, gng_mm2s does not
     header.write_text(text.replace(used, used.replace(str(SPEC["LOOP_REG_LAMBDA"]), "68")))
     assert run("gng_loop") != first["gng_loop"] and runs[-1] == "gng_loop"
     assert simulator._fingerprint("gng_loop", "icarus", {"LANES": 4}, False) != build

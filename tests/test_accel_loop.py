@@ -13,7 +13,6 @@ import pytest
 from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.params import GngParams, GngState
 from discmahn_driver.fixedpoint import min_dist2_fixed, rate_to_fixed
-from discmahn_driver.regmap import mark_words
 from discmahn_models.adjacency import AdjacencyModel
 from discmahn_models.loop import LoopModel, sample_word
 from discmahn_models.loop_seq import UPDATE, LoopSequencerModel, pack_marks, result_word
@@ -26,11 +25,15 @@ def _slots(words: list[int]) -> list[int]:
     return [(w >> (p * bits)) & ((1 << bits) - 1) for w in words for p in range(w >> SPEC["MARK_COUNT_LSB"])]
 
 
-def test_mark_packing_is_the_drivers() -> None:
+def test_mark_packing_round_trips() -> None:
+    """MARKS_PER_WORD slots a word with the count on top: decoding gives the slots back in order, and
+    every word but the last is full."""
     rng = random.Random(5)
     for _ in range(200):
         slots = [rng.randrange(SPEC["N_MAX"]) for _ in range(rng.randrange(0, SPEC["LIST_MAX"] + 1))]
-        assert pack_marks(slots) == mark_words(slots, SPEC["N_MAX"])
+        words = pack_marks(slots)
+        assert _slots(words) == slots
+        assert all(w >> SPEC["MARK_COUNT_LSB"] == SPEC["MARKS_PER_WORD"] for w in words[:-1])
 
 
 def test_marks_are_the_winners_row_and_the_isolated_nodes() -> None:

@@ -1,9 +1,8 @@
 """The timing bound of issue 10: Yosys `ltp` after `synth_xilinx -family xc7` finds no register-to-register
-path over PATH_BOUND_CELLS cells in gng_accel (one small lane count here; `bench accel` reports every L) and
-in the whole-loop design's built pieces: gng_adjacency (the on-chip edge rows), gng_update_axil (the
-streaming update engine with its AXI4-Lite register file, which holds gng_update), at N_MAX = 1024, and
-gng_loop (the sample loop in fabric, which holds gng_loop_seq) at L = 4, N_MAX = 1024; the DMA engines
-gng_mm2s and gng_s2mm, and gng_soc (the loop between them, with the AXI4-Lite forwarding) at L = 4.
+path over PATH_BOUND_CELLS cells in gng_loop (the sample loop in fabric: kernel, sequencer, adjacency and
+register file) at L = 4, N_MAX = 1024 (one small lane count here; `bench accel` reports every L), in
+gng_adjacency (the on-chip edge rows) alone at N_MAX = 1024, in the DMA engines gng_mm2s and gng_s2mm,
+and in gng_soc (the loop between them, with the AXI4-Lite forwarding) at L = 4.
 The measurement itself is checked on a control design with a 64-bit adder between two registers, which
 it must find too long."""
 from __future__ import annotations
@@ -13,8 +12,8 @@ import shutil
 
 import pytest
 
-from discmahn.bench.accel import (PATH_BOUND_CELLS, SYNTH_DIR, _timing, _xilinx, xilinx_dma, xilinx_edges,
-                                  xilinx_loop, xilinx_report, xilinx_script, xilinx_soc)
+from discmahn.bench.accel import (PATH_BOUND_CELLS, SYNTH_DIR, _timing, xilinx_dma, xilinx_edges, xilinx_loop,
+                                  xilinx_report, xilinx_script, xilinx_soc)
 
 pytestmark = pytest.mark.skipif(shutil.which("yosys") is None, reason="yosys is not installed")
 
@@ -33,22 +32,11 @@ endmodule
 
 
 @pytest.mark.slow
-def test_gng_accel_meets_the_path_bound() -> None:
-    r = _xilinx(4)  # L = 4, N_MAX = 1024; cached in build/synth per RTL revision
-    assert r["path_cells"] <= PATH_BOUND_CELLS, f"longest path {r['path_cells']} cells, see {SYNTH_DIR}"
-    assert r["DSP"] > 0 and r["BRAM36"] > 0 and r["LUT"] > 0  # the design was synthesised, not emptied
-    timing = _timing([{"L": 4, "family": "xc7", **r}], 100.0)
-    assert timing["bound_met"] and timing["clock_supported_mhz"] == 100.0
-
-
-@pytest.mark.slow
-# gng_update_axil holds gng_update and gng_adjacency (flattened: their paths are its paths); the
-# adjacency is also synthesised alone, as the piece the whole loop will share. (About a minute and a
-# half each on a loaded machine, cached per RTL revision.)
-@pytest.mark.parametrize("top", ["gng_adjacency", "gng_update_axil"])
-def test_the_edge_pieces_meet_the_path_bound(top: str) -> None:
-    r = xilinx_edges(top)  # N_MAX = 1024, DEG_MAX from the spec; cached in build/synth per RTL revision
-    assert r["path_cells"] <= PATH_BOUND_CELLS, f"{top}: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
+def test_the_edge_rows_meet_the_path_bound() -> None:
+    # gng_adjacency alone (it is flattened into gng_loop below too; about half a minute, cached per RTL
+    # revision)
+    r = xilinx_edges("gng_adjacency")  # N_MAX = 1024, DEG_MAX from the spec
+    assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_adjacency: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
     assert r["BRAM36"] > 0 and r["LUT"] > 0  # the rows stayed in block RAM, the logic was not emptied
     assert r["DSP"] == 0  # every entry select is one-hot: no index times width left for a multiplier
 
@@ -60,6 +48,8 @@ def test_the_sample_loop_meets_the_path_bound() -> None:
     r = xilinx_loop(4)
     assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_loop: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
     assert r["DSP"] > 0 and r["BRAM36"] > 0 and r["LUT"] > 0  # the design was synthesised, not emptied
+    timing = _timing([{"L": 4, "family": "xc7", **r}], 100.0)
+    assert timing["bound_met"] and timing["clock_supported_mhz"] == 100.0
 
 
 @pytest.mark.parametrize("top", ["gng_mm2s", "gng_s2mm"])

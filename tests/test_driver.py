@@ -1,5 +1,6 @@
-"""The driver against the model backend: spec/header agreement, bad input rejected before any write,
-and fixed-point GNG training that tracks the float GNG on the paper's subview."""
+"""The ARM-side driver against the model of gng_soc: spec/header agreement, the register map, bad input
+rejected before any write, fixed-point GNG training that tracks the float GNG on the paper's subview,
+and the per-epoch driver's buffers and decoding against the loop model."""
 from __future__ import annotations
 
 import importlib.util
@@ -12,14 +13,13 @@ import pytest
 from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT
-from discmahn_driver.accelerator import Accelerator, NodeWord
 from discmahn_driver.errors import DriverInputError
+from discmahn_driver.loop import LOOP_REGS, SOC_REGS, NodeWord
+from discmahn_driver.loop_training import LoopTrainer
 from discmahn_driver.mmio import CountingMmio
-from discmahn_driver.regmap import REGS
-from discmahn_driver.training import GngTrainer
 from discmahn_models.kernel import KernelModel
 from discmahn_models.spec import SPEC
-from discmahn_sim.model_mmio import ModelMmio
+from discmahn_sim.soc import ModelSoc
 
 
 def _free_pixels(shared_dir, crop: tuple[int, int] | None = None) -> np.ndarray:
@@ -43,28 +43,24 @@ def test_generated_header_is_current():
     assert gen.HEADER_PATH.read_text() == gen.render_header(), "run python hw/gen_spec_header.py"
 
 
-def test_register_map_fits_the_port():
-    """Every register offset is distinct, word aligned and inside the slave's address space (the width of s_axil_awaddr)."""
-    port = re.search(r"\[(\d+):0\]\s+s_axil_awaddr", (REPO_ROOT / "hw" / "rtl" / "gng_accel.v").read_text())
+@pytest.mark.parametrize("top, regs, low", [("gng_loop", LOOP_REGS, 0), ("gng_soc", SOC_REGS, SPEC["SOC_DMA_BASE"])])
+def test_register_map_fits_the_port(top: str, regs: dict[str, int], low: int):
+    """Every register offset is distinct, word aligned and inside the slave's address space (the width of
+    s_axil_awaddr); gng_soc's own registers sit above the window it forwards to gng_loop."""
+    port = re.search(r"\[(\d+):0\]\s+s_axil_awaddr", (REPO_ROOT / "hw" / "rtl" / f"{top}.v").read_text())
     addr_bits = int(port[1]) + 1
-    offsets = list(REGS.values())
+    offsets = list(regs.values())
     assert len(set(offsets)) == len(offsets), "two registers share an offset"
-    assert all(off % 4 == 0 and 0 <= off < 1 << addr_bits for off in offsets), offsets
-    info = ModelMmio(lanes=4).read(REGS["INFO"])
-    assert info & SPEC["INFO_LANES_MASK"] == 4 and info >> SPEC["INFO_NMAX_LSB"] == SPEC["N_MAX"]
+    assert all(off % 4 == 0 and low <= off < 1 << addr_bits for off in offsets), offsets
+    assert max(LOOP_REGS.values()) < SPEC["SOC_DMA_BASE"]
+    info = ModelSoc(4, 16).read(LOOP_REGS["INFO"])
+    assert info & SPEC["INFO_LANES_MASK"] == 4 and info >> SPEC["INFO_NMAX_LSB"] == 16
 
 
-def test_ctrl_fields_do_not_overlap():
-    """The CTRL word's single-bit flags and its two index fields occupy disjoint bits of one word."""
-    width = SPEC["CTRL_INDEX_BITS"]
-    fields = [(SPEC[f"CTRL_{name}_BIT"], 1) for name in ("START", "DONE", "IDLE", "DROP", "SKIP", "FOUND")]
-    fields += [(SPEC["CTRL_WIN_LSB"], width), (SPEC["CTRL_SECOND_LSB"], width)]
-    used = 0
-    for lsb, bits in fields:
-        mask = ((1 << bits) - 1) << lsb
-        assert not used & mask and lsb + bits <= SPEC["WORD_BITS"], f"field at bit {lsb} overlaps"
-        used |= mask
-    assert 1 << width >= SPEC["N_MAX"], "CTRL's index fields cannot name every node slot"
+@pytest.mark.parametrize("prefix", ["LOOP_CTRL_", "SOC_CTRL_"])
+def test_ctrl_bits_do_not_overlap(prefix: str):
+    bits = [v for k, v in SPEC.items() if k.startswith(prefix) and k.endswith("_BIT")]
+    assert len(bits) >= 3 and len(set(bits)) == len(bits) and max(bits) < SPEC["WORD_BITS"]
 
 
 def test_the_search_floors_each_node_to_its_fraction():
@@ -86,30 +82,10 @@ def test_the_search_floors_each_node_to_its_fraction():
             | (skipped << SPEC["RES_SKIP_BIT"]), hex(kernel.res_win)
 
 
-@pytest.mark.parametrize("call", [
-    lambda a: a.sweep(SPEC["SAMPLE_MAX"] + 1, 0, search=True),
-    lambda a: a.sweep(0, -1, search=True),
-    lambda a: a.write_node(SPEC["N_MAX"], NodeWord(0, 0, 0, True)),
-    lambda a: a.write_node(0, NodeWord(SPEC["COORD_MAX"] + 1, 0, 0, True)),
-    lambda a: a.write_node(0, NodeWord(0, 0, SPEC["ERR_MAX"] + 1, True)),
-    lambda a: a.push_marks(list(range(SPEC["LIST_MAX"] + 1)), []),
-    lambda a: a.push_marks([SPEC["N_MAX"]], []),
-    lambda a: a.configure(2, SPEC["RATE_ONE"] + 1, 0, 0, 0),
-    lambda a: a.configure(0, 0, 0, 0, 0),
-    lambda a: a.read_node(-1),
-])
-def test_bad_command_raises_before_any_write(call):
-    mmio = CountingMmio(ModelMmio(lanes=4))
-    accel = Accelerator(mmio)
-    with pytest.raises(DriverInputError):
-        call(accel)
-    assert mmio.writes == 0
-
-
 @pytest.mark.parametrize("samples", [np.array([[0.5, 1.0]]), np.array([[4096.0, 1.0]]), np.zeros((3, 3))])
 def test_bad_samples_are_rejected(samples):
     state, _ = _start(np.array([[1.0, 1.0], [5.0, 5.0]]), 0)
-    trainer = GngTrainer(Accelerator(ModelMmio(lanes=4)))
+    trainer = LoopTrainer(ModelSoc(4, 16))
     with pytest.raises(DriverInputError):
         trainer.train_epoch(state.weights, state.errors, state.edges, 0, samples, GngParams())
 
@@ -122,8 +98,7 @@ def test_first_updates_track_the_float_gng(shared_dir):
     order = samples[rng.permutation(len(samples))[:99]]
     params = GngParams()
     cpu, cpu_mean = CpuBackend().train_epoch(state.copy(), order, params)
-    fixed = GngTrainer(Accelerator(ModelMmio(lanes=16))).train_epoch(
-        state.weights, state.errors, state.edges, 0, order, params)
+    fixed = LoopTrainer(ModelSoc(16)).train_epoch(state.weights, state.errors, state.edges, 0, order, params)
     assert len(fixed.weights) == len(cpu.weights) == 4
     assert np.abs(fixed.weights - cpu.weights).max() < 0.02
     assert np.array_equal(fixed.edges[:, :2], cpu.edges[:, :2])
@@ -145,7 +120,7 @@ def test_fixed_point_gng_matches_float_quality(shared_dir):
     state, rng = _start(samples, 7)
     params = GngParams()
     cpu_state, fixed = state.copy(), state.copy()
-    trainer = GngTrainer(Accelerator(ModelMmio(lanes=16)))
+    trainer = LoopTrainer(ModelSoc(16))
     for _ in range(3):
         order = samples[rng.permutation(len(samples))]
         cpu_state, _ = CpuBackend().train_epoch(cpu_state, order, params)
@@ -158,65 +133,9 @@ def test_fixed_point_gng_matches_float_quality(shared_dir):
     assert abs(q_fix - q_cpu) / q_cpu < 0.03, (q_fix, q_cpu)
 
 
-def test_more_neighbours_than_the_mark_list(shared_dir):
-    """A winner with 20 neighbours (more than LIST_MAX marks) still moves them all, as the float GNG."""
-    angles = np.linspace(0, 2 * np.pi, 20, endpoint=False)
-    leaves = np.stack([50 + 10 * np.cos(angles), 50 + 10 * np.sin(angles)], axis=1)
-    weights = np.vstack([[50.0, 50.0], leaves])
-    edges = np.array([[0, i, 3] for i in range(1, 21)], np.int64)
-    state = GngState(weights, np.zeros(21), edges, 0)
-    order = np.array([[51.0, 50.0], [49.0, 50.0]])
-    cpu, _ = CpuBackend().train_epoch(state.copy(), order, GngParams())
-    fixed = GngTrainer(Accelerator(ModelMmio(lanes=4))).train_epoch(
-        weights, state.errors, edges, 0, order, GngParams())
-    assert SPEC["LIST_MAX"] < 20
-    assert np.abs(fixed.weights - cpu.weights).max() < 0.01
-    assert np.array_equal(fixed.edges, cpu.edges)
-
-
-def test_edge_engine_buffers_round_trip_through_the_model():
-    """The epoch's input buffer drives the update engine's model; decoding its output frame gives back
-    the model's edge table and the nodes it isolated, in order."""
-    from discmahn_driver.edges import decode_frame, pair_buffer
-    from discmahn_models.update import ISO_WORD, UpdateEngineModel
-
-    n_max = 64
-    rng = np.random.default_rng(3)
-    winners = rng.integers(0, 12, 400)
-    seconds = (winners + rng.integers(1, 12, 400)) % 12  # never equal to the winner
-    buf = pair_buffer(winners, seconds, n_max)
-    model = UpdateEngineModel(n_max)
-    model.clear()
-    frame = None
-    for k, word in enumerate(buf):
-        frame = model.pair(int(word), 2, k == len(buf) - 1)
-    out = decode_frame(np.asarray(frame, dtype=np.uint32))
-    assert set(out.edges) == model.edges() and len(out.edges) == len(model.edges()) > 0
-    isolated = [w & 0xFFFF for w in frame if w >> SPEC["UPD_TAG_LSB"] == ISO_WORD >> SPEC["UPD_TAG_LSB"]]
-    assert out.freed == isolated and len(out.freed) > 0  # max_age 2 over 12 nodes isolates some
-
-
-def test_edge_engine_bad_pairs_and_bad_frames_are_refused():
-    from discmahn_driver.edges import decode_frame, pair_buffer
-    from discmahn_driver.errors import DeviceError
-    from discmahn_models.update import END_WORD, edge_word
-
-    with pytest.raises(DriverInputError, match="second 64 is outside 0..63"):
-        pair_buffer(np.array([1, 2]), np.array([3, 64]), 64)
-    with pytest.raises(DriverInputError, match="must be equal"):
-        pair_buffer(np.array([1, 2]), np.array([3]), 64)
-    good = [edge_word(1, 5, 7), END_WORD | 1]
-    assert decode_frame(good).edges == [(1, 5, 7)]
-    for bad, why in (([edge_word(1, 5, 7)], "no END"), ([edge_word(1, 5, 7), END_WORD | 2], "END counts 2"),
-                     ([END_WORD, edge_word(1, 5, 7)], "END at word 0"), ([0, END_WORD], "no known tag")):
-        with pytest.raises(DeviceError, match=why):
-            decode_frame(bad)
-
-
 # ---------------------------------------------------------------- the loop in fabric (gng_soc), per epoch
 def _loop_driver(n_max: int = 16, interrupt: bool = True):
     from discmahn_driver.loop import LoopDriver, table_words
-    from discmahn_sim.soc import ModelSoc
 
     dev = ModelSoc(4, n_max)
     mmio = CountingMmio(dev)

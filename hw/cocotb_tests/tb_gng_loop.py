@@ -6,12 +6,14 @@ register file with cocotbext-axi's AxiLiteMaster, every channel stalled at rando
 the irq line is checked against CTRL's pending bit; parameters and INFO read back; MAX_NODES above
 N_MAX holds N_MAX (discmahn_models.soc.count_held) and the cap then stops insertion at N_MAX, N_ACTIVE
 likewise and the write-back then stops at N_MAX slots;
-searches replayed after an early start, per sample, as in tb_gng_loop_core."""
+searches replayed after an early start, per sample, as in tb_gng_loop_core; the slave's split writes and
+register traffic under backpressure with every ordering of AW and W counted on the pins."""
 from __future__ import annotations
 
 import random
 
 import cocotb
+from cocotb.triggers import ClockCycles, RisingEdge
 from discmahn_sim.axil import AxilPort
 from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, insertion_epochs_on,
                               random_epochs_on, replays_on)
@@ -108,8 +110,8 @@ async def insertion(dut) -> None:
 @cocotb.test()
 @cocotb.parametrize(first=["aw", "w"], gap=[1, 3])
 async def split_write_is_not_lost(dut, first: str, gap: int) -> None:
-    """gng_accel's regression on this top's slave (gng_axil_regs): AW accepted `gap` cycles before W (and
-    W before AW) still writes, with one BRESP."""
+    """The slave's regression (gng_axil_regs; its first version lost this write): AW accepted `gap` cycles
+    before W (and W before AW) still writes, with one BRESP."""
     h = await _start(dut, 10, harness=AxilHarness)
     value = 0x5A5A0000 | gap << 4 | (first == "aw")
     await h.port.split_write(REG["LAMBDA"], value, first, gap)
@@ -151,3 +153,45 @@ async def n_active_above_n_max(dut) -> None:
     await h.load(_samples(rng, N_MAX, 64))
     await h.epoch(_samples(rng, 3 * N_MAX, 64))
     assert await h.port.read(REG["NODES"]) == N_MAX
+
+
+class HandshakeLog:
+    """Counts, per write, whether AW was accepted before, after or in the same cycle as W."""
+
+    def __init__(self, dut):
+        self.dut = dut
+        self.order = {"aw first": 0, "w first": 0, "together": 0}
+
+    async def run(self) -> None:
+        dut, aw_at, w_at, cycle = self.dut, [], [], 0
+        while True:
+            await RisingEdge(dut.clk)
+            cycle += 1
+            if int(dut.s_axil_awvalid.value) and int(dut.s_axil_awready.value):
+                aw_at.append(cycle)
+            if int(dut.s_axil_wvalid.value) and int(dut.s_axil_wready.value):
+                w_at.append(cycle)
+            while aw_at and w_at:
+                a, w = aw_at.pop(0), w_at.pop(0)
+                self.order["aw first" if a < w else "w first" if w < a else "together"] += 1
+
+
+@cocotb.test(timeout_time=2, timeout_unit="ms")  # a slave that loses a write hangs the master
+async def register_traffic_under_backpressure(dut) -> None:
+    """Writes and read-backs of plain registers with every channel stalled at random (AWVALID, WVALID,
+    BREADY, ARVALID, RREADY): every value arrives, in order, and every ordering of AW and W occurs."""
+    rng = random.Random(15)
+    h = await _start(dut, 15, harness=AxilHarness)
+    log = HandshakeLog(dut)
+    cocotb.start_soon(log.run())
+    plain = {"LAMBDA": SPEC["N_ACTIVE_MASK"], "SPLIT": (1 << SPEC["RATE_BITS"]) - 1,
+             "MAX_AGE": (1 << SPEC["AGE_BITS"]) - 1}
+    for _ in range(300):
+        name = rng.choice(sorted(plain))
+        value = rng.getrandbits(32)
+        await h.port.write(REG[name], value)
+        if rng.random() < 0.5:
+            got = await h.port.read(REG[name])
+            assert got == value & plain[name], f"{name}: {got:#x} != {value:#x}"
+    await ClockCycles(dut.clk, 2)
+    assert min(log.order.values()) > 10, f"AW/W orderings seen: {log.order}"

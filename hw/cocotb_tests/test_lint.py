@@ -11,13 +11,10 @@ from discmahn_sim import simulator
 from discmahn_models.spec import SPEC
 
 RTL = Path(__file__).resolve().parents[1] / "rtl"
-SOURCES = ["gng_isqrt.v", "gng_kernel.v", "gng_accel.v"]
-
-
-def _lint(lanes: int, n_max: int, top: str = "gng_accel", extra: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
+def _lint(lanes: int, n_max: int, top: str = "gng_kernel", extra: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     env = simulator.simulator_env()
     simulator.check_simulator("verilator")
-    params = [f"-GLANES={lanes}"] if top == "gng_accel" else []
+    params = [f"-GLANES={lanes}"] if top == "gng_kernel" else []
     cmd = ["verilator", "--lint-only", "-Wall", f"-I{RTL}", *params, f"-GN_MAX={n_max}", *extra,
            "--top-module", top, *[str(RTL / f) for f in simulator.SOURCES[top]]]
     return subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -48,20 +45,6 @@ def test_adjacency_lint_clean(n_max: int) -> None:
                                               (16, 1, "GNG_ADJ_DEG_must_be"), (16, 17, "GNG_ADJ_DEG_must_be")])
 def test_adjacency_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
     done = _lint(0, n_max, "gng_adjacency", (f"-GDEG={deg}",))
-    assert done.returncode != 0 and rule in done.stderr, done.stderr
-
-
-@pytest.mark.parametrize("n_max", [4, 16, SPEC["N_MAX"]])
-@pytest.mark.parametrize("top", ["gng_update", "gng_update_axil"])
-def test_update_engine_lint_clean(n_max: int, top: str) -> None:
-    done = _lint(0, n_max, top)
-    assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
-
-
-@pytest.mark.parametrize("n_max, deg, rule", [(2, 8, "GNG_UPD_N_MAX_must_be"), (2048, 8, "GNG_UPD_N_MAX_must_be"),
-                                              (16, 1, "GNG_UPD_DEG_must_be"), (16, 17, "GNG_UPD_DEG_must_be")])
-def test_update_engine_bad_parameters_stop_elaboration(n_max: int, deg: int, rule: str) -> None:
-    done = _lint(0, n_max, "gng_update", (f"-GDEG={deg}",))
     assert done.returncode != 0 and rule in done.stderr, done.stderr
 
 

@@ -1,5 +1,5 @@
-// GNG adjacency kept on chip (a piece of the streaming whole loop of issue 10, not yet wired into
-// gng_accel): one row per node of DEG entries {valid, neighbour, age}; an edge is held in both of its
+// GNG adjacency kept on chip (the loop's edges, driven by gng_loop_seq): one row per node of DEG entries
+// {valid, neighbour, age}; an edge is held in both of its
 // endpoints' rows with the same age.
 // UPDATE(a, b, max_age), Fritzke's edge step for winner a and second b, in the cpu GNG's (NeuPy's)
 // order: (a, b) is set to age 0 (created if new), then every edge of a whose age is >= max_age is

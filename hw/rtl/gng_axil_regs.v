@@ -1,5 +1,4 @@
-// The AXI4-Lite register slave of the accelerator's tops (gng_accel, gng_update_axil, gng_loop), written
-// once: the bus on one side, a register-file port on the other.
+// The AXI4-Lite register slave of gng_loop: the bus on one side, a register-file port on the other.
 // Writes: AW and W are accepted independently (AXI lets either lead by any number of cycles); each is
 // held in its own register until the other has arrived and the B channel is free, then `wr_en` pulses
 // for one cycle with `wr_addr` / `wr_data` (from the held register or straight from the bus when it

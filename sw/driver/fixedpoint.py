@@ -53,7 +53,3 @@ def min_dist2_fixed(min_distance: float) -> int:
         raise DriverInputError(f"min_distance_for_update {min_distance} is out of range")
     return math.ceil((min_distance * COORD_SCALE) ** 2)
 
-
-def scale_error(err: int, rate_fixed: int) -> int:
-    """err * rate in the kernel's rounding (floor), for the split-error decay done by the driver."""
-    return (err * rate_fixed) >> SPEC["RATE_FRAC_BITS"]

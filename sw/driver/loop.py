@@ -24,7 +24,6 @@ from typing import Protocol
 
 import numpy as np
 
-from discmahn_driver.accelerator import NodeWord
 from discmahn_driver.errors import DeviceError, DriverInputError
 from discmahn_driver.mmio import Mmio
 from discmahn_models.spec import SPEC
@@ -40,6 +39,16 @@ _MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
 _VALID_BIT = SPEC["WORD_BITS"] - 1  # a node's first word: {valid [31], x}
 _NODE = (1 << SPEC["MARK_ENTRY_BITS"]) - 1  # an EDGE word's node fields
 _LOW16 = 0xFFFF                              # END's edge count: bits [15:0]
+
+
+@dataclass(frozen=True)
+class NodeWord:
+    """One node slot as stored: Q12.8 coordinates, Q24.8 error, valid bit."""
+
+    x: int
+    y: int
+    err: int
+    valid: bool
 
 
 class Buffer(Protocol):

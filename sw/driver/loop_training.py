@@ -25,15 +25,36 @@ is refused.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from discmahn_driver.accelerator import NodeWord
 from discmahn_driver.errors import DeviceError, DriverInputError
 from discmahn_driver.fixedpoint import (COORD_SCALE, ERR_SCALE, coords_to_fixed, errors_to_fixed,
                                         min_dist2_fixed, rate_to_fixed, samples_to_fixed)
-from discmahn_driver.loop import BEAT_BYTES, LoopDriver, LoopTables, table_words
-from discmahn_driver.training import EpochResult, _check_params
+from discmahn_driver.loop import BEAT_BYTES, LoopDriver, LoopTables, NodeWord, table_words
 from discmahn_models.spec import SPEC
+
+
+@dataclass
+class EpochResult:
+    """The trained graph in float, compact indices (slot order), plus NeuPy's mean winner distance."""
+
+    weights: np.ndarray
+    errors: np.ndarray
+    edges: np.ndarray
+    n_updates: int
+    mean_distance: float
+
+
+def _check_params(params, k: int, n_max: int) -> None:
+    """Refused before any register is written: what the fabric's slots and counters cannot hold."""
+    if not 2 <= k <= n_max:
+        raise DriverInputError(f"the accelerator trains 2..{n_max} nodes, got {k}")
+    if params.max_nodes > n_max:
+        raise DriverInputError(f"max_nodes {params.max_nodes} exceeds the accelerator's {n_max} node slots")
+    if params.n_iter_before_neuron_added < 1 or params.max_edge_age < 0:
+        raise DriverInputError("n_iter_before_neuron_added must be >= 1 and max_edge_age >= 0")
 
 
 class LoopTrainer:

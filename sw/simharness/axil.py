@@ -1,4 +1,4 @@
-"""cocotbext-axi bus models on gng_accel's s_axil_* port, with seeded random backpressure.
+"""cocotbext-axi bus models on the accelerator's s_axil_* ports (gng_loop, gng_soc), with seeded random backpressure.
 
 One `AxilPort` serves the benches and the `rtl` MMIO server alike. Pauses are drawn per clock cycle from
 a seeded generator: on AW and W independently (so AW leads W, W leads AW, or both arrive together, as
@@ -72,7 +72,7 @@ class AxilPort:
     async def split_write(self, offset: int, value: int, first: str, gap: int) -> None:
         """One write whose AW (`first` "aw") or W beat is accepted `gap` cycles before the other, as AXI
         allows; returns once its one OKAY response is back and no second one has come. The first slave
-        (gng_accel's) lost such a write: it raised AWREADY without WVALID and never answered it."""
+        (the per-sample design's, since removed) lost such a write: it raised AWREADY without WVALID and never answered it."""
         self.stalls(False)  # the gap is the test's, not a random pause's
         write_if = self.master.write_if
         beats = {"aw": (write_if.aw_channel, {"awaddr": offset, "awprot": 0}),

@@ -1,4 +1,4 @@
-"""The `rtl` MMIO backend: the same driver code against gng_accel (or gng_soc) in a simulator.
+"""The `rtl` MMIO backend: the same driver code against gng_soc in a simulator.
 
 RtlMmio builds the RTL (cached), starts the simulator in a child process whose cocotb module
 (discmahn_sim.rtl_server) connects back over a UNIX socket in a private temporary folder, and turns
@@ -15,18 +15,18 @@ import tempfile
 import time
 from pathlib import Path
 
-from discmahn_driver.regmap import WORD_MASK
 from discmahn_sim import simulator
 from discmahn_sim.errors import SimulatorError
 from discmahn_sim.rtl_server import (OP_MEM_READ, OP_MEM_WRITE, OP_QUIT, OP_READ, OP_WAIT_IRQ, OP_WRITE, REPLY,
                                      REQUEST)
 from discmahn_models.spec import SPEC
 
-TOPLEVEL = "gng_accel"
+TOPLEVEL = "gng_soc"
+WORD_MASK = SPEC["WORD_MASK"]
 
 
 class RtlMmio:
-    """MMIO object backed by a running simulation of `toplevel` (gng_accel by default; close() it, or use
+    """MMIO object backed by a running simulation of `toplevel` (gng_soc by default; close() it, or use
     `with`). `ddr_bytes` gives the toplevel an AxiRam of that size on its m_axi port (gng_soc)."""
 
     def __init__(self, lanes: int, n_max: int = SPEC["N_MAX"], sim: str = "verilator",

@@ -1,5 +1,5 @@
 """cocotb module run inside the simulator by RtlMmio: serves MMIO requests from a UNIX socket by real
-AXI4-Lite transactions on the toplevel's s_axil port (gng_accel, gng_soc; cocotbext-axi's AxiLiteMaster,
+AXI4-Lite transactions on the toplevel's s_axil port (gng_soc, gng_loop; cocotbext-axi's AxiLiteMaster,
 no stalls: the benches cover those). With GNG_DDR_BYTES set (gng_soc) the toplevel's m_axi port gets
 cocotbext-axi's AxiRam of that size as its DDR, which the client reads and writes (its DMA buffers), and
 the client can wait for the irq line. The simulation is paused while it waits for the next request.

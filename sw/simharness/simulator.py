@@ -20,10 +20,8 @@ from discmahn_sim.errors import SimulatorError
 REPO_ROOT = Path(__file__).resolve().parents[2]
 RTL_DIR = REPO_ROOT / "hw" / "rtl"
 BUILD_ROOT = REPO_ROOT / "build"
-SOURCES = {"gng_accel": ["gng_isqrt.v", "gng_kernel.v", "gng_axil_regs.v", "gng_accel.v"], "gng_isqrt": ["gng_isqrt.v"],
-           "gng_axil_regs": ["gng_axil_regs.v"],
-           "gng_adjacency": ["gng_adjacency.v"], "gng_update": ["gng_adjacency.v", "gng_update.v"],
-           "gng_update_axil": ["gng_adjacency.v", "gng_update.v", "gng_axil_regs.v", "gng_update_axil.v"],
+SOURCES = {"gng_isqrt": ["gng_isqrt.v"], "gng_kernel": ["gng_isqrt.v", "gng_kernel.v"],
+           "gng_axil_regs": ["gng_axil_regs.v"], "gng_adjacency": ["gng_adjacency.v"],
            "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"],
            "gng_loop_core": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v"],
            "gng_loop": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
@@ -82,7 +80,7 @@ def verilator_version(exe: str) -> tuple[int, int]:
 
 
 def build_dir(toplevel: str, sim: str, parameters: dict[str, int]) -> Path:
-    """build/<toplevel>_<sim>_<param><value>..., e.g. build/gng_accel_verilator_L16_N1024."""
+    """build/<toplevel>_<sim>_<param><value>..., e.g. build/gng_soc_verilator_L16_N1024."""
     tags = "_".join(f"{'L' if k == 'LANES' else 'N' if k == 'N_MAX' else k}{v}" for k, v in parameters.items())
     return BUILD_ROOT / f"{toplevel}_{sim}{'_' + tags if tags else ''}"
 

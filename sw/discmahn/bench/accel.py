@@ -1,14 +1,14 @@
-"""`bench accel`: the GNG accelerator's cycles per sample (RTL simulation against the model's prediction),
-projected time per sample at a stated clock, MMIO cost and ARM software time, against the cpu and model
-backends measured here and a Cortex-A9 estimate of the cpu loop; Yosys synth_xilinx resources and
-longest register-to-register path for a Zynq-7020, and a nextpnr-ice40 fmax (a relative indicator).
+"""`bench accel`: the GNG sample loop in fabric (gng_soc): its cycles per sample (RTL simulation against
+the model's prediction), the projected time per sample at a stated clock with the ARM's per-epoch cost
+spread over the epoch, against the cpu backend measured here in the same run and a Cortex-A9 estimate of
+it; Yosys synth_xilinx resources and longest register-to-register path for a Zynq-7020 and a ZU3EG, and
+a nextpnr-ice40 fmax (a relative indicator).
 
 The access costs default to the published figures (docs/accelerator.md): 160 ns per 32-bit write (the
 Zynq-7000 TRM, UG585, gives CPU programmed I/O to the PL at under 25 MB/s), 300 ns per read round trip
-through the GP port, tens of microseconds per access through PYNQ's Python MMIO. The access counts and
-the driver's own software time per sample are measured from a real training run of the driver (model
-backend, insertions and epoch load/unload included); the software time is scaled to the Cortex-A9 by a
-stated, overridable factor.
+through the GP port, tens of microseconds per access through PYNQ's Python MMIO. The register accesses
+and the driver's own software time of an epoch are measured from a real epoch of the driver on the
+model; the software time is scaled to the Cortex-A9 by a stated, overridable factor.
 """
 from __future__ import annotations
 
@@ -27,18 +27,14 @@ import numpy as np
 from discmahn.console import print_table, progress_bar
 from discmahn.config import AccelOptions
 from discmahn.errors import InputError
-from discmahn.gng.accel import AccelBackend
 from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT, shared_data
-from discmahn_driver.accelerator import Accelerator, NodeWord
 from discmahn_driver.errors import DriverError
 from discmahn_driver.fixedpoint import coords_to_fixed, min_dist2_fixed, rate_to_fixed
-from discmahn_driver.loop import LoopDriver, table_words
+from discmahn_driver.loop import LoopDriver, NodeWord, table_words
 from discmahn_driver.mmio import CountingMmio
-from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
-from discmahn_sim.model_mmio import ModelMmio
 from discmahn_sim.simulator import SOURCES, source_key
 
 ZYNQ_7020 = {"LUT": 53200, "FF": 106400, "DSP": 220, "BRAM36": 140}
@@ -46,7 +42,6 @@ ZYNQ_7020 = {"LUT": 53200, "FF": 106400, "DSP": 220, "BRAM36": 140}
 ZU3EG = {"LUT": 70560, "FF": 141120, "DSP": 360, "BRAM36": 216}
 DEVICES = {"xc7": ("Zynq-7020", ZYNQ_7020), "xcup": ("ZU3EG", ZU3EG)}  # synth_xilinx -family: budget
 SYNTH_DIR = REPO_ROOT / "build" / "synth"
-NEIGHBOURS_PER_SAMPLE = 6  # a 2-D GNG keeps about six edges per node
 PATH_BOUND_CELLS = 10      # the longest register-to-register path (Yosys ltp) that 100 MHz allows
 
 
@@ -70,8 +65,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="Cortex-A9 (667 MHz) time over this machine's for the same code (an estimate)")
     p.add_argument("--samples", type=int, default=0,
                    help="samples of the epoch the loop rows run (0: the paper subview's whole epoch)")
-    p.add_argument("--mmio-samples", type=int, default=100, help="samples of the per-sample design's row")
-    p.add_argument("--mmio-lanes", type=int, default=a.lanes, help="lanes L of the per-sample design's row")
     p.add_argument("--n-max", type=int, default=SPEC["N_MAX"], help="N_MAX of the simulated designs")
     p.add_argument("--sim", choices=["verilator", "icarus"], default="verilator")
     p.add_argument("--no-synth", action="store_true", help="skip Yosys and nextpnr")
@@ -98,12 +91,12 @@ def _int_list(text: str) -> list[int]:
 def run(args: argparse.Namespace) -> int:
     if args.n_max not in (16, 32, 64, 128, 256, 512, 1024) or args.n_max > SPEC["N_MAX"]:
         raise InputError(f"--n-max must be a power of two from 16 to {SPEC['N_MAX']}")
-    if max(args.nodes) > args.n_max or min(args.nodes) < 2 or args.samples < 0 or args.mmio_samples < 1:
-        raise InputError(f"--nodes must lie in 2..{args.n_max}, --samples be >= 0, --mmio-samples positive")
+    if max(args.nodes) > args.n_max or min(args.nodes) < 2 or args.samples < 0:
+        raise InputError(f"--nodes must lie in 2..{args.n_max} and --samples be >= 0")
     costs = (args.write_ns, args.read_ns, args.pynq_mmio_us, args.irq_us, args.pynq_irq_us)
     if min(costs) < 0 or args.clock_mhz <= 0 or args.a9_slowdown <= 0:
         raise InputError("access costs must be non-negative, --clock-mhz and --a9-slowdown positive")
-    for lanes in args.lanes + args.rtl_lanes + [args.mmio_lanes]:
+    for lanes in args.lanes + args.rtl_lanes:
         if lanes not in (1, 2, 4, 8, 16, 32, 64) or lanes > args.n_max:
             raise InputError(f"lanes must be powers of two up to 64 and at most --n-max, got {lanes}")
     samples = _paper_samples()
@@ -111,17 +104,12 @@ def run(args: argparse.Namespace) -> int:
     with progress_bar(not args.json) as bar:
         host = _host_times(samples, args.nodes, args.seed, bar)
         loop = _loop_runs(args, samples, epoch, bar)
-        driver = _driver_per_sample(samples, args.seed)
-        mmio_cycles = _cycles(args, bar)
         resources, fmax = ([], None) if args.no_synth else _synthesis(args, bar)
-    mmio = _mmio_costs(driver, args)
     arm = _arm_epoch(loop["arm"], args, len(samples))
     rows = [_loop_row(lanes, n, loop["runs"][(lanes, n)], host[n], arm, args)
             for lanes in args.lanes for n in args.nodes]
-    (lanes, n), (rtl, model) = next(iter(mmio_cycles.items()))
-    rows.append(_row(lanes, n, rtl, model, host[n], mmio, args))
     doc = {"rows": rows, "resources": resources, "clock_mhz": args.clock_mhz,
-           "timing": _timing(resources, args.clock_mhz), "arm_epoch": arm, "mmio": mmio,
+           "timing": _timing(resources, args.clock_mhz), "arm_epoch": arm,
            "epoch_samples": len(samples), "loop_samples": len(epoch),
            "devices": {fam: {"name": name, **budget} for fam, (name, budget) in DEVICES.items()},
            "cpu_a9": {"slowdown": args.a9_slowdown,
@@ -258,33 +246,6 @@ def _loop_row(lanes: int, n: int, run: dict, host: dict[str, float], arm: dict[s
             "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3)}
 
 
-def _mmio_costs(driver: dict[str, float], args: argparse.Namespace) -> dict[str, float]:
-    """Per-sample ARM cost of the per-sample MMIO design: bus accesses and the driver's own software."""
-    bus_us = (driver["writes"] * args.write_ns + driver["reads"] * args.read_ns) / 1000
-    accesses = driver["writes"] + driver["reads"]
-    return {**driver, "write_ns": args.write_ns, "read_ns": args.read_ns, "us_per_sample": round(bus_us, 4),
-            "pynq_mmio_us": args.pynq_mmio_us, "pynq_us_per_sample": round(accesses * args.pynq_mmio_us, 3),
-            "arm_software_us_per_sample": round(driver["software_us_per_sample"] * args.a9_slowdown, 3)}
-
-
-def _row(lanes: int, n: int, rtl: float, model: float, host: dict[str, float], mmio: dict[str, float],
-         args: argparse.Namespace) -> dict:
-    """The per-sample MMIO design's comparison row: kernel time plus bus accesses plus the ARM's software
-    time per sample, no overlap assumed."""
-    arm = mmio["us_per_sample"] + mmio["arm_software_us_per_sample"]
-    projected = rtl / args.clock_mhz + arm
-    cpu_a9 = host["cpu"] * args.a9_slowdown
-    return {"design": "mmio", "L": lanes, "N": n, "cycles_per_sample": rtl, "model_cycles_per_sample": model,
-            "wall_cycles_per_sample": None,
-            "projected_us_per_sample": round(projected, 4),
-            "projected_pynq_us_per_sample": round(rtl / args.clock_mhz + mmio["pynq_us_per_sample"]
-                                                  + mmio["arm_software_us_per_sample"], 3),
-            "cpu_us_per_sample": host["cpu"], "model_us_per_sample": host["model"],
-            "cpu_a9_us_per_sample": round(cpu_a9, 3),
-            "ratio_projected_to_cpu": round(projected / host["cpu"], 3),
-            "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3)}
-
-
 def _timing(resources: list[dict], clock_mhz: float) -> dict | None:
     """Which clock the longest register-to-register path supports, and why (the xc7 runs: the Zynq-7020)."""
     xc7 = [r for r in resources if r.get("family", "xc7") == "xc7"]
@@ -317,26 +278,6 @@ def _start_state(samples: np.ndarray, rng: np.random.Generator) -> GngState:
     return GngState(samples[pick].copy(), np.zeros(2), np.zeros((0, 3), np.int64), 0)
 
 
-def _driver_per_sample(samples: np.ndarray, seed: int) -> dict[str, float]:
-    """MMIO reads and writes per sample of the driver's training loop (third epoch of the paper subview),
-    and the driver's own software time per sample on this machine: the epoch's time less the time spent
-    inside the MMIO calls (the model standing in for the device)."""
-    rng = np.random.default_rng(seed)
-    state = _start_state(samples, rng)
-    mmio = CountingMmio(ModelMmio(lanes=AccelOptions.lanes))
-    trainer = GngTrainer(Accelerator(mmio))
-    for _ in range(3):
-        mmio.reset_counts()
-        t0 = time.perf_counter()
-        r = trainer.train_epoch(state.weights, state.errors, state.edges, state.n_updates,
-                                samples[rng.permutation(len(samples))], GngParams())
-        elapsed = time.perf_counter() - t0
-        state = GngState(r.weights, r.errors, r.edges, r.n_updates)
-    per = len(samples)
-    return {"reads": round(mmio.reads / per, 3), "writes": round(mmio.writes / per, 3),
-            "software_us_per_sample": round((elapsed - mmio.inner_seconds) / per * 1e6, 3)}
-
-
 def _grown_state(samples: np.ndarray, n: int, rng: np.random.Generator) -> tuple[GngState, GngParams]:
     """A cpu-trained graph of exactly n nodes (max_nodes = n, so timing epochs do not grow it)."""
     params = GngParams(max_nodes=n)
@@ -349,60 +290,20 @@ def _grown_state(samples: np.ndarray, n: int, rng: np.random.Generator) -> tuple
 
 
 def _host_times(samples: np.ndarray, nodes: list[int], seed: int, bar) -> dict[int, dict[str, float]]:
-    """Measured us per sample of the cpu (float) and model (driver + fixed-point model) backends."""
+    """Measured us per sample of the cpu (float) backend, the baseline, on a graph of each N."""
     rng = np.random.default_rng(seed)
     CpuBackend().train_epoch(_start_state(samples, rng), samples[:500], GngParams())  # compile
-    task = bar.add_task("cpu and model backends", total=len(nodes)) if bar else None
+    task = bar.add_task("cpu backend", total=len(nodes)) if bar else None
     out = {}
     for n in nodes:
         state, params = _grown_state(samples, n, rng)
         order = samples[rng.permutation(len(samples))]
-        times = {}
-        for name, backend in (("cpu", CpuBackend()), ("model", AccelBackend("model", lanes=AccelOptions.lanes))):
-            t0 = time.perf_counter()
-            backend.train_epoch(state.copy(), order, params)
-            times[name] = round((time.perf_counter() - t0) / len(order) * 1e6, 3)
-        out[n] = times
+        t0 = time.perf_counter()
+        CpuBackend().train_epoch(state.copy(), order, params)
+        out[n] = {"cpu": round((time.perf_counter() - t0) / len(order) * 1e6, 3)}
         if bar:
             bar.advance(task)
     return out
-
-
-def _drive(accel: Accelerator, n: int, count: int, seed: int) -> float:
-    """Mean cycles of the per-sample command (marks + search sweep with decay) over n random nodes."""
-    rng = np.random.default_rng(seed)
-    accel.clear()
-    accel.configure(n, 13107, 3277, 65208, 0)
-    coords = rng.integers(0, 160 << 8, size=(n, 2))
-    for slot, (x, y) in enumerate(coords):
-        accel.write_node(slot, NodeWord(int(x), int(y), 0, True))
-    total = 0
-    for _ in range(count):
-        accel.push_marks(sorted(rng.choice(n, min(NEIGHBOURS_PER_SAMPLE, n), replace=False).tolist()), [])
-        accel.sweep(int(rng.integers(0, 160)), int(rng.integers(0, 120)), decay=True, search=True)
-        total += accel.cycles()
-    return total / count
-
-
-def _cycles(args: argparse.Namespace, bar) -> dict[tuple[int, int], tuple[float, float]]:
-    """The per-sample design's comparison row, (L, N) = (--mmio-lanes, the largest N) -> (RTL cycles
-    per sample, model cycles per sample), the same command stream for both."""
-    from discmahn_sim.rtl_mmio import RtlMmio
-
-    lanes, n = args.mmio_lanes, max(args.nodes)
-    task = bar.add_task(f"per-sample design, RTL ({args.sim})", total=1) if bar else None
-    try:
-        rtl = RtlMmio(lanes, args.n_max, args.sim)
-    except DriverError as exc:
-        raise InputError(str(exc)) from exc
-    try:
-        measured = _drive(Accelerator(rtl), n, args.mmio_samples, args.seed)
-        predicted = _drive(Accelerator(ModelMmio(lanes, args.n_max)), n, args.mmio_samples, args.seed)
-    finally:
-        rtl.close()
-    if bar:
-        bar.advance(task)
-    return {(lanes, n): (measured, predicted)}
 
 
 def _synthesis(args: argparse.Namespace, bar) -> tuple[list[dict], dict | None]:
@@ -465,19 +366,10 @@ LUTRAM_LUTS = {"RAM32M": 4, "RAM64M": 4, "RAM32X1D": 2, "RAM64X1D": 2, "RAM128X1
                "RAM32X1S": 1, "RAM64X1S": 1, "RAM128X1S": 2, "SRL16E": 1, "SRLC32E": 1}
 
 
-def _xilinx(lanes: int, n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
-    """Resources and the longest register-to-register path of gng_accel (cached per RTL revision)."""
-    name = f"xilinx_{family}_L{lanes}_N{n_max}"
-    script = xilinx_script("gng_accel", family, f"chparam -set LANES {lanes} -set N_MAX {n_max} gng_accel")
-    return _synth(name, script, "gng_accel")
-
-
 def xilinx_edges(top: str = "gng_adjacency", n_max: int = SPEC["N_MAX"], family: str = "xc7") -> dict:
-    """Resources and the longest register-to-register path of the whole-loop design's built pieces
-    (gng_adjacency, the on-chip edge rows; gng_update, the streaming update engine around them;
-    gng_update_axil, the engine with its AXI4-Lite register file; gng_loop_seq, the sequencer from a
-    search result to the edge work and the next sweep's marks), not yet in gng_accel; cached per
-    revision of their RTL."""
+    """Resources and the longest register-to-register path of a piece of the loop without lanes
+    (gng_adjacency, the on-chip edge rows; gng_loop_seq, the sequencer from a search result to the edge
+    work and the next sweep's marks), synthesised alone; cached per revision of its RTL."""
     name = f"xilinx_{family}_{top}_N{n_max}"
     script = xilinx_script(top, family, f"chparam -set N_MAX {n_max} {top}")
     return _synth(name, script, top)
@@ -538,13 +430,13 @@ def xilinx_report(script: list[str], log: Path, sources: list[Path]) -> dict:
 
 
 def _ice40_fmax() -> dict:
-    """nextpnr-ice40 (HX8K, the largest iCE40) fmax: the whole accelerator at L=1 if it fits, else the
-    square-root unit alone (iCE40 has no DSPs: the multipliers alone overflow it)."""
-    whole = _ice40_run("gng_accel", ["chparam -set LANES 1 gng_accel"])
+    """nextpnr-ice40 (HX8K, the largest iCE40) fmax: the loop (gng_loop at L = 1, N_MAX = 16) if it fits,
+    else the square-root unit alone (iCE40 has no DSPs: the multipliers alone overflow it)."""
+    whole = _ice40_run("gng_loop", ["chparam -set LANES 1 -set N_MAX 16 gng_loop"])
     if whole["mhz"] is not None:
-        return {"module": "gng_accel L=1", **whole}
+        return {"module": "gng_loop L=1 N_MAX=16", **whole}
     part = _ice40_run("gng_isqrt", [])
-    return {"module": "gng_isqrt", **part, "note": f"gng_accel L=1 needs {whole['lcs']} of {whole['capacity']} "
+    return {"module": "gng_isqrt", **part, "note": f"gng_loop L=1 needs {whole['lcs']} of {whole['capacity']} "
             "iCE40 logic cells and cannot be placed"}
 
 
@@ -569,7 +461,7 @@ def _ice40_run(top: str, params: list[str]) -> dict:
 
 
 def _print(doc: dict) -> None:
-    a, m = doc["arm_epoch"], doc["mmio"]
+    a = doc["arm_epoch"]
     print_table(f"GNG sample loop in fabric (gng_soc) per sample at {doc['clock_mhz']:.0f} MHz; the ARM per epoch of "
                 f"{doc['epoch_samples']} samples: {a['writes']} writes + {a['reads']} reads = {a['bus_us']:.1f} us, "
                 f"irq {a['irq_us']:.0f} us, driver software {a['arm_software_us']:.0f} us on the A9 "
@@ -581,9 +473,6 @@ def _print(doc: dict) -> None:
                   f"{r['projected_pynq_us_per_sample']:.3f}", f"{r['cpu_us_per_sample']:.3f}",
                   f"{r['cpu_a9_us_per_sample']:.3f}", f"{r['model_us_per_sample']:.2f}",
                   f"{r['ratio_projected_to_cpu']:.3f}", f"{r['ratio_projected_to_cpu_a9']:.3f}"] for r in doc["rows"]])
-    print(f"per-sample MMIO design (row 'mmio'): {m['writes']} writes x {m['write_ns']:.0f} ns + {m['reads']} reads x "
-          f"{m['read_ns']:.0f} ns = {m['us_per_sample']:.3f} us a sample, driver software "
-          f"{m['arm_software_us_per_sample']:.3f} us a sample on the A9")
     print(f"cpu on the Cortex-A9: {doc['cpu_a9']['method']} ({doc['cpu_a9']['slowdown']:g}x)")
     for family, (device, dev) in DEVICES.items():
         rows = [r for r in doc["resources"] if r["family"] == family]

@@ -1,13 +1,10 @@
-"""The `model` and `rtl` GNG backends: the accelerator driver's fixed-point training loop, behind the
-backend protocol the estimator calls (`train_epoch(state, samples, params)`).
+"""The `model` and `rtl` GNG backends: the sample loop in fabric (gng_soc) behind the backend protocol
+the estimator calls (`train_epoch(state, samples, params)`).
 
-`model` runs the bit-accurate kernel model in-process; `rtl` runs the same driver code against the
+`loop_device(kind, ...)` opens gng_soc: `model` its bit- and cycle-exact model in-process, `rtl` the
 Verilog in a simulator (Verilator by default), started on first use and stopped by close() or at exit.
-
-`loop_device(kind, ...)` opens the sample loop in fabric (gng_soc) the same two ways, and `LoopBackend`
-runs the estimator's epochs on it (discmahn_driver.loop_training: the graph kept on chip, insertion in
-the fabric); `make_backend("model" | "rtl")` gives a LoopBackend. `AccelBackend`, the per-sample MMIO
-design, stays only as the comparison row of `bench accel`.
+`LoopBackend` runs the estimator's epochs on it through the ARM-side driver
+(discmahn_driver.loop_training: the graph kept on chip, insertion in the fabric).
 """
 from __future__ import annotations
 
@@ -18,12 +15,9 @@ import numpy as np
 from discmahn.config import AccelOptions
 from discmahn.errors import DiscmahnError, InputError
 from discmahn.gng.params import GngParams, GngState
-from discmahn_driver.accelerator import Accelerator
 from discmahn_driver.errors import DeviceError, DriverError
 from discmahn_driver.loop_training import LoopTrainer
-from discmahn_driver.training import GngTrainer
 from discmahn_models.spec import SPEC
-from discmahn_sim.model_mmio import ModelMmio
 
 KINDS = ("model", "rtl")
 
@@ -46,9 +40,11 @@ def loop_device(kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int
     return ModelSoc(lanes, n_max) if kind == "model" else RtlSoc(lanes, n_max, sim)
 
 
-class _DeviceBackend:
-    """What both accelerator backends share: the kind checked, the device opened on first use (a
-    simulator stopped at exit), one epoch through the trainer with the driver's errors mapped."""
+class LoopBackend:
+    """GNG epochs on the sample loop in fabric (model or simulated RTL of gng_soc), the graph kept on chip
+    from one epoch to the next (close() loses it). The device opens on first use (a simulator is stopped
+    at exit). Its n_updates and mean distance come from the write-back's tail
+    (discmahn_driver.loop_training), so `tol` stops it early as it does the cpu one."""
 
     def __init__(self, kind: str = "model", lanes: int = AccelOptions.lanes, n_max: int = SPEC["N_MAX"],
                  sim: str = "verilator"):
@@ -56,15 +52,12 @@ class _DeviceBackend:
         self.name = kind
         self.lanes, self.n_max, self.sim = lanes, n_max, sim
         self._device = None
-        self._trainer = None
+        self._trainer: LoopTrainer | None = None
 
-    def _open(self) -> tuple:
-        """(device, trainer) of this backend's design."""
-        raise NotImplementedError
-
-    def _ensure(self):
+    def _ensure(self) -> LoopTrainer:
         if self._trainer is None:
-            self._device, self._trainer = self._open()
+            self._device = loop_device(self.name, self.lanes, self.n_max, self.sim)
+            self._trainer = LoopTrainer(self._device)
             if self.name == "rtl":
                 atexit.register(self.close)
         return self._trainer
@@ -86,26 +79,3 @@ class _DeviceBackend:
             self._device.close()
         self._device = None
         self._trainer = None
-
-
-class AccelBackend(_DeviceBackend):
-    """GNG epochs on the per-sample MMIO design (model or simulated RTL) with `lanes` distance lanes."""
-
-    def _open(self) -> tuple:
-        if self.name == "model":
-            mmio = ModelMmio(self.lanes, self.n_max)
-        else:
-            from discmahn_sim.rtl_mmio import RtlMmio
-
-            mmio = RtlMmio(self.lanes, self.n_max, self.sim)
-        return mmio, GngTrainer(Accelerator(mmio))
-
-
-class LoopBackend(_DeviceBackend):
-    """GNG epochs on the sample loop in fabric (model or simulated RTL of gng_soc), the graph kept on chip
-    from one epoch to the next (close() loses it). Its n_updates and mean distance come from the
-    write-back's tail (discmahn_driver.loop_training), so `tol` stops it early as it does the cpu one."""
-
-    def _open(self) -> tuple:
-        device = loop_device(self.name, self.lanes, self.n_max, self.sim)
-        return device, LoopTrainer(device)
