@@ -89,7 +89,10 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
                 p.kill()
                 p.wait()
     print(json.dumps({"robots": outs, "judge": report}))  # the figures, with pytest -s
-    assert [o["reached"] for o in outs] == [2] * len(starts), outs
+    logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
+    short = [o["robot"] for o in outs if o["reached"] != 2]
+    said = [line for line in logs.splitlines() if any(f"robot {m}" in line for m in short)]
+    assert not short, json.dumps({"robots": outs, "camera lines on them": said[-40:]})
     assert [p.returncode for p in robots] == [0] * len(starts)
     assert all(len(o["owners"]) >= 2 for o in outs), outs  # driven by both cameras in turn
     assert max(o["loc_err_p95_px"] for o in outs) <= 2.0 and max(o["loc_err_p95_deg"] for o in outs) <= 3.0, outs
@@ -97,7 +100,6 @@ def test_robots_cross_cameras_over_zenoh_without_contact(site):
     assert report["unfinished"] == 0, json.dumps(report)
     assert report["collisions"] == 0, json.dumps(report)
     assert report["touches"] == 0, json.dumps(report)
-    logs = "".join((folder / f"cam{c.id}.log").read_text() for c in dep.layout.cameras)
     assert "lattice of" in logs
     # legs planned in the corridor round their D-A* route, on the tables of the cameras it crosses
     assert logs.count("in the D-A* corridor over cameras") >= len(starts), logs

@@ -645,12 +645,16 @@ class TrafficService:
         self.frame += 1
         self.stats["frames"] += 1
         self._follow_map()
+        self._track_owned()
         seen = self._see()
         for m in list(self.tracks):
             if m not in seen:
                 o = self.owned.get(m)
                 if o is not None:
                     o.missed += 1  # it hears nothing this frame; offered to the neighbours below
+                    if o.missed == round(FPS):  # said once a spell, so a robot left standing says why
+                        log.info("camera %d: robot %d unseen for %d frames at (%.0f, %.0f): looked for in its "
+                                 "window and the whole view", self.id, m, o.missed, o.pose.x, o.pose.y)
                 else:
                     with self.lock:
                         self.tracks.pop(m, None)
@@ -668,6 +672,17 @@ class TrafficService:
         for m, o in list(self.owned.items()):
             self._hand_over(o, m in seen)
         self._forget_gone(seen)
+
+    def _track_owned(self) -> None:
+        """Every owned robot is tracked: one that is not would never be looked for, never commanded,
+        and stand in its fail-safe until its process ends (a CI run once saw a robot left so, with no
+        line in its camera's log). Put back, and said, should anything ever drop a track alone."""
+        with self.lock:
+            lost = [m for m in self.owned if m not in self.tracks]
+            for m in lost:
+                self.tracks[m] = self.owned[m].pose
+        if lost:
+            log.warning("camera %d: owned robots %s had no track: looked for again", self.id, lost)
 
     def _follow_map(self) -> None:
         """This camera's living map changed for good (a pallet put down in its view): the lattice
