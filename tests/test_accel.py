@@ -116,7 +116,9 @@ def test_bad_params_become_input_errors(shared_dir):
 
 
 def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarray, min_dist2: int = 0,
-                 **ins: int):
+                 pipelined: bool = False, **ins: int):
+    """The epochs one after the other (`run_epoch`, the slots in use read after each) or back to back
+    (`run_epochs`, double-buffered: no count between them)."""
     from discmahn.gng.accel import loop_device
     from discmahn_driver.loop import LoopDriver, NodeWord, table_words
 
@@ -125,6 +127,9 @@ def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarra
         drv = LoopDriver(dev, dev.allocate(4096), dev.allocate(table_words(16, 8)), interrupt=dev)
         drv.configure(len(nodes), 26214, 393, 65209, min_dist2, 50, **ins)  # the paper's rates in Q1.16, max_age 50
         drv.load([NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in nodes])
+        if pipelined:
+            tables = list(drv.run_epochs(points, dev.allocate(4096), dev.allocate(table_words(16, 8))))
+            return tables, drv.cycles()[0], []
         tables, counts = [], []
         for p in points:
             tables.append(drv.run_epoch(p))
@@ -137,17 +142,18 @@ def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarra
 @pytest.mark.sim
 @pytest.mark.parametrize("sim", ["verilator", "icarus"])
 def test_loop_driver_on_the_rtl_equals_the_model(shared_dir, sim):
-    """The per-epoch driver against gng_soc in the simulator (DDR an AxiRam, the irq waited for) and
-    against the model: the same tables after each of two epochs on the paper's subview, graph kept, with a
-    minimum distance of 1.5 px (Q25.16 squared) that skips some samples: the tail's update count and
-    distance sum equal too."""
+    """The per-epoch driver against gng_soc in the simulator (DDR an AxiRam, the irq waited for), its
+    epochs back to back and double-buffered (`run_epochs`), and against the model one epoch after the
+    other: the same tables after each of two epochs on the paper's subview, graph kept, with a minimum
+    distance of 1.5 px (Q25.16 squared) that skips some samples: the tail's update count and distance sum
+    equal too."""
     samples = _crop_samples(shared_dir, 40, 30).astype(np.int64)
     rng = np.random.default_rng(8)
     nodes = samples[rng.choice(len(samples), 16, replace=False)]
     points = [samples[rng.permutation(len(samples))[:150]] for _ in range(2)]
     min_dist2 = min_dist2_fixed(1.5)
     model, model_cycles, _ = _loop_epochs("model", sim, points, nodes, min_dist2)
-    rtl, rtl_cycles, _ = _loop_epochs("rtl", sim, points, nodes, min_dist2)
+    rtl, rtl_cycles, _ = _loop_epochs("rtl", sim, points, nodes, min_dist2, pipelined=True)
     assert rtl == model and rtl_cycles == model_cycles  # LoopTables' == compares updates and distance_sum
     assert any(len(t.edges) for t in rtl) and model[0] != model[1]
     assert all(0 < t.updates < len(p) and t.distance_sum > 0 for t, p in zip(rtl, points)), [t.updates for t in rtl]

@@ -67,6 +67,11 @@ def test_bench_accel_json(capsys, shared_dir):
     assert math.isclose(a["us_per_epoch"], a["bus_us"] + 30 + 8 * a["software_us"], rel_tol=1e-3)
     assert math.isclose(loop4["projected_us_per_sample"],
                         loop4["wall_cycles_per_sample"] / 100 + a["us_per_epoch"] / doc["epoch_samples"], abs_tol=1e-3)
+    # epochs back to back: the driver's software beside the fabric, the accesses and the irq between
+    fabric_us = loop4["wall_cycles_per_sample"] / 100
+    pipelined = max(fabric_us, 8 * a["software_us"] / doc["epoch_samples"]) + (a["bus_us"] + 30) / doc["epoch_samples"]
+    assert math.isclose(loop4["pipelined_us_per_sample"], pipelined, abs_tol=1e-3)
+    assert loop4["pipelined_us_per_sample"] <= loop4["projected_us_per_sample"]
     assert math.isclose(loop4["ratio_projected_to_cpu"], loop4["projected_us_per_sample"] / loop4["cpu_us_per_sample"],
                         rel_tol=1e-2)
     assert doc["timing"] is None  # no synthesis, no timing claim

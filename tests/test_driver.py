@@ -214,6 +214,42 @@ def test_loop_driver_with_insertion_grows_the_graph_like_the_loop_model():
     assert ref.outcomes["new"] > 0 and ref.outcomes["cap"] > 0
 
 
+def test_loop_driver_epochs_back_to_back_equal_one_after_the_other():
+    """`run_epochs` (double-buffered: epoch k+1's words written while k runs, k's tables decoded while
+    k+1 runs) gives run_epoch's tables epoch for epoch, with the same register accesses an epoch; a
+    refused epoch in the sequence yields the running one's tables first, then raises, and the device
+    is idle for the next run."""
+    from discmahn_driver.loop import table_words
+
+    rng = np.random.default_rng(21)
+    nodes = [NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in rng.integers(0, 64, (10, 2))]
+    epochs = [rng.integers(0, 64, (int(n), 2)) for n in (120, 7, 300, 60)]
+    runs = {}
+    for mode in ("one", "back"):
+        dev, mmio, drv = _loop_driver()
+        drv.configure(10, 30000, 3000, 65000, 0, 4)
+        drv.load(nodes)
+        mmio.reset_counts()
+        if mode == "one":
+            runs[mode] = [drv.run_epoch(p) for p in epochs]
+        else:
+            runs[mode] = list(drv.run_epochs(epochs, dev.allocate(4096), dev.allocate(table_words(16, 8))))
+        assert (mmio.writes, mmio.reads) == (6 * len(epochs), 3 * len(epochs)), mode
+    assert runs["one"] == runs["back"] and len(runs["back"]) == len(epochs)
+    dev, _, drv = _loop_driver()
+    drv.configure(10, 30000, 3000, 65000, 0, 4)
+    drv.load(nodes)
+    got = []
+    with pytest.raises(DriverInputError, match="integer pixels"):
+        for tables in drv.run_epochs([epochs[0], np.array([[0, 4096]])], dev.allocate(4096),
+                                     dev.allocate(table_words(16, 8))):
+            got.append(tables)
+    assert got == runs["one"][:1]
+    assert drv.run_epoch(epochs[1]) == runs["one"][1]  # the device took the next epoch
+    with pytest.raises(DriverInputError, match="smaller"):
+        next(drv.run_epochs(epochs, dev.allocate(4096), dev.allocate(8)))
+
+
 def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
     _, mmio, drv = _loop_driver()
     drv.configure(4, 30000, 3000, 65000, 0, 10)

@@ -16,10 +16,17 @@ CTRL irq acknowledge: six register writes and three reads an epoch whatever its 
 parameters (`configure`: 10 writes, insertion's lambda, max_nodes and split included) and, when the
 graph is not kept on chip, its load (`load`: a clear of the nodes and of the edges, then 6 writes and a
 poll per node).
+
+Epochs back to back (`run_epochs`, a second sample and table buffer): the ARM's own work overlaps the
+fabric's, as double buffering on the board would have it. While the fabric runs epoch k the driver
+writes epoch k+1's words into the other sample buffer; once k is done it starts k+1 and decodes k's
+tables while k+1 runs. The same register accesses an epoch; only the wait, the status reads and the
+next start stand between two epochs.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Iterable, Iterator
 from typing import Protocol
 
 import numpy as np
@@ -124,9 +131,7 @@ class LoopDriver:
         if self.lanes < 1 or self.n_max < 2:
             raise DeviceError(f"INFO register {info:#x} does not describe the GNG loop")
         for name, buf in (("sample", samples), ("table", tables)):
-            if buf.physical_address % BEAT_BYTES or not 0 < buf.nbytes <= _MAX_LEN:
-                raise DriverInputError(f"the {name} buffer at {buf.physical_address:#x} ({buf.nbytes} bytes) "
-                                       f"is not a whole number of {BEAT_BYTES}-byte beats the DMA can take")
+            self._check_buffer(name, buf)
         self.n_active = 0
         mmio.write(SOC_REGS["CTRL"], _IRQ_EN if interrupt is not None else 0)
 
@@ -187,34 +192,87 @@ class LoopDriver:
 
     def run_epoch(self, points: np.ndarray) -> LoopTables:
         """One epoch of the samples (integer pixels, in the order given) through the DMA; the tables."""
-        if self.n_active < 2:
-            raise DriverInputError("configure the loop (n_active) before an epoch")
-        words = sample_words(points)
-        if words.nbytes > self.samples.nbytes:
-            raise DriverInputError(f"{len(words)} samples do not fit the sample buffer ({self.samples.nbytes} bytes)")
-        self.samples[:len(words)] = words
-        self.samples.flush()
-        w = self.mmio.write
-        w(SOC_REGS["MM2S_ADDR"], self.samples.physical_address)
-        w(SOC_REGS["MM2S_LEN"], words.nbytes)
-        w(SOC_REGS["S2MM_ADDR"], self.tables.physical_address)
-        w(SOC_REGS["S2MM_LEN"], self.tables.nbytes)
-        w(SOC_REGS["CTRL"], _START | _IRQ_EN)
-        self._wait_done()
-        status = self.mmio.read(SOC_REGS["STATUS"])
-        written = self.mmio.read(SOC_REGS["S2MM_BYTES"])
-        w(SOC_REGS["CTRL"], _ACK | (_IRQ_EN if self.interrupt is not None else 0))
-        if status:
-            raise DeviceError(f"the epoch's DMA reported STATUS {status:#x} (MM2S [2:0], S2MM [6:4]: "
-                              "descriptor, response, overflow)")
-        self.tables.invalidate()
-        return decode_tables(np.asarray(self.tables[:written // BEAT_BYTES]), written)
+        nbytes = self._fill(self.samples, points)
+        self._start(self.samples, nbytes, self.tables)
+        return self._decode(self.tables, self._finish())
+
+    def run_epochs(self, epochs: Iterable[np.ndarray], spare_samples: Buffer, spare_tables: Buffer
+                   ) -> Iterator[LoopTables]:
+        """Epochs back to back, each epoch's tables yielded in order, with the ARM's work overlapped
+        with the fabric's (double buffering over this driver's buffers and the spare pair): epoch k+1's
+        words are written while the fabric runs epoch k, and k's tables are decoded while it runs k+1.
+        The tables are those `run_epoch` would give one epoch after the other. An epoch refused (its
+        samples checked before anything is written) stops the run: the one running is finished and its
+        tables yielded, then the error is raised."""
+        self._check_buffer("spare sample", spare_samples)
+        self._check_buffer("spare table", spare_tables)
+        if spare_tables.nbytes < self.tables.nbytes:
+            raise DriverInputError("the spare table buffer is smaller than the driver's")
+        pairs = [(self.samples, self.tables), (spare_samples, spare_tables)]
+        running = None  # the buffer pair of the epoch the fabric runs
+        for k, points in enumerate(epochs):
+            samples, tables = pairs[k % 2]
+            try:
+                nbytes = self._fill(samples, points)  # beside the running epoch
+            except DriverInputError:
+                if running is not None:
+                    yield self._decode(running, self._finish())
+                raise
+            if running is not None:
+                written = self._finish()
+                self._start(samples, nbytes, tables)
+                yield self._decode(running, written)  # beside the epoch just started
+            else:
+                self._start(samples, nbytes, tables)
+            running = tables
+        if running is not None:
+            yield self._decode(running, self._finish())
 
     def cycles(self) -> tuple[int, int]:
         """(the loop's working cycles since reset, the last epoch's cycles from start to done)."""
         return self.mmio.read(LOOP_REGS["CYCLES"]), self.mmio.read(SOC_REGS["EPOCH_CYCLES"])
 
     # ------------------------------------------------------------------ helpers
+    def _check_buffer(self, name: str, buf: Buffer) -> None:
+        if buf.physical_address % BEAT_BYTES or not 0 < buf.nbytes <= _MAX_LEN:
+            raise DriverInputError(f"the {name} buffer at {buf.physical_address:#x} ({buf.nbytes} bytes) "
+                                   f"is not a whole number of {BEAT_BYTES}-byte beats the DMA can take")
+
+    def _fill(self, buf: Buffer, points: np.ndarray) -> int:
+        """The samples' words into `buf`, flushed; their bytes. Checked before anything is written."""
+        if self.n_active < 2:
+            raise DriverInputError("configure the loop (n_active) before an epoch")
+        words = sample_words(points)
+        if words.nbytes > buf.nbytes:
+            raise DriverInputError(f"{len(words)} samples do not fit the sample buffer ({buf.nbytes} bytes)")
+        buf[:len(words)] = words
+        buf.flush()
+        return words.nbytes
+
+    def _start(self, samples: Buffer, nbytes: int, tables: Buffer) -> None:
+        """The two DMA descriptors and the epoch's start."""
+        w = self.mmio.write
+        w(SOC_REGS["MM2S_ADDR"], samples.physical_address)
+        w(SOC_REGS["MM2S_LEN"], nbytes)
+        w(SOC_REGS["S2MM_ADDR"], tables.physical_address)
+        w(SOC_REGS["S2MM_LEN"], tables.nbytes)
+        w(SOC_REGS["CTRL"], _START | _IRQ_EN)
+
+    def _finish(self) -> int:
+        """Wait for the running epoch, check its DMA status, acknowledge; the bytes it wrote back."""
+        self._wait_done()
+        status = self.mmio.read(SOC_REGS["STATUS"])
+        written = self.mmio.read(SOC_REGS["S2MM_BYTES"])
+        self.mmio.write(SOC_REGS["CTRL"], _ACK | (_IRQ_EN if self.interrupt is not None else 0))
+        if status:
+            raise DeviceError(f"the epoch's DMA reported STATUS {status:#x} (MM2S [2:0], S2MM [6:4]: "
+                              "descriptor, response, overflow)")
+        return written
+
+    def _decode(self, tables: Buffer, written: int) -> LoopTables:
+        tables.invalidate()
+        return decode_tables(np.asarray(tables[:written // BEAT_BYTES]), written)
+
     def _host(self, op: int, args: tuple[int, int, int, int]) -> None:
         self.mmio.write(LOOP_REGS["CMD"], op << SPEC["CMD_OP_LSB"])
         for k, a in enumerate(args):

@@ -223,16 +223,22 @@ def _arm_epoch(measured: dict[str, float], args: argparse.Namespace, epoch_sampl
     return {**measured, "bus_us": round(bus_us, 3), "irq_us": args.irq_us, "pynq_irq_us": args.pynq_irq_us,
             "arm_software_us": round(software, 1), "us_per_epoch": round(total, 1),
             "pynq_us_per_epoch": round(pynq, 1), "us_per_sample": round(total / epoch_samples, 4),
-            "pynq_us_per_sample": round(pynq / epoch_samples, 4)}
+            "pynq_us_per_sample": round(pynq / epoch_samples, 4),
+            "serial_us_per_sample": round((bus_us + args.irq_us) / epoch_samples, 5),
+            "software_us_per_sample": round(software / epoch_samples, 5)}
 
 
 def _loop_row(lanes: int, n: int, run: dict, host: dict[str, float], arm: dict[str, float],
               args: argparse.Namespace) -> dict:
     """One (L, N) row of the loop design: the fabric's time per sample (wall clock from start to irq on
     the RTL, DMA included; the loop's working cycles where only the model ran) plus the ARM's per-epoch
-    cost spread over the epoch's samples, no overlap assumed."""
+    cost spread over the epoch's samples, no overlap assumed (`projected`), and with epochs back to back
+    (`pipelined`, `LoopDriver.run_epochs`: the driver's software, building one epoch's words and
+    decoding the last one's tables, overlaps the fabric's epoch, so an epoch takes the longer of the
+    two, plus the register accesses and the irq between epochs)."""
     fabric = run["wall"] if run["wall"] is not None else run["model"]
     projected = fabric / args.clock_mhz + arm["us_per_sample"]
+    pipelined = max(fabric / args.clock_mhz, arm["software_us_per_sample"]) + arm["serial_us_per_sample"]
     cpu_a9 = host["cpu"] * args.a9_slowdown
     return {"design": "loop", "L": lanes, "N": n,
             "cycles_per_sample": round(run["rtl"], 2) if run["rtl"] is not None else None,
@@ -243,7 +249,10 @@ def _loop_row(lanes: int, n: int, run: dict, host: dict[str, float], arm: dict[s
             "cpu_us_per_sample": host["cpu"], "model_us_per_sample": round(run["model_us"], 3),
             "cpu_a9_us_per_sample": round(cpu_a9, 3),
             "ratio_projected_to_cpu": round(projected / host["cpu"], 3),
-            "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3)}
+            "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3),
+            "pipelined_us_per_sample": round(pipelined, 4),
+            "ratio_pipelined_to_cpu": round(pipelined / host["cpu"], 3),
+            "ratio_pipelined_to_cpu_a9": round(pipelined / cpu_a9, 3)}
 
 
 def _timing(resources: list[dict], clock_mhz: float) -> dict | None:
@@ -466,13 +475,17 @@ def _print(doc: dict) -> None:
                 f"{doc['epoch_samples']} samples: {a['writes']} writes + {a['reads']} reads = {a['bus_us']:.1f} us, "
                 f"irq {a['irq_us']:.0f} us, driver software {a['arm_software_us']:.0f} us on the A9 "
                 f"(RTL and model runs: {doc['loop_samples']} samples)",
-                ["design", "L", "N", "RTL cycles", "model cycles", "wall cycles", "projected us", "with PYNQ us",
-                 "cpu us", "cpu A9 us (est.)", "model us", "projected / cpu", "projected / cpu A9"],
-                [[r["design"], r["L"], r["N"], _fmt(r["cycles_per_sample"], 1), _fmt(r["model_cycles_per_sample"], 1),
+                ["L", "N", "RTL cycles", "model cycles", "wall cycles", "projected us", "pipelined us",
+                 "with PYNQ us", "cpu us", "cpu A9 us (est.)", "model us", "projected / cpu", "pipelined / cpu",
+                 "pipelined / cpu A9"],
+                [[r["L"], r["N"], _fmt(r["cycles_per_sample"], 1), _fmt(r["model_cycles_per_sample"], 1),
                   _fmt(r["wall_cycles_per_sample"], 1), f"{r['projected_us_per_sample']:.3f}",
-                  f"{r['projected_pynq_us_per_sample']:.3f}", f"{r['cpu_us_per_sample']:.3f}",
-                  f"{r['cpu_a9_us_per_sample']:.3f}", f"{r['model_us_per_sample']:.2f}",
-                  f"{r['ratio_projected_to_cpu']:.3f}", f"{r['ratio_projected_to_cpu_a9']:.3f}"] for r in doc["rows"]])
+                  f"{r['pipelined_us_per_sample']:.3f}", f"{r['projected_pynq_us_per_sample']:.3f}",
+                  f"{r['cpu_us_per_sample']:.3f}", f"{r['cpu_a9_us_per_sample']:.3f}", f"{r['model_us_per_sample']:.2f}",
+                  f"{r['ratio_projected_to_cpu']:.3f}", f"{r['ratio_pipelined_to_cpu']:.3f}",
+                  f"{r['ratio_pipelined_to_cpu_a9']:.3f}"] for r in doc["rows"]])
+    print("pipelined: epochs back to back (LoopDriver.run_epochs, double-buffered), the driver's software "
+          "beside the fabric's epoch; projected: one epoch at a time, nothing overlapped")
     print(f"cpu on the Cortex-A9: {doc['cpu_a9']['method']} ({doc['cpu_a9']['slowdown']:g}x)")
     for family, (device, dev) in DEVICES.items():
         rows = [r for r in doc["resources"] if r["family"] == family]
