@@ -3,13 +3,18 @@
 The RTL is the definition; this module restates it node by node (the RTL's lane and row order does not
 matter because every key is unique: ties in distance go to the lower node index).
 
-A search's winner error add (error += floor(sqrt(dist2))) is not a read-modify-write after the search: it
-is a pending add, applied by a later sweep's stage C when that sweep reads the winner's row, after its
-decay: the first non-search sweep after the search (insertion, flush), else the second search sweep
-after it. It is pre-decayed: applied after nd decays since its search (the applying sweep's included), it
-adds r_nd, r_0 = the root, r_{i+1} = floor(r_i * decay / 2**16), so the error holds decay**nd * root as in
-NeuPy's order (add, then decay), whichever sweep applies it; only the rounding differs (floored once per
-decay on each part instead of on the sum). At most two adds are pending.
+Errors are stored against a lazy global gain (hw/gng_spec.toml GAIN_*): a node holds e' = E * H, H in
+[1, 4) (Q2.30), so NeuPy's decay of every error, E *= decay, is H *= 1 / decay, one product a sweep
+instead of one a node. A decay sweep that finds H >= 2 at its start halves H and shifts every e' right by
+one (renormalisation, at most one a sweep: H < 2 * INV_DECAY < 4 afterwards); the product follows. The
+arg-max and insertion's split compare and scale e' (one H for all); the driver decodes E = e' / H.
+A search's winner error add (E += floor(sqrt(dist2))) is e' += floor(root * H), H of its search sweep
+(after that sweep's decay step, before the next: NeuPy adds before it decays). It is not a
+read-modify-write after the search: it is a pending add, applied by a later sweep's stage C when that
+sweep reads the winner's row: the first non-search sweep after the search (insertion, flush), else the
+second search sweep after it. Its frame is that of its search; every renormalisation since (the applying
+sweep's included, nr of them, at most 2) shifts it as it shifts e', so the sweep stores
+(e' >> s) + (value >> nr), saturating, s the sweep's own shift. At most two adds are pending.
 A search sweep may run before all marks of the previous sample are known (gng_loop_core's early start):
 kills pushed as `late` go to a second list the sweep does not apply. Its result waits until `hold` ends
 (the sequencer's update finished); if its winner or second is a late kill the result is void and a
@@ -31,6 +36,8 @@ FRAC = SPEC["COORD_FRAC_BITS"]
 SFRAC = SPEC["SEARCH_FRAC_BITS"]
 SSHIFT = SPEC["SEARCH_SHIFT"]
 RFRAC = SPEC["RATE_FRAC_BITS"]
+GFRAC = SPEC["GAIN_FRAC_BITS"]
+GAIN_ONE = SPEC["GAIN_ONE"]
 DSUM_MASK = (1 << SPEC["DSUM_BITS"]) - 1
 RES_FOUND = 1 << SPEC["RES_FOUND_BIT"]
 
@@ -55,9 +62,10 @@ def move_toward(coord: int, target: int, rate: int) -> int:
 
 @numba.njit(cache=True)
 def sweep(x, y, e, v, n_slots, list_idx, list_kill, list_len, win_pend, win_idx,
-          prev_x, prev_y, rate_win, rate_neigh, decay, do_decay, smp_x, smp_y, add_idx, add_val, n_add):
-    """One sweep over slots 0..n_slots-1: apply marks, the previous winner's move, decay, the pending error
-    adds (after the decay, saturating; a kill wins); search; arg-max.
+          prev_x, prev_y, rate_win, rate_neigh, shift, smp_x, smp_y, add_idx, add_val, n_add):
+    """One sweep over slots 0..n_slots-1: apply marks, the previous winner's move, the renormalising shift
+    of every error (`shift`), the pending error adds (after the shift, saturating; a kill wins); search;
+    arg-max.
 
     Returns (found2, winner, second, winner_dist2, max_found, max_index, max_error).
     """
@@ -90,8 +98,8 @@ def sweep(x, y, e, v, n_slots, list_idx, list_kill, list_len, win_pend, win_idx,
             err = 0
             v[n] = 0
         else:
-            if do_decay:
-                err = ((err * decay) >> RFRAC) & ERR_MAX
+            if shift:
+                err >>= 1
             for a in range(n_add):
                 if add_idx[a] == n:
                     err = min(err + add_val[a], ERR_MAX)
@@ -141,8 +149,11 @@ class KernelModel:
         self.replayed = False
         self.res_win = self.res_max = self.res_maxerr = self.dsum = 0
         self.res_x = self.res_y = self.res_err = self.res_valid = 0
-        # pending error adds, oldest first: [node, (r0, r1, r2), decays so far, seen by a search start,
-        # the working cycle its values are ready (None: no clock kept, the MMIO design)]
+        self.gain = GAIN_ONE  # H, Q2.30
+        self.shifts = 0       # renormalising sweeps since reset, and pending adds applied by one (the
+        self.applied_on_shift = 0  # benches' coverage of the renormalisation boundary)
+        # pending error adds, oldest first: [node, floor(root * H), renormalisations so far, seen by a
+        # search start, the working cycle its value is ready (None: no clock kept)]
         self.adds: list[list] = []
         self.sqrt_free = 0  # the cycle the square root takes a value again (when a clock is kept)
 
@@ -192,13 +203,22 @@ class KernelModel:
         self.cycles = self.result_cycles = cycles
         return cycles
 
-    def _pass(self, rows: int, list_idx, list_kill, list_len: int, win_pend: bool, do_decay: bool,
+    def decay_step(self, inv_decay: int) -> bool:
+        """A decay sweep's gain step: halve H if it is 2 or more (the sweep then shifts every error), then
+        H = floor(H * INV_DECAY), INV_DECAY in [1, 2) (Q2.30). Returns whether the sweep shifts."""
+        assert GAIN_ONE <= inv_decay < 2 * GAIN_ONE and GAIN_ONE <= self.gain < 4 * GAIN_ONE, (inv_decay, self.gain)
+        shift = self.gain >= 2 * GAIN_ONE
+        self.gain = ((self.gain >> int(shift)) * inv_decay) >> GFRAC
+        self.shifts += int(shift)
+        return shift
+
+    def _pass(self, rows: int, list_idx, list_kill, list_len: int, win_pend: bool, shift: bool,
               adds: list[tuple[int, int]], cfg: dict[str, int], smp_x: int, smp_y: int) -> tuple:
         add_idx = np.array([a for a, _ in adds] + [-1], np.int64)
         add_val = np.array([v for _, v in adds] + [0], np.int64)
         return sweep(self.x, self.y, self.e, self.v, rows * self.lanes, list_idx, list_kill, list_len,
                      win_pend, self.win_idx, self.prev_x, self.prev_y, cfg["rate_win"], cfg["rate_neigh"],
-                     cfg["decay"], do_decay, smp_x, smp_y, add_idx, add_val, len(adds))
+                     shift, smp_x, smp_y, add_idx, add_val, len(adds))
 
     def _sweep(self, cmd: int, cfg: dict[str, int], now: int | None, hold_until: int) -> int:
         smask = SPEC["SAMPLE_MAX"]
@@ -207,11 +227,13 @@ class KernelModel:
         search = bool(cmd >> SPEC["CMD_SEARCH_BIT"] & 1)
         do_decay = bool(cmd >> SPEC["CMD_DECAY_BIT"] & 1)
         rows = self.sweep_rows(cfg["n_active"])
+        shift = self.decay_step(cfg["inv_decay"]) if do_decay else False
         # the pending adds this pass applies: all for a plain sweep, those a search start has seen for a
-        # search; every pending add counts the pass's decay
+        # search; every pending add counts the pass's renormalisation
         applied = [a for a in self.adds if not search or a[3]]
         for a in self.adds:
-            a[2] += int(do_decay)
+            a[2] += int(shift)
+            assert a[2] <= 2, "a pending add older than two renormalisations"
             a[3] = True
         # an applied add whose values are not ready yet holds the start (S_RWAIT: counted by the loop,
         # not by the kernel's own count)
@@ -219,9 +241,10 @@ class KernelModel:
         if now is not None:
             now, hold_until = now + rwait, hold_until - rwait
         self.adds = [a for a in self.adds if all(a is not b for b in applied)]
+        self.applied_on_shift += len(applied) if shift else 0
         found2, win, sec, wd2, mfound, midx, merr = self._pass(
-            rows, self.list_idx, self.list_kill, self.list_len, self.win_pend, do_decay,
-            [(a[0], a[1][a[2]]) for a in applied], cfg, smp_x, smp_y)
+            rows, self.list_idx, self.list_kill, self.list_len, self.win_pend, shift,
+            [(a[0], a[1] >> a[2]) for a in applied], cfg, smp_x, smp_y)
         self.res_max = (RES_FOUND | midx) if mfound else 0
         self.res_maxerr = merr if mfound else 0
         self.list_len = 0
@@ -265,9 +288,7 @@ class KernelModel:
         if ready is not None:
             self.sqrt_free = ready
         if not skip:  # the winner's move in the next sweep, with the neighbours'; its error add later
-            r1 = (root * cfg["decay"]) >> RFRAC
-            r2 = (r1 * cfg["decay"]) >> RFRAC
-            self.adds.append([win, (root, r1, r2), 0, False, ready])
+            self.adds.append([win, (root * self.gain) >> GFRAC, 0, False, ready])
             assert len(self.adds) <= 2, "more than two pending adds"
             self.win_pend, self.win_idx = True, win
             self.prev_x, self.prev_y = smp_x, smp_y
@@ -291,5 +312,6 @@ class KernelModel:
         self.late = []
         self.adds = []
         self.win_pend = False
+        self.gain = GAIN_ONE
         self.dsum = 0
         self.prev_x = self.prev_y = 0

@@ -1,9 +1,9 @@
 """Model of hw/rtl/gng_loop_core.v, the GNG sample loop in fabric with a fixed node count: per sample the
 kernel's sweep with search (discmahn_models.kernel), then the loop sequencer (discmahn_models.loop_seq:
 the adjacency's UPDATE and the next sweep's marks, pushed into the kernel's list); after the epoch's last
-sample a flush sweep and the node and edge tables as output words, with the epoch's update count and
-winner distance sum before END. Cycles are the core's working cycles
-(hw/gng_spec.toml, LOOP_*), which the stream pauses do not change.
+sample a flush sweep and the node and edge tables as output words, with the epoch's update count, its
+winner distance sum and the kernel's error gain H (the node errors are e' = E * H) before END. Cycles are
+the core's working cycles (hw/gng_spec.toml, LOOP_*), which the stream pauses do not change.
 
 The sequencer starts on the search's result strobe, while the kernel still takes the winner's square
 root and adds it to the winner's error (its marks are taken meanwhile); the next kernel command waits for
@@ -212,7 +212,8 @@ class LoopModel:
                     self.cycles += SPEC["UPD_WORD_CYCLES"]
                     edges += 1
         dsum = (self.kernel.dsum - self.dsum_base) % (1 << SPEC["DSUM_BITS"])
-        out += [self.n_upd & SPEC["WORD_MASK"], dsum & SPEC["WORD_MASK"], dsum >> SPEC["WORD_BITS"], END_WORD | edges]
+        out += [self.n_upd & SPEC["WORD_MASK"], dsum & SPEC["WORD_MASK"], dsum >> SPEC["WORD_BITS"], kern.gain,
+                END_WORD | edges]
         self.cycles += SPEC["LOOP_END_CYCLES"] + SPEC["LOOP_STAT_WORDS"]  # each next word as the last is taken
         self.in_epoch = False
         return out

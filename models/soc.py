@@ -15,11 +15,11 @@ from discmahn_models.spec import SPEC
 LOOP_REGS = {name[len("LOOP_REG_"):]: value for name, value in SPEC.items() if name.startswith("LOOP_REG_")}
 SOC_REGS = {name[len("SOC_REG_"):]: value for name, value in SPEC.items() if name.startswith("SOC_REG_")}
 _PARAMS = {"N_ACTIVE": ("n_active", SPEC["N_ACTIVE_BITS"]), "RATE_WIN": ("rate_win", SPEC["RATE_BITS"]),
-           "RATE_NEIGH": ("rate_neigh", SPEC["RATE_BITS"]), "DECAY": ("decay", SPEC["RATE_BITS"]),
+           "RATE_NEIGH": ("rate_neigh", SPEC["RATE_BITS"]), "INV_DECAY": ("inv_decay", SPEC["GAIN_BITS"]),
            "MAX_AGE": ("max_age", SPEC["AGE_BITS"]), "LAMBDA": ("lam", SPEC["N_ACTIVE_BITS"]),
            "MAX_NODES": ("max_nodes", SPEC["N_ACTIVE_BITS"]), "SPLIT": ("split", SPEC["RATE_BITS"])}
 # LAMBDA, MAX_NODES and NODES are N_ACTIVE_BITS wide in gng_loop, as N_ACTIVE
-_READ_BACK = ("N_ACTIVE", "MAX_AGE", "LAMBDA", "MAX_NODES", "SPLIT")  # gng_loop reads these back; rates read 0
+_READ_BACK = ("N_ACTIVE", "MAX_AGE", "LAMBDA", "MAX_NODES", "SPLIT", "INV_DECAY")  # gng_loop reads these back; rates read 0
 _ADDR_MASK = (1 << SPEC["DMA_ADDR_BITS"]) - 1
 _LEN_MASK = (1 << SPEC["DMA_LEN_BITS"]) - 1
 
@@ -31,6 +31,13 @@ def count_held(value: int, n_max: int) -> int:
     return min(value & SPEC["WORD_MASK"], n_max)
 
 
+def inv_decay_held(value: int) -> int:
+    """What gng_loop's INV_DECAY register holds after a write of `value`: 1 / decay in [1, 2) (Q2.30), a
+    word below 1.0 as 1.0 and one of 2.0 or more as the largest below 2, so the gain H stays in [1, 4)
+    and a sweep never needs more than one renormalising shift."""
+    return min(max(value, SPEC["GAIN_ONE"]), SPEC["INV_DECAY_MAX"])
+
+
 class SocModel:
     """gng_soc's registers and its DDR (`memory`, byte 0 at address 0)."""
 
@@ -39,7 +46,7 @@ class SocModel:
         self.lanes, self.n_max = lanes, n_max
         self.loop = LoopModel(lanes, n_max, deg)
         self.memory = bytearray(memory_bytes)
-        self.cfg = {"n_active": 0, "rate_win": 0, "rate_neigh": 0, "decay": 0, "min_dist2": 0, "max_age": 0,
+        self.cfg = {"n_active": 0, "rate_win": 0, "rate_neigh": 0, "inv_decay": SPEC["GAIN_ONE"], "min_dist2": 0, "max_age": 0,
                     "lam": 0, "max_nodes": 0, "split": 0}
         self.regs = {name: 0 for name in ("CMD", "ARG0", "ARG1", "ARG2", "ARG3")}
         self.dma = {name: 0 for name in ("MM2S_ADDR", "MM2S_LEN", "S2MM_ADDR", "S2MM_LEN")}
@@ -59,6 +66,8 @@ class SocModel:
         name = next((k for k, v in LOOP_REGS.items() if v == offset), None)
         if name in ("N_ACTIVE", "MAX_NODES"):
             self.cfg[_PARAMS[name][0]] = count_held(value, self.n_max)
+        elif name == "INV_DECAY":
+            self.cfg["inv_decay"] = inv_decay_held(value)
         elif name in _PARAMS:
             key, bits = _PARAMS[name]
             self.cfg[key] = value & ((1 << bits) - 1)

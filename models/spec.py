@@ -46,6 +46,8 @@ def derived(c: dict[str, int]) -> dict[str, int]:
         "SQRT_BITS": sqrt_bits,
         "SQRT_CYCLES": math.ceil(sqrt_bits / c["SQRT_BITS_PER_CYCLE"]),
         "RATE_ONE": 1 << c["RATE_FRAC_BITS"],
+        "GAIN_ONE": 1 << c["GAIN_FRAC_BITS"],             # H = 1.0 (after CLEAR and reset)
+        "INV_DECAY_MAX": (2 << c["GAIN_FRAC_BITS"]) - 1,  # the largest 1 / decay below 2 (decay above 0.5)
         "ERR_MAX": (1 << c["ERR_BITS"]) - 1,
         "COORD_MAX": (1 << coord_bits) - 1,
         "SAMPLE_MAX": (1 << c["SAMPLE_BITS"]) - 1,

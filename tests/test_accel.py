@@ -120,12 +120,14 @@ def _loop_epochs(kind: str, sim: str, points: list[np.ndarray], nodes: np.ndarra
                  **ins: int):
     from discmahn.gng.accel import loop_device
     from discmahn_driver.accelerator import NodeWord
+    from discmahn_driver.fixedpoint import inv_decay_to_fixed
     from discmahn_driver.loop import LoopDriver, table_words
 
     dev = loop_device(kind, lanes=4, n_max=16, sim=sim)
     try:
         drv = LoopDriver(dev, dev.allocate(4096), dev.allocate(table_words(16, 8)), interrupt=dev)
-        drv.configure(len(nodes), 26214, 393, 65209, min_dist2, 50, **ins)  # the paper's rates in Q1.16, max_age 50
+        # the paper's rates in Q1.16 and 1 / decay in Q2.30, max_age 50
+        drv.configure(len(nodes), 26214, 393, inv_decay_to_fixed("decay", 0.995), min_dist2, 50, **ins)
         drv.load([NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in nodes])
         tables, counts = [], []
         for p in points:

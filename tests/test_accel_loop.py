@@ -1,9 +1,10 @@
 """The loop's models against the pieces they stand for: the sequencer's mark words are the driver's MARK
 register words, its marks and cycles follow from the adjacency model's rows, the adjacency's edge step is
 the cpu GNG's, and the whole loop in fabric (discmahn_models.loop, insertion included) trains the paper
-subview as the float GNG does."""
+subview as the float GNG does; the errors' lazy gain (hw/gng_spec.toml GAIN_*) tracks the float decay."""
 from __future__ import annotations
 
+import math
 import random
 
 import cv2
@@ -12,9 +13,10 @@ import pytest
 
 from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.params import GngParams, GngState
-from discmahn_driver.fixedpoint import min_dist2_fixed, rate_to_fixed
+from discmahn_driver.fixedpoint import ERR_SCALE, gain_to_float, inv_decay_to_fixed, min_dist2_fixed, rate_to_fixed
 from discmahn_driver.regmap import mark_words
 from discmahn_models.adjacency import AdjacencyModel
+from discmahn_models.kernel import KernelModel
 from discmahn_models.loop import LoopModel, sample_word
 from discmahn_models.loop_seq import UPDATE, LoopSequencerModel, pack_marks, result_word
 from discmahn_models.spec import SPEC
@@ -96,6 +98,66 @@ def test_adjacency_update_is_the_cpu_gngs_edge_step() -> None:
         assert kills  # removals occurred
 
 
+ONE = SPEC["GAIN_ONE"]
+STEPS = 20_000  # decay steps in an epoch of the paper's subview (about one a sample)
+
+
+@pytest.mark.parametrize("decay", [0.995, 0.9, 0.6, 0.5 + 2 ** -20, 1.0])
+def test_the_gain_drifts_from_the_float_decay_by_far_less_than_one_percent(decay: float) -> None:
+    """20,000 decay steps of the kernel's gain H (floor(H * INV_DECAY) each, halved when it reaches 2)
+    against the float product decay**-k: H / 2**shifts stays within k * 2**-30 (the products' floors,
+    H >= 1) + shifts * 2**-30 (the halvings' floors) + k * 2**-31 (1 / decay rounded) of it, about 5e-5
+    at most; H stays in [1, 4), and the shifts are log2(1 / decay) a step (one a sweep at most by
+    construction: decay_step halves once)."""
+    kern = KernelModel(1, 4)
+    inv = inv_decay_to_fixed("decay", decay)
+    assert ONE <= inv <= SPEC["INV_DECAY_MAX"] and abs(inv / ONE - 1 / decay) <= 2 ** -31
+    shifts = 0
+    for k in range(1, STEPS + 1):
+        shifts += kern.decay_step(inv)
+        assert ONE <= kern.gain < 4 * ONE
+    drift = math.log(gain_to_float(kern.gain)) + shifts * math.log(2) + STEPS * math.log(decay)
+    bound = (STEPS + shifts) * 2 ** -30 + STEPS * 2 ** -31
+    assert abs(drift) <= bound < 1e-4, (drift, bound)
+    assert abs(shifts - STEPS * math.log2(1 / decay)) <= 2, shifts
+    assert (shifts == 0) == (decay == 1.0) and (kern.gain == ONE) == (decay == 1.0)
+
+
+@pytest.mark.parametrize("decay, steps", [(0.995, 3000), (0.6, 400), (1.0, 300)])
+def test_the_errors_decoded_are_the_float_errors_of_the_same_roots(decay: float, steps: int) -> None:
+    """The kernel's own searches (a decay before every search but the first, the flush sweep last) against
+    NeuPy's error arithmetic in float on the same winners and roots: E_w += root, then every E *= decay.
+    The decoded E = e' / H differs by at most one LSB (1/256 px) per floor: each add's product, each of its
+    shifts (two at most) and each renormalisation of the node; H's drift is below 1e-4 of E."""
+    rng = random.Random(17)
+    kern = KernelModel(4, 16)
+    op, valid, frac = SPEC["CMD_OP_LSB"], 1 << SPEC["ARG0_VALID_BIT"], SPEC["COORD_FRAC_BITS"]
+    cfg = {"n_active": 8, "rate_win": 0, "rate_neigh": 0, "inv_decay": inv_decay_to_fixed("decay", decay),
+           "min_dist2": 0}
+    for slot in range(8):
+        kern.execute(SPEC["OP_WRITE"] << op, (slot | valid, rng.randrange(64) << frac, rng.randrange(64) << frac, 0), cfg)
+    want, adds = np.zeros(8), np.zeros(8)
+    dsum = kern.dsum
+    for k in range(steps):
+        x, y = rng.randrange(64), rng.randrange(64)
+        want *= decay if k else 1.0  # the decay of the last sample, applied by this sweep
+        kern.execute((SPEC["OP_SWEEP"] << op) | (1 << SPEC["CMD_SEARCH_BIT"]) | (int(k > 0) << SPEC["CMD_DECAY_BIT"])
+                     | (x << SPEC["CMD_X_LSB"]) | (y << SPEC["CMD_Y_LSB"]), (0, 0, 0, 0), cfg)
+        win = kern.res_win & (SPEC["N_MAX"] - 1)
+        want[win] += (kern.dsum - dsum) / ERR_SCALE  # the root, Q.8
+        adds[win] += 1
+        dsum = kern.dsum
+    want *= decay
+    kern.execute((SPEC["OP_SWEEP"] << op) | (1 << SPEC["CMD_DECAY_BIT"]), (0, 0, 0, 0), cfg)  # the flush
+    got = []
+    for slot in range(8):
+        kern.execute(SPEC["OP_READ"] << op, (slot, 0, 0, 0), cfg)
+        got.append(kern.res_err / ERR_SCALE / gain_to_float(kern.gain))
+    bound = (3 * adds + kern.shifts) / ERR_SCALE + 1e-4 * want
+    assert np.all(np.abs(np.array(got) - want) <= bound), (got, want, bound)
+    assert (kern.shifts > 0) == (decay < 1.0) and want.max() > 100 / ERR_SCALE
+
+
 def _quantisation_error(samples: np.ndarray, nodes: np.ndarray) -> float:
     best = np.full(len(samples), np.inf)
     for c in range(0, len(nodes), 256):
@@ -126,7 +188,7 @@ def test_the_loop_in_fabric_trains_like_the_float_gng(shared_dir) -> None:
     loop = LoopModel(16, SPEC["N_MAX"], SPEC["DEG_MAX"])
     cfg = {"n_active": 2, "rate_win": rate_to_fixed("step", params.step),
            "rate_neigh": rate_to_fixed("neighbour_step", params.neighbour_step),
-           "decay": rate_to_fixed("error_decay_rate", params.error_decay_rate),
+           "inv_decay": inv_decay_to_fixed("error_decay_rate", params.error_decay_rate),
            "min_dist2": min_dist2_fixed(params.min_distance_for_update), "max_age": params.max_edge_age,
            "lam": params.n_iter_before_neuron_added, "max_nodes": params.max_nodes,
            "split": rate_to_fixed("after_split_error_decay_rate", params.after_split_error_decay_rate)}

@@ -14,6 +14,7 @@ from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT
 from discmahn_driver.accelerator import Accelerator, NodeWord
 from discmahn_driver.errors import DriverInputError
+from discmahn_driver.fixedpoint import inv_decay_to_fixed
 from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.regmap import REGS
 from discmahn_driver.training import GngTrainer
@@ -78,7 +79,7 @@ def test_the_search_floors_each_node_to_its_fraction():
         | (10 << SPEC["CMD_Y_LSB"])
     one_px = 1 << (2 * frac)
     for min_dist2, skipped in ((one_px, 0), (one_px + 1, 1)):
-        cfg = {"n_active": 2, "rate_win": 0, "rate_neigh": 0, "decay": SPEC["RATE_ONE"], "min_dist2": min_dist2}
+        cfg = {"n_active": 2, "rate_win": 0, "rate_neigh": 0, "inv_decay": SPEC["GAIN_ONE"], "min_dist2": min_dist2}
         kernel.execute(SPEC["OP_WRITE"] << op, (valid, (11 << frac) + (1 << SPEC["SEARCH_SHIFT"]) - 1, 10 << frac, 0), cfg)
         kernel.execute(SPEC["OP_WRITE"] << op, (1 | valid, 9 << frac, 10 << frac, 0), cfg)
         kernel.execute(search, (0, 0, 0, 0), cfg)
@@ -232,7 +233,8 @@ def test_loop_driver_epochs_equal_the_loop_model():
 
     rng = np.random.default_rng(3)
     nodes = [NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in rng.integers(0, 64, (12, 2))]
-    cfg = {"n_active": 12, "rate_win": 30000, "rate_neigh": 3000, "decay": 65000, "min_dist2": 0, "max_age": 3}
+    cfg = {"n_active": 12, "rate_win": 30000, "rate_neigh": 3000, "inv_decay": inv_decay_to_fixed("decay", 0.6),
+           "min_dist2": 0, "max_age": 3}  # decay 0.6: the gain renormalises every two or three updates
     epochs = [rng.integers(0, 64, (150, 2)) for _ in range(3)]
     for interrupt in (True, False):
         _, _, drv = _loop_driver(interrupt=interrupt)
@@ -250,9 +252,9 @@ def test_loop_driver_epochs_equal_the_loop_model():
                      for k, (x, y) in enumerate(points)][-1]
             want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(12)]
             assert got.nodes.tolist() == want
-            edges = [[(w >> 10) & 0x3FF, w & 0x3FF, (w >> 20) & 0xFF] for w in frame[36:-4]]
+            edges = [[(w >> 10) & 0x3FF, w & 0x3FF, (w >> 20) & 0xFF] for w in frame[36:-5]]
             assert got.edges.tolist() == edges and len(edges) == frame[-1] & 0xFFFF and got.bytes == 4 * len(frame)
-            assert (got.updates, got.distance_sum) == (frame[-4], frame[-3] | frame[-2] << 32)
+            assert (got.updates, got.distance_sum, got.gain) == (frame[-5], frame[-4] | frame[-3] << 32, frame[-2])
             assert all(a < b for a, b, _ in edges)
             dead += int((got.nodes[:, 3] == 0).sum())
         assert dead > 0  # max_age 3 kills nodes: the valid bits are decoded, not assumed
@@ -266,7 +268,8 @@ def test_loop_driver_with_insertion_grows_the_graph_like_the_loop_model():
 
     rng = np.random.default_rng(5)
     nodes = [NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in rng.integers(0, 64, (3, 2))]
-    cfg = {"n_active": 3, "rate_win": 13107, "rate_neigh": 393, "decay": 65209, "min_dist2": 0, "max_age": 20}
+    cfg = {"n_active": 3, "rate_win": 13107, "rate_neigh": 393, "inv_decay": inv_decay_to_fixed("decay", 0.995),
+           "min_dist2": 0, "max_age": 20}
     ins = {"lam": 25, "max_nodes": 11, "split": 32768}
     dev, _, drv = _loop_driver()
     drv.configure(**cfg, **ins)
@@ -297,7 +300,7 @@ def test_loop_driver_with_insertion_grows_the_graph_like_the_loop_model():
 
 def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
     _, mmio, drv = _loop_driver()
-    drv.configure(4, 30000, 3000, 65000, 0, 10)
+    drv.configure(4, 30000, 3000, SPEC["GAIN_ONE"], 0, 10)
     drv.load([NodeWord(10 << 8, 10 << 8, 0, True), NodeWord(50 << 8, 50 << 8, 0, True),
               NodeWord(10 << 8, 50 << 8, 0, True), NodeWord(50 << 8, 10 << 8, 0, True)])
     counts = []
@@ -312,13 +315,15 @@ def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
     lambda d: d.run_epoch(np.array([[0, 4096]])),
     lambda d: d.run_epoch(np.array([[0.5, 1.0]])),
     lambda d: d.run_epoch(np.zeros((5000, 2), np.int64)),  # more than the sample buffer
-    lambda d: d.configure(17, 0, 0, 0, 0, 0),
-    lambda d: d.configure(4, SPEC["RATE_ONE"] + 1, 0, 0, 0, 0),
-    lambda d: d.configure(4, 0, 0, 0, 0, 256),
-    lambda d: d.configure(4, 0, 0, 0, 0, 0, lam=1 << 16),
-    lambda d: d.configure(4, 0, 0, 0, 0, 0, lam=10, max_nodes=17),
-    lambda d: d.configure(4, 0, 0, 0, 0, 0, lam=10, max_nodes=1),
-    lambda d: d.configure(4, 0, 0, 0, 0, 0, split=SPEC["RATE_ONE"] + 1),
+    lambda d: d.configure(17, 0, 0, SPEC["GAIN_ONE"], 0, 0),
+    lambda d: d.configure(4, SPEC["RATE_ONE"] + 1, 0, SPEC["GAIN_ONE"], 0, 0),
+    lambda d: d.configure(4, 0, 0, SPEC["GAIN_ONE"] - 1, 0, 0),  # 1 / decay below 1: decay above 1
+    lambda d: d.configure(4, 0, 0, SPEC["INV_DECAY_MAX"] + 1, 0, 0),  # 1 / decay 2: decay 0.5
+    lambda d: d.configure(4, 0, 0, SPEC["GAIN_ONE"], 0, 256),
+    lambda d: d.configure(4, 0, 0, SPEC["GAIN_ONE"], 0, 0, lam=1 << 16),
+    lambda d: d.configure(4, 0, 0, SPEC["GAIN_ONE"], 0, 0, lam=10, max_nodes=17),
+    lambda d: d.configure(4, 0, 0, SPEC["GAIN_ONE"], 0, 0, lam=10, max_nodes=1),
+    lambda d: d.configure(4, 0, 0, SPEC["GAIN_ONE"], 0, 0, split=SPEC["RATE_ONE"] + 1),
     lambda d: d.load([NodeWord(0, 0, 0, True)]),
     lambda d: d.load([NodeWord(1 << 20, 0, 0, True)] * 2),
 ])
@@ -336,12 +341,16 @@ def test_loop_tables_that_are_not_a_whole_frame_are_device_errors():
 
     end, edge = 3 << 30, 2 << 30
     nodes = [1 << 31 | 5, 6, 7] * 2
-    stats = [9, 0xFFFF_FFFF, 0x1234]  # updates, distance sum low and high
-    good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0] + stats + [end | 1]), 44)
+    gain = 3 << (SPEC["GAIN_FRAC_BITS"] - 1)  # H = 1.5
+    stats = [9, 0xFFFF_FFFF, 0x1234, gain]  # updates, distance sum low and high, the errors' gain
+    good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0] + stats + [end | 1]), 48)
     assert good.nodes.tolist() == [[5, 6, 7, 1]] * 2 and good.edges.tolist() == [[1, 0, 0]]
-    assert good.updates == 9 and good.distance_sum == 0x1234_FFFF_FFFF
+    assert good.updates == 9 and good.distance_sum == 0x1234_FFFF_FFFF and good.gain == gain
+    assert good.errors().tolist() == [7 / 256 / 1.5] * 2  # E = e' / H
+    low, high = stats[:3] + [SPEC["GAIN_ONE"] - 1], stats[:3] + [4 * SPEC["GAIN_ONE"]]
     for bad in (nodes + [edge] + stats + [end | 2], nodes + [edge, 1 << 30] + stats + [end | 2],
-                nodes + [end, edge] + stats, nodes[:5] + stats + [end], nodes + [edge, end | 1]):
+                nodes + [end, edge] + stats, nodes[:5] + stats + [end], nodes + [edge, end | 1],
+                nodes + low + [end], nodes + high + [end]):
         with pytest.raises(DeviceError):
             decode_tables(np.array(bad), 4 * len(bad))
 
@@ -355,7 +364,7 @@ def test_loop_driver_refuses_a_table_buffer_too_small_and_reports_dma_errors():
     small = dev.allocate(8)
     drv = LoopDriver(dev, dev.allocate(64), small, interrupt=dev)
     with pytest.raises(DriverInputError):
-        drv.configure(4, 0, 0, 0, 0, 10)
+        drv.configure(4, 0, 0, SPEC["GAIN_ONE"], 0, 10)
     # the device's own check: a table descriptor the S2MM engine cannot take is refused, STATUS raised
     dev.write(SPEC["LOOP_REG_N_ACTIVE"], 4)
     drv.n_active = 4

@@ -5,7 +5,8 @@ commands (CLEAR, node WRITEs), the edge clear, irq acknowledge and CYCLES go thr
 register file with cocotbext-axi's AxiLiteMaster, every channel stalled at random (discmahn_sim.axil);
 the irq line is checked against CTRL's pending bit; parameters and INFO read back; MAX_NODES above
 N_MAX holds N_MAX (discmahn_models.soc.count_held) and the cap then stops insertion at N_MAX, N_ACTIVE
-likewise and the write-back then stops at N_MAX slots;
+likewise and the write-back then stops at N_MAX slots; INV_DECAY outside [1, 2) holds its nearest end
+(discmahn_models.soc.inv_decay_held) and the errors' gain then stays in [1, 4);
 searches replayed after an early start, per sample, as in tb_gng_loop_core."""
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from discmahn_sim.axil import AxilPort
 from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, insertion_epochs_on,
                               random_epochs_on, replays_on)
 
-from discmahn_models.soc import count_held
+from discmahn_models.soc import count_held, inv_decay_held
 from discmahn_models.spec import SPEC
 
 REG = {k[len("LOOP_REG_"):]: v for k, v in SPEC.items() if k.startswith("LOOP_REG_")}
@@ -25,7 +26,7 @@ CLEAR_EDGES = 1 << SPEC["LOOP_CTRL_CLEAR_EDGES_BIT"]
 IRQ = 1 << SPEC["LOOP_CTRL_IRQ_BIT"]
 IRQ_EN = 1 << SPEC["LOOP_CTRL_IRQ_EN_BIT"]
 BUSY = 1 << SPEC["LOOP_CTRL_BUSY_BIT"]
-PARAM_REGS = {"n_active": "N_ACTIVE", "rate_win": "RATE_WIN", "rate_neigh": "RATE_NEIGH", "decay": "DECAY",
+PARAM_REGS = {"n_active": "N_ACTIVE", "rate_win": "RATE_WIN", "rate_neigh": "RATE_NEIGH", "inv_decay": "INV_DECAY",
               "max_age": "MAX_AGE", "lam": "LAMBDA", "max_nodes": "MAX_NODES", "split": "SPLIT"}
 
 
@@ -52,7 +53,7 @@ class AxilHarness(Harness):
                 await self.port.write(REG["MIN_DIST2_HI"], value >> 32)
             else:
                 await self.port.write(REG[PARAM_REGS[name]], value)
-        for name in ("n_active", "max_age", "lam", "max_nodes", "split"):
+        for name in ("n_active", "max_age", "lam", "max_nodes", "split", "inv_decay"):
             if name in cfg:
                 assert await self.port.read(REG[PARAM_REGS[name]]) == cfg[name], name
 
@@ -133,6 +134,27 @@ async def max_nodes_above_n_max(dut) -> None:
     await h.epoch(_samples(rng, 2 * N_MAX + 20, 64))
     assert h.model.outcomes["cap"] and h.model.n_cur == N_MAX, (h.model.outcomes, h.model.n_cur)
     assert await h.port.read(REG["NODES"]) == N_MAX
+
+
+@cocotb.test()
+async def inv_decay_outside_its_range(dut) -> None:
+    """INV_DECAY written below 1.0 or at 2.0 and above holds 1.0 or the largest value below 2 and reads it
+    back (the model's register); an epoch under the largest then renormalises (halves the gain, shifts
+    every error) on almost every decay sweep, RTL == model (the register used to take any word, and a
+    gain of 4 or more would need two shifts in one sweep)."""
+    h = await _start(dut, 15, harness=AxilHarness)
+    one = SPEC["GAIN_ONE"]
+    for value in (0, one - 1, one, one + 12345, 2 * one - 1, 2 * one, SPEC["WORD_MASK"]):
+        await h.port.write(REG["INV_DECAY"], value)
+        assert await h.port.read(REG["INV_DECAY"]) == inv_decay_held(value), hex(value)
+    rng = random.Random(16)
+    await h.configure(6, 8)
+    await h.port.write(REG["INV_DECAY"], SPEC["WORD_MASK"])  # what the driver would refuse
+    h.cfg["inv_decay"] = inv_decay_held(SPEC["WORD_MASK"])
+    await h.load(_samples(rng, 6, 64))
+    shifts = h.model.kernel.shifts
+    await h.epoch(_samples(rng, 60, 64))
+    assert h.model.kernel.shifts - shifts > 20, h.model.kernel.shifts - shifts
 
 
 @cocotb.test()

@@ -5,7 +5,9 @@ output word, the per-sample search result (winner, second, skipped, found) and t
 cycles (differences of `cycles` between consecutive results), the epoch's cycles and irq compared.
 Random epochs back to back without reloading, N = 2, ties (nodes on the same spot), a reset in
 mid-epoch (then both memories cleared and reloaded, and model and RTL agree again), and searches
-replayed after an early start (a node killed by the last update won): the per-sample replays compared."""
+replayed after an early start (a node killed by the last update won): the per-sample replays compared.
+The errors' lazy gain at its boundaries: decay 1.0 (no renormalisation), decay just above 0.5 (a shift
+almost every sample, pending adds applied on the very sweep that shifts, errors near saturation)."""
 from __future__ import annotations
 
 import itertools
@@ -27,6 +29,7 @@ DEG = int(os.environ["GNG_DEG"])
 N_SAMPLES = int(os.environ.get("GNG_TB_SAMPLES", "300"))
 FRAC = SPEC["COORD_FRAC_BITS"]
 OP = SPEC["CMD_OP_LSB"]
+ONE = SPEC["GAIN_ONE"]
 
 
 def _pauses(rng: random.Random, share: float):
@@ -124,7 +127,10 @@ class Harness:
     async def configure(self, n_active: int, max_age: int, lam: int = 0, max_nodes: int = 0,
                         split: int = 0) -> None:
         cfg = {"n_active": n_active, "rate_win": self.rng.randrange(0, 1 << 16),
-               "rate_neigh": self.rng.randrange(0, 1 << 13), "decay": self.rng.randrange(60000, 1 << 16),
+               "rate_neigh": self.rng.randrange(0, 1 << 13),
+               # 1 / decay: near the paper's 1 / 0.995, or anywhere in [1, 2) (decay 1.0 .. just above 0.5)
+               "inv_decay": self.rng.choice([self.rng.randrange(ONE, ONE + ONE // 64),
+                                             self.rng.randrange(ONE, SPEC["INV_DECAY_MAX"] + 1)]),
                "min_dist2": self.rng.choice([0, 9 << 16]), "max_age": max_age, "lam": lam,
                "max_nodes": max_nodes, "split": split}
         await self.set_params(cfg)
@@ -158,12 +164,13 @@ class Harness:
         self.model.clear_edges()
         assert await self.cycles() == self.model.cycles, "clear edges: cycles"
 
-    async def load(self, nodes: list[tuple[int, int]]) -> None:
-        """Clear both memories, write the nodes (integer pixels) with error 0."""
+    async def load(self, nodes: list[tuple[int, int]], errors: list[int] | None = None) -> None:
+        """Clear both memories, write the nodes (integer pixels) with their errors (Q24.8; default 0)."""
         await self.host(SPEC["OP_CLEAR"])
         await self.clear_edges()
         for slot, (x, y) in enumerate(nodes):
-            await self.host(SPEC["OP_WRITE"], (slot | (1 << SPEC["ARG0_VALID_BIT"]), x << FRAC, y << FRAC, 0))
+            err = errors[slot] if errors else 0
+            await self.host(SPEC["OP_WRITE"], (slot | (1 << SPEC["ARG0_VALID_BIT"]), x << FRAC, y << FRAC, err))
 
     async def epoch(self, samples: list[tuple[int, int]]) -> None:
         self.epochs += 1
@@ -295,6 +302,35 @@ async def replays_on(h: Harness) -> None:
     first = len(h.model.replays)
     await h.epoch([p for x in groups for p in ((x + 4, 10), (x, 7), (x + 10, 10))] + _samples(rng, 10, 200))
     assert sum(h.model.replays[first:]) >= len(groups), h.model.replays[first:]
+
+
+async def gain_boundaries_on(h: Harness) -> None:
+    """The lazy error gain at its edges (RTL == model for every word, the gain word of the write-back's
+    tail included): decay 1.0 never renormalises (H stays 1.0); 1 / decay at its largest (decay just above
+    0.5) renormalises on almost every decay sweep, so pending adds are applied on the very sweep that
+    shifts, and shifted once or twice since their search; errors loaded near 2**32 saturate the adds
+    first. Shared with tb_gng_loop."""
+    rng = random.Random(16)
+    kern = h.model.kernel
+    for inv, errors in ((ONE, [SPEC["ERR_MAX"] - (1 << 16)] * 6), (SPEC["INV_DECAY_MAX"], None),
+                        (SPEC["INV_DECAY_MAX"], [SPEC["ERR_MAX"] - k for k in range(6)])):
+        await h.configure(6, 6)
+        h.cfg.update(inv_decay=inv, min_dist2=0)
+        await h.set_params({"inv_decay": inv, "min_dist2": 0})
+        await h.load(_samples(rng, 6, 64), errors)
+        shifts, on_shift = kern.shifts, kern.applied_on_shift
+        for _ in range(2):  # two epochs back to back: H kept on chip
+            await h.epoch(_samples(rng, max(N_SAMPLES // 10, 30), 64))
+        if inv == ONE:
+            assert kern.shifts == shifts and kern.gain == ONE, (kern.shifts, kern.gain)
+        else:
+            assert kern.shifts - shifts > N_SAMPLES // 12 and kern.applied_on_shift > on_shift, \
+                (kern.shifts - shifts, kern.applied_on_shift - on_shift)
+
+
+@cocotb.test()
+async def gain_boundaries(dut) -> None:
+    await gain_boundaries_on(await _start(dut, 17))
 
 
 @cocotb.test()

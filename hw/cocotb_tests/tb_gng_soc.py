@@ -35,7 +35,7 @@ RAM_BYTES = 1 << 18
 SAMPLES_AT, TABLES_AT = 0x1000, 0x20000  # DDR buffers (the table buffer's first burst is a full one)
 GUARD = 64
 START, ACK, IRQ_EN = (1 << SPEC[f"SOC_CTRL_{b}_BIT"] for b in ("START", "DONE", "IRQ_EN"))
-PARAMS = {"n_active": "N_ACTIVE", "rate_win": "RATE_WIN", "rate_neigh": "RATE_NEIGH", "decay": "DECAY",
+PARAMS = {"n_active": "N_ACTIVE", "rate_win": "RATE_WIN", "rate_neigh": "RATE_NEIGH", "inv_decay": "INV_DECAY",
           "max_age": "MAX_AGE", "lam": "LAMBDA", "max_nodes": "MAX_NODES", "split": "SPLIT"}
 
 
@@ -72,7 +72,8 @@ class Soc:
     async def configure(self, n_active: int, max_age: int, **ins: int) -> None:
         """Random rates; insertion (lam, max_nodes, split) only when given, else off (LAMBDA's reset 0)."""
         cfg = {"n_active": n_active, "rate_win": self.rng.randrange(0, 1 << 16),
-               "rate_neigh": self.rng.randrange(0, 1 << 13), "decay": self.rng.randrange(60000, 1 << 16),
+               "rate_neigh": self.rng.randrange(0, 1 << 13),
+               "inv_decay": self.rng.randrange(SPEC["GAIN_ONE"], SPEC["INV_DECAY_MAX"] + 1),
                "min_dist2": self.rng.choice([0, 9 << 16]), "max_age": max_age, **ins}
         for name, value in cfg.items():
             if name == "min_dist2":
@@ -80,7 +81,7 @@ class Soc:
                 await self.port.write(LOOP["MIN_DIST2_HI"], value >> 32)
             else:
                 await self.port.write(LOOP[PARAMS[name]], value)
-        for name in ("n_active", "lam", "max_nodes", "split"):  # read back through the forwarding
+        for name in ("n_active", "lam", "max_nodes", "split", "inv_decay"):  # read back through the forwarding
             if name in cfg:
                 assert await self.port.read(LOOP[PARAMS[name]]) == cfg[name], name
         self.cfg = cfg

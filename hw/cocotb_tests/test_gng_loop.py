@@ -27,18 +27,20 @@ def test_gng_loop(sim: str, n_max: int) -> None:
     results = simulator.run("gng_loop", sim, params, "tb_gng_loop", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
-    assert total == 10 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    assert total == 11 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
 
 
 @pytest.mark.sim
 @pytest.mark.parametrize("sim", [s for s in ("verilator", "icarus") if (s, 16) not in SWEEP])
 def test_gng_loop_split_write(sim: str) -> None:
-    """The AXI4-Lite slave's regression (split_write_is_not_lost, gng_axil_regs) and the MAX_NODES
-    and N_ACTIVE saturations (max_nodes_above_n_max, n_active_above_n_max) on the simulator the sweep
-    above leaves out, so they run under both; six short tests on the small build."""
+    """The AXI4-Lite slave's regression (split_write_is_not_lost, gng_axil_regs) and the MAX_NODES,
+    N_ACTIVE and INV_DECAY saturations (max_nodes_above_n_max, n_active_above_n_max,
+    inv_decay_outside_its_range) on the simulator the sweep above leaves out, so they run under both;
+    seven short tests on the small build."""
     params = {"LANES": 4, "N_MAX": 16, "DEG": SPEC["DEG_MAX"]}
     env = {"GNG_LANES": "4", "GNG_N_MAX": "16", "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_SAMPLES": "20",
-           "COCOTB_TEST_FILTER": "split_write_is_not_lost|max_nodes_above_n_max|n_active_above_n_max"}
+           "COCOTB_TEST_FILTER": ("split_write_is_not_lost|max_nodes_above_n_max|n_active_above_n_max"
+                                 "|inv_decay_outside_its_range")}
     results = simulator.run("gng_loop", sim, params, "tb_gng_loop", HERE, extra_env=env, results_name="split.xml")
     total, failed = get_results(results)
-    assert total == 6 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    assert total == 7 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"

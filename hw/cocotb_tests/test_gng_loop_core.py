@@ -28,4 +28,4 @@ def test_gng_loop_core(sim: str, n_max: int) -> None:
     results = simulator.run("gng_loop_core", sim, params, "tb_gng_loop_core", HERE, extra_env=env,
                             waves=simulator.waves_requested())
     total, failed = get_results(results)
-    assert total == 4 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    assert total == 5 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"

@@ -1,13 +1,18 @@
-// GNG kernel: node memory in LANES banks, a fused sweep (apply pending moves, kills, decay and error adds;
-// nearest-two search and arg-max error), node write/read, clear.
+// GNG kernel: node memory in LANES banks, a fused sweep (apply pending moves, kills, renormalising shifts
+// and error adds; nearest-two search and arg-max error), node write/read, clear.
 // Node n lives in bank n % LANES, row n / LANES. Cycle counts are in docs/accelerator.md.
+// Errors against a lazy gain (hw/gng_spec.toml GAIN_*): a node stores e' = E * H, H (`gain`, Q2.30, in
+// [1, 4)) shared by all, so the decay is H *= INV_DECAY, one shared product, and no lane multiplies: a
+// decay sweep that finds H >= 2 at its start halves H and shifts every e' right by one as it writes the
+// row back, and H * INV_DECAY follows in the background (ready long before the sweep's result).
 // A search's result (res_win) is there with a one-cycle res_ready, a cycle before its done. Its square
 // root runs on in the background (the distance sum, dsum) and the winner's error += root becomes a
-// pending add, applied after the decay by a later sweep's stage C when it reads the winner's row: the
-// first non-search sweep, else the second search sweep after it; pre-decayed (root * decay**nd, nd the
-// decays since its search, the applying sweep's included), so the error is NeuPy's whichever sweep
-// applies it. A sweep that applies an add whose values are not ready yet waits (S_RWAIT), and a result
-// waits while the root unit is busy with the last one (S_HOLD). At most two adds are pending. `cycles`
+// pending add of floor(root * H), H of the search (after its sweep's decay step), applied by a later
+// sweep's stage C when it reads the winner's row: the first non-search sweep, else the second search
+// sweep after it; shifted by the renormalisations since its search (nr, the applying sweep's included),
+// after the row's own shift, so the error is NeuPy's whichever sweep applies it. A sweep that applies an
+// add whose value is not ready yet waits (S_RWAIT), and a result waits while the root unit is busy with
+// the last one (S_HOLD). At most two adds are pending. `cycles`
 // counts from the start to done and on while the search's root unit runs (root_busy; gng_accel's host
 // waits for it).
 // Early start (gng_loop_core): kills pushed with mark_late go to a late list that the running sweep
@@ -35,7 +40,7 @@ module gng_kernel #(
     input  wire [`GNG_N_ACTIVE_BITS-1:0] n_active,
     input  wire [`GNG_RATE_BITS-1:0]     rate_win,
     input  wire [`GNG_RATE_BITS-1:0]     rate_neigh,
-    input  wire [`GNG_RATE_BITS-1:0]     decay,
+    input  wire [`GNG_GAIN_BITS-1:0]     inv_decay,  // 1 / decay, Q2.30 in [1, 2) (gng_loop holds it there)
     input  wire [`GNG_DIST2_BITS-1:0]    min_dist2,
     input  wire                          mark_push,
     input  wire                          mark_kill,
@@ -55,7 +60,8 @@ module gng_kernel #(
     output reg  [`GNG_COORD_BITS-1:0]    res_x,
     output reg  [`GNG_COORD_BITS-1:0]    res_y,
     output reg  [`GNG_ERR_BITS-1:0]      res_err,
-    output reg                           res_valid
+    output reg                           res_valid,
+    output reg  [`GNG_GAIN_BITS-1:0]     gain        // H: the errors' gain (E = e' / H), final at each done
 );
     localparam CW = `GNG_COORD_BITS;
     localparam EW = `GNG_ERR_BITS;
@@ -78,7 +84,9 @@ module gng_kernel #(
     localparam LM = `GNG_LIST_MAX;
     localparam MEB = `GNG_MARK_ENTRY_BITS;
     localparam [CW-1:0] COORD_ZERO = 0;
-    localparam [`GNG_RATE_BITS-1:0] RATE_ONE = 1 << `GNG_RATE_FRAC_BITS;
+    localparam GB = `GNG_GAIN_BITS;
+    localparam GF = `GNG_GAIN_FRAC_BITS;
+    localparam [GB-1:0] GAIN_ONE = 1 << GF;
 
     // parameter checks at elaboration (an unknown module names the broken rule in the error)
     generate
@@ -88,11 +96,15 @@ module gng_kernel #(
         if (N_MAX < LANES || N_MAX > (1 << MEB) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
             GNG_N_MAX_must_be_a_power_of_two_from_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
         end
+        if (`GNG_GAIN_BITS != 32 || `GNG_GAIN_FRAC_BITS != 30 || `GNG_SQRT_BITS != 21) begin : g_bad_gain
+            GNG_GAIN_must_be_Q2_30_and_the_root_21_bits_as_the_split_products_assume bad_parameter();
+        end
     endgenerate
 
     localparam S_IDLE = 4'd0, S_SWEEP = 4'd1, S_DRAIN = 4'd2, S_HOLD = 4'd3, S_RWAIT = 4'd4,
                S_NODE1 = 4'd6, S_NODE2 = 4'd7, S_CLEAR = 4'd8, S_DONE = 4'd9;
-    localparam AW_ = SW + 1;                          // an applied add: one root's value, or two summed
+    localparam PW = SW + 2;                           // a pending add's value: floor(root * H) < 4 * 2**SW
+    localparam AW_ = PW + 1;                          // an applied add: one value, or two summed
     localparam DLO = (SUMW + 1) / 2;                 // the distance sum is added in two halves
     localparam [KN-1:0] NEAR_NONE = {KN{1'b1}};     // neutral keys: no node, never chosen
     localparam [KM-1:0] MAX_NONE = {KM{1'b0}};
@@ -121,18 +133,27 @@ module gng_kernel #(
     reg [4:0]     late_len;
     reg           hit_r;              // the winner or second is a late kill (registered from run1, run2)
     reg           replay;             // the pass running is a replay
-    // pending error adds, two slots: node, decays so far (nd), seen by a search start, values ready,
-    // root * decay**0..2; app: the slots the sweep running applies, xv their values (same node: summed)
+    // pending error adds, two slots: node, renormalisations so far (nr), seen by a search start, value
+    // ready, floor(root * H); app: the slots the sweep running applies, xv their values (same node: summed)
     reg [1:0]     pa_v, pa_old, pa_rdy, app;
     reg [IW-1:0]  pa_idx [0:1];
     reg [1:0]     pa_nd [0:1];
-    reg [SW-1:0]  pa_r0 [0:1];
-    reg [SW-1:0]  pa_r1 [0:1];
-    reg [SW-1:0]  pa_r2 [0:1];
+    reg [PW-1:0]  pa_val [0:1];
     reg           same_r;
     reg [AW_-1:0] xv0, xv1;
-    reg [RW-1:0]  dgain;              // the sweep's error gain: decay, or 1.0 (a replay, no decay flag)
-    // the root unit: the distance sum in two halves, the root and its two decayed copies into a slot
+    reg           dsh;                // the sweep renormalises: it started with decay and H >= 2
+    reg           shr;                // its lanes shift (not in a replay), registered for stage B
+    // the gain step after a decay sweep's start: gh = H, halved if it was 2 or more, times INV_DECAY in two
+    // halves on one multiplier (hsel: the high half), their sum in two carry chains, H written (gc 1..5)
+    (* keep *) reg [GB-1:0] gh;
+    (* keep *) reg [GB+GB/2-1:0] gm;  // gh * (a 16-bit half of INV_DECAY)
+    reg [GB-1:0]  gl;                 // the low half's product >> 16 (its low bits cannot carry)
+    /* verilator lint_off UNUSEDSIGNAL */  // the sum's bits below H's are floored away
+    reg [GB/2+8-1:0] gt_lo;           // bits 0..23 of gm + gl, then their carry
+    /* verilator lint_on UNUSEDSIGNAL */
+    reg           gt_c;
+    reg [2:0]     gc;
+    // the root unit: the distance sum in two halves, the root times the search's H into a slot
     reg [1:0]     rt_st;
     reg           rt_busy;            // from a root's start to its add's values ready
     reg           rt_has;
@@ -143,7 +164,6 @@ module gng_kernel #(
     reg           nz_r, big_r;
 
     wire [2:0]  op = cmd_r[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS];
-    wire        f_decay = cmd_r[`GNG_CMD_DECAY_BIT] && !replay;  // a replay applies the late kills only
     wire        f_search = cmd_r[`GNG_CMD_SEARCH_BIT];
     wire [`GNG_SAMPLE_BITS-1:0] smp_x = cmd_r[`GNG_CMD_X_LSB +: `GNG_SAMPLE_BITS];
     wire [`GNG_SAMPLE_BITS-1:0] smp_y = cmd_r[`GNG_CMD_Y_LSB +: `GNG_SAMPLE_BITS];
@@ -182,7 +202,7 @@ module gng_kernel #(
     // comparison is a LUT and four CARRY4s, so each cycle holds at most one comparison or one adder of up
     // to ~24 bits, plus a mux or two. A row read in cycle c0 goes through:
     //   A (c1): BRAM output; the marks' match (and the pending adds'); the move differences prev - q
-    //   B (c2): the move products (rate) and the decay product (DSPs; gain 1.0 without decay), its
+    //   B (c2): the move products (rate) and the renormalising shift of the error (a mux), its
     //           high part + 1
     //   C (c3): rounded move added, kill, the pending add (its low bits' carry picks the high part)
     //   D (c4): write-back of the row; difference to the new sample, on Q12.5 (XW bits)
@@ -286,10 +306,11 @@ module gng_kernel #(
             /* verilator lint_off UNUSEDSIGNAL */
             wire signed [CW+RW+1:0] px = a_dx * $signed({1'b0, rate});
             wire signed [CW+RW+1:0] py = a_dy * $signed({1'b0, rate});
-            // the decayed error (gain = decay, or 1.0 without decay), with its high part + 1 and all-ones
-            // flag ready for the add in stage C (the add's low AW_ bits then take one short carry chain)
-            wire [EW+RW-1:0] e_prod = a_e * dgain;
-            wire [EW-AW_-1:0] e_hi = e_prod[RFRAC+AW_ +: EW-AW_];
+            // the error, shifted right by one when the sweep renormalises (no multiplier: the decay is in
+            // the gain H), with its high part + 1 and all-ones flag ready for the add in stage C (the add's
+            // low AW_ bits then take one short carry chain)
+            wire [EW-1:0] e_sh = shr ? {1'b0, a_e[EW-1:1]} : a_e;
+            wire [EW-AW_-1:0] e_hi = e_sh[AW_ +: EW-AW_];
             /* verilator lint_on UNUSEDSIGNAL */
             (* keep *) reg [CW:0]   b_tx, b_ty;
             reg [CW-1:0] b_x, b_y;
@@ -303,7 +324,7 @@ module gng_kernel #(
                 b_ty <= py[RFRAC-1 +: CW+1];
                 b_x <= a_x;
                 b_y <= a_y;
-                b_ep <= e_prod[RFRAC +: EW];
+                b_ep <= e_sh;
                 b_hi1 <= e_hi + 1'b1;
                 b_ones <= &e_hi;
                 b_add <= a_add;
@@ -541,15 +562,29 @@ module gng_kernel #(
         .clk(clk), .rst(rst), .start(sqrt_start), .value(win_d2),
         .done(sqrt_done), .root(sqrt_root)
     );
-    (* keep *) reg [SW-1:0] root_r;                      // keep: the registers around the two multipliers
-    (* keep *) reg [SW-1:0] rp1, rp2;                    //   stay in the fabric (see the lane note)
-    /* verilator lint_off UNUSEDSIGNAL */  // floor(root * decay / 2**RFRAC) <= root: SW bits
-    wire [SW+RW-1:0] rp1_next = root_r * decay;
-    wire [SW+RW-1:0] rp2_next = rp1 * decay;
+    // floor(root * H / 2**GF) from two 16-bit halves of the search's H (one DSP48E1 each): u = hi +
+    // (lo >> 16) in two carry chains, the value u >> (GF - 16) (the dropped low bits of lo cannot carry)
+    (* keep *) reg [SW-1:0] root_r;                      // keep: the registers around the multipliers
+    (* keep *) reg [GB-1:0] g_cap;                       //   stay in the fabric (see the lane note)
+    (* keep *) reg [SW+GB/2-1:0] rm_hi;
+    /* verilator lint_off UNUSEDSIGNAL */  // bits floored away (rm_lo's low 16 cannot carry into the value)
+    (* keep *) reg [SW+GB/2-1:0] rm_lo;
+    reg [17:0]    ru_lo;
     /* verilator lint_on UNUSEDSIGNAL */
-    // the values a sweep applies, by each slot's decay count; two adds of one node summed in slot 0
-    wire [SW-1:0] pv0 = (pa_nd[0] == 2'd0) ? pa_r0[0] : (pa_nd[0] == 2'd1) ? pa_r1[0] : pa_r2[0];
-    wire [SW-1:0] pv1 = (pa_nd[1] == 2'd0) ? pa_r0[1] : (pa_nd[1] == 2'd1) ? pa_r1[1] : pa_r2[1];
+    reg           ru_c;
+    /* verilator lint_off UNUSEDSIGNAL */  // root * H < 2**(SW + 2 + GF): u's top bit is 0
+    wire [SW+GB/2-18:0] ru_hi = {1'b0, rm_hi[SW+GB/2-1:18]} + {{(SW+GB/2-17-3){1'b0}}, rm_lo[SW+GB/2-1:34]}
+                                + {{(SW+GB/2-18){1'b0}}, ru_c};
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire [PW-1:0] root_h = {ru_hi[PW+GF-35:0], ru_lo[17:GF-16]};
+    // the gain step: gh times the low half of INV_DECAY (gc 1), then the high half (gc 2, 3)
+    wire [GB/2-1:0] inv_half = (gc == 3'd1) ? inv_decay[GB/2-1:0] : inv_decay[GB-1:GB/2];
+    /* verilator lint_off UNUSEDSIGNAL */  // gh * INV_DECAY < 2**(2 GF + 2): the sum's top bits are 0
+    wire [GB/2+8-1:0] gt_hi = gm[GB+GB/2-1:GB/2+8] + {16'd0, gl[GB-1:GB/2+8]} + {{(GB/2+7){1'b0}}, gt_c};
+    /* verilator lint_on UNUSEDSIGNAL */
+    // the values a sweep applies, shifted by each slot's renormalisations; two adds of one node summed in slot 0
+    wire [PW-1:0] pv0 = (pa_nd[0] == 2'd0) ? pa_val[0] : (pa_nd[0] == 2'd1) ? pa_val[0] >> 1 : pa_val[0] >> 2;
+    wire [PW-1:0] pv1 = (pa_nd[1] == 2'd0) ? pa_val[1] : (pa_nd[1] == 2'd1) ? pa_val[1] >> 1 : pa_val[1] >> 2;
     // a sweep's start: the slots it applies (all for a plain sweep, those a search start saw before)
     wire [1:0]    app_next = cmd[`GNG_CMD_SEARCH_BIT] ? (pa_v & pa_old) : pa_v;
     wire          new_slot = pa_v[0];                   // the slot a new add takes (one is free then)
@@ -572,9 +607,10 @@ module gng_kernel #(
         pmc <= mm[KM-1:IW] >= rootm[KM-1:IW];
         xv0 <= {1'b0, pv0} + (same_r ? {1'b0, pv1} : {AW_{1'b0}});
         xv1 <= {1'b0, pv1};
-        dgain <= f_decay ? decay : RATE_ONE;
-        rp1 <= rp1_next[RFRAC +: SW];
-        rp2 <= rp2_next[RFRAC +: SW];
+        shr <= dsh && !replay;
+        rm_hi <= root_r * g_cap[GB-1:GB/2];
+        rm_lo <= root_r * g_cap[GB/2-1:0];
+        gm <= gh * inv_half;
         done <= 1'b0;
         res_ready <= 1'b0;
         if (rst) begin
@@ -596,6 +632,9 @@ module gng_kernel #(
             win_pend <= 1'b0;
             win_idx <= 0;
             root_r <= 0;
+            gain <= GAIN_ONE;
+            gc <= 3'd0;
+            dsh <= 1'b0;
             lane_r <= 0;
             row1_r <= NEAR_NONE;
             row2_r <= NEAR_NONE;
@@ -661,7 +700,8 @@ module gng_kernel #(
                 /* verilator lint_on WIDTHEXPAND */
                 list_len <= (list_len + mark_count > LM) ? LM[4:0] : list_len + mark_count;
             end
-            // the root unit: root, then the distance sum's halves and the two decayed copies
+            // the root unit: root, then the distance sum's halves beside root * H (the products, the low
+            // carry chain, the high one into the slot)
             case (rt_st)
                 2'd0: if (sqrt_done) begin
                     root_r <= sqrt_root;
@@ -669,20 +709,17 @@ module gng_kernel #(
                 end
                 2'd1: begin
                     {dcarry, dsum[DSH-1:0]} <= {1'b0, dsum[DSH-1:0]} + {{(DSH+1-SW){1'b0}}, root_r};
-                    for (ps = 0; ps < 2; ps = ps + 1)  // constant indices (a variable one is an adder)
-                        if (rt_has && rt_slot == ps[0]) pa_r0[ps] <= root_r;
                     rt_st <= 2'd2;
                 end
                 2'd2: begin
                     dsum[`GNG_DSUM_BITS-1:DSH] <= dsum[`GNG_DSUM_BITS-1:DSH] + {{(`GNG_DSUM_BITS-DSH-1){1'b0}}, dcarry};
-                    for (ps = 0; ps < 2; ps = ps + 1)
-                        if (rt_has && rt_slot == ps[0]) pa_r1[ps] <= rp1;
+                    {ru_c, ru_lo} <= {1'b0, rm_hi[17:0]} + {1'b0, rm_lo[33:16]};
                     rt_st <= 2'd3;
                 end
                 default: begin
-                    for (ps = 0; ps < 2; ps = ps + 1) begin
+                    for (ps = 0; ps < 2; ps = ps + 1) begin  // constant indices (a variable one is an adder)
                         if (rt_has && rt_slot == ps[0]) begin
-                            pa_r2[ps] <= rp2;
+                            pa_val[ps] <= root_h;
                             pa_rdy[ps] <= 1'b1;
                         end
                     end
@@ -690,6 +727,11 @@ module gng_kernel #(
                     rt_st <= 2'd0;
                 end
             endcase
+            // the gain step after a decay sweep's start (gh set there): products, low sum, H
+            if (gc != 3'd0) gc <= (gc == 3'd4) ? 3'd0 : gc + 3'd1;
+            if (gc == 3'd2) gl <= gm[GB+GB/2-1:GB/2];
+            if (gc == 3'd3) {gt_c, gt_lo} <= {1'b0, gm[GB/2+7:0]} + {1'b0, gl[GB/2+7:0]};
+            if (gc == 3'd4) gain <= {gt_hi[GB/2+5:0], gt_lo[GB/2+7:GF-16]};
             case (state)
                 S_IDLE: if (start) begin
                     cmd_r <= cmd;
@@ -699,14 +741,19 @@ module gng_kernel #(
                     case (cmd[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS])
                         `GNG_OP_SWEEP: begin
                             // the pending adds: the applied ones leave (their values stay for the
-                            // sweep), every one counts this sweep's decay, a search start marks them seen
+                            // sweep), every one counts this sweep's renormalisation, a search start
+                            // marks them seen. A decay step: H halved if 2 or more (the lanes shift),
+                            // then times INV_DECAY (gc)
                             app <= app_next;
                             same_r <= (&app_next) && pa_idx[0] == pa_idx[1];
                             pa_v <= pa_v & ~app_next;
                             if (cmd[`GNG_CMD_SEARCH_BIT]) pa_old <= pa_v;
+                            dsh <= cmd[`GNG_CMD_DECAY_BIT] && gain[GB-1];
                             if (cmd[`GNG_CMD_DECAY_BIT]) begin
-                                if (pa_v[0]) pa_nd[0] <= pa_nd[0] + 2'd1;
-                                if (pa_v[1]) pa_nd[1] <= pa_nd[1] + 2'd1;
+                                gh <= gain[GB-1] ? {1'b0, gain[GB-1:1]} : gain;
+                                gc <= 3'd1;
+                                if (pa_v[0] && gain[GB-1]) pa_nd[0] <= pa_nd[0] + 2'd1;
+                                if (pa_v[1] && gain[GB-1]) pa_nd[1] <= pa_nd[1] + 2'd1;
                             end
                             state <= ((app_next & ~pa_rdy) != 2'b00) ? S_RWAIT : S_SWEEP;
                         end
@@ -772,6 +819,7 @@ module gng_kernel #(
                     late_len <= 5'd0;
                     win_pend <= 1'b0;
                     pa_v <= 2'b00;
+                    gain <= GAIN_ONE;
                     dsum <= 0;
                     prev_x <= 0;
                     prev_y <= 0;
@@ -784,6 +832,7 @@ module gng_kernel #(
             // a released result: the pending winner's move for the next sweep, its root and error add
             if (res_now) begin
                 res_ready <= 1'b1;
+                g_cap <= gain;
                 rt_busy <= found2;
                 res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, run2[IW-1:0],
                                      skip, {(`GNG_INDEX_BITS-IW){1'b0}}, run1[IW-1:0]} : 32'd0;

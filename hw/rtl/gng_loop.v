@@ -2,7 +2,8 @@
 // streams and irq, and an AXI4-Lite register file for the ARM (hw/gng_spec.toml, LOOP_REG_*): the
 // epoch's parameters, one host command (CMD, ARG0..3: the kernel's CLEAR, WRITE, READ of a node), CTRL
 // (command start, clear edges, irq acknowledge and enable; status), CYCLES, INFO. The ARM writes the
-// parameters and loads the graph once, then nothing per sample. N_ACTIVE and MAX_NODES hold at most N_MAX.
+// parameters and loads the graph once, then nothing per sample. N_ACTIVE and MAX_NODES hold at most N_MAX;
+// INV_DECAY (1 / decay, Q2.30) holds a value in [1, 2), which keeps the kernel's gain H in [1, 4).
 // The AXI4-Lite side is gng_axil_regs: AW and W accepted independently, each held until the other has
 // arrived and the B channel is free, so either may lead and BREADY low never loses a write.
 // A command start or clear written while the loop is busy waits until it is idle (the stream stalls).
@@ -49,7 +50,8 @@ module gng_loop #(
 );
     reg [31:0] cmd, arg0, arg1, arg2, arg3;
     reg [`GNG_N_ACTIVE_BITS-1:0] n_active;
-    reg [`GNG_RATE_BITS-1:0]     rate_win, rate_neigh, decay;
+    reg [`GNG_RATE_BITS-1:0]     rate_win, rate_neigh;
+    reg [`GNG_GAIN_BITS-1:0]     inv_decay;
     reg [`GNG_DIST2_BITS-1:0]    min_dist2;
     reg [`GNG_AGE_BITS-1:0]      max_age;
     reg [`GNG_N_ACTIVE_BITS-1:0] lam, max_nodes;
@@ -60,12 +62,14 @@ module gng_loop #(
     wire [$clog2(N_MAX)-1:0]     trace_ins_slot;
     /* verilator lint_on UNUSEDSIGNAL */
     reg        start_req, clear_req, irq_ack, irq_en;
+    localparam [31:0] INV_ONE = 32'd1 << `GNG_GAIN_FRAC_BITS;          // 1.0
+    localparam [31:0] INV_MAX = (32'd2 << `GNG_GAIN_FRAC_BITS) - 32'd1; // the largest below 2.0
     wire       busy, pending;
     wire [31:0] cycles;
 
     gng_loop_core #(.LANES(LANES), .N_MAX(N_MAX), .DEG(DEG)) u_core (
         .clk(clk), .rst(rst), .n_active(n_active), .rate_win(rate_win), .rate_neigh(rate_neigh),
-        .decay(decay), .min_dist2(min_dist2), .max_age(max_age), .lam(lam), .max_nodes(max_nodes),
+        .inv_decay(inv_decay), .min_dist2(min_dist2), .max_age(max_age), .lam(lam), .max_nodes(max_nodes),
         .split(split), .trace_ins(trace_ins), .trace_ins_slot(trace_ins_slot), .n_nodes(n_nodes),
         .host_start(start_req && !busy), .host_cmd(cmd), .host_arg0(arg0), .host_arg1(arg1),
         .host_arg2(arg2), .host_arg3(arg3), .host_clear_edges(clear_req && !busy && !start_req),
@@ -106,7 +110,7 @@ module gng_loop #(
             n_active <= 0;
             rate_win <= 0;
             rate_neigh <= 0;
-            decay <= 0;
+            inv_decay <= INV_ONE;
             min_dist2 <= 0;
             max_age <= 0;
             lam <= 0;
@@ -138,7 +142,9 @@ module gng_loop #(
                                                                         : wdata[`GNG_N_ACTIVE_BITS-1:0];
                     `GNG_LOOP_REG_RATE_WIN: rate_win <= wdata[`GNG_RATE_BITS-1:0];
                     `GNG_LOOP_REG_RATE_NEIGH: rate_neigh <= wdata[`GNG_RATE_BITS-1:0];
-                    `GNG_LOOP_REG_DECAY: decay <= wdata[`GNG_RATE_BITS-1:0];
+                    // in [1, 2): a word below 1.0 holds 1.0, one of 2.0 or more the largest below 2
+                    `GNG_LOOP_REG_INV_DECAY: inv_decay <= (wdata < INV_ONE) ? INV_ONE :
+                                                          (wdata > INV_MAX) ? INV_MAX : wdata;
                     `GNG_LOOP_REG_MIN_DIST2_LO: min_dist2[31:0] <= wdata;
                     `GNG_LOOP_REG_MIN_DIST2_HI: min_dist2[`GNG_DIST2_BITS-1:32] <= wdata[`GNG_DIST2_BITS-33:0];
                     `GNG_LOOP_REG_MAX_AGE: max_age <= wdata[`GNG_AGE_BITS-1:0];
@@ -165,6 +171,7 @@ module gng_loop #(
             `GNG_LOOP_REG_LAMBDA: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, lam};
             `GNG_LOOP_REG_MAX_NODES: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, max_nodes};
             `GNG_LOOP_REG_SPLIT: rmux = {{(32 - `GNG_RATE_BITS){1'b0}}, split};
+            `GNG_LOOP_REG_INV_DECAY: rmux = inv_decay;
             `GNG_LOOP_REG_NODES: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, n_nodes};
             `GNG_LOOP_REG_INFO: rmux = (N_MAX << `GNG_INFO_NMAX_LSB) | LANES;
             default: rmux = 32'd0;

@@ -28,7 +28,8 @@
 // EDGE word per edge (gng_update's format: tag 2 [31:30], b [9:0], a [19:10], age [27:20], a < b, rows in
 // slot order); then LOOP_STAT_WORDS words: the epoch's updates (samples not skipped), the low and high
 // words of its winners' distance sum (the kernel's dsum, Q40.8: its difference since the epoch's first
-// sample; the kernel clears dsum only at CLEAR and reset); then END (tag 3, edge count [15:0], TLAST).
+// sample; the kernel clears dsum only at CLEAR and reset), the kernel's error gain H (Q2.30: each node's
+// error word is e' = E * H); then END (tag 3, edge count [15:0], TLAST).
 // Host port (while idle, the stream waits): host_start runs one kernel command (host_cmd, host_arg*:
 // CLEAR, WRITE of a node, ...) and takes n_active as the slots in use (a graph load: the free slots and
 // the insertion phase are forgotten); host_clear_edges empties the adjacency.
@@ -54,7 +55,7 @@ module gng_loop_core #(
     input  wire [`GNG_N_ACTIVE_BITS-1:0] n_active,   // slots swept and written back: 2..N_MAX
     input  wire [`GNG_RATE_BITS-1:0]     rate_win,
     input  wire [`GNG_RATE_BITS-1:0]     rate_neigh,
-    input  wire [`GNG_RATE_BITS-1:0]     decay,
+    input  wire [`GNG_GAIN_BITS-1:0]     inv_decay,  // 1 / error decay, Q2.30 in [1, 2) (the kernel's gain step)
     input  wire [`GNG_DIST2_BITS-1:0]    min_dist2,
     input  wire [`GNG_AGE_BITS-1:0]      max_age,
     input  wire [`GNG_N_ACTIVE_BITS-1:0] lam,        // insert every lam updates; 0: never
@@ -102,8 +103,8 @@ module gng_loop_core #(
         if (2 * (DEG + 1) > `GNG_LIST_MAX) begin : g_bad_list
             GNG_LOOP_LIST_MAX_must_hold_two_samples_marks_2_DEG_plus_2 bad_parameter();
         end
-        if (`GNG_LOOP_STAT_WORDS != 3 || `GNG_DSUM_BITS <= 32 || `GNG_DSUM_BITS > 64) begin : g_bad_stats
-            GNG_LOOP_STAT_WORDS_must_be_3_updates_and_a_DSUM_of_33_to_64_bits_in_two_words bad_parameter();
+        if (`GNG_LOOP_STAT_WORDS != 4 || `GNG_DSUM_BITS <= 32 || `GNG_DSUM_BITS > 64 || `GNG_GAIN_BITS != 32) begin : g_bad_stats
+            GNG_LOOP_STAT_WORDS_must_be_4_updates_a_DSUM_of_33_to_64_bits_in_two_words_and_the_gain bad_parameter();
         end
     endgenerate
 
@@ -184,6 +185,7 @@ module gng_loop_core #(
     wire [31:0] kcycles, res_max;
     wire [`GNG_ERR_BITS-1:0] res_maxerr;
     wire [`GNG_DSUM_BITS-1:0] dsum;
+    wire [`GNG_GAIN_BITS-1:0] k_gain;  // read at the write-back's tail only, after the flush sweep
     wire [15:0] scycles;
     wire [DEG*AW-1:0] s_age;
     /* verilator lint_on UNUSEDSIGNAL */
@@ -192,12 +194,12 @@ module gng_loop_core #(
     gng_kernel #(.LANES(LANES), .N_MAX(N_MAX)) u_kernel (
         .clk(clk), .rst(rst), .start(state == S_KSTART), .cmd(cmd_r),
         .arg0(arg0_r), .arg1(arg1_r), .arg2(arg2_r), .arg3(arg3_r),
-        .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .decay(decay),
+        .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .inv_decay(inv_decay),
         .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(early),
         .mark_word(mark_word), .hold(k_hold),
         .busy(kbusy), .done(kdone), .res_ready(kres), .root_busy(kroot), .list_count(list_count), .cycles(kcycles),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
-        .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid));
+        .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
                      (phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
                      (phase == P_ISPLIT) ? `GNG_ADJ_OP_SPLIT : `GNG_ADJ_OP_CLEAR;
@@ -674,9 +676,10 @@ module gng_loop_core #(
                         case (wsel)
                             2'd0: m_axis_tdata <= dd[31:0];
                             2'd1: m_axis_tdata <= {{(64 - DB){1'b0}}, dd[DB-1:32]};
+                            2'd2: m_axis_tdata <= k_gain;
                             default: m_axis_tdata <= ({30'd0, TAG_END} << `GNG_UPD_TAG_LSB) | {16'd0, edges};
                         endcase
-                        m_axis_tlast <= (wsel == 2'd2);
+                        m_axis_tlast <= (wsel == 2'd3);
                         wsel <= wsel + 2'd1;
                     end
                 end

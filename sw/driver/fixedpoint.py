@@ -11,13 +11,29 @@ from discmahn_models.spec import SPEC
 COORD_SCALE = 1 << SPEC["COORD_FRAC_BITS"]
 ERR_SCALE = 1 << SPEC["ERR_FRAC_BITS"]
 RATE_ONE = SPEC["RATE_ONE"]
+GAIN_ONE = SPEC["GAIN_ONE"]
 
 
 def rate_to_fixed(name: str, rate: float) -> int:
-    """A rate or decay factor in [0, 1] as a Q1.16 multiplier, rounded to nearest."""
+    """A rate or factor in [0, 1] as a Q1.16 multiplier, rounded to nearest."""
     if not 0.0 <= rate <= 1.0:
         raise DriverInputError(f"{name} {rate} must be in [0, 1] for the accelerator")
     return int(round(rate * RATE_ONE))
+
+
+def inv_decay_to_fixed(name: str, decay: float) -> int:
+    """The loop's INV_DECAY: 1 / decay in the gain's format (Q2.30), rounded to nearest, at most the largest
+    value below 2. decay must be in (0.5, 1]: the gain H then stays in [1, 4), so a sweep renormalises
+    (halves H, shifts every error) at most once; 1 / decay is off by at most 2**-31, which over the
+    20,000 decay steps of an epoch moves H by under 1e-5 of itself."""
+    if not 0.5 < decay <= 1.0:
+        raise DriverInputError(f"{name} {decay} must be in (0.5, 1] for the loop in fabric")
+    return min(int(round(GAIN_ONE / decay)), SPEC["INV_DECAY_MAX"])
+
+
+def gain_to_float(gain: int) -> float:
+    """The loop's gain word (Q2.30) as a float: a node's error is its Q24.8 word / ERR_SCALE / this."""
+    return gain / GAIN_ONE
 
 
 def coords_to_fixed(points: np.ndarray) -> np.ndarray:

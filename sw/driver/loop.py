@@ -11,7 +11,7 @@ hw/gng_spec.toml (`LOOP_REG_*`, `SOC_REG_*`, `[dma]`).
 One epoch (`run_epoch`): the samples into the sample buffer (one word each, `LOOP_X_LSB` / `LOOP_Y_LSB`)
 and flushed; MM2S_ADDR, MM2S_LEN, S2MM_ADDR, S2MM_LEN; CTRL start with the irq enabled; wait; STATUS and
 S2MM_BYTES; the table buffer invalidated and decoded (per slot {valid, x}, y, error; the edges; the
-epoch's update count and winner distance sum; END);
+epoch's update count, winner distance sum and error gain; END);
 CTRL irq acknowledge: six register writes and three reads an epoch whatever its length, plus the
 parameters (`configure`: 10 writes, insertion's lambda, max_nodes and split included) and, when the
 graph is not kept on chip, its load (`load`: a clear of the nodes and of the edges, then 6 writes and a
@@ -26,6 +26,7 @@ import numpy as np
 
 from discmahn_driver.accelerator import NodeWord
 from discmahn_driver.errors import DeviceError, DriverInputError
+from discmahn_driver.fixedpoint import ERR_SCALE, gain_to_float
 from discmahn_driver.mmio import Mmio
 from discmahn_models.spec import SPEC
 
@@ -33,7 +34,7 @@ LOOP_REGS = {name[len("LOOP_REG_"):]: value for name, value in SPEC.items() if n
 SOC_REGS = {name[len("SOC_REG_"):]: value for name, value in SPEC.items() if name.startswith("SOC_REG_")}
 BEAT_BYTES = SPEC["DMA_DATA_BITS"] // 8
 WORDS_PER_NODE = SPEC["LOOP_NODE_WORDS"]
-STAT_WORDS = SPEC["LOOP_STAT_WORDS"]  # before END: the updates, the distance sum's low and high words
+STAT_WORDS = SPEC["LOOP_STAT_WORDS"]  # before END: the updates, the distance sum's low and high words, the gain
 _START, _ACK, _IRQ_EN = (1 << SPEC[f"SOC_CTRL_{b}_BIT"] for b in ("START", "DONE", "IRQ_EN"))
 _COORD_MASK = (1 << SPEC["COORD_BITS"]) - 1
 _MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
@@ -64,20 +65,25 @@ class Interrupt(Protocol):
 @dataclass(frozen=True, eq=False)
 class LoopTables:
     """An epoch's write-back, decoded: per slot in use (NODES; invalid ones included) a row
-    [x Q12.8, y Q12.8, error Q24.8, valid], the edges as rows [a, b, age] with a < b in slot order, the
+    [x Q12.8, y Q12.8, error e' Q24.8, valid], the edges as rows [a, b, age] with a < b in slot order, the
     epoch's updates (samples not skipped by min_dist2), the sum of its winners' distances (every sample's,
-    skipped ones too, each floor(sqrt(dist2)) in Q.8 pixels: the kernel's dsum, Q40.8) and the bytes the
-    S2MM engine wrote."""
+    skipped ones too, each floor(sqrt(dist2)) in Q.8 pixels: the kernel's dsum, Q40.8), the error gain H
+    (Q2.30: a node's error is E = e' / H, see `errors`) and the bytes the S2MM engine wrote."""
 
     nodes: np.ndarray
     edges: np.ndarray
     updates: int
     distance_sum: int
+    gain: int
     bytes: int
+
+    def errors(self) -> np.ndarray:
+        """Every slot's error E = e' / H in pixels (float; the gain is common to all nodes)."""
+        return self.nodes[:, 2].astype(np.float64) / ERR_SCALE / gain_to_float(self.gain)
 
     def __eq__(self, other: object) -> bool:
         return (isinstance(other, LoopTables) and self.bytes == other.bytes and self.updates == other.updates
-                and self.distance_sum == other.distance_sum
+                and self.distance_sum == other.distance_sum and self.gain == other.gain
                 and np.array_equal(self.nodes, other.nodes) and np.array_equal(self.edges, other.edges))
 
     __hash__ = None
@@ -122,17 +128,18 @@ class LoopDriver:
         mmio.write(SOC_REGS["CTRL"], _IRQ_EN if interrupt is not None else 0)
 
     # ------------------------------------------------------------------ once per epoch or less
-    def configure(self, n_active: int, rate_win: int, rate_neigh: int, decay: int, min_dist2: int,
+    def configure(self, n_active: int, rate_win: int, rate_neigh: int, inv_decay: int, min_dist2: int,
                   max_age: int, *, lam: int = 0, max_nodes: int | None = None, split: int = 0) -> None:
-        """The loop's parameters (fixed point as hw/gng_spec.toml says: Q1.16 rates and split, Q25.16
-        min_dist2); held until changed. `lam` is NeuPy's n_iter_before_neuron_added (0, gng_loop's reset
-        value, turns insertion off), `max_nodes` the cap on live nodes (n_active when not given),
-        `split` after_split_error_decay_rate. All ten registers are written every time, so nothing of
-        an earlier configuration survives."""
+        """The loop's parameters (fixed point as hw/gng_spec.toml says: Q1.16 rates and split, 1 / decay in
+        Q2.30 (fixedpoint.inv_decay_to_fixed), Q25.16 min_dist2); held until changed. `lam` is NeuPy's
+        n_iter_before_neuron_added (0, gng_loop's reset value, turns insertion off), `max_nodes` the cap
+        on live nodes (n_active when not given), `split` after_split_error_decay_rate. All ten registers
+        are written every time, so nothing of an earlier configuration survives."""
         one = SPEC["RATE_ONE"]
         cap = n_active if max_nodes is None else max_nodes
         checks = (("n_active", n_active, 2, self.n_max), ("rate_win", rate_win, 0, one),
-                  ("rate_neigh", rate_neigh, 0, one), ("decay", decay, 0, one),
+                  ("rate_neigh", rate_neigh, 0, one),
+                  ("inv_decay", inv_decay, SPEC["GAIN_ONE"], SPEC["INV_DECAY_MAX"]),
                   ("min_dist2", min_dist2, 0, (1 << SPEC["DIST2_BITS"]) - 1),
                   ("max_age", max_age, 0, (1 << SPEC["AGE_BITS"]) - 1),
                   ("lam", lam, 0, (1 << SPEC["N_ACTIVE_BITS"]) - 1), ("max_nodes", cap, 2, self.n_max),
@@ -148,7 +155,7 @@ class LoopDriver:
         w(LOOP_REGS["N_ACTIVE"], n_active)
         w(LOOP_REGS["RATE_WIN"], rate_win)
         w(LOOP_REGS["RATE_NEIGH"], rate_neigh)
-        w(LOOP_REGS["DECAY"], decay)
+        w(LOOP_REGS["INV_DECAY"], inv_decay)
         w(LOOP_REGS["MIN_DIST2_LO"], min_dist2 & SPEC["WORD_MASK"])
         w(LOOP_REGS["MIN_DIST2_HI"], min_dist2 >> SPEC["WORD_BITS"])
         w(LOOP_REGS["MAX_AGE"], max_age)
@@ -231,7 +238,7 @@ class LoopDriver:
 def decode_tables(words: np.ndarray, written: int) -> LoopTables:
     """The write-back, decoded with array operations (a Python loop over its thousands of words would be
     most of the ARM's time an epoch): WORDS_PER_NODE words per slot, then EDGE words (gng_update's
-    format), STAT_WORDS (updates, distance sum low, high) and END. The slot count is not read from NODES
+    format), STAT_WORDS (updates, distance sum low, high, gain) and END. The slot count is not read from NODES
     but taken from the frame (its words less the tail and END's edge count, WORDS_PER_NODE a slot), which
     keeps the epoch at three reads; a frame that is not whole (no END last, another tag, counts that do
     not add up) is a DeviceError."""
@@ -251,5 +258,7 @@ def decode_tables(words: np.ndarray, written: int) -> LoopTables:
         raise DeviceError("the table frame is not EDGE words then END")
     edges = np.stack([(body >> SPEC["UPD_EDGE_A_LSB"]) & _NODE, body & _NODE,
                       (body >> SPEC["UPD_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)], axis=1)
-    updates, low, high = (int(w) for w in ws[-1 - STAT_WORDS:-1])
-    return LoopTables(nodes, edges.reshape(-1, 3), updates, low | high << SPEC["WORD_BITS"], written)
+    updates, low, high, gain = (int(w) for w in ws[-1 - STAT_WORDS:-1])
+    if not SPEC["GAIN_ONE"] <= gain < 4 * SPEC["GAIN_ONE"]:
+        raise DeviceError(f"the table frame's error gain {gain:#x} is outside [1, 4) (Q2.30)")
+    return LoopTables(nodes, edges.reshape(-1, 3), updates, low | high << SPEC["WORD_BITS"], gain, written)

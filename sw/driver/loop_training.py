@@ -17,6 +17,9 @@ The write-back's tail carries the epoch's statistics the estimator needs:
   twin (each move rounds a coordinate by at most 1/512 px and the Q1.16 rates are off by at
   most 2**-17, so m moves put a node at most m * (sqrt(2)/512 + 2**-17 * sqrt(2) * span) px from its twin,
   span the largest sample-to-node distance).
+- the error gain H: the fabric decays lazily (each node's error word is e' = E * H, H the product of
+  1 / decay over the decay steps since the load, renormalised by halving), so the errors handed back
+  are e' / H in float; the graph on chip keeps e' and H, and a load (CLEAR: H = 1.0) writes E itself.
 What it does not carry:
 - the insertion phase: the fabric counts updates from the load, so a graph loaded with n_updates not a
   multiple of lambda inserts at another phase than NeuPy would; from a fresh fit (n_updates 0) it agrees.
@@ -29,7 +32,7 @@ import numpy as np
 
 from discmahn_driver.accelerator import NodeWord
 from discmahn_driver.errors import DeviceError, DriverInputError
-from discmahn_driver.fixedpoint import (COORD_SCALE, ERR_SCALE, coords_to_fixed, errors_to_fixed,
+from discmahn_driver.fixedpoint import (COORD_SCALE, coords_to_fixed, errors_to_fixed, inv_decay_to_fixed,
                                         min_dist2_fixed, rate_to_fixed, samples_to_fixed)
 from discmahn_driver.loop import BEAT_BYTES, LoopDriver, LoopTables, table_words
 from discmahn_driver.training import EpochResult, _check_params
@@ -79,7 +82,7 @@ class LoopTrainer:
     def _configure(self, k: int, params) -> None:
         self.driver.configure(
             k, rate_to_fixed("step", params.step), rate_to_fixed("neighbour_step", params.neighbour_step),
-            rate_to_fixed("error_decay_rate", params.error_decay_rate),
+            inv_decay_to_fixed("error_decay_rate", params.error_decay_rate),
             min_dist2_fixed(params.min_distance_for_update), params.max_edge_age,
             lam=params.n_iter_before_neuron_added, max_nodes=params.max_nodes,
             split=rate_to_fixed("after_split_error_decay_rate", params.after_split_error_decay_rate))
@@ -104,5 +107,5 @@ def _compact(tables: LoopTables, n_updates: int, n_samples: int) -> EpochResult:
     a, b = index[e[:, 0]], index[e[:, 1]]
     rows = np.stack([np.minimum(a, b), np.maximum(a, b), e[:, 2]], axis=1).reshape(-1, 3).astype(np.int64)
     rows = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
-    return EpochResult(live[:, :2].astype(np.float64) / COORD_SCALE, live[:, 2].astype(np.float64) / ERR_SCALE,
+    return EpochResult(live[:, :2].astype(np.float64) / COORD_SCALE, tables.errors()[valid],
                        rows, n_updates, tables.distance_sum / COORD_SCALE / n_samples)

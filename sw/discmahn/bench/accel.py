@@ -33,7 +33,7 @@ from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT, shared_data
 from discmahn_driver.accelerator import Accelerator, NodeWord
 from discmahn_driver.errors import DriverError
-from discmahn_driver.fixedpoint import coords_to_fixed, min_dist2_fixed, rate_to_fixed
+from discmahn_driver.fixedpoint import coords_to_fixed, inv_decay_to_fixed, min_dist2_fixed, rate_to_fixed
 from discmahn_driver.loop import LoopDriver, table_words
 from discmahn_driver.mmio import CountingMmio
 from discmahn_driver.training import GngTrainer
@@ -184,8 +184,8 @@ def _load_loop(drv: LoopDriver, state: GngState) -> None:
     p = GngParams()
     coords = coords_to_fixed(state.weights)
     drv.configure(len(coords), rate_to_fixed("step", p.step), rate_to_fixed("neighbour_step", p.neighbour_step),
-                  rate_to_fixed("error_decay_rate", p.error_decay_rate), min_dist2_fixed(p.min_distance_for_update),
-                  p.max_edge_age)
+                  inv_decay_to_fixed("error_decay_rate", p.error_decay_rate),
+                  min_dist2_fixed(p.min_distance_for_update), p.max_edge_age)
     drv.load([NodeWord(int(x), int(y), 0, True) for x, y in coords])
 
 
@@ -217,8 +217,8 @@ def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
     mmio.reset_counts()
     t0 = time.perf_counter()
     drv.configure(len(state.weights), rate_to_fixed("step", p.step), rate_to_fixed("neighbour_step", p.neighbour_step),
-                  rate_to_fixed("error_decay_rate", p.error_decay_rate), min_dist2_fixed(p.min_distance_for_update),
-                  p.max_edge_age)
+                  inv_decay_to_fixed("error_decay_rate", p.error_decay_rate),
+                  min_dist2_fixed(p.min_distance_for_update), p.max_edge_age)
     drv.run_epoch(order)
     elapsed = time.perf_counter() - t0
     return {"writes": mmio.writes, "reads": mmio.reads,
