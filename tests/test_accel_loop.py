@@ -176,7 +176,8 @@ def _fabric_nodes(frame: list[int], n: int) -> np.ndarray:
 def test_the_loop_in_fabric_trains_like_the_float_gng(shared_dir) -> None:
     """20 epochs on the paper subview with the paper's parameters, the graph kept in the loop across
     epochs (no reload): the same node count as the cpu backend and a quantisation error within 1 %.
-    (Measured: 1000 nodes each, 1.4671 px against 1.4673; about 20 s of model time.)"""
+    (Measured with the lazy error gain: 1000 nodes each, 1.4720 px against 1.4673, +0.32 %; about 20 s
+    of model time.)"""
     img = cv2.imread(str(shared_dir / "paper_subview_160x120.png"), cv2.IMREAD_GRAYSCALE)
     ys, xs = np.nonzero(img > 127)
     samples = np.stack([xs, ys], axis=1).astype(np.float64)

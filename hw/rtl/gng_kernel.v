@@ -144,8 +144,10 @@ module gng_kernel #(
     reg           dsh;                // the sweep renormalises: it started with decay and H >= 2
     reg           shr;                // its lanes shift (not in a replay), registered for stage B
     // the gain step after a decay sweep's start: gh = H, halved if it was 2 or more, times INV_DECAY in two
-    // halves on one multiplier (hsel: the high half), their sum in two carry chains, H written (gc 1..5)
+    // halves on one multiplier (gi: the low half, then the high one), their sum in two carry chains, H
+    // written (gc 1..4)
     (* keep *) reg [GB-1:0] gh;
+    (* keep *) reg [GB/2-1:0] gi;     // a register, so no mux sits before the multiplier
     (* keep *) reg [GB+GB/2-1:0] gm;  // gh * (a 16-bit half of INV_DECAY)
     reg [GB-1:0]  gl;                 // the low half's product >> 16 (its low bits cannot carry)
     /* verilator lint_off UNUSEDSIGNAL */  // the sum's bits below H's are floored away
@@ -577,8 +579,6 @@ module gng_kernel #(
                                 + {{(SW+GB/2-18){1'b0}}, ru_c};
     /* verilator lint_on UNUSEDSIGNAL */
     wire [PW-1:0] root_h = {ru_hi[PW+GF-35:0], ru_lo[17:GF-16]};
-    // the gain step: gh times the low half of INV_DECAY (gc 1), then the high half (gc 2, 3)
-    wire [GB/2-1:0] inv_half = (gc == 3'd1) ? inv_decay[GB/2-1:0] : inv_decay[GB-1:GB/2];
     /* verilator lint_off UNUSEDSIGNAL */  // gh * INV_DECAY < 2**(2 GF + 2): the sum's top bits are 0
     wire [GB/2+8-1:0] gt_hi = gm[GB+GB/2-1:GB/2+8] + {16'd0, gl[GB-1:GB/2+8]} + {{(GB/2+7){1'b0}}, gt_c};
     /* verilator lint_on UNUSEDSIGNAL */
@@ -610,7 +610,7 @@ module gng_kernel #(
         shr <= dsh && !replay;
         rm_hi <= root_r * g_cap[GB-1:GB/2];
         rm_lo <= root_r * g_cap[GB/2-1:0];
-        gm <= gh * inv_half;
+        gm <= gh * gi;
         done <= 1'b0;
         res_ready <= 1'b0;
         if (rst) begin
@@ -729,6 +729,7 @@ module gng_kernel #(
             endcase
             // the gain step after a decay sweep's start (gh set there): products, low sum, H
             if (gc != 3'd0) gc <= (gc == 3'd4) ? 3'd0 : gc + 3'd1;
+            if (gc == 3'd1) gi <= inv_decay[GB-1:GB/2];
             if (gc == 3'd2) gl <= gm[GB+GB/2-1:GB/2];
             if (gc == 3'd3) {gt_c, gt_lo} <= {1'b0, gm[GB/2+7:0]} + {1'b0, gl[GB/2+7:0]};
             if (gc == 3'd4) gain <= {gt_hi[GB/2+5:0], gt_lo[GB/2+7:GF-16]};
@@ -751,6 +752,7 @@ module gng_kernel #(
                             dsh <= cmd[`GNG_CMD_DECAY_BIT] && gain[GB-1];
                             if (cmd[`GNG_CMD_DECAY_BIT]) begin
                                 gh <= gain[GB-1] ? {1'b0, gain[GB-1:1]} : gain;
+                                gi <= inv_decay[GB/2-1:0];
                                 gc <= 3'd1;
                                 if (pa_v[0] && gain[GB-1]) pa_nd[0] <= pa_nd[0] + 2'd1;
                                 if (pa_v[1] && gain[GB-1]) pa_nd[1] <= pa_nd[1] + 2'd1;
