@@ -150,8 +150,11 @@ class KernelModel:
         self.res_win = self.res_max = self.res_maxerr = self.dsum = 0
         self.res_x = self.res_y = self.res_err = self.res_valid = 0
         self.gain = GAIN_ONE  # H, Q2.30
-        self.shifts = 0       # renormalising sweeps since reset, and pending adds applied by one (the
-        self.applied_on_shift = 0  # benches' coverage of the renormalisation boundary)
+        # the benches' coverage of the renormalisation boundary: renormalising sweeps since reset, pending
+        # adds applied by one, and applied adds by their renormalisations since their search (0, 1, 2)
+        self.shifts = 0
+        self.applied_on_shift = 0
+        self.applied_by_nr = [0, 0, 0]
         # pending error adds, oldest first: [node, floor(root * H), renormalisations so far, seen by a
         # search start, the working cycle its value is ready (None: no clock kept)]
         self.adds: list[list] = []
@@ -242,6 +245,8 @@ class KernelModel:
             now, hold_until = now + rwait, hold_until - rwait
         self.adds = [a for a in self.adds if all(a is not b for b in applied)]
         self.applied_on_shift += len(applied) if shift else 0
+        for a in applied:
+            self.applied_by_nr[a[2]] += 1
         found2, win, sec, wd2, mfound, midx, merr = self._pass(
             rows, self.list_idx, self.list_kill, self.list_len, self.win_pend, shift,
             [(a[0], a[1] >> a[2]) for a in applied], cfg, smp_x, smp_y)

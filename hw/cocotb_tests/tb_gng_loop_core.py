@@ -318,14 +318,15 @@ async def gain_boundaries_on(h: Harness) -> None:
         h.cfg.update(inv_decay=inv, min_dist2=0)
         await h.set_params({"inv_decay": inv, "min_dist2": 0})
         await h.load(_samples(rng, 6, 64), errors)
-        shifts, on_shift = kern.shifts, kern.applied_on_shift
+        shifts, on_shift, twice = kern.shifts, kern.applied_on_shift, kern.applied_by_nr[2]
         for _ in range(2):  # two epochs back to back: H kept on chip
             await h.epoch(_samples(rng, max(N_SAMPLES // 10, 30), 64))
         if inv == ONE:
             assert kern.shifts == shifts and kern.gain == ONE, (kern.shifts, kern.gain)
         else:
-            assert kern.shifts - shifts > N_SAMPLES // 12 and kern.applied_on_shift > on_shift, \
-                (kern.shifts - shifts, kern.applied_on_shift - on_shift)
+            assert kern.shifts - shifts > N_SAMPLES // 12 and kern.applied_on_shift > on_shift \
+                and kern.applied_by_nr[2] > twice, (kern.shifts - shifts, kern.applied_on_shift - on_shift,
+                                                    kern.applied_by_nr[2] - twice)
 
 
 @cocotb.test()
