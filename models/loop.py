@@ -17,13 +17,13 @@ from discmahn_models.kernel import KernelModel
 from discmahn_models.loop_seq import CLEAR, READ, SPLIT, UPDATE, LoopSequencerModel
 from discmahn_models.spec import SPEC
 
-END_WORD = SPEC["UPD_TAG_END"] << SPEC["UPD_TAG_LSB"]
+END_WORD = SPEC["LOOP_TAG_END"] << SPEC["LOOP_TAG_LSB"]
 
 
 def edge_word(a: int, b: int, age: int) -> int:
     """The write-back's EDGE word of edge a < b with its age."""
-    return (SPEC["UPD_TAG_EDGE"] << SPEC["UPD_TAG_LSB"]) | (age << SPEC["UPD_EDGE_AGE_LSB"]) \
-        | (a << SPEC["UPD_EDGE_A_LSB"]) | b
+    return (SPEC["LOOP_TAG_EDGE"] << SPEC["LOOP_TAG_LSB"]) | (age << SPEC["LOOP_EDGE_AGE_LSB"]) \
+        | (a << SPEC["LOOP_EDGE_A_LSB"]) | b
 
 
 def sample_word(x: int, y: int) -> int:
@@ -216,7 +216,7 @@ class LoopModel:
             for j in range(self.deg):
                 if valid[j] and nb[j] > row:
                     out.append(edge_word(row, int(nb[j]), int(age[j])))
-                    self.cycles += SPEC["UPD_WORD_CYCLES"]
+                    self.cycles += SPEC["LOOP_EDGE_CYCLES"]
                     edges += 1
         dsum = (self.kernel.dsum - self.dsum_base) % (1 << SPEC["DSUM_BITS"])
         out += [self.n_upd & SPEC["WORD_MASK"], dsum & SPEC["WORD_MASK"], dsum >> SPEC["WORD_BITS"], kern.gain,

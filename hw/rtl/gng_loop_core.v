@@ -25,7 +25,7 @@
 // update's decay stays pending for the next sweep (NeuPy decays after the insertion).
 // Sample word (hw/gng_spec.toml [fields], LOOP_*): x [11:0], y [23:12] (integer pixels).
 // Output frame: per slot < n_active three words: {valid [31], x [19:0]}, y [19:0], error [31:0]; then one
-// EDGE word per edge (gng_update's format: tag 2 [31:30], b [9:0], a [19:10], age [27:20], a < b, rows in
+// EDGE word per edge (LOOP_TAG_*, LOOP_EDGE_*: tag 2 [31:30], b [9:0], a [19:10], age [27:20], a < b, rows in
 // slot order); then LOOP_STAT_WORDS words: the epoch's updates (samples not skipped), the low and high
 // words of its winners' distance sum (the kernel's dsum, Q40.8: its difference since the epoch's first
 // sample; the kernel clears dsum only at CLEAR and reset), the kernel's error gain H (Q2.30: each node's
@@ -326,7 +326,7 @@ module gng_loop_core #(
 
     localparam [31:0] OP_SWEEP = `GNG_OP_SWEEP, OP_READ = `GNG_OP_READ, OP_WRITE = `GNG_OP_WRITE;
     localparam [31:0] VALID_ARG = 32'd1 << `GNG_ARG0_VALID_BIT;
-    localparam [1:0] TAG_EDGE = `GNG_UPD_TAG_EDGE, TAG_END = `GNG_UPD_TAG_END;
+    localparam [1:0] TAG_EDGE = `GNG_LOOP_TAG_EDGE, TAG_END = `GNG_LOOP_TAG_END;
     always @(posedge clk) begin
         if (rst) begin
             state <= S_IDLE;
@@ -645,9 +645,9 @@ module gng_loop_core #(
                         state <= S_SSTART;
                     end
                 end else begin
-                    m_axis_tdata <= ({30'd0, TAG_EDGE} << `GNG_UPD_TAG_LSB)
-                                    | ({{(32 - AW){1'b0}}, age_pick} << `GNG_UPD_EDGE_AGE_LSB)
-                                    | ({{(32 - IW){1'b0}}, slot} << `GNG_UPD_EDGE_A_LSB) | {{(32 - IW){1'b0}}, nb_pick};
+                    m_axis_tdata <= ({30'd0, TAG_EDGE} << `GNG_LOOP_TAG_LSB)
+                                    | ({{(32 - AW){1'b0}}, age_pick} << `GNG_LOOP_EDGE_AGE_LSB)
+                                    | ({{(32 - IW){1'b0}}, slot} << `GNG_LOOP_EDGE_A_LSB) | {{(32 - IW){1'b0}}, nb_pick};
                     m_axis_tvalid <= 1'b1;
                     m_axis_tlast <= 1'b0;
                     emask <= emask & ~edge_oh;
@@ -677,7 +677,7 @@ module gng_loop_core #(
                             2'd0: m_axis_tdata <= dd[31:0];
                             2'd1: m_axis_tdata <= {{(64 - DB){1'b0}}, dd[DB-1:32]};
                             2'd2: m_axis_tdata <= k_gain;
-                            default: m_axis_tdata <= ({30'd0, TAG_END} << `GNG_UPD_TAG_LSB) | {16'd0, edges};
+                            default: m_axis_tdata <= ({30'd0, TAG_END} << `GNG_LOOP_TAG_LSB) | {16'd0, edges};
                         endcase
                         m_axis_tlast <= (wsel == 2'd3);
                         wsel <= wsel + 2'd1;

@@ -304,13 +304,13 @@ class LoopDriver:
 
 def decode_tables(words: np.ndarray, written: int) -> LoopTables:
     """The write-back, decoded with array operations (a Python loop over its thousands of words would be
-    most of the ARM's time an epoch): WORDS_PER_NODE words per slot, then EDGE words (gng_update's
-    format), STAT_WORDS (updates, distance sum low, high, gain) and END. The slot count is not read from NODES
+    most of the ARM's time an epoch): WORDS_PER_NODE words per slot, then EDGE words (`LOOP_TAG_*`,
+    `LOOP_EDGE_*`), STAT_WORDS (updates, distance sum low, high, gain) and END. The slot count is not read from NODES
     but taken from the frame (its words less the tail and END's edge count, WORDS_PER_NODE a slot), which
     keeps the epoch at three reads; a frame that is not whole (no END last, another tag, counts that do
     not add up) is a DeviceError."""
     ws = np.asarray(words, np.int64)
-    if len(ws) < 1 or ws[-1] >> SPEC["UPD_TAG_LSB"] != SPEC["UPD_TAG_END"]:
+    if len(ws) < 1 or ws[-1] >> SPEC["LOOP_TAG_LSB"] != SPEC["LOOP_TAG_END"]:
         raise DeviceError("the table frame does not end with END")
     n_edges = int(ws[-1]) & _LOW16
     n_slots, rest_words = divmod(len(ws) - 1 - STAT_WORDS - n_edges, WORDS_PER_NODE)
@@ -321,10 +321,10 @@ def decode_tables(words: np.ndarray, written: int) -> LoopTables:
     nodes = np.stack([node[:, 0] & _COORD_MASK, node[:, 1] & _COORD_MASK, node[:, 2],
                       node[:, 0] >> _VALID_BIT & 1], axis=1)
     body = ws[WORDS_PER_NODE * n_slots:-1 - STAT_WORDS]
-    if (body >> SPEC["UPD_TAG_LSB"] != SPEC["UPD_TAG_EDGE"]).any():
+    if (body >> SPEC["LOOP_TAG_LSB"] != SPEC["LOOP_TAG_EDGE"]).any():
         raise DeviceError("the table frame is not EDGE words then END")
-    edges = np.stack([(body >> SPEC["UPD_EDGE_A_LSB"]) & _NODE, body & _NODE,
-                      (body >> SPEC["UPD_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)], axis=1)
+    edges = np.stack([(body >> SPEC["LOOP_EDGE_A_LSB"]) & _NODE, body & _NODE,
+                      (body >> SPEC["LOOP_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)], axis=1)
     updates, low, high, gain = (int(w) for w in ws[-1 - STAT_WORDS:-1])
     if not SPEC["GAIN_ONE"] <= gain < 4 * SPEC["GAIN_ONE"]:
         raise DeviceError(f"the table frame's error gain {gain:#x} is outside [1, 4) (Q2.30)")
