@@ -535,6 +535,10 @@ module gng_kernel #(
     wire          res_now = (finish && f_search && (replay || !wait_late)) || (hold_over && !hit_r);
     wire          replay_go = hold_over && hit_r;
     wire          run_clear = ((state == S_IDLE) && start) || replay_go;
+    // the running result is cleared a cycle after the start (or the replay's go): no row reaches the
+    // merge that early (SWEEP_PIPE), and merging neutral keys meanwhile changes nothing; so the start's
+    // decode (an input from the core's state) does not feed the merge's comparison in the same cycle
+    reg           run_clear_r;
     // the check in two register stages (each entry's match, then their OR), so S_HOLD lasts at least
     // two cycles: run1, run2 are final from the finish on, the late list's last push three cycles
     // before the hold can end
@@ -551,10 +555,10 @@ module gng_kernel #(
         end
     end
 
-    wire [KN-1:0] m1 = run_clear ? NEAR_NONE : pc[2] ? run1 : row1_r;
-    wire [KN-1:0] m2 = run_clear ? NEAR_NONE :
+    wire [KN-1:0] m1 = run_clear_r ? NEAR_NONE : pc[2] ? run1 : row1_r;
+    wire [KN-1:0] m2 = run_clear_r ? NEAR_NONE :
                        pc[2] ? (pc[1] ? run2 : row1_r) : (pc[0] ? run1 : row2_r);
-    wire [KM-1:0] mm = run_clear ? MAX_NONE : pmc ? run_max : rowm_r;
+    wire [KM-1:0] mm = run_clear_r ? MAX_NONE : pmc ? run_max : rowm_r;
 
     // ---------------------------------------------------------------- square root of the winner
     wire          sqrt_start = res_now && found2;
@@ -600,6 +604,7 @@ module gng_kernel #(
         row1_r <= root1;
         row2_r <= root2;
         rowm_r <= rootm;
+        run_clear_r <= run_clear;
         run1 <= m1;
         run2 <= m2;
         run_max <= mm;
@@ -639,6 +644,7 @@ module gng_kernel #(
             row1_r <= NEAR_NONE;
             row2_r <= NEAR_NONE;
             rowm_r <= MAX_NONE;
+            run_clear_r <= 1'b0;
             run1 <= NEAR_NONE;
             run2 <= NEAR_NONE;
             run_max <= MAX_NONE;
