@@ -186,12 +186,12 @@ class KernelModel:
 
     def execute(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int],
                 now: int | None = None, hold_until: int = 0) -> int:
-        """Run one command word; return its cycles, start to done. `cycles` is then the kernel's count
-        (REG_CYCLES: the same, and for a search on while its root unit runs, as gng_accel's host waits
-        for both), `result_cycles` start to the result strobe (`res_ready`; for any command but a search its
-        done). `now` is the working cycle of the start (gng_loop_core keeps one; it checks that every
-        pending add a sweep applies is ready by then), `hold_until` the first cycle of the command (its
-        start is 1) in which `hold` is low."""
+        """Run one command word; return its cycles, start to done. `cycles` is then the kernel's busy time
+        (for a search on while its root unit runs: the root, its dsum add and its add's value),
+        `result_cycles` start to the result strobe (`res_ready`; for any command but a search its done).
+        `now` is the working cycle of the start (gng_loop_core keeps one; it checks that every pending
+        add a sweep applies is ready by then), `hold_until` the first cycle of the command (its start is
+        1) in which `hold` is low."""
         op = (cmd >> SPEC["CMD_OP_LSB"]) & ((1 << SPEC["CMD_OP_BITS"]) - 1)
         if op == SPEC["OP_SWEEP"]:
             return self._sweep(cmd, cfg, now, hold_until)

@@ -12,9 +12,7 @@
 // sweep after it; shifted by the renormalisations since its search (nr, the applying sweep's included),
 // after the row's own shift, so the error is NeuPy's whichever sweep applies it. A sweep that applies an
 // add whose value is not ready yet waits (S_RWAIT), and a result waits while the root unit is busy with
-// the last one (S_HOLD). At most two adds are pending. `cycles`
-// counts from the start to done and on while the search's root unit runs (root_busy; gng_accel's host
-// waits for it).
+// the last one (S_HOLD). At most two adds are pending.
 // Early start (gng_loop_core): kills pushed with mark_late go to a late list that the running sweep
 // does not apply. A search's result waits while `hold` is high (the last sample's update still running)
 // or late kills exist (S_HOLD); then the late list becomes the mark list, and if the winner or second is
@@ -50,9 +48,6 @@ module gng_kernel #(
     output wire                          busy,
     output reg                           done,
     output reg                           res_ready,  // a search's res_win is valid (one cycle, before done)
-    output wire                          root_busy,  // a search's root, its dsum add and its add's values running
-    output wire [4:0]                    list_count,
-    output reg  [31:0]                   cycles,
     output reg  [31:0]                   res_win,
     output reg  [31:0]                   res_max,
     output reg  [`GNG_ERR_BITS-1:0]      res_maxerr,
@@ -196,8 +191,6 @@ module gng_kernel #(
                                     big_r ? ROWS[CNTW-1:0] - 1'b1 : nm1_sh[CNTW-1:0];
 
     assign busy = (state != S_IDLE);
-    assign root_busy = rt_busy;
-    assign list_count = list_len;
 
     // ---------------------------------------------------------------- per-lane datapath
     // Every register-to-register path is at most 10 Xilinx cells (Yosys ltp after synth_xilinx): a 42-bit
@@ -662,7 +655,6 @@ module gng_kernel #(
             rt_busy <= 1'b0;
             rt_has <= 1'b0;
             rt_slot <= 1'b0;
-            cycles <= 32'd0;
             res_win <= 32'd0;
             res_max <= 32'd0;
             res_maxerr <= 0;
@@ -673,8 +665,6 @@ module gng_kernel #(
             res_err <= 0;
             res_valid <= 1'b0;
         end else begin
-            // start to done, and on while a search's root unit runs (the MMIO host waits for both)
-            if (busy || rt_busy) cycles <= cycles + 32'd1;
             s1_valid <= (state == S_SWEEP);
             s1_row <= rd_row[ROWW-1:0];
             a_valid <= s1_valid;
@@ -742,7 +732,6 @@ module gng_kernel #(
             case (state)
                 S_IDLE: if (start) begin
                     cmd_r <= cmd;
-                    cycles <= 32'd1;
                     rd_row <= 0;
                     last_row <= last_row_next;
                     case (cmd[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS])

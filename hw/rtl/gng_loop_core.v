@@ -180,9 +180,8 @@ module gng_loop_core #(
     wire [`GNG_ERR_BITS-1:0] res_err;
     wire        res_valid;
     /* verilator lint_off UNUSEDSIGNAL */  // the loop sequences on done; the other results are the host's later
-    wire        sbusy, kroot;  // the kernel waits for its root unit itself
-    wire [4:0]  list_count;
-    wire [31:0] kcycles, res_max;
+    wire        sbusy;
+    wire [31:0] res_max;
     wire [`GNG_ERR_BITS-1:0] res_maxerr;
     wire [`GNG_DSUM_BITS-1:0] dsum;
     wire [`GNG_GAIN_BITS-1:0] k_gain;  // read at the write-back's tail only, after the flush sweep
@@ -197,7 +196,7 @@ module gng_loop_core #(
         .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .inv_decay(inv_decay),
         .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(early),
         .mark_word(mark_word), .hold(k_hold),
-        .busy(kbusy), .done(kdone), .res_ready(kres), .root_busy(kroot), .list_count(list_count), .cycles(kcycles),
+        .busy(kbusy), .done(kdone), .res_ready(kres),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
