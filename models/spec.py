@@ -54,6 +54,9 @@ def derived(c: dict[str, int]) -> dict[str, int]:
         "WORD_MASK": (1 << c["WORD_BITS"]) - 1,
         "N_ACTIVE_MASK": (1 << c["N_ACTIVE_BITS"]) - 1,
         "INFO_LANES_MASK": (1 << c["INFO_NMAX_LSB"]) - 1,
+        # the kernel's mark list: a sample's DEG + 1 marks (its winner's row and b's dropped neighbour)
+        # and the late kills of the one before, which an early start carries over
+        "LIST_MAX": 2 * (c["DEG_MAX"] + 1),
     }
 
 

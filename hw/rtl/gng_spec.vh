@@ -18,7 +18,6 @@
 `define GNG_N_ACTIVE_BITS 16
 `define GNG_AGE_BITS 8
 `define GNG_N_MAX 1024
-`define GNG_LIST_MAX 18
 `define GNG_MARKS_PER_WORD 3
 `define GNG_DEG_MAX 8
 `define GNG_SQRT_BITS_PER_CYCLE 1
@@ -149,4 +148,5 @@
 `define GNG_WORD_MASK 4294967295
 `define GNG_N_ACTIVE_MASK 65535
 `define GNG_INFO_LANES_MASK 255
+`define GNG_LIST_MAX 18
 `endif
