@@ -104,6 +104,17 @@ def test_missing_icarus_is_one_line_with_the_fix(tmp_path, monkeypatch):
         simulator.check_simulator("icarus")
 
 
+def test_bench_tests_counts_what_cocotb_will_run(tmp_path):
+    """The runners expect the tests a bench defines, counted from its source: a plain test once, a
+    parametrized one per combination, helpers not at all; a filter keeps the names it matches."""
+    bench = tmp_path / "tb_x.py"
+    bench.write_text("import cocotb\n\n@cocotb.test()\nasync def one(dut):\n    pass\n\n"
+                     "@cocotb.test(timeout_time=1, timeout_unit='ms')\n@cocotb.parametrize(a=[1, 2, 3], b=['x', 'y'])\n"
+                     "async def grid(dut, a, b):\n    pass\n\nasync def helper(dut):\n    pass\n")
+    assert simulator.bench_tests(bench) == 7
+    assert simulator.bench_tests(bench, "grid|nothing") == 6 and simulator.bench_tests(bench, "^one$") == 1
+
+
 def test_bad_params_become_input_errors(shared_dir):
     samples = _crop_samples(shared_dir, 40, 30)
     state, order = _start(samples, 0)

@@ -9,7 +9,6 @@ import os
 from pathlib import Path
 
 import pytest
-from cocotb_tools.check_results import get_results
 from discmahn_sim import simulator
 
 HERE = Path(__file__).resolve().parent
@@ -20,5 +19,4 @@ HERE = Path(__file__).resolve().parent
 @pytest.mark.parametrize("top", ["gng_mm2s", "gng_s2mm"])
 def test_gng_dma(top: str, sim: str) -> None:
     results = simulator.run(top, sim, {}, f"tb_{top}", HERE, waves=simulator.waves_requested())
-    total, failed = get_results(results)
-    assert total == 2 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    simulator.check_results(results, HERE / f"tb_{top}.py")

@@ -5,7 +5,6 @@ from pathlib import Path
 
 import pytest
 
-from cocotb_tools.check_results import get_results
 from discmahn_sim import simulator
 from discmahn_models.spec import SPEC
 
@@ -19,5 +18,4 @@ def test_gng_isqrt(sim: str, per_cycle: int) -> None:
     env = {"GNG_IN_BITS": str(SPEC["DIST2_BITS"]), "GNG_PER_CYCLE": str(per_cycle)}
     results = simulator.run("gng_isqrt", sim, params, "tb_gng_isqrt", HERE, extra_env=env,
                             waves=simulator.waves_requested())
-    total, failed = get_results(results)
-    assert total == 1 and failed == 0, f"gng_isqrt failed, see {results}"
+    simulator.check_results(results, HERE / "tb_gng_isqrt.py")

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from cocotb_tools.check_results import get_results
 from discmahn_sim import simulator
 from discmahn_models.spec import SPEC
 
@@ -26,8 +25,7 @@ def test_gng_loop(sim: str, n_max: int) -> None:
     env = {"GNG_LANES": "4", "GNG_N_MAX": str(n_max), "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_SAMPLES": samples}
     results = simulator.run("gng_loop", sim, params, "tb_gng_loop", HERE, extra_env=env,
                             waves=simulator.waves_requested())
-    total, failed = get_results(results)
-    assert total == 12 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    simulator.check_results(results, HERE / "tb_gng_loop.py")
 
 
 @pytest.mark.sim
@@ -42,5 +40,4 @@ def test_gng_loop_split_write(sim: str) -> None:
            "COCOTB_TEST_FILTER": ("split_write_is_not_lost|register_traffic_under_backpressure|max_nodes_above_n_max"
                                   "|n_active_above_n_max|inv_decay_outside_its_range")}
     results = simulator.run("gng_loop", sim, params, "tb_gng_loop", HERE, extra_env=env, results_name="split.xml")
-    total, failed = get_results(results)
-    assert total == 8 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    simulator.check_results(results, HERE / "tb_gng_loop.py", env["COCOTB_TEST_FILTER"])

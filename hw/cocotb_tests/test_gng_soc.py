@@ -7,7 +7,6 @@ import os
 from pathlib import Path
 
 import pytest
-from cocotb_tools.check_results import get_results
 
 from discmahn_models.spec import SPEC
 from discmahn_sim import simulator
@@ -26,5 +25,4 @@ def test_gng_soc(sim: str, n_max: int) -> None:
     env = {"GNG_LANES": "4", "GNG_N_MAX": str(n_max), "GNG_DEG": str(SPEC["DEG_MAX"]), "GNG_TB_SAMPLES": samples}
     results = simulator.run("gng_soc", sim, params, "tb_gng_soc", HERE, extra_env=env,
                             waves=simulator.waves_requested())
-    total, failed = get_results(results)
-    assert total == 3 and failed == 0, f"{failed} of {total} cocotb tests failed, see {results}"
+    simulator.check_results(results, HERE / "tb_gng_soc.py")

@@ -5,6 +5,7 @@ from the PyPI wheel (cocotb 2 needs >= 5.036); Icarus from the system (`apt-get 
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.metadata
 import importlib.util
@@ -146,6 +147,36 @@ def run(toplevel: str, sim: str, parameters: dict[str, int], test_module: str, t
         test_module=test_module, hdl_toplevel=toplevel, hdl_toplevel_lang="verilog", build_dir=out,
         test_dir=test_dir, parameters=parameters, extra_env=env, waves=waves,
         results_xml=str(out / results_name), timescale=("1ns", "1ps"), log_file=log_file)
+
+
+def bench_tests(bench: Path, test_filter: str = "") -> int:
+    """How many cocotb tests the bench module `bench` defines: each `@cocotb.test` function once per
+    combination of its `@cocotb.parametrize` lists (written as literals, as the benches do), only the
+    functions whose name `test_filter` matches (re.search, as COCOTB_TEST_FILTER) when one is given."""
+    count = 0
+    for node in ast.parse(bench.read_text()).body:
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        calls = [d.func if isinstance(d, ast.Call) else d for d in node.decorator_list]
+        if "cocotb.test" not in [ast.unparse(c) for c in calls] or (test_filter and not re.search(test_filter, node.name)):
+            continue
+        n = 1
+        for d in node.decorator_list:
+            if isinstance(d, ast.Call) and ast.unparse(d.func) == "cocotb.parametrize":
+                for kw in d.keywords:
+                    n *= len(ast.literal_eval(kw.value))
+        count += n
+    return count
+
+
+def check_results(results: Path, bench: Path, test_filter: str = "") -> None:
+    """Every test the bench defines ran (none missing, none extra) and none failed."""
+    from cocotb_tools.check_results import get_results
+
+    total, failed = get_results(results)
+    expected = bench_tests(bench, test_filter)
+    assert expected > 0 and total == expected and failed == 0, \
+        f"{failed} of {total} cocotb tests failed ({expected} defined), see {results}"
 
 
 def waves_requested() -> bool:
