@@ -92,6 +92,7 @@ module gng_loop_core #(
     input  wire                          m_axis_tready
 );
     localparam IW = $clog2(N_MAX);
+    localparam NB = `GNG_N_ACTIVE_BITS;  // slot counts (n_active, max_nodes, the slots in use)
     localparam AW = `GNG_AGE_BITS;
     localparam CB = `GNG_COORD_INT_BITS + `GNG_COORD_FRAC_BITS;
     localparam SB = `GNG_SAMPLE_BITS;
@@ -137,11 +138,11 @@ module gng_loop_core #(
     reg [DEG-1:0] emask;
 
     // ---------------------------------------------------------------- insertion state
-    reg [15:0]   n_cur;                  // slots in use: swept, written back
+    reg [NB-1:0] n_cur;                  // slots in use: swept, written back
     reg [`GNG_N_ACTIVE_BITS-1:0] lam_cnt, lam_m1;  // updates since the last insertion point; lam - 1
     reg          lam_hit, lam_en;        // registered: lam_cnt >= lam - 1, lam != 0
     reg [N_MAX-1:0] freem;               // killed slots, free for reuse
-    reg [15:0]   free_cnt, live_r;
+    reg [NB-1:0] free_cnt, live_r;
     reg [IW-1:0] mate, new_slot, cur_nb, scan_base;
     reg          best_v, c_gt, c_eq, c_lt, from_free;
     reg [EW-1:0] best_err, top_err;
@@ -157,7 +158,7 @@ module gng_loop_core #(
 
     // n_cur - 1, registered (n_cur changes only at a host command or an insertion, many cycles before the
     // write-back and the next scan read it)
-    reg [15:0]  n_last;
+    reg [NB-1:0] n_last;
     wire early_go = (state == S_SWAIT) && (phase == P_SAMPLE) && early && s_moved;
     // a search's result starts the sequencer at once (its RES_WIN is there with res_ready)
     wire res_go = (state == S_KWAIT) && (phase == P_SAMPLE) && kres;
@@ -349,16 +350,16 @@ module gng_loop_core #(
             wsel <= 2'd0;
             edges <= 16'd0;
             emask <= 0;
-            n_cur <= 16'd0;
-            n_last <= 16'd0;
-            n_nodes <= 16'd0;
+            n_cur <= 0;
+            n_last <= 0;
+            n_nodes <= 0;
             lam_cnt <= 0;
-            lam_m1 <= 16'd0;
+            lam_m1 <= 0;
             lam_hit <= 1'b0;
             lam_en <= 1'b0;
             freem <= {N_MAX{1'b0}};
-            free_cnt <= 16'd0;
-            live_r <= 16'd0;
+            free_cnt <= 0;
+            live_r <= 0;
             mate <= 0;
             new_slot <= 0;
             cur_nb <= 0;
@@ -383,18 +384,18 @@ module gng_loop_core #(
             lam_m1 <= lam - 1'b1;
             lam_en <= |lam;
             lam_hit <= (lam_cnt >= lam_m1);  // >=: a smaller lam written mid-run is due at once
-            n_last <= n_cur - 16'd1;
+            n_last <= n_cur - 1'b1;
             ptr_last <= n_last[FWB +: NWB];
             n_nodes <= n_cur;
             freem <= (freem | fset) & ~fclr;  // kills set, the slot an insertion takes cleared
-            if (mark_push && mark_kill) free_cnt <= free_cnt + {14'd0, mark_word[`GNG_MARK_COUNT_LSB +: 2]};
-            else if (state == S_IFIN && from_free) free_cnt <= free_cnt - 16'd1;
+            if (mark_push && mark_kill) free_cnt <= free_cnt + {{(NB - 2){1'b0}}, mark_word[`GNG_MARK_COUNT_LSB +: 2]};
+            else if (state == S_IFIN && from_free) free_cnt <= free_cnt - 1'b1;
             case (state)
                 S_IDLE: if (host_start) begin
                     n_cur <= n_active;   // a graph load: its node count, nothing free, a new phase
                     lam_cnt <= 0;
                     freem <= {N_MAX{1'b0}};
-                    free_cnt <= 16'd0;
+                    free_cnt <= 0;
                     cmd_r <= host_cmd;
                     arg0_r <= host_arg0;
                     arg1_r <= host_arg1;
@@ -606,7 +607,7 @@ module gng_loop_core #(
                     state <= S_KSTART;
                 end
                 S_IFIN: begin
-                    if (!from_free) n_cur <= n_cur + 16'd1;
+                    if (!from_free) n_cur <= n_cur + 1'b1;
                     state <= S_IEND;
                 end
                 S_IEND: if (last_r) begin  // the epoch's flush sweep, the pending decay with it
@@ -624,7 +625,7 @@ module gng_loop_core #(
                     endcase
                     wsel <= wsel + 2'd1;
                     if (wsel == 2'd2) begin
-                        if ({{(16 - IW){1'b0}}, slot} == n_last) begin  // the edges: READ row 0
+                        if ({{(NB - IW){1'b0}}, slot} == n_last) begin  // the edges: READ row 0
                             slot <= 0;
                             phase <= P_ROW;
                             state <= S_SSTART;
@@ -636,7 +637,7 @@ module gng_loop_core #(
                     end
                 end
                 S_EDGES: if (emask == 0) begin
-                    if ({{(16 - IW){1'b0}}, slot} == n_last) begin
+                    if ({{(NB - IW){1'b0}}, slot} == n_last) begin
                         wsel <= 2'd0;  // the tail: the statistics, then END
                         state <= S_END;
                     end else begin
