@@ -74,7 +74,7 @@ module gng_kernel #(
     localparam ROWW = (ROWS > 1) ? $clog2(ROWS) : 1;
     localparam CNTW = $clog2(ROWS + 1);
     localparam LB = $clog2(LANES);
-    localparam KN = 1 + DW + IW;      // nearest key {invalid, dist2, index}
+    localparam KN = 1 + SUMW + IW;    // nearest key {invalid, dist2 >> 2*SSH, index}: dist2's low 2*SSH bits are 0
     localparam KM = 1 + EW + IW;      // arg-max key {valid, error, ~index}
     localparam LM = `GNG_LIST_MAX;
     localparam MEB = `GNG_MARK_ENTRY_BITS;
@@ -203,7 +203,7 @@ module gng_kernel #(
     //   D (c4): write-back of the row; difference to the new sample, on Q12.5 (XW bits)
     //   E (c5): squares (XW x XW: one DSP48E1 each)
     //   F (c6): the two halves of dx^2 + dy^2
-    //   G (c7): carry into the upper half; the lane's keys (the sum << 2*SSH: dist2 in Q25.16)
+    //   G (c7): carry into the upper half; the lane's keys (the sum itself: dist2 >> 2*SSH, whose low bits are 0)
     // then one cycle per level of the lane tree (log2 L), one for the root's comparison with the running
     // result and one to merge it: the running result includes row c0 from cycle c0 + 10 + log2 L.
     // The registers before and after each multiplier carry (* keep *): Yosys would otherwise pack them
@@ -399,9 +399,6 @@ module gng_kernel #(
             reg [KN-1:0]     k_near;
             reg [KM-1:0]     k_max;
             wire [SUMW-DLO-1:0] f_hi_c = f_hi + {{(SUMW-DLO-1){1'b0}}, f_lo[DLO]};
-            /* verilator lint_off WIDTHEXPAND */  // the SUMW-bit sum widened to Q25.16, low bits 0
-            wire [DW-1:0]      f_d2 = {f_hi_c, f_lo[DLO-1:0]} << (2 * SSH);
-            /* verilator lint_on WIDTHEXPAND */
             always @(posedge clk) begin
                 f_lo <= {1'b0, e_sx[DLO-1:0]} + {1'b0, e_sy[DLO-1:0]};
                 f_hi <= e_sx[SUMW-1:DLO] + e_sy[SUMW-1:DLO];
@@ -411,7 +408,7 @@ module gng_kernel #(
                     k_near <= NEAR_NONE;
                     k_max <= MAX_NONE;
                 end else begin
-                    k_near <= {~f_v, f_d2, nodeg};
+                    k_near <= {~f_v, f_hi_c, f_lo[DLO-1:0], nodeg};
                     k_max <= {f_v, f_e, ~nodeg};
                 end
             end
@@ -516,7 +513,7 @@ module gng_kernel #(
     reg [2:0]    pc;                 // {run1 <= row1, run2 <= row1, run1 <= row2}
     reg          pmc;                // run_max >= row_max
     // ---------------------------------------------------------------- the result and its hold
-    wire [DW-1:0] win_d2 = run1[IW +: DW];
+    wire [DW-1:0] win_d2 = {run1[IW +: SUMW], {(2 * SSH){1'b0}}};  // back to Q25.16
     wire          found2 = !run2[KN-1];
     wire          skip = (win_d2 < min_dist2);
     wire          finish = (state == S_DRAIN) && (drain == 0);
