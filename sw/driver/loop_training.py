@@ -60,6 +60,17 @@ def _check_params(params, k: int, n_max: int) -> None:
         raise DriverInputError("n_iter_before_neuron_added must be >= 1 and max_edge_age >= 0")
 
 
+def configure(driver: LoopDriver, k: int, params, insertion: bool = True) -> None:
+    """The loop's parameters from the estimator's (NeuPy's names) in the fabric's fixed point, for a graph
+    of k nodes; without `insertion` (lambda 0) it keeps its k nodes."""
+    ins = {"lam": params.n_iter_before_neuron_added, "max_nodes": params.max_nodes,
+           "split": rate_to_fixed("after_split_error_decay_rate", params.after_split_error_decay_rate)}
+    driver.configure(k, rate_to_fixed("step", params.step), rate_to_fixed("neighbour_step", params.neighbour_step),
+                     inv_decay_to_fixed("error_decay_rate", params.error_decay_rate),
+                     min_dist2_fixed(params.min_distance_for_update), params.max_edge_age,
+                     **(ins if insertion else {}))
+
+
 class LoopTrainer:
     """NeuPy-GNG epochs on gng_soc behind `device` (MMIO `read`/`write`, PYNQ-style `allocate`, the
     irq's `wait`): discmahn_sim.soc's ModelSoc or RtlSoc off the board."""
@@ -101,12 +112,7 @@ class LoopTrainer:
         return self._held
 
     def _configure(self, k: int, params) -> None:
-        self.driver.configure(
-            k, rate_to_fixed("step", params.step), rate_to_fixed("neighbour_step", params.neighbour_step),
-            inv_decay_to_fixed("error_decay_rate", params.error_decay_rate),
-            min_dist2_fixed(params.min_distance_for_update), params.max_edge_age,
-            lam=params.n_iter_before_neuron_added, max_nodes=params.max_nodes,
-            split=rate_to_fixed("after_split_error_decay_rate", params.after_split_error_decay_rate))
+        configure(self.driver, k, params)
         self._params = params
 
     def _ensure_samples(self, count: int) -> None:

@@ -31,8 +31,9 @@ from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.params import GngParams, GngState
 from discmahn.paths import REPO_ROOT, shared_data
 from discmahn_driver.errors import DriverError
-from discmahn_driver.fixedpoint import coords_to_fixed, inv_decay_to_fixed, min_dist2_fixed, rate_to_fixed
+from discmahn_driver.fixedpoint import coords_to_fixed
 from discmahn_driver.loop import LoopDriver, NodeWord, table_words
+from discmahn_driver.loop_training import configure
 from discmahn_driver.mmio import CountingMmio
 from discmahn_models.spec import SPEC
 from discmahn_sim.simulator import SOURCES, source_key
@@ -169,11 +170,8 @@ def _loop_runs(args: argparse.Namespace, samples: np.ndarray, epoch: np.ndarray,
 
 def _load_loop(drv: LoopDriver, state: GngState) -> None:
     """The graph's nodes (errors 0, no edges: the loop builds them) and the paper's parameters."""
-    p = GngParams()
     coords = coords_to_fixed(state.weights)
-    drv.configure(len(coords), rate_to_fixed("step", p.step), rate_to_fixed("neighbour_step", p.neighbour_step),
-                  inv_decay_to_fixed("error_decay_rate", p.error_decay_rate),
-                  min_dist2_fixed(p.min_distance_for_update), p.max_edge_age)
+    configure(drv, len(coords), GngParams(), insertion=False)
     drv.load([NodeWord(int(x), int(y), 0, True) for x, y in coords])
 
 
@@ -201,12 +199,9 @@ def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
                 inner()
                 copies += time.perf_counter() - t
             setattr(buf, name, timed)
-    p = GngParams()
     mmio.reset_counts()
     t0 = time.perf_counter()
-    drv.configure(len(state.weights), rate_to_fixed("step", p.step), rate_to_fixed("neighbour_step", p.neighbour_step),
-                  inv_decay_to_fixed("error_decay_rate", p.error_decay_rate),
-                  min_dist2_fixed(p.min_distance_for_update), p.max_edge_age)
+    configure(drv, len(state.weights), GngParams(), insertion=False)
     drv.run_epoch(order)
     elapsed = time.perf_counter() - t0
     return {"writes": mmio.writes, "reads": mmio.reads,
