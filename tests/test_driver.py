@@ -22,6 +22,8 @@ from discmahn_models.kernel import KernelModel
 from discmahn_models.spec import SPEC
 from discmahn_sim.soc import ModelSoc
 
+_END_COUNT = (1 << SPEC["LOOP_END_COUNT_BITS"]) - 1  # END's edge count field
+
 
 def _free_pixels(shared_dir, crop: tuple[int, int] | None = None) -> np.ndarray:
     img = cv2.imread(str(shared_dir / "paper_subview_160x120.png"), cv2.IMREAD_GRAYSCALE)
@@ -172,7 +174,7 @@ def test_loop_driver_epochs_equal_the_loop_model():
             want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(12)]
             assert got.nodes.tolist() == want
             edges = [[(w >> 10) & 0x3FF, w & 0x3FF, (w >> 20) & 0xFF] for w in frame[36:-5]]
-            assert got.edges.tolist() == edges and len(edges) == frame[-1] & 0xFFFF and got.bytes == 4 * len(frame)
+            assert got.edges.tolist() == edges and len(edges) == frame[-1] & _END_COUNT and got.bytes == 4 * len(frame)
             assert (got.updates, got.distance_sum, got.gain) == (frame[-5], frame[-4] | frame[-3] << 32, frame[-2])
             assert all(a < b for a, b, _ in edges)
             dead += int((got.nodes[:, 3] == 0).sum())
@@ -210,7 +212,7 @@ def test_loop_driver_with_insertion_grows_the_graph_like_the_loop_model():
         n = ref.n_cur
         want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(n)]
         assert got.nodes.tolist() == want and got.bytes == 4 * len(frame)
-        assert len(got.edges) == frame[-1] & 0xFFFF
+        assert len(got.edges) == frame[-1] & _END_COUNT
         assert drv.nodes() == len(got.nodes) == n
         counts.append(int(got.nodes[:, 3].sum()))
     assert counts[0] > 3 and counts[-1] == 11  # grown by insertion, held at max_nodes

@@ -29,7 +29,7 @@
 // slot order); then LOOP_STAT_WORDS words: the epoch's updates (samples not skipped), the low and high
 // words of its winners' distance sum (the kernel's dsum, Q40.8: its difference since the epoch's first
 // sample; the kernel clears dsum only at CLEAR and reset), the kernel's error gain H (Q2.30: each node's
-// error word is e' = E * H); then END (tag 3, edge count [15:0], TLAST).
+// error word is e' = E * H); then END (tag 3, edge count [LOOP_END_COUNT_BITS-1:0], TLAST).
 // Host port (while idle, the stream waits): host_start runs one kernel command (host_cmd, host_arg*:
 // CLEAR, WRITE of a node, ...) and takes n_active as the slots in use (a graph load: the free slots and
 // the insertion phase are forgotten); host_clear_edges empties the adjacency.
@@ -93,6 +93,7 @@ module gng_loop_core #(
 );
     localparam IW = $clog2(N_MAX);
     localparam NB = `GNG_N_ACTIVE_BITS;  // slot counts (n_active, max_nodes, the slots in use)
+    localparam EB = `GNG_LOOP_END_COUNT_BITS;  // the edge count END carries
     localparam AW = `GNG_AGE_BITS;
     localparam CB = `GNG_COORD_INT_BITS + `GNG_COORD_FRAC_BITS;
     localparam SB = `GNG_SAMPLE_BITS;
@@ -134,7 +135,7 @@ module gng_loop_core #(
     reg [15:0]   vc;               // working cycles since the sequencer's start
     reg [IW-1:0] slot;
     reg [1:0]    wsel;
-    reg [15:0]   edges;
+    reg [EB-1:0] edges;
     reg [DEG-1:0] emask;
 
     // ---------------------------------------------------------------- insertion state
@@ -348,7 +349,7 @@ module gng_loop_core #(
             vc <= 16'd0;
             slot <= 0;
             wsel <= 2'd0;
-            edges <= 16'd0;
+            edges <= 0;
             emask <= 0;
             n_cur <= 0;
             n_last <= 0;
@@ -651,7 +652,7 @@ module gng_loop_core #(
                     m_axis_tvalid <= 1'b1;
                     m_axis_tlast <= 1'b0;
                     emask <= emask & ~edge_oh;
-                    edges <= edges + 16'd1;
+                    edges <= edges + 1'b1;
                     state <= S_EOUT;
                 end
                 S_EOUT: if (m_axis_tready) begin
@@ -668,7 +669,7 @@ module gng_loop_core #(
                     if (m_axis_tlast) begin
                         m_axis_tvalid <= 1'b0;
                         m_axis_tlast <= 1'b0;
-                        edges <= 16'd0;
+                        edges <= 0;
                         irq <= 1'b1;
                         phase <= P_SAMPLE;
                         state <= S_IDLE;
@@ -677,7 +678,7 @@ module gng_loop_core #(
                             2'd0: m_axis_tdata <= dd[31:0];
                             2'd1: m_axis_tdata <= {{(64 - DB){1'b0}}, dd[DB-1:32]};
                             2'd2: m_axis_tdata <= k_gain;
-                            default: m_axis_tdata <= ({30'd0, TAG_END} << `GNG_LOOP_TAG_LSB) | {16'd0, edges};
+                            default: m_axis_tdata <= ({30'd0, TAG_END} << `GNG_LOOP_TAG_LSB) | {{(32 - EB){1'b0}}, edges};
                         endcase
                         m_axis_tlast <= (wsel == 2'd3);
                         wsel <= wsel + 2'd1;

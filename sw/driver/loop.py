@@ -46,7 +46,7 @@ _COORD_MASK = (1 << SPEC["COORD_BITS"]) - 1
 _MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
 _VALID_BIT = SPEC["WORD_BITS"] - 1  # a node's first word: {valid [31], x}
 _NODE = (1 << SPEC["MARK_ENTRY_BITS"]) - 1  # an EDGE word's node fields
-_LOW16 = 0xFFFF                              # END's edge count: bits [15:0]
+_END_COUNT = (1 << SPEC["LOOP_END_COUNT_BITS"]) - 1  # END's edge count field
 
 
 @dataclass(frozen=True)
@@ -312,7 +312,7 @@ def decode_tables(words: np.ndarray, written: int) -> LoopTables:
     ws = np.asarray(words, np.int64)
     if len(ws) < 1 or ws[-1] >> SPEC["LOOP_TAG_LSB"] != SPEC["LOOP_TAG_END"]:
         raise DeviceError("the table frame does not end with END")
-    n_edges = int(ws[-1]) & _LOW16
+    n_edges = int(ws[-1]) & _END_COUNT
     n_slots, rest_words = divmod(len(ws) - 1 - STAT_WORDS - n_edges, WORDS_PER_NODE)
     if n_slots < 2 or rest_words:
         raise DeviceError(f"{len(ws)} table words with END counting {n_edges} edges are not whole "
