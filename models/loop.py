@@ -208,7 +208,7 @@ class LoopModel:
         for slot in range(n):
             self.cycles += SPEC["LOOP_NODE_OVERHEAD"] + SPEC["LOOP_NODE_WORDS"] \
                 + kern.execute(SPEC["OP_READ"] << SPEC["CMD_OP_LSB"], (slot, 0, 0, 0), self._cfg(cfg))
-            out += [(kern.res_valid << 31) | kern.res_x, kern.res_y, kern.res_err]
+            out += [(kern.res_valid << SPEC["LOOP_NODE_VALID_BIT"]) | kern.res_x, kern.res_y, kern.res_err]
         edges = 0
         for row in range(n):
             self.cycles += SPEC["LOOP_ROW_OVERHEAD"] + self.seq.command(READ, node_a=row)

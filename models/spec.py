@@ -6,6 +6,7 @@ Derived widths are computed here once so that the model, the driver and the head
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import tomllib
 from pathlib import Path
@@ -60,4 +61,32 @@ def derived(c: dict[str, int]) -> dict[str, int]:
     }
 
 
+def drop_stale_numba_cache(cache_dir: Path, spec_bytes: bytes) -> bool:
+    """Delete the package's cached Numba machine code if it was compiled against another spec.
+
+    Numba's `cache=True` keys compiled code on each module's own source stamp, not on the globals it
+    freezes in, and every model constant is such a global read from this spec: after an edit of
+    hw/gng_spec.toml alone the models would go on running the old constants. So the spec's digest is
+    stamped beside the cache and a different digest drops the cached code (the next call recompiles).
+    Returns whether it dropped anything. A read-only install keeps its cache elsewhere; nothing is done.
+    """
+    stamp = cache_dir / "gng_spec.sha256"
+    digest = hashlib.sha256(spec_bytes).hexdigest()
+    try:
+        if stamp.read_text() == digest:
+            return False
+    except OSError:
+        pass
+    try:
+        stale = list(cache_dir.glob("*.nbi")) + list(cache_dir.glob("*.nbc"))
+        for path in stale:
+            path.unlink(missing_ok=True)
+        cache_dir.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:
+        return False
+    return bool(stale)
+
+
 SPEC = load_spec()
+drop_stale_numba_cache(Path(__file__).with_name("__pycache__"), SPEC_PATH.read_bytes())

@@ -23,6 +23,15 @@ from discmahn_models.spec import SPEC
 from discmahn_sim.soc import ModelSoc
 
 _END_COUNT = (1 << SPEC["LOOP_END_COUNT_BITS"]) - 1  # END's edge count field
+_COORD = (1 << SPEC["COORD_BITS"]) - 1
+_VALID = SPEC["LOOP_NODE_VALID_BIT"]    # a slot's first word: {valid, x}
+_NODE = (1 << SPEC["MARK_ENTRY_BITS"]) - 1
+_AGE = (1 << SPEC["AGE_BITS"]) - 1
+
+
+def _slots(frame: list[int], n: int) -> list[list[int]]:
+    """The write-back's first n slots, decoded from the spec's word fields (not with the driver's code)."""
+    return [[frame[3 * s] & _COORD, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> _VALID & 1] for s in range(n)]
 
 
 def _free_pixels(shared_dir, crop: tuple[int, int] | None = None) -> np.ndarray:
@@ -171,9 +180,10 @@ def test_loop_driver_epochs_equal_the_loop_model():
             got = drv.run_epoch(points)
             frame = [ref.sample(sample_word(int(x), int(y)), k == len(points) - 1, cfg)
                      for k, (x, y) in enumerate(points)][-1]
-            want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(12)]
+            want = _slots(frame, 12)
             assert got.nodes.tolist() == want
-            edges = [[(w >> 10) & 0x3FF, w & 0x3FF, (w >> 20) & 0xFF] for w in frame[36:-5]]
+            edges = [[(w >> SPEC["LOOP_EDGE_A_LSB"]) & _NODE, w & _NODE, (w >> SPEC["LOOP_EDGE_AGE_LSB"]) & _AGE]
+                     for w in frame[36:-5]]
             assert got.edges.tolist() == edges and len(edges) == frame[-1] & _END_COUNT and got.bytes == 4 * len(frame)
             assert (got.updates, got.distance_sum, got.gain) == (frame[-5], frame[-4] | frame[-3] << 32, frame[-2])
             assert all(a < b for a, b, _ in edges)
@@ -210,7 +220,7 @@ def test_loop_driver_with_insertion_grows_the_graph_like_the_loop_model():
         frame = [ref.sample(sample_word(int(x), int(y)), k == len(points) - 1, {**cfg, **ins})
                  for k, (x, y) in enumerate(points)][-1]
         n = ref.n_cur
-        want = [[frame[3 * s] & 0xFFFFF, frame[3 * s + 1], frame[3 * s + 2], frame[3 * s] >> 31] for s in range(n)]
+        want = _slots(frame, n)
         assert got.nodes.tolist() == want and got.bytes == 4 * len(frame)
         assert len(got.edges) == frame[-1] & _END_COUNT
         assert drv.nodes() == len(got.nodes) == n
@@ -297,7 +307,7 @@ def test_loop_tables_that_are_not_a_whole_frame_are_device_errors():
     from discmahn_driver.loop import decode_tables
 
     end, edge = 3 << 30, 2 << 30
-    nodes = [1 << 31 | 5, 6, 7] * 2
+    nodes = [1 << _VALID | 5, 6, 7] * 2
     gain = 3 << (SPEC["GAIN_FRAC_BITS"] - 1)  # H = 1.5
     stats = [9, 0xFFFF_FFFF, 0x1234, gain]  # updates, distance sum low and high, the errors' gain
     good = decode_tables(np.array(nodes + [edge | 1 << 10 | 0] + stats + [end | 1]), 48)

@@ -105,6 +105,12 @@ module gng_loop_core #(
         if (2 * (DEG + 1) > `GNG_LIST_MAX) begin : g_bad_list
             GNG_LOOP_LIST_MAX_must_hold_two_samples_marks_2_DEG_plus_2 bad_parameter();
         end
+        if (N_MAX * DEG / 2 >= (1 << `GNG_LOOP_END_COUNT_BITS)) begin : g_bad_end_count
+            GNG_LOOP_END_COUNT_BITS_must_count_N_MAX_times_DEG_over_2_edges bad_parameter();
+        end
+        if (`GNG_LOOP_NODE_VALID_BIT < CB || `GNG_LOOP_NODE_VALID_BIT > 31) begin : g_bad_valid_bit
+            GNG_LOOP_NODE_VALID_BIT_must_sit_above_x_in_the_32_bit_word bad_parameter();
+        end
         if (`GNG_LOOP_STAT_WORDS != 4 || `GNG_DSUM_BITS <= 32 || `GNG_DSUM_BITS > 64 || `GNG_GAIN_BITS != 32) begin : g_bad_stats
             GNG_LOOP_STAT_WORDS_must_be_4_updates_a_DSUM_of_33_to_64_bits_in_two_words_and_the_gain bad_parameter();
         end
@@ -437,7 +443,7 @@ module gng_loop_core #(
                             state <= S_KSTART;
                         end
                         P_NODE: begin
-                            m_axis_tdata <= {res_valid, {(31 - CB){1'b0}}, res_x};
+                            m_axis_tdata <= ({{31{1'b0}}, res_valid} << `GNG_LOOP_NODE_VALID_BIT) | {{(32 - CB){1'b0}}, res_x};
                             m_axis_tvalid <= 1'b1;
                             m_axis_tlast <= 1'b0;
                             wsel <= 2'd0;

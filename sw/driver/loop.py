@@ -44,7 +44,7 @@ STAT_WORDS = SPEC["LOOP_STAT_WORDS"]  # before END: the updates, the distance su
 _START, _ACK, _IRQ_EN = (1 << SPEC[f"SOC_CTRL_{b}_BIT"] for b in ("START", "DONE", "IRQ_EN"))
 _COORD_MASK = (1 << SPEC["COORD_BITS"]) - 1
 _MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
-_VALID_BIT = SPEC["WORD_BITS"] - 1  # a node's first word: {valid [31], x}
+_VALID_BIT = SPEC["LOOP_NODE_VALID_BIT"]  # a node's first word: {valid, x}
 _NODE = (1 << SPEC["MARK_ENTRY_BITS"]) - 1  # an EDGE word's node fields
 _END_COUNT = (1 << SPEC["LOOP_END_COUNT_BITS"]) - 1  # END's edge count field
 
