@@ -38,10 +38,10 @@ class AxilHarness(Harness):
     def _control_init(self) -> None:
         self.port = AxilPort(self.dut, seed=37, pause_share=0.25)  # starts the clock, holds reset
         self.cycles_signal = self.dut.trace_cycles
-        self.ins_signals = (self.dut.u_core.trace_ins, self.dut.u_core.trace_ins_slot)
-        u_seq = self.dut.u_core.u_seq
+        self.ins_signals = (self.dut.u_loop.u_core.trace_ins, self.dut.u_loop.u_core.trace_ins_slot)
+        u_seq = self.dut.u_loop.u_core.u_seq
         self.mark_signals = (u_seq.mark_push, u_seq.mark_kill, u_seq.mark_word)
-        self.replay_signal = self.dut.u_core.u_kernel.replay
+        self.replay_signal = self.dut.u_loop.u_core.u_kernel.replay
 
     async def reset(self) -> None:
         """Reset clears the registers and the irq enable: written again, as a driver would."""

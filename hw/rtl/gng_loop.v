@@ -1,12 +1,8 @@
-// The GNG sample loop as a peripheral (issue 10's whole loop at a fixed node count): gng_loop_core's
-// streams and irq, and an AXI4-Lite register file for the ARM (hw/gng_spec.toml, LOOP_REG_*): the
-// epoch's parameters, one host command (CMD, ARG0..3: the kernel's CLEAR, WRITE, READ of a node), CTRL
-// (command start, clear edges, irq acknowledge and enable; status), CYCLES, INFO. The ARM writes the
-// parameters and loads the graph once, then nothing per sample. N_ACTIVE and MAX_NODES hold at most N_MAX;
-// INV_DECAY (1 / decay, Q2.30) holds a value in [1, 2), which keeps the kernel's gain H in [1, 4).
-// The AXI4-Lite side is gng_axil_regs: AW and W accepted independently, each held until the other has
-// arrived and the B channel is free, so either may lead and BREADY low never loses a write.
-// A command start or clear written while the loop is busy waits until it is idle (the stream stalls).
+// The GNG sample loop as a peripheral (issue 10's whole loop at a fixed node count): gng_loop_regs (the
+// register file around gng_loop_core, with its streams and irq) behind gng_axil_regs, the AXI4-Lite slave
+// for the ARM: AW and W accepted independently, each held until the other has arrived and the B channel
+// is free, so either may lead and BREADY low never loses a write. The ARM writes the parameters and
+// loads the graph once, then nothing per sample.
 `timescale 1ns / 1ps
 `default_nettype none
 `include "gng_spec.vh"
@@ -48,47 +44,11 @@ module gng_loop #(
     output wire [31:0] trace_result,
     output wire [31:0] trace_cycles      // the working cycles (CYCLES)
 );
-    reg [31:0] cmd, arg0, arg1, arg2, arg3;
-    reg [`GNG_N_ACTIVE_BITS-1:0] n_active;
-    reg [`GNG_RATE_BITS-1:0]     rate_win, rate_neigh;
-    reg [`GNG_GAIN_BITS-1:0]     inv_decay;
-    reg [`GNG_DIST2_BITS-1:0]    min_dist2;
-    reg [`GNG_AGE_BITS-1:0]      max_age;
-    reg [`GNG_N_ACTIVE_BITS-1:0] lam, max_nodes;
-    reg [`GNG_RATE_BITS-1:0]     split;
-    wire [`GNG_N_ACTIVE_BITS-1:0] n_nodes;
-    /* verilator lint_off UNUSEDSIGNAL */  // the insertion trace is the core bench's
-    wire                         trace_ins;
-    wire [$clog2(N_MAX)-1:0]     trace_ins_slot;
-    /* verilator lint_on UNUSEDSIGNAL */
-    reg        start_req, clear_req, irq_ack, irq_en;
-    localparam [31:0] INV_ONE = 32'd1 << `GNG_GAIN_FRAC_BITS;          // 1.0
-    localparam [31:0] INV_MAX = (32'd2 << `GNG_GAIN_FRAC_BITS) - 32'd1; // the largest below 2.0
-    wire       busy, pending;
-    wire [31:0] cycles;
-
-    gng_loop_core #(.LANES(LANES), .N_MAX(N_MAX), .DEG(DEG)) u_core (
-        .clk(clk), .rst(rst), .n_active(n_active), .rate_win(rate_win), .rate_neigh(rate_neigh),
-        .inv_decay(inv_decay), .min_dist2(min_dist2), .max_age(max_age), .lam(lam), .max_nodes(max_nodes),
-        .split(split), .trace_ins(trace_ins), .trace_ins_slot(trace_ins_slot), .n_nodes(n_nodes),
-        .host_start(start_req && !busy), .host_cmd(cmd), .host_arg0(arg0), .host_arg1(arg1),
-        .host_arg2(arg2), .host_arg3(arg3), .host_clear_edges(clear_req && !busy && !start_req),
-        .irq_ack(irq_ack), .busy(busy), .irq(pending), .cycles(cycles),
-        .trace_valid(trace_valid), .trace_result(trace_result),
-        .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid), .s_axis_tlast(s_axis_tlast),
-        .s_axis_tready(s_axis_tready),
-        .m_axis_tdata(m_axis_tdata), .m_axis_tvalid(m_axis_tvalid), .m_axis_tlast(m_axis_tlast),
-        .m_axis_tready(m_axis_tready));
-
-    assign irq = pending && irq_en;
-    assign trace_cycles = cycles;
-
-    wire        wr_fire;
-    wire [7:0]  waddr, raddr;
-    wire [31:0] wdata;
-    reg  [31:0] rmux;
+    wire        wr_en;
+    wire [7:0]  wr_addr, rd_addr;
+    wire [31:0] wr_data, rd_data;
     /* verilator lint_off UNUSEDSIGNAL */  // reads have no side effect here
-    wire        rd_fire;
+    wire        rd_en;
     /* verilator lint_on UNUSEDSIGNAL */
     gng_axil_regs #(.ADDR_BITS(8)) u_regs (
         .clk(clk), .rst(rst),
@@ -98,83 +58,14 @@ module gng_loop #(
         .s_axil_bready(s_axil_bready), .s_axil_araddr(s_axil_araddr), .s_axil_arvalid(s_axil_arvalid),
         .s_axil_arready(s_axil_arready), .s_axil_rdata(s_axil_rdata), .s_axil_rresp(s_axil_rresp),
         .s_axil_rvalid(s_axil_rvalid), .s_axil_rready(s_axil_rready),
-        .wr_en(wr_fire), .wr_addr(waddr), .wr_data(wdata), .rd_en(rd_fire), .rd_addr(raddr), .rd_data(rmux));
+        .wr_en(wr_en), .wr_addr(wr_addr), .wr_data(wr_data), .rd_en(rd_en), .rd_addr(rd_addr), .rd_data(rd_data));
 
-    always @(posedge clk) begin
-        if (rst) begin
-            cmd <= 32'd0;
-            arg0 <= 32'd0;
-            arg1 <= 32'd0;
-            arg2 <= 32'd0;
-            arg3 <= 32'd0;
-            n_active <= 0;
-            rate_win <= 0;
-            rate_neigh <= 0;
-            inv_decay <= INV_ONE;
-            min_dist2 <= 0;
-            max_age <= 0;
-            lam <= 0;
-            max_nodes <= 0;
-            split <= 0;
-            start_req <= 1'b0;
-            clear_req <= 1'b0;
-            irq_ack <= 1'b0;
-            irq_en <= 1'b0;
-        end else begin
-            irq_ack <= 1'b0;
-            if (start_req && !busy) start_req <= 1'b0;                     // the core takes it in this cycle
-            else if (clear_req && !busy) clear_req <= 1'b0;
-            if (wr_fire) begin
-                case (waddr)
-                    `GNG_LOOP_REG_CTRL: begin
-                        if (wdata[`GNG_LOOP_CTRL_START_BIT]) start_req <= 1'b1;
-                        if (wdata[`GNG_LOOP_CTRL_CLEAR_EDGES_BIT]) clear_req <= 1'b1;
-                        irq_ack <= wdata[`GNG_LOOP_CTRL_IRQ_BIT];
-                        irq_en <= wdata[`GNG_LOOP_CTRL_IRQ_EN_BIT];
-                    end
-                    `GNG_LOOP_REG_CMD: cmd <= wdata;
-                    `GNG_LOOP_REG_ARG0: arg0 <= wdata;
-                    `GNG_LOOP_REG_ARG1: arg1 <= wdata;
-                    `GNG_LOOP_REG_ARG2: arg2 <= wdata;
-                    `GNG_LOOP_REG_ARG3: arg3 <= wdata;
-                    // at most N_MAX: a larger word holds N_MAX (the write-back's slots would wrap)
-                    `GNG_LOOP_REG_N_ACTIVE: n_active <= (wdata > N_MAX) ? N_MAX[`GNG_N_ACTIVE_BITS-1:0]
-                                                                        : wdata[`GNG_N_ACTIVE_BITS-1:0];
-                    `GNG_LOOP_REG_RATE_WIN: rate_win <= wdata[`GNG_RATE_BITS-1:0];
-                    `GNG_LOOP_REG_RATE_NEIGH: rate_neigh <= wdata[`GNG_RATE_BITS-1:0];
-                    // in [1, 2): a word below 1.0 holds 1.0, one of 2.0 or more the largest below 2
-                    `GNG_LOOP_REG_INV_DECAY: inv_decay <= (wdata < INV_ONE) ? INV_ONE :
-                                                          (wdata > INV_MAX) ? INV_MAX : wdata;
-                    `GNG_LOOP_REG_MIN_DIST2_LO: min_dist2[31:0] <= wdata;
-                    `GNG_LOOP_REG_MIN_DIST2_HI: min_dist2[`GNG_DIST2_BITS-1:32] <= wdata[`GNG_DIST2_BITS-33:0];
-                    `GNG_LOOP_REG_MAX_AGE: max_age <= wdata[`GNG_AGE_BITS-1:0];
-                    `GNG_LOOP_REG_LAMBDA: lam <= wdata[`GNG_N_ACTIVE_BITS-1:0];
-                    // at most N_MAX: a larger word holds N_MAX (the cap then stops insertion before the
-                    // slot index would wrap), and reads back as N_MAX
-                    `GNG_LOOP_REG_MAX_NODES: max_nodes <= (wdata > N_MAX) ? N_MAX[`GNG_N_ACTIVE_BITS-1:0]
-                                                                          : wdata[`GNG_N_ACTIVE_BITS-1:0];
-                    `GNG_LOOP_REG_SPLIT: split <= wdata[`GNG_RATE_BITS-1:0];
-                    default: ;
-                endcase
-            end
-        end
-    end
-
-    always @* begin
-        case (raddr)
-            `GNG_LOOP_REG_CTRL: rmux = ({31'd0, pending} << `GNG_LOOP_CTRL_IRQ_BIT)
-                                     | ({31'd0, irq_en} << `GNG_LOOP_CTRL_IRQ_EN_BIT)
-                                     | ({31'd0, busy || start_req || clear_req} << `GNG_LOOP_CTRL_BUSY_BIT);
-            `GNG_LOOP_REG_MAX_AGE: rmux = {{(32 - `GNG_AGE_BITS){1'b0}}, max_age};
-            `GNG_LOOP_REG_N_ACTIVE: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, n_active};
-            `GNG_LOOP_REG_CYCLES: rmux = cycles;
-            `GNG_LOOP_REG_LAMBDA: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, lam};
-            `GNG_LOOP_REG_MAX_NODES: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, max_nodes};
-            `GNG_LOOP_REG_SPLIT: rmux = {{(32 - `GNG_RATE_BITS){1'b0}}, split};
-            `GNG_LOOP_REG_INV_DECAY: rmux = inv_decay;
-            `GNG_LOOP_REG_NODES: rmux = {{(32 - `GNG_N_ACTIVE_BITS){1'b0}}, n_nodes};
-            `GNG_LOOP_REG_INFO: rmux = (N_MAX << `GNG_INFO_NMAX_LSB) | LANES;
-            default: rmux = 32'd0;
-        endcase
-    end
+    gng_loop_regs #(.LANES(LANES), .N_MAX(N_MAX), .DEG(DEG)) u_loop (
+        .clk(clk), .rst(rst), .wr_en(wr_en), .wr_addr(wr_addr), .wr_data(wr_data), .rd_addr(rd_addr),
+        .rd_data(rd_data),
+        .s_axis_tdata(s_axis_tdata), .s_axis_tvalid(s_axis_tvalid), .s_axis_tlast(s_axis_tlast),
+        .s_axis_tready(s_axis_tready),
+        .m_axis_tdata(m_axis_tdata), .m_axis_tvalid(m_axis_tvalid), .m_axis_tlast(m_axis_tlast),
+        .m_axis_tready(m_axis_tready),
+        .irq(irq), .trace_valid(trace_valid), .trace_result(trace_result), .trace_cycles(trace_cycles));
 endmodule

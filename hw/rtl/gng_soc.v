@@ -4,10 +4,10 @@
 // irq. An epoch: the ARM writes the loop's parameters (and loads the graph, or keeps it), the two
 // descriptors and CTRL start; the samples stream in, the tables stream out to DDR, and irq rises when
 // the last table word's write response is back. Nothing per sample.
-// AXI4-Lite (hw/gng_spec.toml): offsets below SOC_DMA_BASE are forwarded to gng_loop's register file
-// unchanged (one transaction at a time, its response returned as it came); from SOC_DMA_BASE the DMA
-// registers (SOC_REG_*). AW and W are taken independently (either may lead), held until both are there;
-// BREADY or RREADY low holds the response, never loses it.
+// AXI4-Lite (hw/gng_spec.toml): one gng_axil_regs (AW and W taken independently, either may lead, held
+// until both are there; BREADY or RREADY low holds the response, never loses it) in front of one register
+// space: offsets below SOC_DMA_BASE are gng_loop_regs' (the loop's register file, as gng_loop has it),
+// from SOC_DMA_BASE the DMA registers (SOC_REG_*).
 // CTRL start checks both descriptors first (address on a beat boundary, length whole beats and not 0):
 // a bad one starts neither engine, the epoch is done at once with STATUS's DMA_ERR_DESC bit.
 `timescale 1ns / 1ps
@@ -26,18 +26,18 @@ module gng_soc #(
     input  wire        s_axil_awvalid,
     output wire        s_axil_awready,
     input  wire [31:0] s_axil_wdata,
-    input  wire [3:0]  s_axil_wstrb,
+    input  wire [3:0]  s_axil_wstrb,     // registers are written whole
     input  wire        s_axil_wvalid,
     output wire        s_axil_wready,
     output wire [1:0]  s_axil_bresp,
-    output reg         s_axil_bvalid,
+    output wire        s_axil_bvalid,
     input  wire        s_axil_bready,
     input  wire [7:0]  s_axil_araddr,
     input  wire        s_axil_arvalid,
     output wire        s_axil_arready,
-    output reg  [31:0] s_axil_rdata,
+    output wire [31:0] s_axil_rdata,
     output wire [1:0]  s_axil_rresp,
-    output reg         s_axil_rvalid,
+    output wire        s_axil_rvalid,
     input  wire        s_axil_rready,
     // AXI4 master (HP port): reads by gng_mm2s, writes by gng_s2mm
     output wire [0:0]                         m_axi_arid,
@@ -89,28 +89,34 @@ module gng_soc #(
         end
     endgenerate
 
-    // --- the loop's register file, reached through the forwarding below
-    reg  [7:0]  l_awaddr, l_araddr;
-    reg  [31:0] l_wdata;
-    reg         l_awvalid, l_wvalid, l_arvalid, l_bwait, l_rwait;
-    wire        l_awready, l_wready, l_bvalid, l_arready, l_rvalid;
-    wire [1:0]  l_bresp, l_rresp;
-    wire [31:0] l_rdata;
-    wire        l_bready = l_bwait && !s_axil_bvalid;
-    wire        l_rready = l_rwait && !s_axil_rvalid;
+    // --- one register space: the loop's registers below BASE, the DMA's from it
+    wire        wr_en;
+    wire [7:0]  wr_addr, rd_addr;
+    /* verilator lint_off UNUSEDSIGNAL */  // reads have no side effect here
+    wire        rd_en;
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire [31:0] wr_data, loop_rdata;
+    reg  [31:0] rmux;
     /* verilator lint_off UNUSEDSIGNAL */  // the loop's own irq: the epoch's end is the S2MM engine's done
     wire        loop_irq;
     /* verilator lint_on UNUSEDSIGNAL */
     wire [31:0] smp_tdata, tab_tdata;
     wire        smp_tvalid, smp_tlast, smp_tready, tab_tvalid, tab_tlast, tab_tready;
 
-    gng_loop #(.LANES(LANES), .N_MAX(N_MAX), .DEG(DEG)) u_loop (
+    gng_axil_regs #(.ADDR_BITS(8)) u_regs (
         .clk(clk), .rst(rst),
-        .s_axil_awaddr(l_awaddr), .s_axil_awvalid(l_awvalid), .s_axil_awready(l_awready),
-        .s_axil_wdata(l_wdata), .s_axil_wstrb(4'hF), .s_axil_wvalid(l_wvalid), .s_axil_wready(l_wready),
-        .s_axil_bresp(l_bresp), .s_axil_bvalid(l_bvalid), .s_axil_bready(l_bready),
-        .s_axil_araddr(l_araddr), .s_axil_arvalid(l_arvalid), .s_axil_arready(l_arready),
-        .s_axil_rdata(l_rdata), .s_axil_rresp(l_rresp), .s_axil_rvalid(l_rvalid), .s_axil_rready(l_rready),
+        .s_axil_awaddr(s_axil_awaddr), .s_axil_awvalid(s_axil_awvalid), .s_axil_awready(s_axil_awready),
+        .s_axil_wdata(s_axil_wdata), .s_axil_wstrb(s_axil_wstrb), .s_axil_wvalid(s_axil_wvalid),
+        .s_axil_wready(s_axil_wready), .s_axil_bresp(s_axil_bresp), .s_axil_bvalid(s_axil_bvalid),
+        .s_axil_bready(s_axil_bready), .s_axil_araddr(s_axil_araddr), .s_axil_arvalid(s_axil_arvalid),
+        .s_axil_arready(s_axil_arready), .s_axil_rdata(s_axil_rdata), .s_axil_rresp(s_axil_rresp),
+        .s_axil_rvalid(s_axil_rvalid), .s_axil_rready(s_axil_rready),
+        .wr_en(wr_en), .wr_addr(wr_addr), .wr_data(wr_data), .rd_en(rd_en), .rd_addr(rd_addr),
+        .rd_data(rd_addr < BASE ? loop_rdata : rmux));
+
+    gng_loop_regs #(.LANES(LANES), .N_MAX(N_MAX), .DEG(DEG)) u_loop (
+        .clk(clk), .rst(rst), .wr_en(wr_en && wr_addr < BASE), .wr_addr(wr_addr), .wr_data(wr_data),
+        .rd_addr(rd_addr), .rd_data(loop_rdata),
         .s_axis_tdata(smp_tdata), .s_axis_tvalid(smp_tvalid), .s_axis_tlast(smp_tlast), .s_axis_tready(smp_tready),
         .m_axis_tdata(tab_tdata), .m_axis_tvalid(tab_tvalid), .m_axis_tlast(tab_tlast), .m_axis_tready(tab_tready),
         .irq(loop_irq), .trace_valid(trace_valid), .trace_result(trace_result), .trace_cycles(trace_cycles));
@@ -154,36 +160,9 @@ module gng_soc #(
 
     assign irq = pending && irq_en;
 
-    // --- AXI4-Lite: the write channels held independently (as gng_loop), then one write done or forwarded
-    reg        aw_held, w_held, w_fwd;
-    reg [7:0]  aw_addr_r;
-    reg [31:0] w_data_r;
-    reg [1:0]  bresp_r, rresp_r;
-    assign s_axil_awready = !aw_held;
-    assign s_axil_wready = !w_held;
-    assign s_axil_bresp = bresp_r;
-    assign s_axil_rresp = rresp_r;
-    wire       wr_both = aw_held && w_held && !w_fwd;
-    wire       wr_local = wr_both && aw_addr_r >= BASE && !s_axil_bvalid;
-    wire       l_bfire = l_bvalid && l_bready;
-    /* verilator lint_off UNUSEDSIGNAL */  // registers are written whole
-    wire [3:0] wstrb_unused = s_axil_wstrb;
-    /* verilator lint_on UNUSEDSIGNAL */
-
+    // --- the DMA registers and the epoch
     always @(posedge clk) begin
         if (rst) begin
-            aw_held <= 1'b0;
-            w_held <= 1'b0;
-            w_fwd <= 1'b0;
-            aw_addr_r <= 8'd0;
-            w_data_r <= 32'd0;
-            s_axil_bvalid <= 1'b0;
-            bresp_r <= 2'b00;
-            l_awaddr <= 8'd0;
-            l_wdata <= 32'd0;
-            l_awvalid <= 1'b0;
-            l_wvalid <= 1'b0;
-            l_bwait <= 1'b0;
             mm2s_addr <= {AW{1'b0}};
             s2mm_addr <= {AW{1'b0}};
             mm2s_len <= {LW{1'b0}};
@@ -196,53 +175,20 @@ module gng_soc #(
             epoch_cycles <= 32'd0;
         end else begin
             go <= 1'b0;
-            if (s_axil_awvalid && !aw_held) begin
-                aw_held <= 1'b1;
-                aw_addr_r <= s_axil_awaddr;
-            end
-            if (s_axil_wvalid && !w_held) begin
-                w_held <= 1'b1;
-                w_data_r <= s_axil_wdata;
-            end
-            if (s_axil_bvalid && s_axil_bready) s_axil_bvalid <= 1'b0;
-            // a loop register: AW and W handed on together, the loop's response passed back
-            if (wr_both && aw_addr_r < BASE) begin
-                w_fwd <= 1'b1;
-                l_awaddr <= aw_addr_r;
-                l_wdata <= w_data_r;
-                l_awvalid <= 1'b1;
-                l_wvalid <= 1'b1;
-                l_bwait <= 1'b1;
-            end
-            if (l_awvalid && l_awready) l_awvalid <= 1'b0;
-            if (l_wvalid && l_wready) l_wvalid <= 1'b0;
-            if (l_bfire) begin
-                l_bwait <= 1'b0;
-                w_fwd <= 1'b0;
-                aw_held <= 1'b0;
-                w_held <= 1'b0;
-                s_axil_bvalid <= 1'b1;
-                bresp_r <= l_bresp;
-            end
-            // a DMA register
-            if (wr_local) begin
-                aw_held <= 1'b0;
-                w_held <= 1'b0;
-                s_axil_bvalid <= 1'b1;
-                bresp_r <= 2'b00;
-                case (aw_addr_r)
-                    `GNG_SOC_REG_MM2S_ADDR: mm2s_addr <= w_data_r[AW-1:0];
-                    `GNG_SOC_REG_MM2S_LEN: mm2s_len <= w_data_r[LW-1:0];
-                    `GNG_SOC_REG_S2MM_ADDR: s2mm_addr <= w_data_r[AW-1:0];
-                    `GNG_SOC_REG_S2MM_LEN: s2mm_len <= w_data_r[LW-1:0];
+            if (wr_en && wr_addr >= BASE) begin
+                case (wr_addr)
+                    `GNG_SOC_REG_MM2S_ADDR: mm2s_addr <= wr_data[AW-1:0];
+                    `GNG_SOC_REG_MM2S_LEN: mm2s_len <= wr_data[LW-1:0];
+                    `GNG_SOC_REG_S2MM_ADDR: s2mm_addr <= wr_data[AW-1:0];
+                    `GNG_SOC_REG_S2MM_LEN: s2mm_len <= wr_data[LW-1:0];
                     `GNG_SOC_REG_CTRL: begin
-                        if (w_data_r[`GNG_SOC_CTRL_START_BIT] && !active) begin
+                        if (wr_data[`GNG_SOC_CTRL_START_BIT] && !active) begin
                             go <= 1'b1;
                             active <= 1'b1;
                             epoch_cycles <= 32'd0;
                         end
-                        if (w_data_r[`GNG_SOC_CTRL_DONE_BIT]) pending <= 1'b0;
-                        irq_en <= w_data_r[`GNG_SOC_CTRL_IRQ_EN_BIT];
+                        if (wr_data[`GNG_SOC_CTRL_DONE_BIT]) pending <= 1'b0;
+                        irq_en <= wr_data[`GNG_SOC_CTRL_IRQ_EN_BIT];
                     end
                     default: ;
                 endcase
@@ -270,14 +216,9 @@ module gng_soc #(
         end
     end
 
-    // --- read channel: one read at a time, local or forwarded
-    reg        ar_held;
-    reg [7:0]  ar_addr_r;
-    assign s_axil_arready = !ar_held;
-    wire       rd_local = ar_held && !l_rwait && !l_arvalid && ar_addr_r >= BASE && !s_axil_rvalid;
-    reg [31:0] rmux;
+    // the DMA registers' read side (the loop's is loop_rdata)
     always @* begin
-        case (ar_addr_r)
+        case (rd_addr)
             `GNG_SOC_REG_MM2S_ADDR: rmux = {{(32 - AW){1'b0}}, mm2s_addr};
             `GNG_SOC_REG_MM2S_LEN: rmux = {{(32 - LW){1'b0}}, mm2s_len};
             `GNG_SOC_REG_S2MM_ADDR: rmux = {{(32 - AW){1'b0}}, s2mm_addr};
@@ -290,42 +231,5 @@ module gng_soc #(
             `GNG_SOC_REG_EPOCH_CYCLES: rmux = epoch_cycles;
             default: rmux = 32'd0;
         endcase
-    end
-    always @(posedge clk) begin
-        if (rst) begin
-            ar_held <= 1'b0;
-            ar_addr_r <= 8'd0;
-            s_axil_rvalid <= 1'b0;
-            s_axil_rdata <= 32'd0;
-            rresp_r <= 2'b00;
-            l_araddr <= 8'd0;
-            l_arvalid <= 1'b0;
-            l_rwait <= 1'b0;
-        end else begin
-            if (s_axil_rvalid && s_axil_rready) s_axil_rvalid <= 1'b0;
-            if (s_axil_arvalid && !ar_held) begin
-                ar_held <= 1'b1;
-                ar_addr_r <= s_axil_araddr;
-                if (s_axil_araddr < BASE) begin
-                    l_araddr <= s_axil_araddr;
-                    l_arvalid <= 1'b1;
-                    l_rwait <= 1'b1;
-                end
-            end
-            if (l_arvalid && l_arready) l_arvalid <= 1'b0;
-            if (l_rvalid && l_rready) begin
-                l_rwait <= 1'b0;
-                ar_held <= 1'b0;
-                s_axil_rvalid <= 1'b1;
-                s_axil_rdata <= l_rdata;
-                rresp_r <= l_rresp;
-            end
-            if (rd_local) begin
-                ar_held <= 1'b0;
-                s_axil_rvalid <= 1'b1;
-                s_axil_rdata <= rmux;
-                rresp_r <= 2'b00;
-            end
-        end
     end
 endmodule

@@ -26,10 +26,10 @@ SOURCES = {"gng_isqrt": ["gng_isqrt.v"], "gng_kernel": ["gng_isqrt.v", "gng_kern
            "gng_loop_seq": ["gng_adjacency.v", "gng_loop_seq.v"],
            "gng_loop_core": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v"],
            "gng_loop": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
-                        "gng_axil_regs.v", "gng_loop.v"],
+                        "gng_loop_regs.v", "gng_axil_regs.v", "gng_loop.v"],
            "gng_mm2s": ["gng_mm2s.v"], "gng_s2mm": ["gng_s2mm.v"],
            "gng_soc": ["gng_isqrt.v", "gng_kernel.v", "gng_adjacency.v", "gng_loop_seq.v", "gng_loop_core.v",
-                       "gng_axil_regs.v", "gng_loop.v", "gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]}
+                       "gng_loop_regs.v", "gng_axil_regs.v", "gng_mm2s.v", "gng_s2mm.v", "gng_soc.v"]}
 HEADER = "gng_spec.vh"  # generated from hw/gng_spec.toml; every source includes it
 SIMULATORS = ("verilator", "icarus")
 VERILATOR_MIN = (5, 36)
