@@ -4,7 +4,6 @@ spec's widths and burst length (cocotbext-axi RAM with random delays on every ch
 RTL test run them under Verilator inside the SoC in `make test`)."""
 from __future__ import annotations
 
-import os
 
 from pathlib import Path
 
@@ -15,8 +14,7 @@ HERE = Path(__file__).resolve().parent
 
 
 @pytest.mark.sim
-@pytest.mark.parametrize("sim", ["icarus", "verilator"] if os.environ.get("GNG_SWEEP") == "full" else ["icarus"])
+@pytest.mark.parametrize("sim", ["icarus", "verilator"] if simulator.full_sweep() else ["icarus"])
 @pytest.mark.parametrize("top", ["gng_mm2s", "gng_s2mm"])
 def test_gng_dma(top: str, sim: str) -> None:
-    results = simulator.run(top, sim, {}, f"tb_{top}", HERE, waves=simulator.waves_requested())
-    simulator.check_results(results, HERE / f"tb_{top}.py")
+    simulator.run_bench(top, sim, {}, HERE)

@@ -14,8 +14,4 @@ HERE = Path(__file__).resolve().parent
 @pytest.mark.parametrize("per_cycle", sorted({1, SPEC["SQRT_BITS_PER_CYCLE"]}))
 @pytest.mark.parametrize("sim", ["verilator", "icarus"])
 def test_gng_isqrt(sim: str, per_cycle: int) -> None:
-    params = {"IN_BITS": SPEC["DIST2_BITS"], "PER_CYCLE": per_cycle}
-    env = {"GNG_IN_BITS": str(SPEC["DIST2_BITS"]), "GNG_PER_CYCLE": str(per_cycle)}
-    results = simulator.run("gng_isqrt", sim, params, "tb_gng_isqrt", HERE, extra_env=env,
-                            waves=simulator.waves_requested())
-    simulator.check_results(results, HERE / "tb_gng_isqrt.py")
+    simulator.run_bench("gng_isqrt", sim, {"IN_BITS": SPEC["DIST2_BITS"], "PER_CYCLE": per_cycle}, HERE)

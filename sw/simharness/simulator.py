@@ -182,3 +182,29 @@ def check_results(results: Path, bench: Path, test_filter: str = "") -> None:
 def waves_requested() -> bool:
     """WAVES=1 in the environment asks for waveforms (dump.vcd / .fst in the build folder)."""
     return os.environ.get("WAVES", "0") not in ("", "0")
+
+
+def full_sweep() -> bool:
+    """GNG_SWEEP=full asks the runners for every simulator and size, and for the long random runs."""
+    return os.environ.get("GNG_SWEEP") == "full"
+
+
+def bench_count(name: str, short: int, full: int) -> str:
+    """A bench's random-run length: `name` from the environment if set, else `full` in the full sweep
+    and `short` in `make test` (the CI budget)."""
+    return os.environ.get(name, str(full if full_sweep() else short))
+
+
+def run_bench(toplevel: str, sim: str, parameters: dict[str, int], test_dir: Path, bench: str = "",
+              env: dict[str, str] | None = None, test_filter: str = "", results_name: str = "results.xml") -> None:
+    """Build `toplevel` with `parameters`, run its bench (`tb_<toplevel>.py` unless named) and require
+    every test the bench defines (after `test_filter`) to have run and passed. The bench reads the
+    build's parameters as GNG_<NAME>, made here from the same dict so the two cannot disagree; `env`
+    adds the rest (sample counts, parameters the build leaves at their default)."""
+    bench = bench or f"tb_{toplevel}"
+    bench_env = {f"GNG_{name}": str(value) for name, value in parameters.items()} | dict(env or {})
+    if test_filter:
+        bench_env["COCOTB_TEST_FILTER"] = test_filter
+    results = run(toplevel, sim, parameters, bench, test_dir, extra_env=bench_env, waves=waves_requested(),
+                  results_name=results_name)
+    check_results(results, test_dir / f"{bench}.py", test_filter)
