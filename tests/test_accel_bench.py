@@ -50,7 +50,7 @@ def test_bench_accel_json(capsys, shared_dir):
         assert row["cpu_us_per_sample"] > 0 and row["model_us_per_sample"] > 0
     # the loop design: RTL working cycles equal to the model's (L = 4 ran on the RTL, L = 16 only on the
     # model); the wall clock from start to irq adds the DMA and the write-back's share, never less
-    assert (loop4["design"], loop4["L"], loop16["L"]) == ("loop", 4, 16)
+    assert (loop4["L"], loop16["L"]) == (4, 16)
     assert loop4["cycles_per_sample"] == loop4["model_cycles_per_sample"]
     assert loop4["wall_cycles_per_sample"] >= loop4["cycles_per_sample"]
     assert loop16["cycles_per_sample"] is None and loop16["model_cycles_per_sample"] < loop4["model_cycles_per_sample"]

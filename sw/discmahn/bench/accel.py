@@ -223,7 +223,7 @@ def _arm_epoch(measured: dict[str, float], args: argparse.Namespace, epoch_sampl
             "software_us_per_sample": round(software / epoch_samples, 5)}
 
 
-def _loop_row(lanes: int, n: int, run: dict, host: dict[str, float], arm: dict[str, float],
+def _loop_row(lanes: int, n: int, run: dict, cpu_us: float, arm: dict[str, float],
               args: argparse.Namespace) -> dict:
     """One (L, N) row of the loop design: the fabric's time per sample (wall clock from start to irq on
     the RTL, DMA included; the loop's working cycles where only the model ran) plus the ARM's per-epoch
@@ -234,19 +234,19 @@ def _loop_row(lanes: int, n: int, run: dict, host: dict[str, float], arm: dict[s
     fabric = run["wall"] if run["wall"] is not None else run["model"]
     projected = fabric / args.clock_mhz + arm["us_per_sample"]
     pipelined = max(fabric / args.clock_mhz, arm["software_us_per_sample"]) + arm["serial_us_per_sample"]
-    cpu_a9 = host["cpu"] * args.a9_slowdown
-    return {"design": "loop", "L": lanes, "N": n,
+    cpu_a9 = cpu_us * args.a9_slowdown
+    return {"L": lanes, "N": n,
             "cycles_per_sample": round(run["rtl"], 2) if run["rtl"] is not None else None,
             "model_cycles_per_sample": round(run["model"], 2),
             "wall_cycles_per_sample": round(run["wall"], 2) if run["wall"] is not None else None,
             "projected_us_per_sample": round(projected, 4),
             "projected_pynq_us_per_sample": round(fabric / args.clock_mhz + arm["pynq_us_per_sample"], 4),
-            "cpu_us_per_sample": host["cpu"], "model_us_per_sample": round(run["model_us"], 3),
+            "cpu_us_per_sample": cpu_us, "model_us_per_sample": round(run["model_us"], 3),
             "cpu_a9_us_per_sample": round(cpu_a9, 3),
-            "ratio_projected_to_cpu": round(projected / host["cpu"], 3),
+            "ratio_projected_to_cpu": round(projected / cpu_us, 3),
             "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3),
             "pipelined_us_per_sample": round(pipelined, 4),
-            "ratio_pipelined_to_cpu": round(pipelined / host["cpu"], 3),
+            "ratio_pipelined_to_cpu": round(pipelined / cpu_us, 3),
             "ratio_pipelined_to_cpu_a9": round(pipelined / cpu_a9, 3)}
 
 
@@ -293,18 +293,25 @@ def _grown_state(samples: np.ndarray, n: int, rng: np.random.Generator) -> tuple
     raise InputError(f"the paper subview did not grow {n} GNG nodes in 50 epochs")
 
 
-def _host_times(samples: np.ndarray, nodes: list[int], seed: int, bar) -> dict[int, dict[str, float]]:
-    """Measured us per sample of the cpu (float) backend, the baseline, on a graph of each N."""
+CPU_REPEATS = 5  # epochs timed per N for the cpu baseline: its median, since single epochs are noisy here
+
+
+def _host_times(samples: np.ndarray, nodes: list[int], seed: int, bar) -> dict[int, float]:
+    """Measured us per sample of the cpu (float) backend, the baseline, on a graph of each N: the median
+    of CPU_REPEATS epochs, each from the same grown graph in its own sample order."""
     rng = np.random.default_rng(seed)
     CpuBackend().train_epoch(_start_state(samples, rng), samples[:500], GngParams())  # compile
     task = bar.add_task("cpu backend", total=len(nodes)) if bar else None
     out = {}
     for n in nodes:
         state, params = _grown_state(samples, n, rng)
-        order = samples[rng.permutation(len(samples))]
-        t0 = time.perf_counter()
-        CpuBackend().train_epoch(state.copy(), order, params)
-        out[n] = {"cpu": round((time.perf_counter() - t0) / len(order) * 1e6, 3)}
+        times = []
+        for _ in range(CPU_REPEATS):
+            order = samples[rng.permutation(len(samples))]
+            t0 = time.perf_counter()
+            CpuBackend().train_epoch(state.copy(), order, params)
+            times.append((time.perf_counter() - t0) / len(order) * 1e6)
+        out[n] = round(float(np.median(times)), 3)
         if bar:
             bar.advance(task)
     return out
