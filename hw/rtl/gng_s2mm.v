@@ -109,6 +109,10 @@ module gng_s2mm #(
     reg              drop;                // popping beats beyond the buffer
     wire             pop = w_fire || (drop && fill != 0);
     wire [CW-1:0]    fill_next = fill + {{PW{1'b0}}, push} - {{PW{1'b0}}, pop};
+    // fill_next == 0 and fill_next == DEPTH without fill_next's carry chain (the FSM's and TREADY's paths
+    // would otherwise hold the pop logic, the adder and the compare in one cycle: 11 cells in gng_soc)
+    wire             empty_next = (push == pop) ? (fill == 0) : (pop && fill == 1);
+    wire             full_next = (push == pop) ? (fill == DEPTH[CW-1:0]) : (push && fill == DEPTH[CW-1:0] - 1'b1);
     assign m_axi_wdata = mem[rd_ptr];
 
     always @(posedge clk) begin
@@ -172,7 +176,7 @@ module gng_s2mm #(
             if (pop) rd_ptr <= rd_ptr + 1'b1;
             fill <= fill_next;
             if (push && s_axis_tlast) got_last <= 1'b1;
-            s_axis_tready <= busy && !got_last && !(push && s_axis_tlast) && fill_next != DEPTH[CW-1:0];
+            s_axis_tready <= busy && !got_last && !(push && s_axis_tlast) && !full_next;
             // write responses
             if (aw_fire && !b_fire) b_wait <= b_wait + 1'b1;
             else if (b_fire && !aw_fire) b_wait <= b_wait - 1'b1;
@@ -228,7 +232,7 @@ module gng_s2mm #(
                 end
                 F_DROP: begin
                     if (pop) err_overflow <= 1'b1;
-                    if (got_last && fill_next == 0) begin
+                    if (got_last && empty_next) begin
                         drop <= 1'b0;
                         f_state <= F_FINISH;
                     end
