@@ -40,6 +40,7 @@ GFRAC = SPEC["GAIN_FRAC_BITS"]
 GAIN_ONE = SPEC["GAIN_ONE"]
 DSUM_MASK = (1 << SPEC["DSUM_BITS"]) - 1
 RES_FOUND = 1 << SPEC["RES_FOUND_BIT"]
+FIXUP_MAX = SPEC["DEG_MAX"] + 1  # the nodes a sweep moves: the winner's neighbours and the winner
 
 
 @numba.njit(cache=True)
@@ -136,6 +137,10 @@ class KernelModel:
         self.list_idx = np.zeros(SPEC["LIST_MAX"], np.int64)
         self.list_kill = np.zeros(SPEC["LIST_MAX"], np.int64)
         self.late: list[int] = []
+        # the benches' coverage of the fix-up unit (kept across resets): sweeps whose length the unit set,
+        # sweeps moving FIXUP_MAX nodes, sweeps with the pending winner and moved nodes in lanes 0 and
+        # L - 1 all in one row, first-pass results whose winner or second the sweep moved
+        self.fixup_cover = {"bound": 0, "full": 0, "crowded": 0, "moved_won": 0, "moved_second": 0}
         self.reset()
 
     def reset(self) -> None:
@@ -178,6 +183,26 @@ class KernelModel:
         total = self.list_len + count
         self.list_len = min(total, SPEC["LIST_MAX"])
         return total <= SPEC["LIST_MAX"]
+
+    def moved_nodes(self) -> list[int]:
+        """The nodes the next sweep moves, in the fix-up unit's order: the list's moves, then the pending
+        winner. At most FIXUP_MAX = DEG_MAX + 1 (the winner's row and the winner), distinct and none of
+        them killed by the same sweep (a node with edges is never isolated): the unit moves each once and
+        keys it with its valid bit, which the sweep's kills then cannot change."""
+        moves = [int(self.list_idx[k]) for k in range(self.list_len) if not self.list_kill[k]]
+        kills = {int(self.list_idx[k]) for k in range(self.list_len) if self.list_kill[k]}
+        assert len(moves) <= FIXUP_MAX - 1, "more moves than DEG_MAX"
+        nodes = moves + ([self.win_idx] if self.win_pend else [])
+        assert len(set(nodes)) == len(nodes) and not kills & set(nodes), (nodes, kills)
+        return nodes
+
+    def _cover_fixup(self, moved: list[int], winner: int | None, bound: bool) -> None:
+        cover, lanes = self.fixup_cover, self.lanes
+        cover["bound"] += int(bound)
+        cover["full"] += int(len(moved) == FIXUP_MAX)
+        if winner is not None:
+            row = [n % lanes for n in moved if n // lanes == winner // lanes]
+            cover["crowded"] += int(lanes > 2 and 0 in row and lanes - 1 in row and len(row) >= 3)
 
     def sweep_rows(self, n_active: int) -> int:
         """Rows a sweep covers: ceil(clamp(n_active, 1, N_MAX) / LANES)."""
@@ -247,14 +272,23 @@ class KernelModel:
         self.applied_on_shift += len(applied) if shift else 0
         for a in applied:
             self.applied_by_nr[a[2]] += 1
+        moved = self.moved_nodes()
+        winner = self.win_idx if self.win_pend else None
         found2, win, sec, wd2, mfound, midx, merr = self._pass(
             rows, self.list_idx, self.list_kill, self.list_len, self.win_pend, shift,
             [(a[0], a[1] >> a[2]) for a in applied], cfg, smp_x, smp_y)
+        if search and found2:
+            self.fixup_cover["moved_won"] += int(win in moved)
+            self.fixup_cover["moved_second"] += int(sec in moved)
         self.res_max = (RES_FOUND | midx) if mfound else 0
         self.res_maxerr = merr if mfound else 0
         self.list_len = 0
         self.win_pend = False
-        pipe = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
+        # the lanes' rows and tree, or the fix-up unit's serial pipeline (one moved node a cycle) if later,
+        # which starts with the sweep's start, while S_RWAIT holds the rows back
+        fixup = len(moved) + SPEC["FIXUP_PIPE"] if moved else 0
+        pipe = max(rows + SPEC["SWEEP_PIPE"] + self.tree_levels, fixup - rwait)
+        self._cover_fixup(moved, winner, fixup - rwait > rows + SPEC["SWEEP_PIPE"] + self.tree_levels)
         self.replayed = False
         if not search:
             self.cycles = self.result_cycles = pipe + SPEC["SWEEP_OVERHEAD"] + rwait
@@ -276,7 +310,7 @@ class KernelModel:
                 found2, win, sec, wd2, _, _, _ = self._pass(
                     rows, self.list_idx, self.list_kill, self.list_len, False, False, [], cfg, smp_x, smp_y)
                 self.list_len = 0
-                result += pipe + SPEC["REPLAY_OVERHEAD"]
+                result += rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["REPLAY_OVERHEAD"]  # no moves
         self.result_cycles = result + rwait
         # the kernel's count runs on while the root unit does (the MMIO host waits for both)
         self.cycles = self.result_cycles + (SPEC["SQRT_CYCLES"] + SPEC["ADD_READY_CYCLES"] - 1 if found2 else 1)

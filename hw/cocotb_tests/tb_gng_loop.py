@@ -16,8 +16,8 @@ import random
 import cocotb
 from cocotb.triggers import ClockCycles, RisingEdge
 from discmahn_sim.axil import AxilPort
-from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, insertion_epochs_on,
-                              random_epochs_on, replays_on)
+from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, fixup_on,
+                              insertion_epochs_on, random_epochs_on, replays_on)
 
 from discmahn_models.soc import count_held, inv_decay_held
 from discmahn_models.spec import SPEC
@@ -99,6 +99,11 @@ async def two_nodes_ties_and_reset(dut) -> None:
 @cocotb.test()
 async def replays(dut) -> None:
     await replays_on(await _start(dut, 11, harness=AxilHarness))
+
+
+@cocotb.test()
+async def fixup(dut) -> None:
+    await fixup_on(await _start(dut, 19, harness=AxilHarness))
 
 
 @cocotb.test()

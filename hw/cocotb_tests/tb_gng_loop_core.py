@@ -7,11 +7,15 @@ Random epochs back to back without reloading, N = 2, ties (nodes on the same spo
 mid-epoch (then both memories cleared and reloaded, and model and RTL agree again), and searches
 replayed after an early start (a node killed by the last update won): the per-sample replays compared.
 The errors' lazy gain at its boundaries: decay 1.0 (no renormalisation), decay just above 0.5 (a shift
-almost every sample, pending adds applied on the very sweep that shifts, errors near saturation)."""
+almost every sample, pending adds applied on the very sweep that shifts, errors near saturation).
+The fix-up unit: a hub with DEG_MAX neighbours, four moved nodes in one row (lanes 0 and L - 1 among
+them), DEG_MAX + 1 nodes moved a sweep, moved nodes as the next winner and second, the unit setting the
+sweep's length (the model's coverage counters required)."""
 from __future__ import annotations
 
 import itertools
 import logging
+import math
 import os
 import random
 
@@ -304,6 +308,39 @@ async def replays_on(h: Harness) -> None:
     assert sum(h.model.replays[first:]) >= len(groups), h.model.replays[first:]
 
 
+async def fixup_on(h: Harness) -> None:
+    """The fix-up unit (the nodes a sweep moves, one a cycle through the coordinates' second port): a hub
+    in row 1 with DEG_MAX neighbours around it, three of them in its own row (lanes 0, 2 and L - 1), the
+    others in the rows before and after; samples between the hub and each neighbour make the edges, then
+    samples at the hub and at its neighbours: every sweep moves the hub (the pending winner) and its row
+    (DEG_MAX + 1 nodes, the unit's bound, four of them in one row), and the next winner and second are
+    nodes the sweep moves. The unit sets the sweep's length (L = 4: a few rows). Shared with tb_gng_loop."""
+    rng = random.Random(18)
+    hub = LANES + 1
+    ring = [k for k in range(3 * LANES) if k != hub][:DEG]
+    n = max(ring) + 4  # three far nodes besides, never moved
+    assert LANES >= 4 and n <= N_MAX, (LANES, N_MAX)
+    nodes = [(200, 200)] * n
+    nodes[hub] = (100, 100)
+    for k, slot in enumerate(ring):
+        t = 2 * math.pi * k / len(ring)
+        nodes[slot] = (100 + round(20 * math.cos(t)), 100 + round(20 * math.sin(t)))
+    for j, slot in enumerate(range(max(ring) + 1, n)):
+        nodes[slot] = (200 + 20 * j, 10)
+    await h.configure(n, 60)
+    h.cfg.update(rate_win=1 << 10, rate_neigh=1 << 8, min_dist2=0)
+    await h.set_params({"rate_win": 1 << 10, "rate_neigh": 1 << 8, "min_dist2": 0})
+    await h.load(nodes)
+    cover = dict(h.model.kernel.fixup_cover)
+    edges = [(round(100 + 0.4 * (nodes[s][0] - 100)), round(100 + 0.4 * (nodes[s][1] - 100))) for s in ring]
+    near = [(100 + rng.randrange(-2, 3), 100 + rng.randrange(-2, 3)) for _ in range(8)] \
+        + [nodes[s] for s in ring] + [(100 + rng.randrange(-2, 3), 100 + rng.randrange(-2, 3)) for _ in range(8)]
+    await h.epoch(edges + near)
+    got = {k: v - cover[k] for k, v in h.model.kernel.fixup_cover.items()}
+    h.dut._log.info(f"fix-up unit: {got}")
+    assert all(got.values()), got
+
+
 async def gain_boundaries_on(h: Harness) -> None:
     """The lazy error gain at its edges (RTL == model for every word, the gain word of the write-back's
     tail included): decay 1.0 never renormalises (H stays 1.0); 1 / decay at its largest (decay just above
@@ -337,6 +374,11 @@ async def gain_boundaries(dut) -> None:
 @cocotb.test()
 async def replays(dut) -> None:
     await replays_on(await _start(dut, 11))
+
+
+@cocotb.test()
+async def fixup(dut) -> None:
+    await fixup_on(await _start(dut, 19))
 
 
 @cocotb.test()

@@ -1,6 +1,10 @@
 // GNG kernel: node memory in LANES banks, a fused sweep (apply pending moves, kills, renormalising shifts
 // and error adds; nearest-two search and arg-max error), node write/read, clear.
 // Node n lives in bank n % LANES, row n / LANES. Cycle counts are in docs/accelerator.md.
+// The lanes move nothing: one fix-up unit takes the nodes a sweep moves (the marked neighbours and the
+// pending winner, at most DEG_MAX + 1) one a cycle through the coordinate memories' second port (one L:1
+// select, a broadcast write with a per-lane enable), moves them with the rates, keys them against the
+// sample and merges its top two into the lanes' (whose keys for those nodes are neutral).
 // Errors against a lazy gain (hw/gng_spec.toml GAIN_*): a node stores e' = E * H, H (`gain`, Q2.30, in
 // [1, 4)) shared by all, so the decay is H *= INV_DECAY, one shared product, and no lane multiplies: a
 // decay sweep that finds H >= 2 at its start halves H and shifts every e' right by one as it writes the
@@ -78,10 +82,12 @@ module gng_kernel #(
     localparam KM = 1 + EW + IW;      // arg-max key {valid, error, ~index}
     localparam LM = `GNG_LIST_MAX;
     localparam MEB = `GNG_MARK_ENTRY_BITS;
-    localparam [CW-1:0] COORD_ZERO = 0;
     localparam GB = `GNG_GAIN_BITS;
     localparam GF = `GNG_GAIN_FRAC_BITS;
     localparam [GB-1:0] GAIN_ONE = 1 << GF;
+    localparam UM = `GNG_DEG_MAX + 1;   // the nodes a sweep moves: the winner's neighbours, the winner
+    localparam MVB = $clog2(UM - 1);    // an index into the list's moves
+    localparam U_RW = 9;                // the fix-up unit's stages from its read (u0) to its write (u9)
 
     // parameter checks at elaboration (an unknown module names the broken rule in the error)
     generate
@@ -90,6 +96,12 @@ module gng_kernel #(
         end
         if (N_MAX < LANES || N_MAX > (1 << MEB) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
             GNG_N_MAX_must_be_a_power_of_two_from_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
+        end
+        if (U_RW + 3 != `GNG_FIXUP_PIPE) begin : g_bad_fixup_pipe
+            GNG_FIXUP_PIPE_must_be_the_fixup_units_stages_plus_3 bad_parameter();
+        end
+        if (UM > U_RW || UM < 3 || UM + 1 > `GNG_LIST_MAX) begin : g_bad_fixup
+            GNG_DEG_MAX_plus_1_must_be_3_to_9_the_fixup_units_read_to_write_distance bad_parameter();
         end
         if (`GNG_GAIN_BITS != 32 || `GNG_GAIN_FRAC_BITS != 30 || `GNG_SQRT_BITS != 21) begin : g_bad_gain
             GNG_GAIN_must_be_Q2_30_and_the_root_21_bits_as_the_split_products_assume bad_parameter();
@@ -114,8 +126,8 @@ module gng_kernel #(
     reg [CNTW-1:0] rd_row;
     reg [CNTW-1:0] last_row;
     reg [4:0]     drain;
-    reg           s1_valid, a_valid, b_valid, c_valid, d_valid, e_valid, f_valid;
-    reg [ROWW-1:0] s1_row, a_row, b_row, c_row, d_row, e_row, f_row;
+    reg           s1_valid, a_valid, b_valid, c_valid;
+    reg [ROWW-1:0] s1_row, a_row, b_row, c_row;
     reg [`GNG_SAMPLE_BITS-1:0] prev_x, prev_y;
     reg           win_pend;
     reg [IW-1:0]  win_idx;
@@ -126,6 +138,27 @@ module gng_kernel #(
     reg [4:0]     list_len;
     reg [MEB-1:0] late_idx [0:LM-1];  // late kills (early start), the mark list once the result is released
     reg [4:0]     late_len;
+    // the fix-up unit (below): the moves of the list (mv), the nodes issued (u_j) of the sweep's M (u_m,
+    // u_mv of them the list's), its pipeline u0 .. u9, its top two, its busy flag delayed twice
+    reg [IW-1:0]  mv_idx [0:UM-2];
+    reg [4:0]     mv_len;
+    reg [4:0]     u_j, u_m, u_mv;
+    reg           u0_v, u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v;
+    reg           u0_w, u1_w, u2_w;
+    reg [IW-1:0]  u0_i, u1_i, u2_i, u3_i, u4_i, u5_i, u6_i, u7_i, u8_i;
+    reg [CW-1:0]  u2_x, u2_y, u3_x, u3_y, u4_x, u4_y, u5_x, u5_y, u6_x, u6_y, u7_x, u7_y, u8_x, u8_y, u9_x, u9_y;
+    reg           u2_nv, u3_nv, u4_nv, u5_nv, u6_nv, u7_nv, u8_nv;   // the node's valid bit
+    (* keep *) reg signed [CW:0] u3_dx, u3_dy;   // keep: the registers around the multipliers
+    (* keep *) reg [RW-1:0] u3_r;
+    (* keep *) reg [CW:0] u4_tx, u4_ty;
+    (* keep *) reg signed [XW-1:0] u6_dx, u6_dy;
+    (* keep *) reg [SUMW-1:0] u7_sx, u7_sy;
+    reg [DLO:0]   u8_lo;
+    reg [SUMW-DLO-1:0] u8_hi;
+    reg [KN-1:0]  u9_k, t1, t2;
+    reg [ROWW-1:0] u9_row;
+    reg [LB > 0 ? LB-1 : 0:0] u9_lane;
+    reg           ub1, ub2;
     reg           hit_r;              // the winner or second is a late kill (registered from run1, run2)
     reg           replay;             // the pass running is a replay
     // pending error adds, two slots: node, renormalisations so far (nr), seen by a search start, value
@@ -195,17 +228,22 @@ module gng_kernel #(
     // ---------------------------------------------------------------- per-lane datapath
     // Every register-to-register path is at most 10 Xilinx cells (Yosys ltp after synth_xilinx): a 42-bit
     // comparison is a LUT and four CARRY4s, so each cycle holds at most one comparison or one adder of up
-    // to ~24 bits, plus a mux or two. A row read in cycle c0 goes through:
-    //   A (c1): BRAM output; the marks' match (and the pending adds'); the move differences prev - q
-    //   B (c2): the move products (rate) and the renormalising shift of the error (a mux), its
-    //           high part + 1
-    //   C (c3): rounded move added, kill, the pending add (its low bits' carry picks the high part)
-    //   D (c4): write-back of the row; difference to the new sample, on Q12.5 (XW bits)
-    //   E (c5): squares (XW x XW: one DSP48E1 each)
-    //   F (c6): the two halves of dx^2 + dy^2
-    //   G (c7): carry into the upper half; the lane's keys (the sum itself: dist2 >> 2*SSH, whose low bits are 0)
+    // to ~24 bits, plus a mux or two. Each lane holds a coordinate memory {y, x} and an error memory
+    // {error} (the valid bits in LUT RAM). The lanes move nothing: the fix-up unit below moves the nodes
+    // the sweep moves, through the coordinate memory's second port, and for those nodes the lane's
+    // nearest key is neutral (its arg-max key is not: the errors are the lane's). A row read in cycle c0
+    // goes through:
+    //   A (c1): BRAM output; the marks' match (and the pending adds'); difference to the new sample, on
+    //           Q12.5 (XW bits)
+    //   B (c2): the renormalising shift of the error (a mux), its high part + 1; squares (XW x XW: one
+    //           DSP48E1 each)
+    //   C (c3): kill, the pending add (its low bits' carry picks the high part); the two halves of
+    //           dx^2 + dy^2
+    //   D (c4): write-back of the error; carry into the sum's upper half; the lane's keys (the sum itself:
+    //           dist2 >> 2*SSH, whose low bits are 0; neutral for a moved node)
     // then one cycle per level of the lane tree (log2 L), one for the root's comparison with the running
-    // result and one to merge it: the running result includes row c0 from cycle c0 + 10 + log2 L.
+    // result, one to merge it and one for the merge with the fix-up unit's top two: the result includes
+    // row c0 from cycle c0 + 8 + log2 L (SWEEP_PIPE + log2 L after the last row read, the cycle after).
     // The registers before and after each multiplier carry (* keep *): Yosys would otherwise pack them
     // into the DSP48E1 (AREG/BREG/PREG), and ltp counts a DSP48E1 as one combinational cell whatever it
     // holds, so the packed design would show paths that are in fact cut by registers.
@@ -215,12 +253,21 @@ module gng_kernel #(
     wire [ROWW-1:0] rd_addr = (state == S_SWEEP) ? rd_row[ROWW-1:0] : node_row;
     wire [ROWW-1:0] wr_addr = (state == S_CLEAR) ? rd_row[ROWW-1:0] :
                               node_path ? node_row : c_row;
-    wire [LANES*CW-1:0] q_x_all, q_y_all;
+    wire [LANES*2*CW-1:0] qb_c_all;   // the coordinate memories' second port (the fix-up unit, READ)
+    wire [LANES-1:0]    qb_v_all;
     wire [LANES*EW-1:0] q_e_all;
     wire [LANES-1:0]    q_v_all;
     // the node write path (WRITE), one lane at a time
     wire          node_path = (state == S_NODE1);
     wire          node_we = (state == S_NODE1 && op == `GNG_OP_WRITE);
+    // the coordinate memories' second port, one address and one data word broadcast to all lanes, a write
+    // enable per lane: CLEAR (every lane), WRITE (one lane), the fix-up unit's write-back (its node's lane)
+    // and reads (the unit's node, READ's node)
+    wire [ROWW-1:0] pb_addr = (state == S_CLEAR) ? rd_row[ROWW-1:0] : node_path ? node_row :
+                              u9_v ? u9_row : u0_row;
+    wire [2*CW-1:0] pb_data = (state == S_CLEAR) ? {2*CW{1'b0}} : node_path ? {arg2[CW-1:0], arg1[CW-1:0]} :
+                              {u9_y, u9_x};
+    wire            pb_re = node_path || u0_v;
     // marks and the pending winner: the row part of each entry is compared once for all lanes, a cycle
     // ahead against the row being read (rd_row, which s1_row takes), so stage A starts from a register;
     // the list and the pending winner do not change while a sweep reads its rows
@@ -244,18 +291,22 @@ module gng_kernel #(
     genvar g;
     generate
         for (g = 0; g < LANES; g = g + 1) begin : lane
-            // {error, y, x} is 72 bits: one 512x72 block RAM per lane; the valid bits in LUT RAM
-            (* ram_style = "block" *) reg [EW+2*CW-1:0] mem_d [0:ROWS-1];
+            // {y, x} (40 bits; the second port reads and writes: a true dual-port block RAM), {error} (32
+            // bits, one write port: a simple dual-port block RAM), the valid bits in LUT RAM (two reads)
+            (* ram_style = "block" *) reg [2*CW-1:0] mem_c [0:ROWS-1];
+            (* ram_style = "block" *) reg [EW-1:0] mem_e [0:ROWS-1];
             reg          mem_v [0:ROWS-1];
-            reg [EW+2*CW-1:0] q_d;
-            reg          q_v;
-            wire [CW-1:0] q_x = q_d[CW-1:0];
-            wire [CW-1:0] q_y = q_d[2*CW-1:CW];
-            wire [EW-1:0] q_e = q_d[EW+2*CW-1:2*CW];
+            reg [2*CW-1:0] q_c, qb_c;
+            reg [EW-1:0] q_e;
+            reg          q_v, qb_v;
+            /* verilator lint_off UNUSEDSIGNAL */  // the search drops the low SEARCH_SHIFT bits
+            wire [CW-1:0] q_x = q_c[CW-1:0];
+            wire [CW-1:0] q_y = q_c[2*CW-1:CW];
+            /* verilator lint_on UNUSEDSIGNAL */
 
             localparam [31:0] G32 = g;
             /* verilator lint_off UNUSEDSIGNAL */
-            wire [31:0] nodeg_w = ({{(32-ROWW){1'b0}}, f_row} << LB) | G32;
+            wire [31:0] nodeg_w = ({{(32-ROWW){1'b0}}, c_row} << LB) | G32;
             /* verilator lint_on UNUSEDSIGNAL */
             wire [IW-1:0] nodeg = nodeg_w[IW-1:0];
 
@@ -275,50 +326,40 @@ module gng_kernel #(
             wire is_w = win_row_hit && (LANES == 1 || win_idx[LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
             wire is_a0 = add_row_hit[0] && (LANES == 1 || pa_idx[0][LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
             wire is_a1 = add_row_hit[1] && (LANES == 1 || pa_idx[1][LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
-            wire signed [CW:0] dx1 = $signed({1'b0, prev_x, {FRAC{1'b0}}}) - $signed({1'b0, q_x});
-            wire signed [CW:0] dy1 = $signed({1'b0, prev_y, {FRAC{1'b0}}}) - $signed({1'b0, q_y});
-            (* keep *) reg signed [CW:0] a_dx, a_dy;  // keep: the registers around the multipliers
-            reg [CW-1:0] a_x, a_y;
-            (* keep *) reg [EW-1:0] a_e;              //   stay in the fabric (see the note above)
-            reg          a_v, a_w, a_mv, a_k;
+            wire signed [XW-1:0] dx2 = $signed({1'b0, smp_x, {SFRAC{1'b0}}}) - $signed({1'b0, q_x[CW-1:SSH]});
+            wire signed [XW-1:0] dy2 = $signed({1'b0, smp_y, {SFRAC{1'b0}}}) - $signed({1'b0, q_y[CW-1:SSH]});
+            (* keep *) reg signed [XW-1:0] a_dx, a_dy;  // keep: the registers around the multipliers
+            reg [EW-1:0] a_e;                           //   stay in the fabric (see the note above)
+            reg          a_v, a_mv, a_k;
             reg [AW_-1:0] a_add;                      // the error add of this node (0: none)
             always @(posedge clk) begin
                 a_add <= is_a0 ? xv0 : (is_a1 ? xv1 : {AW_{1'b0}});
-                a_dx <= dx1;
-                a_dy <= dy1;
-                a_x <= q_x;
-                a_y <= q_y;
+                a_dx <= dx2;
+                a_dy <= dy2;
                 a_e <= q_e;
                 a_v <= q_v;
-                a_w <= is_w;
                 a_mv <= is_w || is_n;
                 a_k <= is_k;
             end
 
-            // stage B: products. t = (dx * rate) >> (RFRAC - 1), kept to CW + 1 bits: the rounded step
-            // (dx * rate + 2^(RFRAC-1)) >> RFRAC is (t + 1) >> 1, added in stage C as ({x, 1} + t) >> 1.
-            wire [RW-1:0] rate = a_w ? rate_win : rate_neigh;
+            // stage B: squares; the error, shifted right by one when the sweep renormalises (no
+            // multiplier: the decay is in the gain H), with its high part + 1 and all-ones flag ready for
+            // the add in stage C (the add's low AW_ bits then take one short carry chain)
             /* verilator lint_off UNUSEDSIGNAL */
-            wire signed [CW+RW+1:0] px = a_dx * $signed({1'b0, rate});
-            wire signed [CW+RW+1:0] py = a_dy * $signed({1'b0, rate});
-            // the error, shifted right by one when the sweep renormalises (no multiplier: the decay is in
-            // the gain H), with its high part + 1 and all-ones flag ready for the add in stage C (the add's
-            // low AW_ bits then take one short carry chain)
+            wire signed [2*XW-1:0] sq_x = a_dx * a_dx;
+            wire signed [2*XW-1:0] sq_y = a_dy * a_dy;
             wire [EW-1:0] e_sh = shr ? {1'b0, a_e[EW-1:1]} : a_e;
             wire [EW-AW_-1:0] e_hi = e_sh[AW_ +: EW-AW_];
             /* verilator lint_on UNUSEDSIGNAL */
-            (* keep *) reg [CW:0]   b_tx, b_ty;
-            reg [CW-1:0] b_x, b_y;
-            (* keep *) reg [EW-1:0] b_ep;
+            (* keep *) reg [SUMW-1:0] b_sx, b_sy;   // each square < 2^(2*XW-2): the sum fits SUMW
+            reg [EW-1:0] b_ep;
             reg [EW-AW_-1:0] b_hi1;
             reg          b_ones;
             reg [AW_-1:0] b_add;
             reg          b_v, b_mv, b_k;
             always @(posedge clk) begin
-                b_tx <= px[RFRAC-1 +: CW+1];
-                b_ty <= py[RFRAC-1 +: CW+1];
-                b_x <= a_x;
-                b_y <= a_y;
+                b_sx <= sq_x[SUMW-1:0];
+                b_sy <= sq_y[SUMW-1:0];
                 b_ep <= e_sh;
                 b_hi1 <= e_hi + 1'b1;
                 b_ones <= &e_hi;
@@ -328,122 +369,92 @@ module gng_kernel #(
                 b_k <= a_k;
             end
 
-            // stage C: moved coordinates, kill, the error add (saturating)
-            /* verilator lint_off UNUSEDSIGNAL */
-            wire [CW:0]  mx = {b_x, 1'b1} + b_tx;
-            wire [CW:0]  my = {b_y, 1'b1} + b_ty;
-            /* verilator lint_on UNUSEDSIGNAL */
+            // stage C: kill, the error add (saturating); the sum of the squares in two halves
             wire [AW_:0] e_lo = {1'b0, b_ep[AW_-1:0]} + {1'b0, b_add};
-            reg [CW-1:0] c_x, c_y;
             reg [EW-1:0] c_e;
-            reg          c_v;
+            reg          c_v, c_mv;
+            reg [DLO:0]      c_lo;
+            reg [SUMW-DLO-1:0] c_hi;
             always @(posedge clk) begin
-                c_x <= b_mv ? mx[CW:1] : b_x;
-                c_y <= b_mv ? my[CW:1] : b_y;
                 c_e <= b_k ? {EW{1'b0}} : !e_lo[AW_] ? {b_ep[EW-1:AW_], e_lo[AW_-1:0]} :
                        b_ones ? {EW{1'b1}} : {b_hi1, e_lo[AW_-1:0]};
                 c_v <= b_v && !b_k;
+                c_mv <= b_mv;
+                c_lo <= {1'b0, b_sx[DLO-1:0]} + {1'b0, b_sy[DLO-1:0]};
+                c_hi <= b_sx[SUMW-1:DLO] + b_sy[SUMW-1:DLO];
             end
 
-            // stage D: write-back, and the difference to the new sample
+            // stage D: write-back of the error; the carry, and the keys (neutral when no row; the nearest
+            // key neutral for a node the sweep moves: the fix-up unit has its key)
             wire          we = (state == S_CLEAR) || (node_we && node_lane == g) ||
                                (c_valid && state != S_CLEAR && !node_path);
-            wire [CW-1:0] wx = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg1[CW-1:0] : c_x;
-            wire [CW-1:0] wy = (state == S_CLEAR) ? COORD_ZERO : (state == S_NODE1) ? arg2[CW-1:0] : c_y;
             wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : (state == S_NODE1) ? arg3[EW-1:0] : c_e;
             wire          wv = (state == S_CLEAR) ? 1'b0 : (state == S_NODE1) ? arg0[`GNG_ARG0_VALID_BIT] : c_v;
+            wire          we_b = (state == S_CLEAR) || (node_we && node_lane == g) || (u9_v && u9_lane == g);
 
             always @(posedge clk) begin
                 if (we) begin
-                    mem_d[wr_addr] <= {wdat_e, wy, wx};
+                    mem_e[wr_addr] <= wdat_e;
                     mem_v[wr_addr] <= wv;
                 end
                 if (rd_en) begin
-                    q_d <= mem_d[rd_addr];
+                    q_c <= mem_c[rd_addr];
+                    q_e <= mem_e[rd_addr];
                     q_v <= mem_v[rd_addr];
                 end
             end
-
-            wire signed [XW-1:0] dx2 = $signed({1'b0, smp_x, {SFRAC{1'b0}}}) - $signed({1'b0, c_x[CW-1:SSH]});
-            wire signed [XW-1:0] dy2 = $signed({1'b0, smp_y, {SFRAC{1'b0}}}) - $signed({1'b0, c_y[CW-1:SSH]});
-            (* keep *) reg signed [XW-1:0] d_dx, d_dy;
-            reg [EW-1:0] d_e;
-            reg          d_v;
-            always @(posedge clk) begin
-                d_dx <= dx2;
-                d_dy <= dy2;
-                d_e <= c_e;
-                d_v <= c_v;
+            always @(posedge clk) begin  // the coordinates' second port
+                if (we_b) mem_c[pb_addr] <= pb_data;
+                if (pb_re) begin
+                    qb_c <= mem_c[pb_addr];
+                    qb_v <= mem_v[pb_addr];
+                end
             end
 
-            // stage E: squares
-            /* verilator lint_off UNUSEDSIGNAL */
-            wire signed [2*XW-1:0] sq_x = d_dx * d_dx;
-            wire signed [2*XW-1:0] sq_y = d_dy * d_dy;
-            /* verilator lint_on UNUSEDSIGNAL */
-            (* keep *) reg [SUMW-1:0] e_sx, e_sy;   // each square < 2^(2*XW-2): the sum fits SUMW
-            reg [EW-1:0] e_e;
-            reg          e_v;
-            always @(posedge clk) begin
-                e_sx <= sq_x[SUMW-1:0];
-                e_sy <= sq_y[SUMW-1:0];
-                e_e <= d_e;
-                e_v <= d_v;
-            end
-
-            // stage F: the sum in two halves; stage G: the carry, and the keys (neutral when no row)
-            reg [DLO:0]      f_lo;
-            reg [SUMW-DLO-1:0] f_hi;
-            reg [EW-1:0]     f_e;
-            reg              f_v;
             reg [KN-1:0]     k_near;
             reg [KM-1:0]     k_max;
-            wire [SUMW-DLO-1:0] f_hi_c = f_hi + {{(SUMW-DLO-1){1'b0}}, f_lo[DLO]};
+            wire [SUMW-DLO-1:0] c_hi_c = c_hi + {{(SUMW-DLO-1){1'b0}}, c_lo[DLO]};
             always @(posedge clk) begin
-                f_lo <= {1'b0, e_sx[DLO-1:0]} + {1'b0, e_sy[DLO-1:0]};
-                f_hi <= e_sx[SUMW-1:DLO] + e_sy[SUMW-1:DLO];
-                f_e <= e_e;
-                f_v <= e_v;
-                if (rst || !f_valid) begin
+                if (rst || !c_valid) begin
                     k_near <= NEAR_NONE;
                     k_max <= MAX_NONE;
                 end else begin
-                    k_near <= {~f_v, f_hi_c, f_lo[DLO-1:0], nodeg};
-                    k_max <= {f_v, f_e, ~nodeg};
+                    k_near <= c_mv ? NEAR_NONE : {~c_v, c_hi_c, c_lo[DLO-1:0], nodeg};
+                    k_max <= {c_v, c_e, ~nodeg};
                 end
             end
 
             assign keys_near[g*KN +: KN] = k_near;
             assign keys_max[g*KM +: KM] = k_max;
-            assign q_x_all[g*CW +: CW] = q_x;
-            assign q_y_all[g*CW +: CW] = q_y;
+            assign qb_c_all[g*2*CW +: 2*CW] = qb_c;
+            assign qb_v_all[g] = qb_v;
             assign q_e_all[g*EW +: EW] = q_e;
             assign q_v_all[g] = q_v;
         end
     endgenerate
 
     // ---------------------------------------------------------------- one lane's node
-    // READ results and the winner's error: an AND-OR select on the lane number registered a cycle
-    // before (node_sel is stable from the cycle before each use), so no index arithmetic or barrel
-    // shifter sits between registers
-    reg [LB > 0 ? LB-1 : 0:0] lane_r;
-    reg [CW-1:0] sel_x, sel_y;
+    // READ results, the fix-up unit's node: an AND-OR select on the lane number registered a cycle before
+    // (node_sel is stable from the cycle before each use), so no index arithmetic or barrel shifter sits
+    // between registers. The coordinates come through the second port (one select for the unit and
+    // READ), the error and valid bit through the first
+    reg [LB > 0 ? LB-1 : 0:0] lane_r, lane_b;
+    reg [2*CW-1:0] sel_c;
     reg [EW-1:0] sel_e;
-    reg          sel_v;
+    reg          sel_v, sel_bv;
     integer u;
     always @* begin
-        sel_x = {CW{1'b0}};
-        sel_y = {CW{1'b0}};
+        sel_c = {2*CW{1'b0}};
         sel_e = {EW{1'b0}};
         sel_v = 1'b0;
+        sel_bv = 1'b0;
         for (u = 0; u < LANES; u = u + 1) begin
-            sel_x = sel_x | (q_x_all[u*CW +: CW] & {CW{LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]}});
-            sel_y = sel_y | (q_y_all[u*CW +: CW] & {CW{LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]}});
+            sel_c = sel_c | (qb_c_all[u*2*CW +: 2*CW] & {2*CW{LANES == 1 || lane_b == u[LB > 0 ? LB-1 : 0:0]}});
+            sel_bv = sel_bv | (qb_v_all[u] & (LANES == 1 || lane_b == u[LB > 0 ? LB-1 : 0:0]));
             sel_e = sel_e | (q_e_all[u*EW +: EW] & {EW{LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]}});
             sel_v = sel_v | (q_v_all[u] & (LANES == 1 || lane_r == u[LB > 0 ? LB-1 : 0:0]));
         end
     end
-
     // ---------------------------------------------------------------- lane tree and running merge
     // A heap-ordered tree: a left subtree always holds lower node indices than its right sibling, and
     // earlier rows lower ones than the current row, so comparing {invalid, dist2} (or {valid, error})
@@ -512,11 +523,108 @@ module gng_kernel #(
     reg [KM-1:0] rowm_r;
     reg [2:0]    pc;                 // {run1 <= row1, run2 <= row1, run1 <= row2}
     reg          pmc;                // run_max >= row_max
+    // ---------------------------------------------------------------- the fix-up unit
+    // The nodes the sweep moves (the marked neighbours in list order, then the pending winner: M <= UM =
+    // DEG_MAX + 1), one a cycle from the sweep's first cycle on, through one pipeline: the index (u0), the
+    // second port's read (its row broadcast to every lane), the coordinates selected on the lane (u2),
+    // the move differences (u3), the products (u4, 2 DSP48E1s), the rounded add (u5: the lanes' former
+    // arithmetic, bit for bit), the difference to the sample (u6), the squares (u7, 2 DSP48E1s), the sum's
+    // halves (u8), the key with the carry (u9); in u9 the unit updates its top two (full keys, the index
+    // included: its nodes come in any order) and writes the moved node back through the second port
+    // (data broadcast, its lane's enable). Reads (u0) and writes (u9) of the second port never meet: u9
+    // is UM cycles after u0, and the reads take M <= UM consecutive cycles. A replay moves nothing.
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [31:0]   u0_rw = {{(32-IW){1'b0}}, u0_i} >> LB;
+    wire [31:0]   u8_rw = {{(32-IW){1'b0}}, u8_i} >> LB;
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire          u_busy = (u_j < u_m) || u0_v || u1_v || u2_v || u3_v || u4_v || u5_v || u6_v || u7_v ||
+                           u8_v || u9_v;
+    wire [KN-1:0] u_key_next;
+    wire [SUMW-DLO-1:0] u8_hi_c = u8_hi + {{(SUMW-DLO-1){1'b0}}, u8_lo[DLO]};
+    assign u_key_next = {~u8_nv, u8_hi_c, u8_lo[DLO-1:0], u8_i};
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire signed [CW+RW+1:0] u_px = u3_dx * $signed({1'b0, u3_r});
+    wire signed [CW+RW+1:0] u_py = u3_dy * $signed({1'b0, u3_r});
+    wire [CW:0]   u_mx = {u4_x, 1'b1} + u4_tx;
+    wire [CW:0]   u_my = {u4_y, 1'b1} + u4_ty;
+    wire signed [2*XW-1:0] u_sqx = u6_dx * u6_dx;
+    wire signed [2*XW-1:0] u_sqy = u6_dy * u6_dy;
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire          u_lt1 = u9_k < t1;
+    wire          u_lt2 = u9_k < t2;
+    always @(posedge clk) begin
+        u0_i <= (u_j < u_mv) ? mv_idx[u_j[MVB-1:0]] : win_idx;
+        u0_w <= !(u_j < u_mv);
+        u1_i <= u0_i;
+        u1_w <= u0_w;
+        lane_b <= node_path ? node_lane : u0_i[LB > 0 ? LB-1 : 0:0];
+        u2_i <= u1_i;
+        u2_w <= u1_w;
+        {u2_y, u2_x} <= sel_c;
+        u2_nv <= sel_bv;
+        u3_dx <= $signed({1'b0, prev_x, {FRAC{1'b0}}}) - $signed({1'b0, u2_x});
+        u3_dy <= $signed({1'b0, prev_y, {FRAC{1'b0}}}) - $signed({1'b0, u2_y});
+        u3_r <= u2_w ? rate_win : rate_neigh;
+        {u3_y, u3_x, u3_i, u3_nv} <= {u2_y, u2_x, u2_i, u2_nv};
+        u4_tx <= u_px[RFRAC-1 +: CW+1];
+        u4_ty <= u_py[RFRAC-1 +: CW+1];
+        {u4_y, u4_x, u4_i, u4_nv} <= {u3_y, u3_x, u3_i, u3_nv};
+        u5_x <= u_mx[CW:1];
+        u5_y <= u_my[CW:1];
+        {u5_i, u5_nv} <= {u4_i, u4_nv};
+        u6_dx <= $signed({1'b0, smp_x, {SFRAC{1'b0}}}) - $signed({1'b0, u5_x[CW-1:SSH]});
+        u6_dy <= $signed({1'b0, smp_y, {SFRAC{1'b0}}}) - $signed({1'b0, u5_y[CW-1:SSH]});
+        {u6_y, u6_x, u6_i, u6_nv} <= {u5_y, u5_x, u5_i, u5_nv};
+        u7_sx <= u_sqx[SUMW-1:0];
+        u7_sy <= u_sqy[SUMW-1:0];
+        {u7_y, u7_x, u7_i, u7_nv} <= {u6_y, u6_x, u6_i, u6_nv};
+        u8_lo <= {1'b0, u7_sx[DLO-1:0]} + {1'b0, u7_sy[DLO-1:0]};
+        u8_hi <= u7_sx[SUMW-1:DLO] + u7_sy[SUMW-1:DLO];
+        {u8_y, u8_x, u8_i, u8_nv} <= {u7_y, u7_x, u7_i, u7_nv};
+        u9_k <= u_key_next;
+        {u9_y, u9_x} <= {u8_y, u8_x};
+        u9_row <= u8_rw[ROWW-1:0];
+        u9_lane <= (LANES == 1) ? {(LB > 0 ? LB : 1){1'b0}} : u8_i[LB > 0 ? LB-1 : 0:0];
+        ub1 <= u_busy;
+        ub2 <= ub1;
+        if (rst) begin
+            {u0_v, u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v} <= 10'd0;
+            t1 <= NEAR_NONE;
+            t2 <= NEAR_NONE;
+            ub1 <= 1'b0;
+            ub2 <= 1'b0;
+        end else begin
+            u0_v <= (u_j < u_m);
+            {u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v} <= {u0_v, u1_v, u2_v, u3_v, u4_v, u5_v,
+                                                                      u6_v, u7_v, u8_v};
+            if (run_clear) begin
+                t1 <= NEAR_NONE;
+                t2 <= NEAR_NONE;
+            end else if (u9_v) begin
+                if (u_lt1) begin
+                    t1 <= u9_k;
+                    t2 <= t1;
+                end else if (u_lt2) begin
+                    t2 <= u9_k;
+                end
+            end
+        end
+    end
+    wire [ROWW-1:0] u0_row = u0_rw[ROWW-1:0];
+
     // ---------------------------------------------------------------- the result and its hold
-    wire [DW-1:0] win_d2 = {run1[IW +: SUMW], {(2 * SSH){1'b0}}};  // back to Q25.16
-    wire          found2 = !run2[KN-1];
+    // the final merge of the lanes' running pair with the unit's top two, full keys (the unit's nodes are
+    // not in index order against the lanes'): the comparisons against the running pair being written
+    // (m1, m2), then the mux, so the result is final a cycle after the running pair and two after the
+    // unit's last update
+    reg [2:0]     fc;               // {run1 <= t1, run2 <= t1, run1 <= t2}
+    /* verilator lint_off UNUSEDSIGNAL */  // fm1's invalid bit: found2 is fm2's
+    reg [KN-1:0]  fm1, fm2;
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire [DW-1:0] win_d2 = {fm1[IW +: SUMW], {(2 * SSH){1'b0}}};  // back to Q25.16
+    wire          found2 = !fm2[KN-1];
     wire          skip = (win_d2 < min_dist2);
-    wire          finish = (state == S_DRAIN) && (drain == 0);
+    wire          finish = (state == S_DRAIN) && (drain == 0) && !ub2;
     // a result waits for the hold, the late kills' check, and the root unit (the last root and its add)
     wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
     wire          hold_over = (state == S_HOLD) && held1 && !hold && !rt_busy;
@@ -539,8 +647,8 @@ module gng_kernel #(
         held1 <= (state == S_HOLD);
         hit_r <= 1'b0;
         for (lh = 0; lh < LM; lh = lh + 1) begin
-            hm[lh] <= late_idx[lh] == {{(MEB-IW){1'b0}}, run1[IW-1:0]} ||
-                      late_idx[lh] == {{(MEB-IW){1'b0}}, run2[IW-1:0]};
+            hm[lh] <= late_idx[lh] == {{(MEB-IW){1'b0}}, fm1[IW-1:0]} ||
+                      late_idx[lh] == {{(MEB-IW){1'b0}}, fm2[IW-1:0]};
             if (lh < late_len && found2 && hm[lh]) hit_r <= 1'b1;
         end
     end
@@ -549,6 +657,11 @@ module gng_kernel #(
     wire [KN-1:0] m2 = run_clear_r ? NEAR_NONE :
                        pc[2] ? (pc[1] ? run2 : row1_r) : (pc[0] ? run1 : row2_r);
     wire [KM-1:0] mm = run_clear_r ? MAX_NONE : pmc ? run_max : rowm_r;
+    always @(posedge clk) begin
+        fc <= {m1 <= t1, m2 <= t1, m1 <= t2};
+        fm1 <= fc[2] ? run1 : t1;
+        fm2 <= fc[2] ? (fc[1] ? run2 : t1) : (fc[0] ? run1 : t2);
+    end
 
     // ---------------------------------------------------------------- square root of the winner
     wire          sqrt_start = res_now && found2;
@@ -618,9 +731,13 @@ module gng_kernel #(
             a_valid <= 1'b0;
             b_valid <= 1'b0;
             c_valid <= 1'b0;
-            d_valid <= 1'b0;
-            e_valid <= 1'b0;
-            f_valid <= 1'b0;
+            u_j <= 5'd0;
+            u_m <= 5'd0;
+            u_mv <= 5'd0;
+            mv_len <= 5'd0;
+            fc <= 3'b111;
+            fm1 <= NEAR_NONE;
+            fm2 <= NEAR_NONE;
             s1_row <= 0;
             prev_x <= 0;
             prev_y <= 0;
@@ -670,12 +787,7 @@ module gng_kernel #(
             b_row <= a_row;
             c_valid <= b_valid;
             c_row <= b_row;
-            d_valid <= c_valid;
-            d_row <= c_row;
-            e_valid <= d_valid;
-            e_row <= d_row;
-            f_valid <= e_valid;
-            f_row <= e_row;
+            if (u_j < u_m) u_j <= u_j + 5'd1;  // the fix-up unit issues its next node (u0)
             if (mark_push && mark_late && mark_kill) begin  // a late kill: kept apart until the result
                 /* verilator lint_off WIDTHEXPAND */
                 for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
@@ -692,6 +804,13 @@ module gng_kernel #(
                 end
                 /* verilator lint_on WIDTHEXPAND */
                 list_len <= (list_len + mark_count > LM) ? LM[4:0] : list_len + mark_count;
+                if (!mark_kill) begin  // the moves, for the fix-up unit (at most DEG_MAX: the winner's row)
+                    /* verilator lint_off WIDTHEXPAND */
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                        if (p < mark_count && mv_len + p < UM - 1) mv_idx[mv_len + p] <= mark_word[p*MEB +: IW];
+                    /* verilator lint_on WIDTHEXPAND */
+                    mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
+                end
             end
             // the root unit: root, then the distance sum's halves beside root * H (the products, the low
             // carry chain, the high one into the slot)
@@ -733,6 +852,10 @@ module gng_kernel #(
                     last_row <= last_row_next;
                     case (cmd[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS])
                         `GNG_OP_SWEEP: begin
+                            // the fix-up unit's nodes: the list's moves, then the pending winner
+                            u_j <= 5'd0;
+                            u_m <= mv_len + {4'd0, win_pend};
+                            u_mv <= mv_len;
                             // the pending adds: the applied ones leave (their values stay for the
                             // sweep), every one counts this sweep's renormalisation, a search start
                             // marks them seen. A decay step: H halved if 2 or more (the lanes shift),
@@ -769,12 +892,13 @@ module gng_kernel #(
                 S_DRAIN: begin
                     if (drain != 5'd0) begin
                         drain <= drain - 5'd1;
-                    end else begin
+                    end else if (!ub2) begin  // the fix-up unit's top two final two cycles before
                         if (!replay) begin
                             res_max <= run_max[KM-1] ? {1'b1, {(31-IW){1'b0}}, ~run_max[IW-1:0]} : 32'd0;
                             res_maxerr <= run_max[KM-1] ? run_max[IW +: EW] : {EW{1'b0}};
                         end
                         list_len <= 5'd0;
+                        mv_len <= 5'd0;
                         win_pend <= 1'b0;
                         app <= 2'b00;
                         replay <= 1'b0;
@@ -799,8 +923,8 @@ module gng_kernel #(
                 S_NODE1: state <= S_NODE2;
                 S_NODE2: begin
                     if (op == `GNG_OP_READ) begin
-                        res_x <= sel_x;
-                        res_y <= sel_y;
+                        res_x <= sel_c[CW-1:0];
+                        res_y <= sel_c[2*CW-1:CW];
                         res_err <= sel_e;
                         res_valid <= sel_v;
                     end
@@ -810,6 +934,7 @@ module gng_kernel #(
                     rd_row <= rd_row + 1'b1;
                     if (rd_row == ROWS[CNTW-1:0] - 1'b1) state <= S_DONE;
                     list_len <= 5'd0;
+                    mv_len <= 5'd0;
                     late_len <= 5'd0;
                     win_pend <= 1'b0;
                     pa_v <= 2'b00;
@@ -828,13 +953,13 @@ module gng_kernel #(
                 res_ready <= 1'b1;
                 g_cap <= gain;
                 rt_busy <= found2;
-                res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, run2[IW-1:0],
-                                     skip, {(`GNG_INDEX_BITS-IW){1'b0}}, run1[IW-1:0]} : 32'd0;
+                res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, fm2[IW-1:0],
+                                     skip, {(`GNG_INDEX_BITS-IW){1'b0}}, fm1[IW-1:0]} : 32'd0;
                 rt_has <= found2 && !skip;
                 rt_slot <= new_slot;
                 if (found2 && !skip) begin
                     win_pend <= 1'b1;
-                    win_idx <= run1[IW-1:0];
+                    win_idx <= fm1[IW-1:0];
                     prev_x <= smp_x;
                     prev_y <= smp_y;
                     for (ps = 0; ps < 2; ps = ps + 1) begin
@@ -843,7 +968,7 @@ module gng_kernel #(
                             pa_old[ps] <= 1'b0;
                             pa_rdy[ps] <= 1'b0;
                             pa_nd[ps] <= 2'd0;
-                            pa_idx[ps] <= run1[IW-1:0];
+                            pa_idx[ps] <= fm1[IW-1:0];
                         end
                     end
                 end
