@@ -122,6 +122,37 @@ def sweep(x, y, e, v, n_slots, list_idx, list_kill, list_len, win_pend, win_idx,
     return best2 >= 0, best1, best2, d1, max_i >= 0, max_i, max_e
 
 
+@numba.njit(cache=True)
+def lanes_pair(x, y, v, n_slots, skip, n_skip, smp_x, smp_y):
+    """The lanes' own nearest two (an early sweep's, before the fix-up unit's merge) over the memories as
+    they are before the sweep moves anything: every valid node but the `skip` ones (the nodes the lanes
+    mask, the pending winner, and the nodes the sweep's list kills). Returns (first, second), -1 for none."""
+    best1 = -1
+    best2 = -1
+    d1 = 0
+    d2 = 0
+    sx = smp_x << SFRAC
+    sy = smp_y << SFRAC
+    for n in range(n_slots):
+        if v[n] == 0:
+            continue
+        masked = False
+        for k in range(n_skip):
+            if skip[k] == n:
+                masked = True
+        if masked:
+            continue
+        dx = sx - (x[n] >> SSHIFT)
+        dy = sy - (y[n] >> SSHIFT)
+        dist = dx * dx + dy * dy
+        if best1 < 0 or dist < d1:
+            best2, d2 = best1, d1
+            best1, d1 = n, dist
+        elif best2 < 0 or dist < d2:
+            best2, d2 = n, dist
+    return best1, best2
+
+
 class KernelModel:
     """State of one gng_kernel instance (memories and registers) and its four commands."""
 
@@ -139,14 +170,21 @@ class KernelModel:
         self.late: list[int] = []
         # the benches' coverage of the fix-up unit (kept across resets): sweeps whose length the unit set,
         # sweeps moving FIXUP_MAX nodes, sweeps with the pending winner and moved nodes in lanes 0 and
-        # L - 1 all in one row, first-pass results whose winner or second the sweep moved
-        self.fixup_cover = {"bound": 0, "full": 0, "crowded": 0, "moved_won": 0, "moved_second": 0}
+        # L - 1 all in one row, first-pass results whose winner or second the sweep moved; early sweeps
+        # replayed for a stale late move in the lanes' pair, and those whose unit set the length (the
+        # replay's first row read a few cycles after the unit's last write-back)
+        self.fixup_cover = {"bound": 0, "full": 0, "crowded": 0, "moved_won": 0, "moved_second": 0,
+                            "stale": 0, "stale_close": 0}
+        # results that waited for the hold (the last update, the root unit) beyond the check: count, cycles
+        self.held = [0, 0]
         self.reset()
 
     def reset(self) -> None:
         """Synchronous reset: every register, not the node memories (they are block RAM)."""
         self.list_len = 0
         self.late = []
+        self.late_moves: list[int] = []  # an early sweep's moves, pushed while it runs (the unit's alone)
+        self.early = False  # the next sweep is an early one (late marks pushed for it)
         self.win_pend, self.win_idx = False, 0
         self.prev_x = self.prev_y = 0
         self.cycles = 0
@@ -172,9 +210,13 @@ class KernelModel:
         count = (word >> SPEC["MARK_COUNT_LSB"]) & 3
         bits = SPEC["MARK_ENTRY_BITS"]
         entries = [(word >> (p * bits)) & ((1 << bits) - 1) for p in range(min(count, SPEC["MARKS_PER_WORD"]))]
-        if late and kill:
-            self.late += entries
-            assert len(self.late) <= SPEC["LIST_MAX"], "late list overflow"
+        if late:
+            self.early = True
+            if kill:
+                self.late += entries
+                assert len(self.late) <= SPEC["LIST_MAX"], "late list overflow"
+            else:
+                self.late_moves += entries
             return True
         for p, slot in enumerate(entries):
             if self.list_len + p < SPEC["LIST_MAX"]:
@@ -189,7 +231,7 @@ class KernelModel:
         winner. At most FIXUP_MAX = DEG_MAX + 1 (the winner's row and the winner), distinct and none of
         them killed by the same sweep (a node with edges is never isolated): the unit moves each once and
         keys it with its valid bit, which the sweep's kills then cannot change."""
-        moves = [int(self.list_idx[k]) for k in range(self.list_len) if not self.list_kill[k]]
+        moves = [int(self.list_idx[k]) for k in range(self.list_len) if not self.list_kill[k]] + self.late_moves
         kills = {int(self.list_idx[k]) for k in range(self.list_len) if self.list_kill[k]}
         assert len(moves) <= FIXUP_MAX - 1, "more moves than DEG_MAX"
         nodes = moves + ([self.win_idx] if self.win_pend else [])
@@ -274,8 +316,19 @@ class KernelModel:
             self.applied_by_nr[a[2]] += 1
         moved = self.moved_nodes()
         winner = self.win_idx if self.win_pend else None
+        early, late_moves = self.early, self.late_moves
+        self.early, self.late_moves = False, []
+        lanes_hit = False
+        if early and late_moves:  # the lanes read the late moves' old positions: stale in their pair?
+            skip = [int(self.list_idx[k]) for k in range(self.list_len)] + ([winner] if winner is not None else [])
+            pair = lanes_pair(self.x, self.y, self.v, rows * self.lanes, np.array(skip + [-1], np.int64),
+                              len(skip), smp_x, smp_y)
+            lanes_hit = any(n >= 0 and n in late_moves for n in pair)
+        # the list's marks and the late moves (the fix-up unit's alone) applied alike: the same moves
+        lidx = np.concatenate((self.list_idx[:self.list_len], np.array(late_moves, np.int64)))
+        lkill = np.concatenate((self.list_kill[:self.list_len], np.zeros(len(late_moves), np.int64)))
         found2, win, sec, wd2, mfound, midx, merr = self._pass(
-            rows, self.list_idx, self.list_kill, self.list_len, self.win_pend, shift,
+            rows, lidx, lkill, len(lidx), self.win_pend, shift,
             [(a[0], a[1] >> a[2]) for a in applied], cfg, smp_x, smp_y)
         if search and found2:
             self.fixup_cover["moved_won"] += int(win in moved)
@@ -286,9 +339,16 @@ class KernelModel:
         self.win_pend = False
         # the lanes' rows and tree, or the fix-up unit's serial pipeline (one moved node a cycle) if later,
         # which starts with the sweep's start, while S_RWAIT holds the rows back
-        fixup = len(moved) + SPEC["FIXUP_PIPE"] if moved else 0
-        pipe = max(rows + SPEC["SWEEP_PIPE"] + self.tree_levels, fixup - rwait)
-        self._cover_fixup(moved, winner, fixup - rwait > rows + SPEC["SWEEP_PIPE"] + self.tree_levels)
+        # (an early sweep's unit starts at its gate, counted from its first row)
+        lanes = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
+        if early:
+            fixup = max(rows - 10, SPEC["FIXUP_EARLY_GATE"]) + len(moved) + SPEC["FIXUP_PIPE"] if moved else 0
+        else:
+            fixup = len(moved) + SPEC["FIXUP_PIPE"] - rwait if moved else 0
+        pipe = max(lanes, fixup)
+        self._cover_fixup(moved, winner, fixup > lanes)
+        self.fixup_cover["stale"] += int(lanes_hit)
+        self.fixup_cover["stale_close"] += int(lanes_hit and fixup >= lanes)
         self.replayed = False
         if not search:
             self.cycles = self.result_cycles = pipe + SPEC["SWEEP_OVERHEAD"] + rwait
@@ -298,14 +358,22 @@ class KernelModel:
         # free (the last root and its add's values, when a clock is kept)
         if now is not None:
             hold_until = max(hold_until, self.sqrt_free - now + 1)
-        if self.late or hold_until > result:
+        if early and lanes_hit and not (self.late or hold_until > result):  # replayed at the finish
+            self.replayed = True
+            found2, win, sec, wd2, _, _, _ = self._pass(
+                rows, self.list_idx, self.list_kill, 0, False, False, [], cfg, smp_x, smp_y)
+            result += rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["REPLAY_OVERHEAD"]
+        elif self.late or hold_until > result:
+            waited = max(0, hold_until - result - SPEC["HOLD_MIN_CYCLES"])
+            self.held[0] += int(waited > 0)
+            self.held[1] += waited
             result = max(result + SPEC["HOLD_MIN_CYCLES"], hold_until)
             late = self.late
             self.late = []
             self.list_idx[:len(late)] = late
             self.list_kill[:len(late)] = 1
             self.list_len = len(late)
-            if found2 and (win in late or sec in late):  # void: the replay pass, the late kills only
+            if lanes_hit or found2 and (win in late or sec in late):  # void: the replay pass, the late kills only
                 self.replayed = True
                 found2, win, sec, wd2, _, _, _ = self._pass(
                     rows, self.list_idx, self.list_kill, self.list_len, False, False, [], cfg, smp_x, smp_y)
@@ -349,6 +417,8 @@ class KernelModel:
             mem[:] = 0
         self.list_len = 0
         self.late = []
+        self.late_moves = []
+        self.early = False
         self.adds = []
         self.win_pend = False
         self.gain = GAIN_ONE

@@ -124,7 +124,7 @@ class LoopModel:
                 self.free |= {(mark >> (p * bits)) & (self.n_max - 1)
                               for p in range(min(mark >> SPEC["MARK_COUNT_LSB"], per))}
         self.hold_low = seq_start + s + SPEC["LOOP_HOLD_OVERHEAD"] if early else 0
-        end = seq_start + (self.seq.moved - 1 if early else s)
+        end = seq_start + (SPEC["LOOP_EARLY_TAKE"] if early else s)
         cost = end - self.cycles
         self.inserted.append(-1)
         if due:

@@ -61,6 +61,7 @@ class Harness:
         self.ins: list[int] = []  # the slots the RTL inserted (trace_ins)
         self.marks: list[tuple[bool, int]] = []  # the sequencer's (kill, word) pushes: moved and killed nodes
         self.replays: list[bool] = []  # per search result taken: a replay ran since the last one
+        self.replay_seen = False  # a replay started since the last result (a reset forgets it)
         self.epochs = 0
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
         self.cfg: dict[str, int] = {}
@@ -113,15 +114,15 @@ class Harness:
         """Every search result the sequencer takes, with the cycle counter at that edge, and whether a
         replay pass started since the last one."""
         dut = self.dut
-        was, seen = False, False
+        was = False
         while True:
             await RisingEdge(dut.clk)
             now = bool(int(self.replay_signal.value))
-            seen, was = seen or (now and not was), now
+            self.replay_seen, was = self.replay_seen or (now and not was), now
             if int(dut.trace_valid.value):
                 self.trace.append((int(dut.trace_result.value), int(self.cycles_signal.value)))
-                self.replays.append(seen)
-                seen = False
+                self.replays.append(self.replay_seen)
+                self.replay_seen = False
             if int(self.ins_signals[0].value):
                 self.ins.append(int(self.ins_signals[1].value))
             push, kill, word = self.mark_signals
@@ -149,6 +150,7 @@ class Harness:
         self.model.reset()
         self.trace = []
         self.replays = []
+        self.replay_seen = False
 
     async def _idle(self) -> None:
         await FallingEdge(self.dut.clk)

@@ -88,6 +88,8 @@ module gng_kernel #(
     localparam UM = `GNG_DEG_MAX + 1;   // the nodes a sweep moves: the winner's neighbours, the winner
     localparam MVB = $clog2(UM - 1);    // an index into the list's moves
     localparam U_RW = 9;                // the fix-up unit's stages from its read (u0) to its write (u9)
+    localparam GM = `GNG_FIXUP_EARLY_GATE;  // an early sweep's unit starts this many row cycles in at least
+    localparam UCW = (CNTW > 5) ? CNTW : 5;
 
     // parameter checks at elaboration (an unknown module names the broken rule in the error)
     generate
@@ -138,11 +140,15 @@ module gng_kernel #(
     reg [4:0]     list_len;
     reg [MEB-1:0] late_idx [0:LM-1];  // late kills (early start), the mark list once the result is released
     reg [4:0]     late_len;
-    // the fix-up unit (below): the moves of the list (mv), the nodes issued (u_j) of the sweep's M (u_m,
-    // u_mv of them the list's), its pipeline u0 .. u9, its top two, its busy flag delayed twice
+    // the fix-up unit (below): the moves (mv: the list's, or late ones during an early sweep), the pending
+    // winner still to issue (u_wp), the next move to issue (u_mvj), the early sweep's gate (ucnt counts
+    // its row and drain cycles up to u_gate), its pipeline u0 .. u9, its top two, its busy flag delayed
     reg [IW-1:0]  mv_idx [0:UM-2];
     reg [4:0]     mv_len;
-    reg [4:0]     u_j, u_m, u_mv;
+    reg           u_wp, sw_early;
+    reg [4:0]     u_mvj;
+    reg [UCW-1:0] ucnt, u_gate;
+    reg [UM-2:0]  hmv;                // the lanes' pair holds this late move (stale: a replay)
     reg           u0_v, u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v;
     reg           u0_w, u1_w, u2_w;
     reg [IW-1:0]  u0_i, u1_i, u2_i, u3_i, u4_i, u5_i, u6_i, u7_i, u8_i;
@@ -537,7 +543,18 @@ module gng_kernel #(
     wire [31:0]   u0_rw = {{(32-IW){1'b0}}, u0_i} >> LB;
     wire [31:0]   u8_rw = {{(32-IW){1'b0}}, u8_i} >> LB;
     /* verilator lint_on UNUSEDSIGNAL */
-    wire          u_busy = (u_j < u_m) || u0_v || u1_v || u2_v || u3_v || u4_v || u5_v || u6_v || u7_v ||
+    // the unit issues while a sweep (not a replay) runs: from its start, or in an early sweep from its
+    // gate on (u_gate = max(R - 10, FIXUP_EARLY_GATE) row and drain cycles: its writes land after the
+    // lanes' last row read, so the lanes see every late move's old position whenever the move arrives)
+    wire          u_act = (state == S_RWAIT || state == S_SWEEP || state == S_DRAIN) && !replay &&
+                          (!sw_early || ucnt == u_gate);
+    wire          u_has = u_wp || (u_mvj < mv_len);
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [31:0]   lr32 = {{(32-CNTW){1'b0}}, last_row_next};
+    wire [31:0]   gate32 = (lr32 > 9 + GM) ? lr32 - 32'd9 : GM;
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire          u_issue = u_act && u_has;
+    wire          u_busy = u_issue || u0_v || u1_v || u2_v || u3_v || u4_v || u5_v || u6_v || u7_v ||
                            u8_v || u9_v;
     wire [KN-1:0] u_key_next;
     wire [SUMW-DLO-1:0] u8_hi_c = u8_hi + {{(SUMW-DLO-1){1'b0}}, u8_lo[DLO]};
@@ -553,8 +570,8 @@ module gng_kernel #(
     wire          u_lt1 = u9_k < t1;
     wire          u_lt2 = u9_k < t2;
     always @(posedge clk) begin
-        u0_i <= (u_j < u_mv) ? mv_idx[u_j[MVB-1:0]] : win_idx;
-        u0_w <= !(u_j < u_mv);
+        u0_i <= u_wp ? win_idx : mv_idx[u_mvj[MVB-1:0]];
+        u0_w <= u_wp;
         u1_i <= u0_i;
         u1_w <= u0_w;
         lane_b <= node_path ? node_lane : u0_i[LB > 0 ? LB-1 : 0:0];
@@ -594,7 +611,7 @@ module gng_kernel #(
             ub1 <= 1'b0;
             ub2 <= 1'b0;
         end else begin
-            u0_v <= (u_j < u_m);
+            u0_v <= u_issue;
             {u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v} <= {u0_v, u1_v, u2_v, u3_v, u4_v, u5_v,
                                                                       u6_v, u7_v, u8_v};
             if (run_clear) begin
@@ -627,11 +644,15 @@ module gng_kernel #(
     wire          finish = (state == S_DRAIN) && (drain == 0) && !ub2;
     // a result waits for the hold, the late kills' check, and the root unit (the last root and its add)
     wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
+    // an early sweep's stale check at its finish (hmv registered from the lanes' pair, final a cycle
+    // before): when nothing else holds the result, a stale late move in the lanes' pair replays at once
+    wire          mv_hit = |hmv;
+    wire          mv_replay = finish && f_search && !replay && !wait_late && mv_hit;
     wire          hold_over = (state == S_HOLD) && held1 && !hold && !rt_busy;
     // the result is released: a first pass that need not wait, a replay, or the wait over and no late
     // kill among the winner and second
-    wire          res_now = (finish && f_search && (replay || !wait_late)) || (hold_over && !hit_r);
-    wire          replay_go = hold_over && hit_r;
+    wire          res_now = (finish && f_search && (replay || (!wait_late && !mv_hit))) || (hold_over && !hit_r);
+    wire          replay_go = (hold_over && hit_r) || mv_replay;
     wire          run_clear = ((state == S_IDLE) && start) || replay_go;
     // the running result is cleared a cycle after the start (or the replay's go): no row reaches the
     // merge that early (SWEEP_PIPE), and merging neutral keys meanwhile changes nothing; so the start's
@@ -650,6 +671,12 @@ module gng_kernel #(
             hm[lh] <= late_idx[lh] == {{(MEB-IW){1'b0}}, fm1[IW-1:0]} ||
                       late_idx[lh] == {{(MEB-IW){1'b0}}, fm2[IW-1:0]};
             if (lh < late_len && found2 && hm[lh]) hit_r <= 1'b1;
+        end
+        // an early sweep's late moves against the lanes' own pair (valid entries): a stale position there
+        for (lh = 0; lh < UM - 1; lh = lh + 1) begin
+            hmv[lh] <= sw_early && lh < mv_len &&
+                       ((mv_idx[lh] == run1[IW-1:0] && !run1[KN-1]) || (mv_idx[lh] == run2[IW-1:0] && !run2[KN-1]));
+            if (hmv[lh]) hit_r <= 1'b1;
         end
     end
 
@@ -731,9 +758,11 @@ module gng_kernel #(
             a_valid <= 1'b0;
             b_valid <= 1'b0;
             c_valid <= 1'b0;
-            u_j <= 5'd0;
-            u_m <= 5'd0;
-            u_mv <= 5'd0;
+            u_wp <= 1'b0;
+            u_mvj <= 5'd0;
+            sw_early <= 1'b0;
+            ucnt <= 0;
+            u_gate <= 0;
             mv_len <= 5'd0;
             fc <= 3'b111;
             fm1 <= NEAR_NONE;
@@ -787,13 +816,23 @@ module gng_kernel #(
             b_row <= a_row;
             c_valid <= b_valid;
             c_row <= b_row;
-            if (u_j < u_m) u_j <= u_j + 5'd1;  // the fix-up unit issues its next node (u0)
+            if (u_issue) begin  // the fix-up unit issues its next node (u0): the winner, then the moves
+                if (u_wp) u_wp <= 1'b0;
+                else u_mvj <= u_mvj + 5'd1;
+            end
+            if ((state == S_SWEEP || state == S_DRAIN) && ucnt != u_gate) ucnt <= ucnt + 1'b1;
             if (mark_push && mark_late && mark_kill) begin  // a late kill: kept apart until the result
                 /* verilator lint_off WIDTHEXPAND */
                 for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
                     if (p < mark_count && late_len + p < LM) late_idx[late_len + p] <= mark_word[p*MEB +: MEB];
                 /* verilator lint_on WIDTHEXPAND */
                 late_len <= (late_len + mark_count > LM) ? LM[4:0] : late_len + mark_count;
+            end else if (mark_push && mark_late) begin  // a late move: the unit's (the lanes do not mask it)
+                /* verilator lint_off WIDTHEXPAND */
+                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                    if (p < mark_count && mv_len + p < UM - 1) mv_idx[mv_len + p] <= mark_word[p*MEB +: IW];
+                /* verilator lint_on WIDTHEXPAND */
+                mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
             end else if (mark_push && (state == S_IDLE || state == S_DONE)) begin  // the list is the next sweep's
                 /* verilator lint_off WIDTHEXPAND */
                 for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
@@ -853,9 +892,11 @@ module gng_kernel #(
                     case (cmd[`GNG_CMD_OP_LSB +: `GNG_CMD_OP_BITS])
                         `GNG_OP_SWEEP: begin
                             // the fix-up unit's nodes: the list's moves, then the pending winner
-                            u_j <= 5'd0;
-                            u_m <= mv_len + {4'd0, win_pend};
-                            u_mv <= mv_len;
+                            u_wp <= win_pend;
+                            u_mvj <= 5'd0;
+                            sw_early <= mark_late;
+                            ucnt <= 0;
+                            u_gate <= gate32[UCW-1:0];
                             // the pending adds: the applied ones leave (their values stay for the
                             // sweep), every one counts this sweep's renormalisation, a search start
                             // marks them seen. A decay step: H halved if 2 or more (the lanes shift),
@@ -898,11 +939,19 @@ module gng_kernel #(
                             res_maxerr <= run_max[KM-1] ? run_max[IW +: EW] : {EW{1'b0}};
                         end
                         list_len <= 5'd0;
-                        mv_len <= 5'd0;
                         win_pend <= 1'b0;
                         app <= 2'b00;
                         replay <= 1'b0;
                         state <= (f_search && !replay && wait_late) ? S_HOLD : S_DONE;
+                        if (!(f_search && !replay && wait_late)) begin  // the moves checked (S_HOLD: there)
+                            mv_len <= 5'd0;
+                            sw_early <= 1'b0;
+                        end
+                        if (mv_replay) begin  // a stale late move won: the replay pass at once
+                            replay <= 1'b1;
+                            rd_row <= 0;
+                            state <= S_SWEEP;
+                        end
                     end
                 end
                 S_HOLD: if (hold_over) begin  // the late kills become the list: applied by a replay or the next sweep
@@ -912,6 +961,8 @@ module gng_kernel #(
                     end
                     list_len <= late_len;
                     late_len <= 5'd0;
+                    mv_len <= 5'd0;
+                    sw_early <= 1'b0;
                     if (hit_r) begin
                         replay <= 1'b1;
                         rd_row <= 0;

@@ -160,7 +160,9 @@ module gng_loop_core #(
     // n_cur - 1, registered (n_cur changes only at a host command or an insertion, many cycles before the
     // write-back and the next scan read it)
     reg [NB-1:0] n_last;
-    wire early_go = (state == S_SWAIT) && (phase == P_SAMPLE) && early && s_moved;
+    // an early start: the next sample is taken once the update is booked (LOOP_EARLY_TAKE); its marks
+    // arrive while its sweep runs (the moves to the kernel's fix-up unit, the kills to its late list)
+    wire early_go = (state == S_SWAIT) && (phase == P_SAMPLE) && early;
     // a search's result starts the sequencer at once (its RES_WIN is there with res_ready)
     wire res_go = (state == S_KWAIT) && (phase == P_SAMPLE) && kres;
     wire seq_go = (state == S_SSTART) || res_go;
@@ -176,13 +178,14 @@ module gng_loop_core #(
                              | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_Y_LSB +: SB]} << `GNG_CMD_Y_LSB);
 
     // ---------------------------------------------------------------- the kernel and the sequencer
-    wire        kdone, kres, kbusy, sdone, s_updated, s_moved, mark_push, mark_kill;
+    wire        kdone, kres, kbusy, sdone, s_updated, mark_push, mark_kill;
     wire [31:0] mark_word, res_win;
     wire [CB-1:0] res_x, res_y;
     wire [`GNG_ERR_BITS-1:0] res_err;
     wire        res_valid;
     /* verilator lint_off UNUSEDSIGNAL */  // the loop sequences on done; the other results are the host's later
     wire        sbusy;
+    wire        s_moved;  // the moves all pushed: the next sweep no longer waits for it
     wire [31:0] res_max;
     wire [`GNG_ERR_BITS-1:0] res_maxerr;
     wire [`GNG_DSUM_BITS-1:0] dsum;
