@@ -124,7 +124,9 @@ class LoopModel:
                 self.free |= {(mark >> (p * bits)) & (self.n_max - 1)
                               for p in range(min(mark >> SPEC["MARK_COUNT_LSB"], per))}
         self.hold_low = seq_start + s + SPEC["LOOP_HOLD_OVERHEAD"] if early else 0
-        end = seq_start + (SPEC["LOOP_EARLY_TAKE"] if early else s)
+        # (an early start: the next sample, accepted ahead, starts its sweep LOOP_EARLY_START after this
+        # result, its LOOP_SAMPLE_OVERHEAD included)
+        end = seq_start + (SPEC["LOOP_EARLY_START"] - SPEC["LOOP_SAMPLE_OVERHEAD"] if early else s)
         cost = end - self.cycles
         self.inserted.append(-1)
         if due:

@@ -54,11 +54,11 @@ def test_bench_accel_json(capsys, shared_dir):
     assert loop4["cycles_per_sample"] == loop4["model_cycles_per_sample"]
     assert loop4["wall_cycles_per_sample"] >= loop4["cycles_per_sample"]
     assert loop16["cycles_per_sample"] is None and loop16["model_cycles_per_sample"] < loop4["model_cycles_per_sample"]
-    # at least a sample's sweep to its result and overheads: ceil(N / L) + log2 L + 16 (a skipped sample:
-    # the sweep to its result, the loop's overheads and the sequencer's skip; an update started early
-    # costs its sweep to the result + 2 + the sequencer's `moved`, at least 20 more than ceil(N / L) + log2 L)
+    # at least a sample's sweep to its result and the start of the next: ceil(N / L) + log2 L + 10 (an
+    # update started early: the sweep to its result, then the next sweep LOOP_EARLY_START later; a
+    # skipped sample adds the loop's overheads and the sequencer's skip)
     assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + SPEC["SWEEP_PIPE"] \
-        + SPEC["SEARCH_RESULT_OVERHEAD"] + SPEC["LOOP_SAMPLE_OVERHEAD"] + SPEC["SEQ_SKIP_CYCLES"]
+        + SPEC["SEARCH_RESULT_OVERHEAD"] + SPEC["LOOP_EARLY_START"]
     a = doc["arm_epoch"]
     # parameters 10 (lambda, max_nodes and split too since hw-int), descriptors and start 5, ack 1;
     # status, bytes, CTRL

@@ -17,8 +17,10 @@
 // after the row's own shift, so the error is NeuPy's whichever sweep applies it. A sweep that applies an
 // add whose value is not ready yet waits (S_RWAIT), and a result waits while the root unit is busy with
 // the last one (S_HOLD). At most two adds are pending.
-// Early start (gng_loop_core): kills pushed with mark_late go to a late list that the running sweep
-// does not apply. A search's result waits while `hold` is high (the last sample's update still running)
+// Early start (gng_loop_core): moves pushed with mark_late go to the fix-up unit alone (the lanes read
+// their old positions; the unit starts late enough that its write-backs land after the last row read),
+// kills pushed with mark_late go to a late list that the running sweep does not apply. A stale late move
+// in the lanes' own pair voids the result: a replay (at the finish, or after the hold below). A search's result waits while `hold` is high (the last sample's update still running)
 // or late kills exist (S_HOLD); then the late list becomes the mark list, and if the winner or second is
 // one of them the result is void and a replay pass searches again applying only those kills (no moves,
 // no decay, no adds: the first pass applied them); otherwise they stay for the next sweep.
@@ -553,7 +555,10 @@ module gng_kernel #(
     wire [31:0]   lr32 = {{(32-CNTW){1'b0}}, last_row_next};
     wire [31:0]   gate32 = (lr32 > 9 + GM) ? lr32 - 32'd9 : GM;
     /* verilator lint_on UNUSEDSIGNAL */
-    wire          u_issue = u_act && u_has;
+    // a node issued now is read when the node issued U_RW cycles before writes: never in one cycle (the
+    // second port has one address), so an issue waits a cycle then (only when the moves came with a gap:
+    // not in the model's schedule, which the gate keeps gap-free)
+    wire          u_issue = u_act && u_has && !u8_v;
     wire          u_busy = u_issue || u0_v || u1_v || u2_v || u3_v || u4_v || u5_v || u6_v || u7_v ||
                            u8_v || u9_v;
     wire [KN-1:0] u_key_next;

@@ -6,12 +6,14 @@
 //      marks of the next sweep (the winner's surviving neighbours move, the nodes left without edges are
 //      killed), while the kernel's square root runs in the background (the winner's error add is a
 //      pending item of a later sweep).
-// Early start: after an update that is neither an insertion point nor the epoch's last sample, the next
-// sample is taken as soon as the sequencer's moves are out (`moved`, row a final) and its sweep runs
-// beside the rest of the update; that update's kills go to the kernel's late list (mark_late) and the
-// sweep's result is held (k_hold) until the update is finished, in working cycles (see `cycles`): then a
-// late kill as winner or second replays the search (gng_kernel). The list takes the late kills and the
-// next sample's marks, 2 (DEG + 1) at most, checked against LIST_MAX.
+// Early start: after an update that is neither an insertion point nor the epoch's last sample (decided
+// from the result word, as the sequencer decides `updated`), the next sample's sweep starts the cycle
+// after the result (the sample accepted ahead while the sweep ran) and runs beside the whole update;
+// that update's marks go to the kernel as late ones (mark_late: the moves to its fix-up unit, the kills
+// to its late list) and the sweep's result is held (k_hold) until the update is finished, in working
+// cycles (see `cycles`): then a stale late move in the lanes' pair, or a late kill as winner or second,
+// replays the search (gng_kernel). The list takes the late kills and the next sample's marks,
+// 2 (DEG + 1) at most, checked against LIST_MAX.
 // After the epoch's last sample (TLAST) a flush sweep (no search) applies the last marks and decay, then
 // the node and edge tables go out on the output stream, TLAST on the last word, and irq rises (until
 // irq_ack).
@@ -35,8 +37,9 @@
 // the insertion phase are forgotten); host_clear_edges empties the adjacency.
 // `cycles` counts the working cycles (not those waiting for a sample, not those with an output word held
 // by TREADY low): a sample costs the kernel's sweep up to its result + the sequencer's command +
-// LOOP_SAMPLE_OVERHEAD, or after an early start up to the sequencer's `moved` and the next result
-// waits for the update's end. That end is taken in working cycles (the sequencer's cycle count
+// LOOP_SAMPLE_OVERHEAD, or after an early start up to the next sweep's start (LOOP_EARLY_START) and the
+// next result waits for the update's end; a sample accepted ahead costs no cycle, one waited for in
+// S_EARLY neither. That end is taken in working cycles (the sequencer's cycle count
 // against the working cycles since its start), so neither the kill list nor the hold depends on the
 // stream's pauses.
 // Reset clears the registers, not the node and edge memories (block RAM): clear both first.
@@ -132,6 +135,8 @@ module gng_loop_core #(
     // the sample's update: booked (its first sequencer cycle), an insertion due after it, an early start
     reg          booked, ins_due, early;
     reg          k_hold, s_seen;   // the kernel's result held; the sequencer's done seen
+    reg          nx_v, nx_last;    // the next sample, taken ahead while a sweep runs
+    reg [`GNG_LOOP_Y_LSB+SB-1:0] nx_d;
     reg [15:0]   vc;               // working cycles since the sequencer's start
     reg [IW-1:0] slot;
     reg [1:0]    wsel;
@@ -160,22 +165,36 @@ module gng_loop_core #(
     // n_cur - 1, registered (n_cur changes only at a host command or an insertion, many cycles before the
     // write-back and the next scan read it)
     reg [NB-1:0] n_last;
-    // an early start: the next sample is taken once the update is booked (LOOP_EARLY_TAKE); its marks
-    // arrive while its sweep runs (the moves to the kernel's fix-up unit, the kills to its late list)
-    wire early_go = (state == S_SWAIT) && (phase == P_SAMPLE) && early;
     // a search's result starts the sequencer at once (its RES_WIN is there with res_ready)
     wire res_go = (state == S_KWAIT) && (phase == P_SAMPLE) && kres;
     wire seq_go = (state == S_SSTART) || res_go;
-    assign s_axis_tready = ((state == S_IDLE) && !host_start && !host_clear_edges) || early_go || (state == S_EARLY);
+    // the sequencer's decision, from the result itself (gng_loop_seq's `updated`): an update that is
+    // neither an insertion point nor the epoch's last sample starts the next sample's sweep at once (the
+    // early start, LOOP_EARLY_START cycles after the result), with the sample accepted ahead (nx_*,
+    // taken while the sweep runs); the update's marks then arrive while that sweep runs (the moves to the
+    // kernel's fix-up unit, the kills to its late list)
+    wire upd_now = res_win[`GNG_RES_FOUND_BIT] && !res_win[`GNG_RES_SKIP_BIT]
+                   && res_win[IW-1:0] != res_win[`GNG_RES_SECOND_LSB +: IW];
+    wire early_now = upd_now && !(lam_en && lam_hit) && !last_r;
+    wire ahead = (state == S_KWAIT) && (phase == P_SAMPLE) && !kres && !nx_v && !last_r;
+    wire wait_rdy = ((state == S_IDLE) && !host_start && !host_clear_edges && !nx_v) || (state == S_EARLY);
+    assign s_axis_tready = wait_rdy || ahead;
     assign busy = (state != S_IDLE);
     wire take = s_axis_tvalid && s_axis_tready;
     wire held = m_axis_tvalid && !m_axis_tready;
-    wire wait_in = s_axis_tready && !take;
+    // waiting for a sample is not counted (and S_EARLY's take neither: the early start's sample taken
+    // ahead costs no cycle, so one taken late must not either); a sample taken ahead costs nothing
+    wire wait_in = (wait_rdy && !take) || (state == S_EARLY);
     wire counted = !wait_in && !held;
     wire [31:0] sample_cmd = (OP_SWEEP << `GNG_CMD_OP_LSB) | (32'd1 << `GNG_CMD_SEARCH_BIT)
                              | ({31'd0, pend} << `GNG_CMD_DECAY_BIT)
                              | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_X_LSB +: SB]} << `GNG_CMD_X_LSB)
                              | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_Y_LSB +: SB]} << `GNG_CMD_Y_LSB);
+    // the sample taken ahead, as a command: decay after an update (the early start's: always), else pend
+    wire [31:0] nx_cmd = (OP_SWEEP << `GNG_CMD_OP_LSB) | (32'd1 << `GNG_CMD_SEARCH_BIT)
+                         | ({31'd0, (state == S_KWAIT) || pend} << `GNG_CMD_DECAY_BIT)
+                         | ({{(32 - SB){1'b0}}, nx_d[`GNG_LOOP_X_LSB +: SB]} << `GNG_CMD_X_LSB)
+                         | ({{(32 - SB){1'b0}}, nx_d[`GNG_LOOP_Y_LSB +: SB]} << `GNG_CMD_Y_LSB);
 
     // ---------------------------------------------------------------- the kernel and the sequencer
     wire        kdone, kres, kbusy, sdone, s_updated, mark_push, mark_kill;
@@ -321,7 +340,7 @@ module gng_loop_core #(
             in_epoch <= 1'b1;
             n_upd <= 32'd0;
             dsum_base <= dsum;
-        end else if (state == S_SWAIT && !booked && phase == P_SAMPLE && s_updated) begin
+        end else if ((state == S_SWAIT && !booked && phase == P_SAMPLE && s_updated) || (res_go && early_now)) begin
             n_upd <= n_upd + 32'd1;
         end else if (state == S_ENDOUT && m_axis_tready && m_axis_tlast) begin
             in_epoch <= 1'b0;
@@ -348,6 +367,7 @@ module gng_loop_core #(
             ins_due <= 1'b0;
             early <= 1'b0;
             k_hold <= 1'b0;
+            nx_v <= 1'b0;
             s_seen <= 1'b0;
             vc <= 16'd0;
             slot <= 0;
@@ -384,6 +404,11 @@ module gng_loop_core #(
             // since its start as it took (the same cycle without stream pauses)
             if (counted) vc <= vc + 16'd1;
             if (sdone) s_seen <= 1'b1;
+            if (ahead && take) begin
+                nx_v <= 1'b1;
+                nx_d <= s_axis_tdata[`GNG_LOOP_Y_LSB+SB-1:0];
+                nx_last <= s_axis_tlast;
+            end
             if (k_hold && (sdone || s_seen) && vc >= scycles) k_hold <= 1'b0;
             lam_m1 <= lam - 1'b1;
             lam_en <= |lam;
@@ -410,13 +435,19 @@ module gng_loop_core #(
                 end else if (host_clear_edges) begin
                     phase <= P_CLEAR;
                     state <= S_SSTART;
+                end else if (nx_v) begin  // the sample taken ahead
+                    cmd_r <= nx_cmd;
+                    last_r <= nx_last;
+                    nx_v <= 1'b0;
+                    phase <= P_SAMPLE;
+                    state <= S_KSTART;
                 end else if (take) begin
                     cmd_r <= sample_cmd;
                     last_r <= s_axis_tlast;
                     phase <= P_SAMPLE;
                     state <= S_KSTART;
                 end
-                S_EARLY: if (take) begin  // an early start waiting for its sample (cycles not counted)
+                S_EARLY: if (take) begin  // an early start waiting for its sample (not counted)
                     cmd_r <= sample_cmd;
                     last_r <= s_axis_tlast;
                     state <= S_KSTART;
@@ -430,6 +461,22 @@ module gng_loop_core #(
                             s_seen <= 1'b0;
                             vc <= 16'd1;
                             state <= S_SWAIT;
+                            if (early_now) begin  // the early start: booked here, the next sweep at once
+                                booked <= 1'b1;
+                                pend <= 1'b1;
+                                if (lam_en) lam_cnt <= lam_cnt + 1'b1;
+                                ins_due <= 1'b0;
+                                early <= 1'b1;
+                                k_hold <= 1'b1;
+                                if (nx_v) begin
+                                    cmd_r <= nx_cmd;
+                                    last_r <= nx_last;
+                                    nx_v <= 1'b0;
+                                    state <= S_KSTART;
+                                end else begin
+                                    state <= S_EARLY;
+                                end
+                            end
                         end
                         P_FLUSH: begin  // the write-back: READ slot 0
                             pend <= 1'b0;
@@ -496,16 +543,6 @@ module gng_loop_core #(
                     pend <= s_updated;
                     if (s_updated && lam_en) lam_cnt <= lam_hit ? 0 : lam_cnt + 1'b1;
                     ins_due <= s_updated && lam_en && lam_hit;  // the lam-th update: an insertion is due
-                    early <= s_updated && !(lam_en && lam_hit) && !last_r;
-                end else if (early_go) begin  // the moves are out: the next sample's sweep starts
-                    k_hold <= 1'b1;
-                    if (take) begin
-                        cmd_r <= sample_cmd;
-                        last_r <= s_axis_tlast;
-                        state <= S_KSTART;
-                    end else begin
-                        state <= S_EARLY;
-                    end
                 end else if (sdone) begin
                     case (phase)
                         P_SAMPLE: begin
