@@ -171,7 +171,8 @@ def _quantisation_error(samples: np.ndarray, nodes: np.ndarray) -> float:
 def _fabric_nodes(frame: list[int], n: int) -> np.ndarray:
     """The valid nodes of a write-back frame (three words a slot), in pixels."""
     frac = SPEC["COORD_FRAC_BITS"]
-    rows = [(frame[3 * i] & ((1 << 20) - 1), frame[3 * i + 1]) for i in range(n) if frame[3 * i] >> 31]
+    rows = [(frame[3 * i] & SPEC["COORD_MAX"], frame[3 * i + 1]) for i in range(n)
+            if frame[3 * i] >> SPEC["LOOP_NODE_VALID_BIT"] & 1]
     return np.array(rows, np.float64).reshape(-1, 2) / (1 << frac)
 
 
