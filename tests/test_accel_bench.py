@@ -63,6 +63,8 @@ def test_bench_accel_json(capsys, shared_dir):
     # parameters 10 (lambda, max_nodes and split too since hw-int), descriptors and start 5, ack 1;
     # status, bytes, CTRL
     assert (a["writes"], a["reads"]) == (16, 3)
+    # the driver's own time: warm replays (the projections') and the real epoch's, both measured
+    assert 0 < a["software_us"] and 0 < a["software_in_situ_us"]
     assert math.isclose(a["bus_us"], 16 * 0.160 + 3 * 0.300, abs_tol=1e-3) and a["irq_us"] == 30
     assert math.isclose(a["us_per_epoch"], a["bus_us"] + 30 + 8 * a["software_us"], rel_tol=1e-3)
     assert math.isclose(loop4["projected_us_per_sample"],

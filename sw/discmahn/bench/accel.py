@@ -175,21 +175,35 @@ def _load_loop(drv: LoopDriver, state: GngState) -> None:
     drv.load([NodeWord(int(x), int(y), 0, True) for x, y in coords])
 
 
-def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
-    """The ARM's share of one epoch of the whole paper subview (parameters, descriptors, start, the wait,
-    status, the tables decoded; the graph kept on chip): register accesses, counted, and the driver's own
-    software time on this machine (the epoch's time less the time inside the MMIO calls and the buffer
-    copies into and out of the simulated DDR, where the model stands in for the device)."""
-    from discmahn_sim.soc import ModelSoc
+SOFTWARE_REPEATS = 5  # warm replays of the driver's epoch timed for its software time: their median
 
-    dev = ModelSoc(AccelOptions.lanes)
-    mmio = CountingMmio(dev)
-    samples_buf, tables_buf = dev.allocate(len(samples)), dev.allocate(table_words(SPEC["N_MAX"], SPEC["DEG_MAX"]))
-    drv = LoopDriver(mmio, samples_buf, tables_buf, interrupt=dev)
-    _load_loop(drv, state)
-    order = samples[np.random.default_rng(1).permutation(len(samples))].astype(np.int64)
+
+class _ReplaySoc:
+    """The device as a finished epoch left it (the tables in the table buffer, STATUS and S2MM_BYTES
+    set), answering the driver's next run of the same epoch without doing its work: a write changes
+    nothing and CTRL reads done. On the board the fabric does the epoch's work, not the ARM; here the
+    model's epoch runs on the same core between the driver's steps and leaves the caches cold, which
+    made the driver's in-situ time 2 to 5 times its own."""
+
+    def __init__(self, dev) -> None:
+        self.dev = dev
+
+    def read(self, offset: int) -> int:
+        value = self.dev.read(offset)
+        return value | 1 << SPEC["SOC_CTRL_DONE_BIT"] if offset == SPEC["SOC_REG_CTRL"] else value
+
+    def write(self, offset: int, value: int) -> None:
+        """Nothing: the epoch's results stay as they are."""
+
+    def wait(self) -> None:
+        """The irq: the epoch is done."""
+
+
+def _software_seconds(mmio: CountingMmio, buffers, run) -> float:
+    """`run()`'s time less the time inside the MMIO calls and the buffers' flush and invalidate (the
+    copies into and out of the simulated DDR, which stand in for the DMA's)."""
     copies = 0.0
-    for buf in (samples_buf, tables_buf):
+    for buf in buffers:
         for name in ("flush", "invalidate"):
             inner = getattr(buf, name)
 
@@ -201,11 +215,42 @@ def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
             setattr(buf, name, timed)
     mmio.reset_counts()
     t0 = time.perf_counter()
-    configure(drv, len(state.weights), GngParams(), insertion=False)
-    drv.run_epoch(order)
+    run()
     elapsed = time.perf_counter() - t0
-    return {"writes": mmio.writes, "reads": mmio.reads,
-            "software_us": round((elapsed - mmio.inner_seconds - copies) * 1e6, 1)}
+    for buf in buffers:
+        for name in ("flush", "invalidate"):
+            delattr(buf, name)
+    return elapsed - mmio.inner_seconds - copies
+
+
+def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
+    """The ARM's share of one epoch of the whole paper subview (parameters, descriptors, start, the wait,
+    status, the tables decoded; the graph kept on chip): register accesses, counted, and the driver's own
+    software time on this machine: the median of SOFTWARE_REPEATS warm replays of the epoch against
+    `_ReplaySoc` (used for the projections), and the time of the real epoch against the model, where
+    the model's work between the driver's steps leaves the caches cold (reported beside it)."""
+    from discmahn_sim.soc import ModelSoc
+
+    dev = ModelSoc(AccelOptions.lanes)
+    buffers = (dev.allocate(len(samples)), dev.allocate(table_words(SPEC["N_MAX"], SPEC["DEG_MAX"])))
+    drv = LoopDriver(CountingMmio(dev), *buffers, interrupt=dev)
+    _load_loop(drv, state)
+    order = samples[np.random.default_rng(1).permutation(len(samples))].astype(np.int64)
+
+    def epoch(driver: LoopDriver) -> None:
+        configure(driver, len(state.weights), GngParams(), insertion=False)
+        driver.run_epoch(order)
+
+    in_situ = _software_seconds(drv.mmio, buffers, lambda: epoch(drv))
+    accesses = {"writes": drv.mmio.writes, "reads": drv.mmio.reads}
+    replay = _ReplaySoc(dev)
+    warm = []
+    for _ in range(SOFTWARE_REPEATS):
+        again = LoopDriver(CountingMmio(replay), *buffers, interrupt=replay)
+        warm.append(_software_seconds(again.mmio, buffers, lambda: epoch(again)))
+        assert {"writes": again.mmio.writes, "reads": again.mmio.reads} == accesses
+    return {**accesses, "software_us": round(float(np.median(warm)) * 1e6, 1),
+            "software_in_situ_us": round(in_situ * 1e6, 1)}
 
 
 def _arm_epoch(measured: dict[str, float], args: argparse.Namespace, epoch_samples: int) -> dict[str, float]:
