@@ -41,6 +41,8 @@ GAIN_ONE = SPEC["GAIN_ONE"]
 DSUM_MASK = (1 << SPEC["DSUM_BITS"]) - 1
 RES_FOUND = 1 << SPEC["RES_FOUND_BIT"]
 FIXUP_MAX = SPEC["DEG_MAX"] + 1  # the nodes a sweep moves: the winner's neighbours and the winner
+FIXUP_RW = SPEC["FIXUP_PIPE"] - 3  # the fix-up unit's stages from its read to its write (gng_kernel's U_RW,
+#   which it checks against FIXUP_PIPE)
 
 
 @numba.njit(cache=True)
@@ -342,7 +344,7 @@ class KernelModel:
         # (an early sweep's unit starts at its gate, counted from its first row)
         lanes = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
         if early:
-            fixup = max(rows - 10, SPEC["FIXUP_EARLY_GATE"]) + len(moved) + SPEC["FIXUP_PIPE"] if moved else 0
+            fixup = max(rows - 1 - FIXUP_RW, SPEC["FIXUP_EARLY_GATE"]) + len(moved) + SPEC["FIXUP_PIPE"] if moved else 0
         else:
             fixup = len(moved) + SPEC["FIXUP_PIPE"] - rwait if moved else 0
         pipe = max(lanes, fixup)
@@ -362,7 +364,7 @@ class KernelModel:
             self.replayed = True
             found2, win, sec, wd2, _, _, _ = self._pass(
                 rows, self.list_idx, self.list_kill, 0, False, False, [], cfg, smp_x, smp_y)
-            result += rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["REPLAY_OVERHEAD"]
+            result += lanes + SPEC["REPLAY_OVERHEAD"]
         elif self.late or hold_until > result:
             waited = max(0, hold_until - result - SPEC["HOLD_MIN_CYCLES"])
             self.held[0] += int(waited > 0)
@@ -378,7 +380,7 @@ class KernelModel:
                 found2, win, sec, wd2, _, _, _ = self._pass(
                     rows, self.list_idx, self.list_kill, self.list_len, False, False, [], cfg, smp_x, smp_y)
                 self.list_len = 0
-                result += rows + SPEC["SWEEP_PIPE"] + self.tree_levels + SPEC["REPLAY_OVERHEAD"]  # no moves
+                result += lanes + SPEC["REPLAY_OVERHEAD"]  # no moves
         self.result_cycles = result + rwait
         # the kernel's count runs on while the root unit does (the MMIO host waits for both)
         self.cycles = self.result_cycles + (SPEC["SQRT_CYCLES"] + SPEC["ADD_READY_CYCLES"] - 1 if found2 else 1)

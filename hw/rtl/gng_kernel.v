@@ -546,14 +546,14 @@ module gng_kernel #(
     wire [31:0]   u8_rw = {{(32-IW){1'b0}}, u8_i} >> LB;
     /* verilator lint_on UNUSEDSIGNAL */
     // the unit issues while a sweep (not a replay) runs: from its start, or in an early sweep from its
-    // gate on (u_gate = max(R - 10, FIXUP_EARLY_GATE) row and drain cycles: its writes land after the
+    // gate on (u_gate = max(R - 1 - U_RW, FIXUP_EARLY_GATE) row and drain cycles: its writes land after the
     // lanes' last row read, so the lanes see every late move's old position whenever the move arrives)
     wire          u_act = (state == S_RWAIT || state == S_SWEEP || state == S_DRAIN) && !replay &&
                           (!sw_early || ucnt == u_gate);
     wire          u_has = u_wp || (u_mvj < mv_len);
     /* verilator lint_off UNUSEDSIGNAL */
     wire [31:0]   lr32 = {{(32-CNTW){1'b0}}, last_row_next};
-    wire [31:0]   gate32 = (lr32 > 9 + GM) ? lr32 - 32'd9 : GM;
+    wire [31:0]   gate32 = (lr32 > U_RW + GM) ? lr32 - U_RW : GM;  // max(R - 1 - U_RW, GM)
     /* verilator lint_on UNUSEDSIGNAL */
     // a node issued now is read when the node issued U_RW cycles before writes: never in one cycle (the
     // second port has one address), so an issue waits a cycle then (only when the moves came with a gap:
