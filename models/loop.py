@@ -127,6 +127,8 @@ class LoopModel:
         # (an early start: the next sample, accepted ahead, starts its sweep LOOP_EARLY_START after this
         # result, its LOOP_SAMPLE_OVERHEAD included)
         end = seq_start + (SPEC["LOOP_EARLY_START"] - SPEC["LOOP_SAMPLE_OVERHEAD"] if early else s)
+        if early:  # the kernel takes the early start in its done state, with the result strobe
+            self.k_free = seq_start + SPEC["LOOP_EARLY_START"]
         cost = end - self.cycles
         self.inserted.append(-1)
         if due:

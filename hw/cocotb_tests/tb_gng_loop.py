@@ -17,7 +17,7 @@ import cocotb
 from cocotb.triggers import ClockCycles, RisingEdge
 from discmahn_sim.axil import AxilPort
 from tb_gng_loop_core import (LANES, N_MAX, Harness, _samples, _start, corners_on, fixup_on,
-                              insertion_epochs_on, random_epochs_on, replays_on)
+                              insertion_epochs_on, late_samples_on, random_epochs_on, replays_on)
 
 from discmahn_models.soc import count_held, inv_decay_held
 from discmahn_models.spec import SPEC
@@ -42,6 +42,7 @@ class AxilHarness(Harness):
         u_seq = self.dut.u_loop.u_core.u_seq
         self.mark_signals = (u_seq.mark_push, u_seq.mark_kill, u_seq.mark_word)
         self.replay_signal = self.dut.u_loop.u_core.u_kernel.replay
+        self.early_signals = (self.dut.u_loop.u_core.early_go, self.dut.u_loop.u_core.early_wait)
 
     async def reset(self) -> None:
         """Reset clears the registers and the irq enable: written again, as a driver would."""
@@ -99,6 +100,11 @@ async def two_nodes_ties_and_reset(dut) -> None:
 @cocotb.test()
 async def replays(dut) -> None:
     await replays_on(await _start(dut, 11, harness=AxilHarness))
+
+
+@cocotb.test()
+async def late_samples(dut) -> None:
+    await late_samples_on(await _start(dut, 23, harness=AxilHarness))
 
 
 @cocotb.test()

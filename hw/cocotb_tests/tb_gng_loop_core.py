@@ -10,7 +10,8 @@ The errors' lazy gain at its boundaries: decay 1.0 (no renormalisation), decay j
 almost every sample, pending adds applied on the very sweep that shifts, errors near saturation).
 The fix-up unit: a hub with DEG_MAX neighbours, four moved nodes in one row (lanes 0 and L - 1 among
 them), DEG_MAX + 1 nodes moved a sweep, moved nodes as the next winner and second, the unit setting the
-sweep's length (the model's coverage counters required)."""
+sweep's length (the model's coverage counters required). The early start with its sample there (with the
+result strobe) and without it (S_EARLY), under a source stalling 97 % of the cycles (both required)."""
 from __future__ import annotations
 
 import itertools
@@ -62,6 +63,8 @@ class Harness:
         self.marks: list[tuple[bool, int]] = []  # the sequencer's (kill, word) pushes: moved and killed nodes
         self.replays: list[bool] = []  # per search result taken: a replay ran since the last one
         self.replay_seen = False  # a replay started since the last result (a reset forgets it)
+        # early starts: taken with the result strobe (the sample there), waited for in S_EARLY (not there)
+        self.early_cover = {"go": 0, "wait": 0}
         self.epochs = 0
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
         self.cfg: dict[str, int] = {}
@@ -76,6 +79,7 @@ class Harness:
         self.ins_signals = (dut.trace_ins, dut.trace_ins_slot)
         self.mark_signals = (dut.u_seq.mark_push, dut.u_seq.mark_kill, dut.u_seq.mark_word)
         self.replay_signal = dut.u_kernel.replay
+        self.early_signals = (dut.early_go, dut.early_wait)
         Clock(dut.clk, 10, unit="ns").start()
 
     async def set_params(self, cfg: dict[str, int]) -> None:
@@ -125,6 +129,8 @@ class Harness:
                 self.replay_seen = False
             if int(self.ins_signals[0].value):
                 self.ins.append(int(self.ins_signals[1].value))
+            self.early_cover["go"] += int(self.early_signals[0].value)
+            self.early_cover["wait"] += int(self.early_signals[1].value)
             push, kill, word = self.mark_signals
             if int(push.value):
                 self.marks.append((bool(int(kill.value)), int(word.value)))
@@ -343,6 +349,25 @@ async def fixup_on(h: Harness) -> None:
     assert all(got.values()), got
 
 
+async def late_samples_on(h: Harness) -> None:
+    """The early start with the sample there (taken ahead: the sweep starts with the result strobe) and
+    without it (the sample arrives after the strobe: S_EARLY, the strobe's cycle and the wait not counted),
+    under a source that stalls 97 % of the cycles: every sample's working cycles equal to the pause-free
+    model's either way, and both cases required. Shared with tb_gng_loop."""
+    rng = random.Random(20)
+    await h.configure(min(12, N_MAX), 20)
+    h.cfg["min_dist2"] = 0
+    await h.set_params({"min_dist2": 0})
+    await h.load(_samples(rng, min(12, N_MAX), 64))
+    h.source.set_pause_generator(_pauses(random.Random(21), 0.97))
+    cover = dict(h.early_cover)
+    await h.epoch(_samples(rng, 60, 64))
+    h.source.set_pause_generator(_pauses(random.Random(22), 0.3))
+    got = {k: v - cover[k] for k, v in h.early_cover.items()}
+    h.dut._log.info(f"early starts: {got}")
+    assert all(got.values()), got
+
+
 async def gain_boundaries_on(h: Harness) -> None:
     """The lazy error gain at its edges (RTL == model for every word, the gain word of the write-back's
     tail included): decay 1.0 never renormalises (H stays 1.0); 1 / decay at its largest (decay just above
@@ -376,6 +401,11 @@ async def gain_boundaries(dut) -> None:
 @cocotb.test()
 async def replays(dut) -> None:
     await replays_on(await _start(dut, 11))
+
+
+@cocotb.test()
+async def late_samples(dut) -> None:
+    await late_samples_on(await _start(dut, 23))
 
 
 @cocotb.test()

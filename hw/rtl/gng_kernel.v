@@ -16,7 +16,8 @@
 // sweep after it; shifted by the renormalisations since its search (nr, the applying sweep's included),
 // after the row's own shift, so the error is NeuPy's whichever sweep applies it. A sweep that applies an
 // add whose value is not ready yet waits (S_RWAIT), and a result waits while the root unit is busy with
-// the last one (S_HOLD). At most two adds are pending.
+// the last one (S_HOLD), both counted in the loop's working cycles (`tick`). At most two adds are pending.
+// A sweep may start in the done state of a search (the loop's early start with the result strobe).
 // Early start (gng_loop_core): moves pushed with mark_late go to the fix-up unit alone (the lanes read
 // their old positions; the unit starts late enough that its write-backs land after the last row read),
 // kills pushed with mark_late go to a late list that the running sweep does not apply. A stale late move
@@ -51,6 +52,7 @@ module gng_kernel #(
     input  wire                          mark_late,  // a kill pushed now goes to the late list
     input  wire [31:0]                   mark_word,
     input  wire                          hold,       // a search's result waits while high
+    input  wire                          tick,       // a working cycle of the loop (the root unit counts them)
     output wire                          busy,
     output reg                           done,
     output reg                           res_ready,  // a search's res_win is valid (one cycle, before done)
@@ -109,6 +111,9 @@ module gng_kernel #(
         end
         if (`GNG_GAIN_BITS != 32 || `GNG_GAIN_FRAC_BITS != 30 || `GNG_SQRT_BITS != 21) begin : g_bad_gain
             GNG_GAIN_must_be_Q2_30_and_the_root_21_bits_as_the_split_products_assume bad_parameter();
+        end
+        if (`GNG_SQRT_CYCLES + `GNG_ADD_READY_CYCLES > 32) begin : g_bad_root_wait
+            GNG_SQRT_CYCLES_plus_ADD_READY_CYCLES_must_fit_the_root_units_5_bit_wait bad_parameter();
         end
     endgenerate
 
@@ -193,7 +198,11 @@ module gng_kernel #(
     reg [2:0]     gc;
     // the root unit: the distance sum in two halves, the root times the search's H into a slot
     reg [1:0]     rt_st;
-    reg           rt_busy;            // from a root's start to its add's values ready
+    // from a root's start to its add's values ready, in working cycles (`tick`): a cycle the loop does not
+    // count (waiting for a sample) does not shorten the wait of a result or a sweep behind it
+    reg [4:0]     rt_wait;
+    wire          rt_busy = (rt_wait != 5'd0);
+    localparam [4:0] RT_WAIT = `GNG_SQRT_CYCLES + `GNG_ADD_READY_CYCLES - 1;
     reg           rt_has;
     reg           rt_slot;
     reg           dcarry;
@@ -658,7 +667,7 @@ module gng_kernel #(
     // kill among the winner and second
     wire          res_now = (finish && f_search && (replay || (!wait_late && !mv_hit))) || (hold_over && !hit_r);
     wire          replay_go = (hold_over && hit_r) || mv_replay;
-    wire          run_clear = ((state == S_IDLE) && start) || replay_go;
+    wire          run_clear = ((state == S_IDLE || state == S_DONE) && start) || replay_go;
     // the running result is cleared a cycle after the start (or the replay's go): no row reaches the
     // merge that early (SWEEP_PIPE), and merging neutral keys meanwhile changes nothing; so the start's
     // decode (an input from the core's state) does not feed the merge's comparison in the same cycle
@@ -800,7 +809,7 @@ module gng_kernel #(
             app <= 2'b00;
             same_r <= 1'b0;
             rt_st <= 2'd0;
-            rt_busy <= 1'b0;
+            rt_wait <= 5'd0;
             rt_has <= 1'b0;
             rt_slot <= 1'b0;
             res_win <= 32'd0;
@@ -876,13 +885,17 @@ module gng_kernel #(
                     for (ps = 0; ps < 2; ps = ps + 1) begin  // constant indices (a variable one is an adder)
                         if (rt_has && rt_slot == ps[0]) begin
                             pa_val[ps] <= root_h;
-                            pa_rdy[ps] <= 1'b1;
                         end
                     end
-                    rt_busy <= 1'b0;
                     rt_st <= 2'd0;
                 end
             endcase
+            // the root unit's wait, in working cycles: its value is in by then (the unit runs in real time)
+            if (tick && rt_wait != 5'd0) begin
+                rt_wait <= rt_wait - 5'd1;
+                for (ps = 0; ps < 2; ps = ps + 1)
+                    if (rt_wait == 5'd1 && rt_has && rt_slot == ps[0]) pa_rdy[ps] <= 1'b1;
+            end
             // the gain step after a decay sweep's start (gh set there): products, low sum, H
             if (gc != 3'd0) gc <= (gc == 3'd4) ? 3'd0 : gc + 3'd1;
             if (gc == 3'd1) gi <= inv_decay[GB-1:GB/2];
@@ -890,7 +903,8 @@ module gng_kernel #(
             if (gc == 3'd3) {gt_c, gt_lo} <= {1'b0, gm[GB/2+7:0]} + {1'b0, gl[GB/2+7:0]};
             if (gc == 3'd4) gain <= {gt_hi[GB/2+5:0], gt_lo[GB/2+7:GF-16]};
             case (state)
-                S_IDLE: if (start) begin
+                S_IDLE, S_DONE: if (start) begin  // S_DONE: an early start at its result strobe
+                    done <= (state == S_DONE);
                     cmd_r <= cmd;
                     rd_row <= 0;
                     last_row <= last_row_next;
@@ -924,6 +938,9 @@ module gng_kernel #(
                         `GNG_OP_CLEAR: state <= S_CLEAR;
                         default: state <= S_DONE;
                     endcase
+                end else if (state == S_DONE) begin
+                    done <= 1'b1;
+                    state <= S_IDLE;
                 end
                 S_RWAIT: begin  // an applied add's root is not in yet: the sweep starts when it is
                     if ((app & ~pa_rdy) == 2'b00) state <= S_SWEEP;
@@ -999,16 +1016,13 @@ module gng_kernel #(
                     prev_x <= 0;
                     prev_y <= 0;
                 end
-                default: begin  // S_DONE
-                    done <= 1'b1;
-                    state <= S_IDLE;
-                end
+                default: state <= S_IDLE;
             endcase
             // a released result: the pending winner's move for the next sweep, its root and error add
             if (res_now) begin
                 res_ready <= 1'b1;
                 g_cap <= gain;
-                rt_busy <= found2;
+                rt_wait <= found2 ? RT_WAIT : 5'd0;
                 res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, fm2[IW-1:0],
                                      skip, {(`GNG_INDEX_BITS-IW){1'b0}}, fm1[IW-1:0]} : 32'd0;
                 rt_has <= found2 && !skip;

@@ -7,8 +7,9 @@
 //      killed), while the kernel's square root runs in the background (the winner's error add is a
 //      pending item of a later sweep).
 // Early start: after an update that is neither an insertion point nor the epoch's last sample (decided
-// from the result word, as the sequencer decides `updated`), the next sample's sweep starts the cycle
-// after the result (the sample accepted ahead while the sweep ran) and runs beside the whole update;
+// from the result word, as the sequencer decides `updated`), the next sample's sweep starts with the
+// result strobe (the sample accepted ahead while the sweep ran; the kernel takes the start in its done
+// state) and runs beside the whole update;
 // that update's marks go to the kernel as late ones (mark_late: the moves to its fix-up unit, the kills
 // to its late list) and the sweep's result is held (k_hold) until the update is finished, in working
 // cycles (see `cycles`): then a stale late move in the lanes' pair, or a late kill as winner or second,
@@ -39,9 +40,10 @@
 // by TREADY low): a sample costs the kernel's sweep up to its result + the sequencer's command +
 // LOOP_SAMPLE_OVERHEAD, or after an early start up to the next sweep's start (LOOP_EARLY_START) and the
 // next result waits for the update's end; a sample accepted ahead costs no cycle, one waited for in
-// S_EARLY neither. That end is taken in working cycles (the sequencer's cycle count
-// against the working cycles since its start), so neither the kill list nor the hold depends on the
-// stream's pauses.
+// S_EARLY neither (nor the strobe's cycle then: its start comes at the same working cycle). That end is
+// taken in working cycles (the sequencer's cycle count against the working cycles since its start), and
+// so is the kernel's root unit (its `tick`), so neither the kill list, the hold nor the root's wait
+// depends on the stream's pauses.
 // Reset clears the registers, not the node and edge memories (block RAM): clear both first.
 `timescale 1ns / 1ps
 `default_nettype none
@@ -104,6 +106,9 @@ module gng_loop_core #(
     generate
         if (N_MAX < 4 || N_MAX < LANES || N_MAX > (1 << `GNG_MARK_ENTRY_BITS) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
             GNG_LOOP_N_MAX_must_be_a_power_of_two_from_max_4_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
+        end
+        if (`GNG_LOOP_EARLY_START != 0) begin : g_bad_early_start
+            GNG_LOOP_EARLY_START_must_be_0_the_early_start_goes_with_the_result_strobe bad_parameter();
         end
         if (2 * (DEG + 1) > `GNG_LIST_MAX) begin : g_bad_list
             GNG_LOOP_LIST_MAX_must_hold_two_samples_marks_2_DEG_plus_2 bad_parameter();
@@ -176,12 +181,17 @@ module gng_loop_core #(
     wire seq_go = (state == S_SSTART) || res_go;
     // the sequencer's decision, from the result itself (gng_loop_seq's `updated`): an update that is
     // neither an insertion point nor the epoch's last sample starts the next sample's sweep at once (the
-    // early start, LOOP_EARLY_START cycles after the result), with the sample accepted ahead (nx_*,
+    // early start, LOOP_EARLY_START = 0 cycles after the result strobe), with the sample accepted ahead (nx_*,
     // taken while the sweep runs); the update's marks then arrive while that sweep runs (the moves to the
     // kernel's fix-up unit, the kills to its late list)
     wire upd_now = res_win[`GNG_RES_FOUND_BIT] && !res_win[`GNG_RES_SKIP_BIT]
                    && res_win[IW-1:0] != res_win[`GNG_RES_SECOND_LSB +: IW];
     wire early_now = upd_now && !(lam_en && lam_hit) && !last_r;
+    // the early start with the sample taken ahead goes at the result strobe itself (LOOP_EARLY_START = 0:
+    // the kernel takes it in its S_DONE); without the sample the strobe's cycle is not counted, so the
+    // start after S_EARLY comes at the same working cycle
+    wire early_go = res_go && early_now && nx_v;
+    wire early_wait = res_go && early_now && !nx_v;
     wire ahead = (state == S_KWAIT) && (phase == P_SAMPLE) && !kres && !nx_v && !last_r;
     wire wait_rdy = ((state == S_IDLE) && !host_start && !host_clear_edges && !nx_v) || (state == S_EARLY);
     assign s_axis_tready = wait_rdy || ahead;
@@ -190,7 +200,7 @@ module gng_loop_core #(
     wire held = m_axis_tvalid && !m_axis_tready;
     // waiting for a sample is not counted (and S_EARLY's take neither: the early start's sample taken
     // ahead costs no cycle, so one taken late must not either); a sample taken ahead costs nothing
-    wire wait_in = (wait_rdy && !take) || (state == S_EARLY);
+    wire wait_in = (wait_rdy && !take) || (state == S_EARLY) || early_wait;
     wire counted = !wait_in && !held;
     wire [31:0] sample_cmd = (OP_SWEEP << `GNG_CMD_OP_LSB) | (32'd1 << `GNG_CMD_SEARCH_BIT)
                              | ({31'd0, pend} << `GNG_CMD_DECAY_BIT)
@@ -221,11 +231,11 @@ module gng_loop_core #(
     wire [DEG-1:0]    s_valid;
     wire [DEG*IW-1:0] s_nb;
     gng_kernel #(.LANES(LANES), .N_MAX(N_MAX)) u_kernel (
-        .clk(clk), .rst(rst), .start(state == S_KSTART), .cmd(cmd_r),
+        .clk(clk), .rst(rst), .start((state == S_KSTART && !kbusy) || early_go), .cmd(early_go ? nx_cmd : cmd_r),
         .arg0(arg0_r), .arg1(arg1_r), .arg2(arg2_r), .arg3(arg3_r),
         .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .inv_decay(inv_decay),
-        .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(early),
-        .mark_word(mark_word), .hold(k_hold),
+        .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(early || early_go),
+        .mark_word(mark_word), .hold(k_hold), .tick(counted),
         .busy(kbusy), .done(kdone), .res_ready(kres),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
@@ -465,7 +475,7 @@ module gng_loop_core #(
                             booked <= 1'b0;
                             early <= 1'b0;
                             s_seen <= 1'b0;
-                            vc <= 16'd1;
+                            vc <= early_wait ? 16'd0 : 16'd1;  // working cycles since the sequencer's start
                             state <= S_SWAIT;
                             if (early_now) begin  // the early start: booked here, the next sweep at once
                                 booked <= 1'b1;
@@ -474,11 +484,11 @@ module gng_loop_core #(
                                 ins_due <= 1'b0;
                                 early <= 1'b1;
                                 k_hold <= 1'b1;
-                                if (nx_v) begin
+                                if (nx_v) begin  // the kernel took it with the strobe (early_go)
                                     cmd_r <= nx_cmd;
                                     last_r <= nx_last;
                                     nx_v <= 1'b0;
-                                    state <= S_KSTART;
+                                    state <= S_KWAIT;
                                 end else begin
                                     state <= S_EARLY;
                                 end
