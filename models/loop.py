@@ -39,6 +39,9 @@ class LoopModel:
         self.kernel = KernelModel(lanes, n_max)
         self.seq = LoopSequencerModel(n_max, deg)
         self.n_max, self.deg = n_max, deg
+        # the benches' coverage of the early starts (kept across resets): with the release (H < 2), of
+        # them after a result without an update, and with the strobe (an update, H >= 2)
+        self.start_cover = {"release": 0, "release_no_update": 0, "strobe": 0}
         self.reset()
 
     def reset(self) -> None:
@@ -109,12 +112,21 @@ class LoopModel:
         self.pend = self.seq.updated
         self.n_upd += int(self.pend)
         due = False
+        # the next sample's sweep at once: after any result that is neither a possible lambda-th update nor
+        # the epoch's last, while H < 2 (with the release, LOOP_AUTO_START); else after such an update
+        # (with the strobe, LOOP_EARLY_START)
+        lam = cfg.get("lam", 0)
+        elig = not last and not (lam and self.lam_cnt >= lam - 1)
+        auto = elig and self.kernel.gain < 2 * SPEC["GAIN_ONE"]
         if self.pend and cfg.get("lam", 0):
             due = self.lam_cnt >= cfg["lam"] - 1  # >=: a smaller lam written mid-run is due at once
             self.lam_cnt = 0 if due else self.lam_cnt + 1
         # the next sample starts as soon as the moves are out, unless an insertion or the flush follows;
         # the kills then go to the kernel's late list
-        early = self.pend and not due and not last
+        early = auto or (self.pend and elig)
+        self.start_cover["release"] += int(auto)
+        self.start_cover["release_no_update"] += int(auto and not self.pend)
+        self.start_cover["strobe"] += int(early and not auto)
         per = SPEC["MARKS_PER_WORD"]
         self.marks += self.seq.marks
         for kill, mark in self.seq.marks:
@@ -126,9 +138,10 @@ class LoopModel:
         self.hold_low = seq_start + s + SPEC["LOOP_HOLD_OVERHEAD"] if early else 0
         # (an early start: the next sample, accepted ahead, starts its sweep LOOP_EARLY_START after this
         # result, its LOOP_SAMPLE_OVERHEAD included)
-        end = seq_start + (SPEC["LOOP_EARLY_START"] - SPEC["LOOP_SAMPLE_OVERHEAD"] if early else s)
-        if early:  # the kernel takes the early start in its done state, with the result strobe
-            self.k_free = seq_start + SPEC["LOOP_EARLY_START"]
+        offset = SPEC["LOOP_AUTO_START"] if auto else SPEC["LOOP_EARLY_START"]
+        end = seq_start + (offset - SPEC["LOOP_SAMPLE_OVERHEAD"] if early else s)
+        if early:  # the kernel takes the early start at the release or in its done state, with the strobe
+            self.k_free = seq_start + offset
         cost = end - self.cycles
         self.inserted.append(-1)
         if due:

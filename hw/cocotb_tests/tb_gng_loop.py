@@ -42,7 +42,8 @@ class AxilHarness(Harness):
         u_seq = self.dut.u_loop.u_core.u_seq
         self.mark_signals = (u_seq.mark_push, u_seq.mark_kill, u_seq.mark_word)
         self.replay_signal = self.dut.u_loop.u_core.u_kernel.replay
-        self.early_signals = (self.dut.u_loop.u_core.early_go, self.dut.u_loop.u_core.early_wait)
+        core = self.dut.u_loop.u_core
+        self.early_signals = (core.early_go, core.early_wait, core.k_auto)
 
     async def reset(self) -> None:
         """Reset clears the registers and the irq enable: written again, as a driver would."""

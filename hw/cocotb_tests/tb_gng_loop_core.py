@@ -63,8 +63,9 @@ class Harness:
         self.marks: list[tuple[bool, int]] = []  # the sequencer's (kill, word) pushes: moved and killed nodes
         self.replays: list[bool] = []  # per search result taken: a replay ran since the last one
         self.replay_seen = False  # a replay started since the last result (a reset forgets it)
-        # early starts: taken with the result strobe (the sample there), waited for in S_EARLY (not there)
-        self.early_cover = {"go": 0, "wait": 0}
+        # early starts: with the result's release (the kernel's auto start), with the result strobe (the
+        # sample came a cycle late, or H >= 2), waited for in S_EARLY (not there) or uncounted at the strobe
+        self.early_cover = {"auto": 0, "go": 0, "wait": 0}
         self.epochs = 0
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
         self.cfg: dict[str, int] = {}
@@ -79,7 +80,7 @@ class Harness:
         self.ins_signals = (dut.trace_ins, dut.trace_ins_slot)
         self.mark_signals = (dut.u_seq.mark_push, dut.u_seq.mark_kill, dut.u_seq.mark_word)
         self.replay_signal = dut.u_kernel.replay
-        self.early_signals = (dut.early_go, dut.early_wait)
+        self.early_signals = (dut.early_go, dut.early_wait, dut.k_auto)
         Clock(dut.clk, 10, unit="ns").start()
 
     async def set_params(self, cfg: dict[str, int]) -> None:
@@ -131,6 +132,7 @@ class Harness:
                 self.ins.append(int(self.ins_signals[1].value))
             self.early_cover["go"] += int(self.early_signals[0].value)
             self.early_cover["wait"] += int(self.early_signals[1].value)
+            self.early_cover["auto"] += int(self.early_signals[2].value)
             push, kill, word = self.mark_signals
             if int(push.value):
                 self.marks.append((bool(int(kill.value)), int(word.value)))
@@ -350,20 +352,24 @@ async def fixup_on(h: Harness) -> None:
 
 
 async def late_samples_on(h: Harness) -> None:
-    """The early start with the sample there (taken ahead: the sweep starts with the result strobe) and
-    without it (the sample arrives after the strobe: S_EARLY, the strobe's cycle and the wait not counted),
-    under a source that stalls 97 % of the cycles: every sample's working cycles equal to the pause-free
-    model's either way, and both cases required. Shared with tb_gng_loop."""
+    """The early start with the sample there (taken ahead: the sweep starts with the result's release),
+    a cycle late (with the strobe, the strobe's cycle not counted) and without it (S_EARLY, the strobe's
+    cycle, the wait and the start's cycle not counted), under a source that stalls 97 % of the cycles:
+    every sample's working cycles equal to the pause-free model's either way, and all three cases
+    required, and starts after results without an update (skips: min_dist2 9 px²). Shared with
+    tb_gng_loop."""
     rng = random.Random(20)
     await h.configure(min(12, N_MAX), 20)
-    h.cfg["min_dist2"] = 0
-    await h.set_params({"min_dist2": 0})
+    h.cfg["min_dist2"] = 9 << 16
+    await h.set_params({"min_dist2": 9 << 16})
     await h.load(_samples(rng, min(12, N_MAX), 64))
     h.source.set_pause_generator(_pauses(random.Random(21), 0.97))
     cover = dict(h.early_cover)
-    await h.epoch(_samples(rng, 60, 64))
+    starts = dict(h.model.start_cover)
+    await h.epoch(_samples(rng, 150, 64))
     h.source.set_pause_generator(_pauses(random.Random(22), 0.3))
     got = {k: v - cover[k] for k, v in h.early_cover.items()}
+    got.update({k: v - starts[k] for k, v in h.model.start_cover.items() if k != "strobe"})
     h.dut._log.info(f"early starts: {got}")
     assert all(got.values()), got
 
@@ -383,6 +389,7 @@ async def gain_boundaries_on(h: Harness) -> None:
         await h.set_params({"inv_decay": inv, "min_dist2": 0})
         await h.load(_samples(rng, 6, 64), errors)
         shifts, on_shift, twice = kern.shifts, kern.applied_on_shift, kern.applied_by_nr[2]
+        strobe = h.model.start_cover["strobe"]
         for _ in range(2):  # two epochs back to back: H kept on chip
             await h.epoch(_samples(rng, max(N_SAMPLES // 10, 30), 64))
         if inv == ONE:
@@ -391,6 +398,8 @@ async def gain_boundaries_on(h: Harness) -> None:
             assert kern.shifts - shifts > N_SAMPLES // 12 and kern.applied_on_shift > on_shift \
                 and kern.applied_by_nr[2] > twice, (kern.shifts - shifts, kern.applied_on_shift - on_shift,
                                                     kern.applied_by_nr[2] - twice)
+            # H >= 2 before a sweep: the next sweep after an update starts with the strobe, not the release
+            assert h.model.start_cover["strobe"] > strobe, h.model.start_cover
 
 
 @cocotb.test()

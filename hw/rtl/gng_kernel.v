@@ -17,7 +17,9 @@
 // after the row's own shift, so the error is NeuPy's whichever sweep applies it. A sweep that applies an
 // add whose value is not ready yet waits (S_RWAIT), and a result waits while the root unit is busy with
 // the last one (S_HOLD), both counted in the loop's working cycles (`tick`). At most two adds are pending.
-// A sweep may start in the done state of a search (the loop's early start with the result strobe).
+// A sweep may start in the done state of a search (the loop's early start with the result strobe), or
+// from a search's release itself (auto_ok: H < 2, so it shifts nothing; its decay step follows a cycle
+// later from the released result, which is its pending winner and whose add it sees).
 // Early start (gng_loop_core): moves pushed with mark_late go to the fix-up unit alone (the lanes read
 // their old positions; the unit starts late enough that its write-backs land after the last row read),
 // kills pushed with mark_late go to a late list that the running sweep does not apply. A stale late move
@@ -53,9 +55,11 @@ module gng_kernel #(
     input  wire [31:0]                   mark_word,
     input  wire                          hold,       // a search's result waits while high
     input  wire                          tick,       // a working cycle of the loop (the root unit counts them)
+    input  wire                          auto_ok,    // a search's release starts the next search sweep (cmd)
     output wire                          busy,
     output reg                           done,
     output reg                           res_ready,  // a search's res_win is valid (one cycle, before done)
+    output reg                           res_auto,   // with res_ready: the next sweep started at the release
     output reg  [31:0]                   res_win,
     output reg  [31:0]                   res_max,
     output reg  [`GNG_ERR_BITS-1:0]      res_maxerr,
@@ -183,6 +187,7 @@ module gng_kernel #(
     reg           same_r;
     reg [AW_-1:0] xv0, xv1;
     reg           dsh;                // the sweep renormalises: it started with decay and H >= 2
+    reg           step_nx;            // the decay step of a sweep started from a release, next cycle
     reg           shr;                // its lanes shift (not in a replay), registered for stage B
     // the gain step after a decay sweep's start: gh = H, halved if it was 2 or more, times INV_DECAY in two
     // halves on one multiplier (gi: the low half, then the high one), their sum in two carry chains, H
@@ -667,7 +672,11 @@ module gng_kernel #(
     // kill among the winner and second
     wire          res_now = (finish && f_search && (replay || (!wait_late && !mv_hit))) || (hold_over && !hit_r);
     wire          replay_go = (hold_over && hit_r) || mv_replay;
-    wire          run_clear = ((state == S_IDLE || state == S_DONE) && start) || replay_go;
+    // the loop's next search sweep from a search's release itself (auto_ok: the sample there, no possible
+    // lambda-th update, not the epoch's last, H < 2, so it shifts nothing): the release's cycle, with
+    // everything else of the loop quiet (the hold over, the root unit free)
+    wire          auto_go = res_now && auto_ok;
+    wire          run_clear = ((state == S_IDLE || state == S_DONE) && start) || replay_go || auto_go;
     // the running result is cleared a cycle after the start (or the replay's go): no row reaches the
     // merge that early (SWEEP_PIPE), and merging neutral keys meanwhile changes nothing; so the start's
     // decode (an input from the core's state) does not feed the merge's comparison in the same cycle
@@ -762,6 +771,7 @@ module gng_kernel #(
         gm <= gh * gi;
         done <= 1'b0;
         res_ready <= 1'b0;
+        res_auto <= 1'b0;
         if (rst) begin
             state <= S_IDLE;
             cmd_r <= 32'd0;
@@ -810,6 +820,7 @@ module gng_kernel #(
             same_r <= 1'b0;
             rt_st <= 2'd0;
             rt_wait <= 5'd0;
+            step_nx <= 1'b0;
             rt_has <= 1'b0;
             rt_slot <= 1'b0;
             res_win <= 32'd0;
@@ -1018,8 +1029,33 @@ module gng_kernel #(
                 end
                 default: state <= S_IDLE;
             endcase
+            // the next search sweep from the release (auto_go): as a start, with the released winner as its
+            // pending one, no shift (H < 2) and its decay step a cycle later (step_nx: the result's update)
+            step_nx <= auto_go && found2 && !skip;
+            if (step_nx) begin
+                gh <= gain;
+                gi <= inv_decay[GB/2-1:0];
+                gc <= 3'd1;
+            end
+            if (auto_go) begin
+                cmd_r <= cmd;
+                rd_row <= 0;
+                last_row <= last_row_next;
+                u_wp <= found2 && !skip;
+                u_mvj <= 5'd0;
+                sw_early <= 1'b1;
+                ucnt <= 0;
+                u_gate <= gate32[UCW-1:0];
+                app <= app_next;
+                same_r <= (&app_next) && pa_idx[0] == pa_idx[1];
+                pa_v <= pa_v & ~app_next;
+                pa_old <= pa_v;
+                dsh <= 1'b0;
+                state <= ((app_next & ~pa_rdy) != 2'b00) ? S_RWAIT : S_SWEEP;
+            end
             // a released result: the pending winner's move for the next sweep, its root and error add
             if (res_now) begin
+                res_auto <= auto_go;
                 res_ready <= 1'b1;
                 g_cap <= gain;
                 rt_wait <= found2 ? RT_WAIT : 5'd0;
@@ -1035,7 +1071,7 @@ module gng_kernel #(
                     for (ps = 0; ps < 2; ps = ps + 1) begin
                         if (new_slot == ps[0]) begin
                             pa_v[ps] <= 1'b1;
-                            pa_old[ps] <= 1'b0;
+                            pa_old[ps] <= auto_go;  // seen by the sweep started with it
                             pa_rdy[ps] <= 1'b0;
                             pa_nd[ps] <= 2'd0;
                             pa_idx[ps] <= fm1[IW-1:0];

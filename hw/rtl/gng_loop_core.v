@@ -9,7 +9,9 @@
 // Early start: after an update that is neither an insertion point nor the epoch's last sample (decided
 // from the result word, as the sequencer decides `updated`), the next sample's sweep starts with the
 // result strobe (the sample accepted ahead while the sweep ran; the kernel takes the start in its done
-// state) and runs beside the whole update;
+// state), and while H < 2 after any result that is neither a possible lambda-th update nor the last,
+// update or not, with the result's release itself (the kernel's auto start, a cycle before the strobe);
+// it runs beside the whole update;
 // that update's marks go to the kernel as late ones (mark_late: the moves to its fix-up unit, the kills
 // to its late list) and the sweep's result is held (k_hold) until the update is finished, in working
 // cycles (see `cycles`): then a stale late move in the lanes' pair, or a late kill as winner or second,
@@ -38,9 +40,11 @@
 // the insertion phase are forgotten); host_clear_edges empties the adjacency.
 // `cycles` counts the working cycles (not those waiting for a sample, not those with an output word held
 // by TREADY low): a sample costs the kernel's sweep up to its result + the sequencer's command +
-// LOOP_SAMPLE_OVERHEAD, or after an early start up to the next sweep's start (LOOP_EARLY_START) and the
+// LOOP_SAMPLE_OVERHEAD, or after an early start up to the next sweep's start (LOOP_EARLY_START,
+// LOOP_AUTO_START) and the
 // next result waits for the update's end; a sample accepted ahead costs no cycle, one waited for in
-// S_EARLY neither (nor the strobe's cycle then: its start comes at the same working cycle). That end is
+// S_EARLY neither (nor the strobe's cycle then, nor an auto start's own cycle: the working cycles after
+// the start are the same as with the sample there). That end is
 // taken in working cycles (the sequencer's cycle count against the working cycles since its start), and
 // so is the kernel's root unit (its `tick`), so neither the kill list, the hold nor the root's wait
 // depends on the stream's pauses.
@@ -107,8 +111,8 @@ module gng_loop_core #(
         if (N_MAX < 4 || N_MAX < LANES || N_MAX > (1 << `GNG_MARK_ENTRY_BITS) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
             GNG_LOOP_N_MAX_must_be_a_power_of_two_from_max_4_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
         end
-        if (`GNG_LOOP_EARLY_START != 0) begin : g_bad_early_start
-            GNG_LOOP_EARLY_START_must_be_0_the_early_start_goes_with_the_result_strobe bad_parameter();
+        if (`GNG_LOOP_EARLY_START != 0 || `GNG_LOOP_AUTO_START != -1) begin : g_bad_early_start
+            GNG_LOOP_EARLY_START_must_be_0_and_AUTO_START_minus_1_the_strobe_and_the_release bad_parameter();
         end
         if (2 * (DEG + 1) > `GNG_LIST_MAX) begin : g_bad_list
             GNG_LOOP_LIST_MAX_must_hold_two_samples_marks_2_DEG_plus_2 bad_parameter();
@@ -146,6 +150,7 @@ module gng_loop_core #(
     // the sample's update: booked (its first sequencer cycle), an insertion due after it, an early start
     reg          booked, ins_due, early;
     reg          k_hold, s_seen;   // the kernel's result held; the sequencer's done seen
+    reg          late_a;           // an elig_a start waited for its sample: its start cycle not counted
     reg          nx_v, nx_last;    // the next sample, taken ahead while a sweep runs
     reg [`GNG_LOOP_Y_LSB+SB-1:0] nx_d;
     reg [15:0]   vc;               // working cycles since the sequencer's start
@@ -187,11 +192,21 @@ module gng_loop_core #(
     wire upd_now = res_win[`GNG_RES_FOUND_BIT] && !res_win[`GNG_RES_SKIP_BIT]
                    && res_win[IW-1:0] != res_win[`GNG_RES_SECOND_LSB +: IW];
     wire early_now = upd_now && !(lam_en && lam_hit) && !last_r;
-    // the early start with the sample taken ahead goes at the result strobe itself (LOOP_EARLY_START = 0:
-    // the kernel takes it in its S_DONE); without the sample the strobe's cycle is not counted, so the
-    // start after S_EARLY comes at the same working cycle
-    wire early_go = res_go && early_now && nx_v;
-    wire early_wait = res_go && early_now && !nx_v;
+    // Every result that is neither a possible lambda-th update nor the epoch's last, update or not, starts
+    // the next sample's sweep at once while H < 2 (elig_a): with the result's release itself (the kernel's
+    // auto start, LOOP_AUTO_START = -1 cycles after the strobe: the loop is quiet there) when the sample
+    // is there; else with the strobe (early_go) or after S_EARLY, the strobe's cycle and the start's own
+    // not counted, so the working cycles after the start are the same. Otherwise an update starts it with
+    // the strobe (LOOP_EARLY_START = 0: the kernel takes it in its S_DONE; without the sample the strobe's
+    // cycle is not counted, so the start after S_EARLY comes at the same working cycle).
+    wire        k_auto;                  // the kernel started the next sweep at the release
+    wire [`GNG_GAIN_BITS-1:0] k_gain;    // H, read at the write-back's tail and for elig_a
+    wire elig = !(lam_en && lam_hit) && !last_r;
+    wire elig_a = elig && !k_gain[`GNG_GAIN_BITS-1];
+    wire go_now = elig_a || early_now;   // the next sweep starts at once: the sample booked at its result
+    wire auto_ok = (state == S_KWAIT) && (phase == P_SAMPLE) && nx_v && elig_a;
+    wire early_go = res_go && go_now && !k_auto && nx_v;
+    wire early_wait = res_go && !k_auto && (elig_a || (early_now && !nx_v));
     wire ahead = (state == S_KWAIT) && (phase == P_SAMPLE) && !kres && !nx_v && !last_r;
     wire wait_rdy = ((state == S_IDLE) && !host_start && !host_clear_edges && !nx_v) || (state == S_EARLY);
     assign s_axis_tready = wait_rdy || ahead;
@@ -200,15 +215,16 @@ module gng_loop_core #(
     wire held = m_axis_tvalid && !m_axis_tready;
     // waiting for a sample is not counted (and S_EARLY's take neither: the early start's sample taken
     // ahead costs no cycle, so one taken late must not either); a sample taken ahead costs nothing
-    wire wait_in = (wait_rdy && !take) || (state == S_EARLY) || early_wait;
+    wire wait_in = (wait_rdy && !take) || (state == S_EARLY) || early_wait || (state == S_KSTART && late_a);
     wire counted = !wait_in && !held;
     wire [31:0] sample_cmd = (OP_SWEEP << `GNG_CMD_OP_LSB) | (32'd1 << `GNG_CMD_SEARCH_BIT)
                              | ({31'd0, pend} << `GNG_CMD_DECAY_BIT)
                              | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_X_LSB +: SB]} << `GNG_CMD_X_LSB)
                              | ({{(32 - SB){1'b0}}, s_axis_tdata[`GNG_LOOP_Y_LSB +: SB]} << `GNG_CMD_Y_LSB);
-    // the sample taken ahead, as a command: decay after an update (the early start's: always), else pend
+    // the sample taken ahead, as a command: at a result, decay iff it updates (the kernel's auto start
+    // takes it from the released result itself), else pend
     wire [31:0] nx_cmd = (OP_SWEEP << `GNG_CMD_OP_LSB) | (32'd1 << `GNG_CMD_SEARCH_BIT)
-                         | ({31'd0, (state == S_KWAIT) || pend} << `GNG_CMD_DECAY_BIT)
+                         | ({31'd0, (state == S_KWAIT) ? upd_now : pend} << `GNG_CMD_DECAY_BIT)
                          | ({{(32 - SB){1'b0}}, nx_d[`GNG_LOOP_X_LSB +: SB]} << `GNG_CMD_X_LSB)
                          | ({{(32 - SB){1'b0}}, nx_d[`GNG_LOOP_Y_LSB +: SB]} << `GNG_CMD_Y_LSB);
 
@@ -224,19 +240,19 @@ module gng_loop_core #(
     wire [31:0] res_max;
     wire [`GNG_ERR_BITS-1:0] res_maxerr;
     wire [`GNG_DSUM_BITS-1:0] dsum;
-    wire [`GNG_GAIN_BITS-1:0] k_gain;  // read at the write-back's tail only, after the flush sweep
     wire [15:0] scycles;
     wire [DEG*AW-1:0] s_age;
     /* verilator lint_on UNUSEDSIGNAL */
     wire [DEG-1:0]    s_valid;
     wire [DEG*IW-1:0] s_nb;
     gng_kernel #(.LANES(LANES), .N_MAX(N_MAX)) u_kernel (
-        .clk(clk), .rst(rst), .start((state == S_KSTART && !kbusy) || early_go), .cmd(early_go ? nx_cmd : cmd_r),
+        .clk(clk), .rst(rst), .start((state == S_KSTART && !kbusy) || early_go),
+        .cmd((early_go || auto_ok) ? nx_cmd : cmd_r),
         .arg0(arg0_r), .arg1(arg1_r), .arg2(arg2_r), .arg3(arg3_r),
         .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .inv_decay(inv_decay),
         .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(early || early_go),
-        .mark_word(mark_word), .hold(k_hold), .tick(counted),
-        .busy(kbusy), .done(kdone), .res_ready(kres),
+        .mark_word(mark_word), .hold(k_hold), .tick(counted), .auto_ok(auto_ok),
+        .busy(kbusy), .done(kdone), .res_ready(kres), .res_auto(k_auto),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
@@ -356,7 +372,7 @@ module gng_loop_core #(
             in_epoch <= 1'b1;
             n_upd <= 32'd0;
             dsum_base <= dsum;
-        end else if ((state == S_SWAIT && !booked && phase == P_SAMPLE && s_updated) || (res_go && early_now)) begin
+        end else if ((state == S_SWAIT && !booked && phase == P_SAMPLE && s_updated) || (res_go && go_now && upd_now)) begin
             n_upd <= n_upd + 32'd1;
         end else if (state == S_ENDOUT && m_axis_tready && m_axis_tlast) begin
             in_epoch <= 1'b0;
@@ -383,6 +399,7 @@ module gng_loop_core #(
             ins_due <= 1'b0;
             early <= 1'b0;
             k_hold <= 1'b0;
+            late_a <= 1'b0;
             nx_v <= 1'b0;
             s_seen <= 1'b0;
             vc <= 16'd0;
@@ -468,7 +485,10 @@ module gng_loop_core #(
                     last_r <= s_axis_tlast;
                     state <= S_KSTART;
                 end
-                S_KSTART: if (!kbusy) state <= S_KWAIT;  // the kernel takes the command (once a search's root is in)
+                S_KSTART: if (!kbusy) begin  // the kernel takes the command (once a search's root is in)
+                    late_a <= 1'b0;
+                    state <= S_KWAIT;
+                end
                 S_KWAIT: if (phase == P_SAMPLE ? kres : kdone) begin  // a search: the sequencer starts on its result
                     case (phase)
                         P_SAMPLE: begin
@@ -477,19 +497,20 @@ module gng_loop_core #(
                             s_seen <= 1'b0;
                             vc <= early_wait ? 16'd0 : 16'd1;  // working cycles since the sequencer's start
                             state <= S_SWAIT;
-                            if (early_now) begin  // the early start: booked here, the next sweep at once
+                            if (go_now) begin  // the early start: booked here, the next sweep at once
                                 booked <= 1'b1;
-                                pend <= 1'b1;
-                                if (lam_en) lam_cnt <= lam_cnt + 1'b1;
+                                pend <= upd_now;
+                                if (lam_en && upd_now) lam_cnt <= lam_cnt + 1'b1;
                                 ins_due <= 1'b0;
                                 early <= 1'b1;
                                 k_hold <= 1'b1;
-                                if (nx_v) begin  // the kernel took it with the strobe (early_go)
+                                if (k_auto || nx_v) begin  // the kernel took it at the release or with the strobe
                                     cmd_r <= nx_cmd;
                                     last_r <= nx_last;
                                     nx_v <= 1'b0;
                                     state <= S_KWAIT;
                                 end else begin
+                                    late_a <= elig_a;
                                     state <= S_EARLY;
                                 end
                             end
