@@ -747,7 +747,8 @@ module gng_kernel #(
     wire          new_slot = pa_v[0];                   // the slot a new add takes (one is free then)
 
     // ---------------------------------------------------------------- sequencing
-    integer p, ps;
+    integer p, ps, q;  // q: a list entry, written by the mark word's entry p when q = len + p (a compare
+                       // with a constant per (q, p), not an address adder then its decode: the 10-cell bound)
     wire [4:0] mark_count = {3'b000, mark_word[`GNG_MARK_COUNT_LSB +: 2]};
     always @(posedge clk) begin
         nm1_r <= n_active - 1'b1;
@@ -848,30 +849,35 @@ module gng_kernel #(
             if ((state == S_SWEEP || state == S_DRAIN) && ucnt != u_gate) ucnt <= ucnt + 1'b1;
             if (mark_push && mark_late && mark_kill) begin  // a late kill: kept apart until the result
                 /* verilator lint_off WIDTHEXPAND */
-                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                    if (p < mark_count && late_len + p < LM) late_idx[late_len + p] <= mark_word[p*MEB +: MEB];
+                for (q = 0; q < LM; q = q + 1)
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                        if (p < mark_count && q >= p && late_len == q - p) late_idx[q] <= mark_word[p*MEB +: MEB];
                 /* verilator lint_on WIDTHEXPAND */
                 late_len <= (late_len + mark_count > LM) ? LM[4:0] : late_len + mark_count;
             end else if (mark_push && mark_late) begin  // a late move: the unit's (the lanes do not mask it)
                 /* verilator lint_off WIDTHEXPAND */
-                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                    if (p < mark_count && mv_len + p < UM - 1) mv_idx[mv_len + p] <= mark_word[p*MEB +: IW];
+                for (q = 0; q < UM - 1; q = q + 1)
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                        if (p < mark_count && q >= p && mv_len == q - p) mv_idx[q] <= mark_word[p*MEB +: IW];
                 /* verilator lint_on WIDTHEXPAND */
                 mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
             end else if (mark_push && (state == S_IDLE || state == S_DONE)) begin  // the list is the next sweep's
                 /* verilator lint_off WIDTHEXPAND */
-                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
-                    if (p < mark_count && list_len + p < LM) begin
-                        list_idx[list_len + p] <= mark_word[p*MEB +: MEB];
-                        list_k[list_len + p] <= mark_kill;
+                for (q = 0; q < LM; q = q + 1) begin
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
+                        if (p < mark_count && q >= p && list_len == q - p) begin
+                            list_idx[q] <= mark_word[p*MEB +: MEB];
+                            list_k[q] <= mark_kill;
+                        end
                     end
                 end
                 /* verilator lint_on WIDTHEXPAND */
                 list_len <= (list_len + mark_count > LM) ? LM[4:0] : list_len + mark_count;
                 if (!mark_kill) begin  // the moves, for the fix-up unit (at most DEG_MAX: the winner's row)
                     /* verilator lint_off WIDTHEXPAND */
-                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                        if (p < mark_count && mv_len + p < UM - 1) mv_idx[mv_len + p] <= mark_word[p*MEB +: IW];
+                    for (q = 0; q < UM - 1; q = q + 1)
+                        for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                            if (p < mark_count && q >= p && mv_len == q - p) mv_idx[q] <= mark_word[p*MEB +: IW];
                     /* verilator lint_on WIDTHEXPAND */
                     mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
                 end
