@@ -16,7 +16,10 @@
 // sweep after it; shifted by the renormalisations since its search (nr, the applying sweep's included),
 // after the row's own shift, so the error is NeuPy's whichever sweep applies it. A sweep that applies an
 // add whose value is not ready yet waits (S_RWAIT), and a result waits while the root unit is busy with
-// the last one (S_HOLD). At most two adds are pending.
+// the last one (S_HOLD), both counted in the loop's working cycles (`tick`). At most two adds are pending.
+// A sweep may start in the done state of a search (the loop's early start with the result strobe), or
+// from a search's release itself (auto_ok: H < 2, so it shifts nothing; its decay step follows a cycle
+// later from the released result, which is its pending winner and whose add it sees).
 // Early start (gng_loop_core): moves pushed with mark_late go to the fix-up unit alone (the lanes read
 // their old positions; the unit starts late enough that its write-backs land after the last row read),
 // kills pushed with mark_late go to a late list that the running sweep does not apply. A stale late move
@@ -51,9 +54,12 @@ module gng_kernel #(
     input  wire                          mark_late,  // a kill pushed now goes to the late list
     input  wire [31:0]                   mark_word,
     input  wire                          hold,       // a search's result waits while high
+    input  wire                          tick,       // a working cycle of the loop (the root unit counts them)
+    input  wire                          auto_ok,    // a search's release starts the next search sweep (cmd)
     output wire                          busy,
     output reg                           done,
     output reg                           res_ready,  // a search's res_win is valid (one cycle, before done)
+    output reg                           res_auto,   // with res_ready: the next sweep started at the release
     output reg  [31:0]                   res_win,
     output reg  [31:0]                   res_max,
     output reg  [`GNG_ERR_BITS-1:0]      res_maxerr,
@@ -109,6 +115,9 @@ module gng_kernel #(
         end
         if (`GNG_GAIN_BITS != 32 || `GNG_GAIN_FRAC_BITS != 30 || `GNG_SQRT_BITS != 21) begin : g_bad_gain
             GNG_GAIN_must_be_Q2_30_and_the_root_21_bits_as_the_split_products_assume bad_parameter();
+        end
+        if (`GNG_SQRT_CYCLES + `GNG_ADD_READY_CYCLES > 32) begin : g_bad_root_wait
+            GNG_SQRT_CYCLES_plus_ADD_READY_CYCLES_must_fit_the_root_units_5_bit_wait bad_parameter();
         end
     endgenerate
 
@@ -178,6 +187,7 @@ module gng_kernel #(
     reg           same_r;
     reg [AW_-1:0] xv0, xv1;
     reg           dsh;                // the sweep renormalises: it started with decay and H >= 2
+    reg           step_nx;            // the decay step of a sweep started from a release, next cycle
     reg           shr;                // its lanes shift (not in a replay), registered for stage B
     // the gain step after a decay sweep's start: gh = H, halved if it was 2 or more, times INV_DECAY in two
     // halves on one multiplier (gi: the low half, then the high one), their sum in two carry chains, H
@@ -193,7 +203,11 @@ module gng_kernel #(
     reg [2:0]     gc;
     // the root unit: the distance sum in two halves, the root times the search's H into a slot
     reg [1:0]     rt_st;
-    reg           rt_busy;            // from a root's start to its add's values ready
+    // from a root's start to its add's values ready, in working cycles (`tick`): a cycle the loop does not
+    // count (waiting for a sample) does not shorten the wait of a result or a sweep behind it
+    reg [4:0]     rt_wait;
+    wire          rt_busy = (rt_wait != 5'd0);
+    localparam [4:0] RT_WAIT = `GNG_SQRT_CYCLES + `GNG_ADD_READY_CYCLES - 1;
     reg           rt_has;
     reg           rt_slot;
     reg           dcarry;
@@ -658,7 +672,11 @@ module gng_kernel #(
     // kill among the winner and second
     wire          res_now = (finish && f_search && (replay || (!wait_late && !mv_hit))) || (hold_over && !hit_r);
     wire          replay_go = (hold_over && hit_r) || mv_replay;
-    wire          run_clear = ((state == S_IDLE) && start) || replay_go;
+    // the loop's next search sweep from a search's release itself (auto_ok: the sample there, no possible
+    // lambda-th update, not the epoch's last, H < 2, so it shifts nothing): the release's cycle, with
+    // everything else of the loop quiet (the hold over, the root unit free)
+    wire          auto_go = res_now && auto_ok;
+    wire          run_clear = ((state == S_IDLE || state == S_DONE) && start) || replay_go || auto_go;
     // the running result is cleared a cycle after the start (or the replay's go): no row reaches the
     // merge that early (SWEEP_PIPE), and merging neutral keys meanwhile changes nothing; so the start's
     // decode (an input from the core's state) does not feed the merge's comparison in the same cycle
@@ -729,7 +747,8 @@ module gng_kernel #(
     wire          new_slot = pa_v[0];                   // the slot a new add takes (one is free then)
 
     // ---------------------------------------------------------------- sequencing
-    integer p, ps;
+    integer p, ps, q;  // q: a list entry, written by the mark word's entry p when q = len + p (a compare
+                       // with a constant per (q, p), not an address adder then its decode: the 10-cell bound)
     wire [4:0] mark_count = {3'b000, mark_word[`GNG_MARK_COUNT_LSB +: 2]};
     always @(posedge clk) begin
         nm1_r <= n_active - 1'b1;
@@ -753,6 +772,7 @@ module gng_kernel #(
         gm <= gh * gi;
         done <= 1'b0;
         res_ready <= 1'b0;
+        res_auto <= 1'b0;
         if (rst) begin
             state <= S_IDLE;
             cmd_r <= 32'd0;
@@ -800,7 +820,8 @@ module gng_kernel #(
             app <= 2'b00;
             same_r <= 1'b0;
             rt_st <= 2'd0;
-            rt_busy <= 1'b0;
+            rt_wait <= 5'd0;
+            step_nx <= 1'b0;
             rt_has <= 1'b0;
             rt_slot <= 1'b0;
             res_win <= 32'd0;
@@ -828,30 +849,35 @@ module gng_kernel #(
             if ((state == S_SWEEP || state == S_DRAIN) && ucnt != u_gate) ucnt <= ucnt + 1'b1;
             if (mark_push && mark_late && mark_kill) begin  // a late kill: kept apart until the result
                 /* verilator lint_off WIDTHEXPAND */
-                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                    if (p < mark_count && late_len + p < LM) late_idx[late_len + p] <= mark_word[p*MEB +: MEB];
+                for (q = 0; q < LM; q = q + 1)
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                        if (p < mark_count && q >= p && late_len == q - p) late_idx[q] <= mark_word[p*MEB +: MEB];
                 /* verilator lint_on WIDTHEXPAND */
                 late_len <= (late_len + mark_count > LM) ? LM[4:0] : late_len + mark_count;
             end else if (mark_push && mark_late) begin  // a late move: the unit's (the lanes do not mask it)
                 /* verilator lint_off WIDTHEXPAND */
-                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                    if (p < mark_count && mv_len + p < UM - 1) mv_idx[mv_len + p] <= mark_word[p*MEB +: IW];
+                for (q = 0; q < UM - 1; q = q + 1)
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                        if (p < mark_count && q >= p && mv_len == q - p) mv_idx[q] <= mark_word[p*MEB +: IW];
                 /* verilator lint_on WIDTHEXPAND */
                 mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
             end else if (mark_push && (state == S_IDLE || state == S_DONE)) begin  // the list is the next sweep's
                 /* verilator lint_off WIDTHEXPAND */
-                for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
-                    if (p < mark_count && list_len + p < LM) begin
-                        list_idx[list_len + p] <= mark_word[p*MEB +: MEB];
-                        list_k[list_len + p] <= mark_kill;
+                for (q = 0; q < LM; q = q + 1) begin
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
+                        if (p < mark_count && q >= p && list_len == q - p) begin
+                            list_idx[q] <= mark_word[p*MEB +: MEB];
+                            list_k[q] <= mark_kill;
+                        end
                     end
                 end
                 /* verilator lint_on WIDTHEXPAND */
                 list_len <= (list_len + mark_count > LM) ? LM[4:0] : list_len + mark_count;
                 if (!mark_kill) begin  // the moves, for the fix-up unit (at most DEG_MAX: the winner's row)
                     /* verilator lint_off WIDTHEXPAND */
-                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                        if (p < mark_count && mv_len + p < UM - 1) mv_idx[mv_len + p] <= mark_word[p*MEB +: IW];
+                    for (q = 0; q < UM - 1; q = q + 1)
+                        for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                            if (p < mark_count && q >= p && mv_len == q - p) mv_idx[q] <= mark_word[p*MEB +: IW];
                     /* verilator lint_on WIDTHEXPAND */
                     mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
                 end
@@ -876,13 +902,17 @@ module gng_kernel #(
                     for (ps = 0; ps < 2; ps = ps + 1) begin  // constant indices (a variable one is an adder)
                         if (rt_has && rt_slot == ps[0]) begin
                             pa_val[ps] <= root_h;
-                            pa_rdy[ps] <= 1'b1;
                         end
                     end
-                    rt_busy <= 1'b0;
                     rt_st <= 2'd0;
                 end
             endcase
+            // the root unit's wait, in working cycles: its value is in by then (the unit runs in real time)
+            if (tick && rt_wait != 5'd0) begin
+                rt_wait <= rt_wait - 5'd1;
+                for (ps = 0; ps < 2; ps = ps + 1)
+                    if (rt_wait == 5'd1 && rt_has && rt_slot == ps[0]) pa_rdy[ps] <= 1'b1;
+            end
             // the gain step after a decay sweep's start (gh set there): products, low sum, H
             if (gc != 3'd0) gc <= (gc == 3'd4) ? 3'd0 : gc + 3'd1;
             if (gc == 3'd1) gi <= inv_decay[GB-1:GB/2];
@@ -890,7 +920,8 @@ module gng_kernel #(
             if (gc == 3'd3) {gt_c, gt_lo} <= {1'b0, gm[GB/2+7:0]} + {1'b0, gl[GB/2+7:0]};
             if (gc == 3'd4) gain <= {gt_hi[GB/2+5:0], gt_lo[GB/2+7:GF-16]};
             case (state)
-                S_IDLE: if (start) begin
+                S_IDLE, S_DONE: if (start) begin  // S_DONE: an early start at its result strobe
+                    done <= (state == S_DONE);
                     cmd_r <= cmd;
                     rd_row <= 0;
                     last_row <= last_row_next;
@@ -924,6 +955,9 @@ module gng_kernel #(
                         `GNG_OP_CLEAR: state <= S_CLEAR;
                         default: state <= S_DONE;
                     endcase
+                end else if (state == S_DONE) begin
+                    done <= 1'b1;
+                    state <= S_IDLE;
                 end
                 S_RWAIT: begin  // an applied add's root is not in yet: the sweep starts when it is
                     if ((app & ~pa_rdy) == 2'b00) state <= S_SWEEP;
@@ -999,16 +1033,38 @@ module gng_kernel #(
                     prev_x <= 0;
                     prev_y <= 0;
                 end
-                default: begin  // S_DONE
-                    done <= 1'b1;
-                    state <= S_IDLE;
-                end
+                default: state <= S_IDLE;
             endcase
+            // the next search sweep from the release (auto_go): as a start, with the released winner as its
+            // pending one, no shift (H < 2) and its decay step a cycle later (step_nx: the result's update)
+            step_nx <= auto_go && found2 && !skip;
+            if (step_nx) begin
+                gh <= gain;
+                gi <= inv_decay[GB/2-1:0];
+                gc <= 3'd1;
+            end
+            if (auto_go) begin
+                cmd_r <= cmd;
+                rd_row <= 0;
+                last_row <= last_row_next;
+                u_wp <= found2 && !skip;
+                u_mvj <= 5'd0;
+                sw_early <= 1'b1;
+                ucnt <= 0;
+                u_gate <= gate32[UCW-1:0];
+                app <= app_next;
+                same_r <= (&app_next) && pa_idx[0] == pa_idx[1];
+                pa_v <= pa_v & ~app_next;
+                pa_old <= pa_v;
+                dsh <= 1'b0;
+                state <= ((app_next & ~pa_rdy) != 2'b00) ? S_RWAIT : S_SWEEP;
+            end
             // a released result: the pending winner's move for the next sweep, its root and error add
             if (res_now) begin
+                res_auto <= auto_go;
                 res_ready <= 1'b1;
                 g_cap <= gain;
-                rt_busy <= found2;
+                rt_wait <= found2 ? RT_WAIT : 5'd0;
                 res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, fm2[IW-1:0],
                                      skip, {(`GNG_INDEX_BITS-IW){1'b0}}, fm1[IW-1:0]} : 32'd0;
                 rt_has <= found2 && !skip;
@@ -1021,7 +1077,7 @@ module gng_kernel #(
                     for (ps = 0; ps < 2; ps = ps + 1) begin
                         if (new_slot == ps[0]) begin
                             pa_v[ps] <= 1'b1;
-                            pa_old[ps] <= 1'b0;
+                            pa_old[ps] <= auto_go;  // seen by the sweep started with it
                             pa_rdy[ps] <= 1'b0;
                             pa_nd[ps] <= 2'd0;
                             pa_idx[ps] <= fm1[IW-1:0];
