@@ -48,6 +48,8 @@ def test_bench_accel_json(capsys, shared_dir):
                             "cpu_us_per_sample", "model_us_per_sample", "cpu_a9_us_per_sample"}
         assert math.isclose(row["cpu_a9_us_per_sample"], 8 * row["cpu_us_per_sample"], rel_tol=1e-2)
         assert row["cpu_us_per_sample"] > 0 and row["model_us_per_sample"] > 0
+        lo, mid, hi = row["cpu_us_spread"]  # the baseline is the fastest of the cpu backend's epochs
+        assert row["cpu_us_per_sample"] == lo <= mid <= hi
     # the loop design: RTL working cycles equal to the model's (L = 4 ran on the RTL, L = 16 only on the
     # model); the wall clock from start to irq adds the DMA and the write-back's share, never less
     assert (loop4["L"], loop16["L"]) == (4, 16)

@@ -268,7 +268,7 @@ def _arm_epoch(measured: dict[str, float], args: argparse.Namespace, epoch_sampl
             "software_us_per_sample": round(software / epoch_samples, 5)}
 
 
-def _loop_row(lanes: int, n: int, run: dict, cpu_us: float, arm: dict[str, float],
+def _loop_row(lanes: int, n: int, run: dict, cpu: dict[str, float], arm: dict[str, float],
               args: argparse.Namespace) -> dict:
     """One (L, N) row of the loop design: the fabric's time per sample (wall clock from start to irq on
     the RTL, DMA included; the loop's working cycles where only the model ran) plus the ARM's per-epoch
@@ -279,6 +279,7 @@ def _loop_row(lanes: int, n: int, run: dict, cpu_us: float, arm: dict[str, float
     fabric = run["wall"] if run["wall"] is not None else run["model"]
     projected = fabric / args.clock_mhz + arm["us_per_sample"]
     pipelined = max(fabric / args.clock_mhz, arm["software_us_per_sample"]) + arm["serial_us_per_sample"]
+    cpu_us = cpu["min"]
     cpu_a9 = cpu_us * args.a9_slowdown
     return {"L": lanes, "N": n,
             "cycles_per_sample": round(run["rtl"], 2) if run["rtl"] is not None else None,
@@ -286,7 +287,8 @@ def _loop_row(lanes: int, n: int, run: dict, cpu_us: float, arm: dict[str, float
             "wall_cycles_per_sample": round(run["wall"], 2) if run["wall"] is not None else None,
             "projected_us_per_sample": round(projected, 4),
             "projected_pynq_us_per_sample": round(fabric / args.clock_mhz + arm["pynq_us_per_sample"], 4),
-            "cpu_us_per_sample": cpu_us, "model_us_per_sample": round(run["model_us"], 3),
+            "cpu_us_per_sample": cpu_us, "cpu_us_spread": [cpu["min"], cpu["median"], cpu["max"]],
+            "model_us_per_sample": round(run["model_us"], 3),
             "cpu_a9_us_per_sample": round(cpu_a9, 3),
             "ratio_projected_to_cpu": round(projected / cpu_us, 3),
             "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3),
@@ -338,12 +340,15 @@ def _grown_state(samples: np.ndarray, n: int, rng: np.random.Generator) -> tuple
     raise InputError(f"the paper subview did not grow {n} GNG nodes in 50 epochs")
 
 
-CPU_REPEATS = 5  # epochs timed per N for the cpu baseline: its median, since single epochs are noisy here
+CPU_REPEATS = 9  # epochs timed per N for the cpu baseline: the fastest is the baseline (see _host_times)
 
 
-def _host_times(samples: np.ndarray, nodes: list[int], seed: int, bar) -> dict[int, float]:
-    """Measured us per sample of the cpu (float) backend, the baseline, on a graph of each N: the median
-    of CPU_REPEATS epochs, each from the same grown graph in its own sample order."""
+def _host_times(samples: np.ndarray, nodes: list[int], seed: int, bar) -> dict[int, dict[str, float]]:
+    """Measured us per sample of the cpu (float) backend, the baseline, on a graph of each N: CPU_REPEATS
+    epochs, each from the same grown graph in its own sample order; their minimum, median and maximum.
+    The baseline is the minimum: on this VM other work only ever slows an epoch down (the median of five
+    moved from 0.35 to 0.79 us between two runs on an idle machine), so the fastest epoch is the figure
+    least disturbed, as `timeit` advises, and the one hardest for the accelerator to beat."""
     rng = np.random.default_rng(seed)
     CpuBackend().train_epoch(_start_state(samples, rng), samples[:500], GngParams())  # compile
     task = bar.add_task("cpu backend", total=len(nodes)) if bar else None
@@ -356,7 +361,8 @@ def _host_times(samples: np.ndarray, nodes: list[int], seed: int, bar) -> dict[i
             t0 = time.perf_counter()
             CpuBackend().train_epoch(state.copy(), order, params)
             times.append((time.perf_counter() - t0) / len(order) * 1e6)
-        out[n] = round(float(np.median(times)), 3)
+        out[n] = {"min": round(min(times), 3), "median": round(float(np.median(times)), 3),
+                  "max": round(max(times), 3)}
         if bar:
             bar.advance(task)
     return out
@@ -533,6 +539,9 @@ def _print(doc: dict) -> None:
                   f"{r['ratio_pipelined_to_cpu_a9']:.3f}"] for r in doc["rows"]])
     print("pipelined: epochs back to back (LoopDriver.run_epochs, double-buffered), the driver's software "
           "beside the fabric's epoch; projected: one epoch at a time, nothing overlapped")
+    spreads = sorted({(r["N"], *r["cpu_us_spread"]) for r in doc["rows"]})
+    print("cpu us: the fastest of the cpu backend's epochs in this run (min / median / max: "
+          + ", ".join(f"N = {n}: {lo:.3f} / {mid:.3f} / {hi:.3f}" for n, lo, mid, hi in spreads) + ")")
     print(f"cpu on the Cortex-A9: {doc['cpu_a9']['method']} ({doc['cpu_a9']['slowdown']:g}x)")
     for family, (device, dev) in DEVICES.items():
         rows = [r for r in doc["resources"] if r["family"] == family]
