@@ -714,7 +714,12 @@ module gng_loop_core #(
                         end
                     end
                 end
-                S_EDGES: if (emask == 0) begin
+                // a row's edges: the first EDGE word loaded here, each next one as the last is taken (one
+                // a cycle, LOOP_EDGE_CYCLES); the row's end from here (no edge) or with its last word's take
+                S_EDGES, S_EOUT: if (state == S_EOUT && !m_axis_tready) begin
+                    // the word waits (not counted)
+                end else if (emask == 0) begin
+                    m_axis_tvalid <= 1'b0;
                     if ({{(NB - IW){1'b0}}, slot} == n_last) begin
                         wsel <= 2'd0;  // the tail: the statistics, then END
                         state <= S_END;
@@ -731,10 +736,6 @@ module gng_loop_core #(
                     emask <= emask & ~edge_oh;
                     edges <= edges + 1'b1;
                     state <= S_EOUT;
-                end
-                S_EOUT: if (m_axis_tready) begin
-                    m_axis_tvalid <= 1'b0;
-                    state <= S_EDGES;
                 end
                 S_END: begin  // the tail's first word: the updates
                     m_axis_tdata <= n_upd;
