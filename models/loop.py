@@ -116,10 +116,11 @@ class LoopModel:
         # the epoch's last, while H < 2 (with the release, LOOP_AUTO_START); else after such an update
         # (with the strobe, LOOP_EARLY_START)
         lam = cfg.get("lam", 0)
-        elig = not last and not (lam and self.lam_cnt >= lam - 1)
+        lam_hit = bool(lam) and self.lam_cnt >= lam - 1  # >=: a smaller lam written mid-run is due at once
+        elig = not last and not lam_hit
         auto = elig and self.kernel.gain < 2 * SPEC["GAIN_ONE"]
-        if self.pend and cfg.get("lam", 0):
-            due = self.lam_cnt >= cfg["lam"] - 1  # >=: a smaller lam written mid-run is due at once
+        if self.pend and lam:
+            due = lam_hit
             self.lam_cnt = 0 if due else self.lam_cnt + 1
         # the next sample starts as soon as the moves are out, unless an insertion or the flush follows;
         # the kills then go to the kernel's late list

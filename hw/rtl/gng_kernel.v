@@ -854,14 +854,7 @@ module gng_kernel #(
                         if (p < mark_count && q >= p && late_len == q - p) late_idx[q] <= mark_word[p*MEB +: MEB];
                 /* verilator lint_on WIDTHEXPAND */
                 late_len <= (late_len + mark_count > LM) ? LM[4:0] : late_len + mark_count;
-            end else if (mark_push && mark_late) begin  // a late move: the unit's (the lanes do not mask it)
-                /* verilator lint_off WIDTHEXPAND */
-                for (q = 0; q < UM - 1; q = q + 1)
-                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                        if (p < mark_count && q >= p && mv_len == q - p) mv_idx[q] <= mark_word[p*MEB +: IW];
-                /* verilator lint_on WIDTHEXPAND */
-                mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
-            end else if (mark_push && (state == S_IDLE || state == S_DONE)) begin  // the list is the next sweep's
+            end else if (mark_push && !mark_late && (state == S_IDLE || state == S_DONE)) begin  // the next sweep's list
                 /* verilator lint_off WIDTHEXPAND */
                 for (q = 0; q < LM; q = q + 1) begin
                     for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1) begin
@@ -873,14 +866,16 @@ module gng_kernel #(
                 end
                 /* verilator lint_on WIDTHEXPAND */
                 list_len <= (list_len + mark_count > LM) ? LM[4:0] : list_len + mark_count;
-                if (!mark_kill) begin  // the moves, for the fix-up unit (at most DEG_MAX: the winner's row)
-                    /* verilator lint_off WIDTHEXPAND */
-                    for (q = 0; q < UM - 1; q = q + 1)
-                        for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
-                            if (p < mark_count && q >= p && mv_len == q - p) mv_idx[q] <= mark_word[p*MEB +: IW];
-                    /* verilator lint_on WIDTHEXPAND */
-                    mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
-                end
+            end
+            // the moves, for the fix-up unit (at most DEG_MAX: the winner's row): a late one is the unit's
+            // alone (the lanes do not mask it), one for the next sweep is in its list too
+            if (mark_push && !mark_kill && (mark_late || state == S_IDLE || state == S_DONE)) begin
+                /* verilator lint_off WIDTHEXPAND */
+                for (q = 0; q < UM - 1; q = q + 1)
+                    for (p = 0; p < `GNG_MARKS_PER_WORD; p = p + 1)
+                        if (p < mark_count && q >= p && mv_len == q - p) mv_idx[q] <= mark_word[p*MEB +: IW];
+                /* verilator lint_on WIDTHEXPAND */
+                mv_len <= (mv_len + mark_count > UM - 1) ? UM[4:0] - 5'd1 : mv_len + mark_count;
             end
             // the root unit: root, then the distance sum's halves beside root * H (the products, the low
             // carry chain, the high one into the slot)
