@@ -41,7 +41,6 @@ class LoopSequencerModel:
         self.n_max, self.deg = n_max, deg
         self.updated = False
         self.marks: list[tuple[bool, int]] = []
-        self.moved = 0  # after an update: cycles from its start to `moved` (its moves all pushed)
 
     def reset(self) -> None:
         """Registers cleared, rows kept (block RAM)."""
@@ -52,9 +51,7 @@ class LoopSequencerModel:
     def command(self, op: int, result: int = 0, node_a: int = 0, max_age: int = 0, node_b: int = 0,
                 node_c: int = 0) -> int:
         """One command; returns its cycles from start to done. After a SAMPLE, `marks` holds the mark
-        words in the order they leave (moves, then kills), `updated` whether the adjacency changed and, if
-        it did, `moved` the cycles from the start to the sequencer's `moved` (the moves all pushed, row a
-        final: gng_loop_core may start the next sweep then)."""
+        words in the order they leave (moves, then kills), and `updated` whether the adjacency changed."""
         mask = self.n_max - 1
         self.marks = []
         if op == UPDATE:
@@ -69,7 +66,6 @@ class LoopSequencerModel:
             kills = pack_marks([int(self.adj.iso_node[t]) for t in range(self.deg + 2) if self.adj.iso[t]])
             self.marks = [(False, w) for w in moves] + [(True, w) for w in kills]
             # the moves leave once row a is written, while the adjacency's tasks run; the kills after them
-            self.moved = SPEC["SEQ_MOVE_OVERHEAD"] + SPEC["SEQ_WORD_CYCLES"] * max(len(moves), 1)
             return SPEC["SEQ_UPDATE_OVERHEAD"] + cycles + SPEC["SEQ_WORD_CYCLES"] * len(kills)
         if op in (READ, CLEAR):
             return SPEC["SEQ_CMD_OVERHEAD"] + self.adj.execute(op, node_a & mask, 0, 0)

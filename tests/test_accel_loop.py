@@ -55,9 +55,8 @@ def test_marks_are_the_winners_row_and_the_isolated_nodes() -> None:
         lost = {n for n in range(16) if n != a and (before[n] or n == b) and not seq.adj.valid[n].any()}
         assert set(_slots(kills)) == lost and len(_slots(kills)) == len(lost)
         assert len(moves) == -(-len(row) // per) and (b in row) == (max_age > 0)
-        # the moves go out while the adjacency's tasks run, the kills after them
+        # the moves go out while the adjacency's tasks run (no cycles of their own), the kills after them
         assert cycles == (SPEC["SEQ_UPDATE_OVERHEAD"] + seq.adj.cycles + SPEC["SEQ_WORD_CYCLES"] * len(kills))
-        assert seq.moved == SPEC["SEQ_MOVE_OVERHEAD"] + SPEC["SEQ_WORD_CYCLES"] * max(len(moves), 1) < cycles
     # no update: not found, skipped, or the same node twice
     for word in (result_word(1, 2, found=False), result_word(1, 2, skipped=True), result_word(3, 3)):
         assert seq.command(UPDATE, word) == SPEC["SEQ_SKIP_CYCLES"] and not seq.updated and seq.marks == []

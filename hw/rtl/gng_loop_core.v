@@ -236,7 +236,6 @@ module gng_loop_core #(
     wire        res_valid;
     /* verilator lint_off UNUSEDSIGNAL */  // the loop sequences on done; the other results are the host's later
     wire        sbusy;
-    wire        s_moved;  // the moves all pushed: the next sweep no longer waits for it
     wire [31:0] res_max;
     wire [`GNG_ERR_BITS-1:0] res_maxerr;
     wire [`GNG_DSUM_BITS-1:0] dsum;
@@ -261,7 +260,7 @@ module gng_loop_core #(
     gng_loop_seq #(.N_MAX(N_MAX), .DEG(DEG)) u_seq (
         .clk(clk), .rst(rst), .start(seq_go), .op(sop), .result(res_win), .node_a(slot),
         .node_b(mate), .node_c(new_slot),
-        .max_age(max_age), .busy(sbusy), .done(sdone), .cycles(scycles), .updated(s_updated), .moved(s_moved),
+        .max_age(max_age), .busy(sbusy), .done(sdone), .cycles(scycles), .updated(s_updated),
         .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),
         .res_valid(s_valid), .res_nb(s_nb), .res_age(s_age));
     assign trace_valid = res_go;

@@ -1,6 +1,5 @@
-// GNG loop sequencer (a piece of issue 10's whole loop, not yet joined to the kernel's sweep): it turns
-// one nearest-two search result of gng_kernel into the sample's edge work and into the kernel's marks
-// for the next sweep, with no MMIO in between:
+// GNG loop sequencer (gng_loop_core's edge side): it turns one nearest-two search result of gng_kernel
+// into the sample's edge work and into the kernel's marks for the next sweep, with no MMIO in between:
 //   SAMPLE (op ADJ_OP_UPDATE): `result` in the kernel's RES_WIN format (winner [14:0], skipped [15],
 //     second [30:16], found [31]; the low log2(N_MAX) bits of each node used). If found, not skipped and
 //     winner != second, the adjacency does UPDATE(winner, second, max_age) (gng_adjacency); then the
@@ -8,15 +7,14 @@
 //     words and the nodes the update left without edges (in task order) as MARK_KILL words, three to a
 //     word with the count in [31:30] (the format of the kernel's MARK registers), one word a cycle on
 //     the kernel's mark port (mark_push, mark_kill, mark_word). The moves leave as soon as row a is
-//     final (the adjacency's `cycles` at ADJ_ROW_CYCLES), while its tasks still run, and `moved` rises
-//     after the last (gng_loop_core may start the next sweep then); the kills when the tasks are done.
+//     final (the adjacency's `cycles` at ADJ_ROW_CYCLES), while its tasks still run (the kernel's fix-up
+//     unit takes them as they come); the kills when the tasks are done.
 //     The winner's own move is the kernel's (its pending winner). `updated` says whether the result
 //     was an update (the next sweep decays).
 //   READ (ADJ_OP_READ): row node_a in res_* (for the end-of-epoch edge table). CLEAR: every row empty.
 //   SPLIT (ADJ_OP_SPLIT): the adjacency's SPLIT(node_a, node_b, node_c), an insertion's edge split.
 // Cycles from start to done (`cycles`): an update SEQ_UPDATE_OVERHEAD + the adjacency's UPDATE +
-// SEQ_WORD_CYCLES per kill word, `moved` SEQ_MOVE_OVERHEAD + SEQ_WORD_CYCLES * max(1, move words) after
-// the start; READ / CLEAR / SPLIT SEQ_CMD_OVERHEAD + the adjacency's; anything else SEQ_SKIP_CYCLES.
+// SEQ_WORD_CYCLES per kill word; READ / CLEAR / SPLIT SEQ_CMD_OVERHEAD + the adjacency's; anything else SEQ_SKIP_CYCLES.
 // At most DEG + 1 marks a sample (a's row, and b's dropped neighbour), so the kernel's list (LIST_MAX)
 // never overflows: DEG is checked against it (and gng_loop_core checks twice that, for its late kills).
 // Reset clears the registers, not the adjacency rows (block RAM): clear first.
@@ -43,7 +41,6 @@ module gng_loop_seq #(
     output reg                          done,
     output reg  [15:0]                  cycles,      // start to done of the last command
     output reg                          updated,     // the last SAMPLE went to the adjacency
-    output reg                          moved,       // its moves are all pushed (row a final); kills may follow
     output reg                          mark_push,   // the kernel's mark port: one word a cycle
     output reg                          mark_kill,
     output reg  [31:0]                  mark_word,
@@ -130,7 +127,6 @@ module gng_loop_seq #(
             state <= S_IDLE;
             cycles <= 16'd0;
             updated <= 1'b0;
-            moved <= 1'b0;
             op_r <= 3'd0;
             a_r <= 0;
             b_r <= 0;
@@ -147,7 +143,6 @@ module gng_loop_seq #(
             case (state)
                 S_IDLE: if (start) begin
                     cycles <= 16'd1;
-                    moved <= 1'b0;
                     op_r <= op;
                     max_r <= max_age;
                     if (op == `GNG_ADJ_OP_UPDATE) begin
@@ -180,14 +175,13 @@ module gng_loop_seq #(
                     state <= S_KILL;
                 end
                 S_MOVE, S_KILL: if (pend == 0 || (!on_kill && (pend & ~sent) == 0)) begin
-                    // the list's end; the last move word leaves with `moved`
+                    // the list's end (the last word, if any, leaves now)
                     if (pend != 0) begin
                         mark_push <= 1'b1;
                         mark_kill <= 1'b0;
                         mark_word <= word;
                     end
                     mv_first <= 1'b0;
-                    if (!on_kill) moved <= 1'b1;
                     state <= on_kill ? S_DONE : S_KWAIT;
                 end else begin
                     mark_push <= 1'b1;
