@@ -3,6 +3,7 @@ on chip, RTL == model bit for bit under both simulators, `discmahn-soc map --bac
 byte-identical), the per-epoch driver on gng_soc, and missing simulators reported."""
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -283,10 +284,65 @@ def test_loop_backend_refuses_what_the_loop_cannot_take(shared_dir):
         backend.train_epoch(with_edges, order, GngParams(max_nodes=30))
     with pytest.raises(InputError, match="max_nodes"):
         backend.train_epoch(state, order, GngParams(max_nodes=100))
-    with pytest.raises(InputError, match="integer"):
-        backend.train_epoch(state, order + 0.5, GngParams(max_nodes=30))
+    with pytest.raises(InputError, match="finite"):
+        backend.train_epoch(state, np.where(order == order.max(), np.nan, order), GngParams(max_nodes=30))
     with pytest.raises(InputError):
         LoopBackend("fpga")
+
+
+def test_sample_grid_puts_float_samples_on_the_loops_integer_pixels():
+    """Integer pixels in range keep the identity; anything else gets a whole-pixel offset (the floor of its
+    smallest coordinate) and the largest power-of-two scale that keeps its span within SAMPLE_MAX, and
+    the way back is exact."""
+    from discmahn_driver.fixedpoint import SampleGrid
+
+    top = SPEC["SAMPLE_MAX"]
+    assert SampleGrid.for_samples(np.array([[0.0, 5.0], [top, 7.0]])).is_identity()
+    frac = np.array([[-0.375, 2.125], [159.625, 119.625]])  # a 640 px view downscaled by 4
+    grid = SampleGrid.for_samples(frac)
+    assert grid.offset == (-1.0, 2.0) and grid.scale == 16.0  # 160.625 * 16 <= 4095 < 160.625 * 32
+    u = grid.samples(frac)
+    assert u.min() >= 0 and u.max() <= top and np.array_equal(grid.from_grid(u), frac)
+    assert grid.holds(frac) and not grid.holds(frac + 300.0)
+    assert SampleGrid.for_samples(np.array([[0.0, 0.0], [6000.0, 10.0]])).scale == 0.5  # a span over SAMPLE_MAX
+    assert not SampleGrid().holds(frac)  # the identity takes whole pixels only
+
+
+def test_loop_backend_trains_fractional_samples_on_their_grid(shared_dir):
+    """GNG is equivariant under translation and scaling with the minimum distance scaled: pixel centres
+    y = c + 0.5 get the grid u = (y - floor(min y)) * 64, so the model trained on y gives the graph trained
+    on the integer pixels u themselves (identity grid) mapped back, bit for bit: nodes, edges, errors,
+    updates (some skipped by the minimum distance) and mean distances."""
+    from discmahn.gng.estimator import GrowingNeuralGas
+    from discmahn_driver.fixedpoint import SampleGrid
+
+    y = _crop_samples(shared_dir, 60, 40) + 0.5
+    offset = np.floor(y.min(axis=0))
+    assert SampleGrid.for_samples(y) == SampleGrid(tuple(offset), 64.0)  # a span of 57.5 px: 64 * 57.5 <= 4095
+    u = (y - offset) * 64
+    runs = []
+    for samples, min_d in ((u, 100.0), (y, 100.0 / 64)):
+        params = GngParams(max_nodes=30, n_iter_before_neuron_added=50, min_distance_for_update=min_d)
+        runs.append(GrowingNeuralGas(params, epochs=2, seed=1, backend=LoopBackend("model", lanes=4, n_max=32))
+                    .fit(samples))
+    a, b = runs
+    assert 2 < len(a.nodes_) == len(b.nodes_) and 0 < a.n_updates_ == b.n_updates_ < 2 * len(y)
+    assert np.array_equal(a.nodes_ / 64 + offset, b.nodes_) and np.array_equal(a.edges_, b.edges_)
+    assert np.array_equal(a.errors_ / 64, b.errors_) and np.array_equal(np.asarray(a.history_) / 64, b.history_)
+
+
+def test_map_cli_model_backend_on_a_downscaled_view(tmp_path, shared_dir):
+    """A 256 px view trains on its 160 px downscale, whose samples are fractional: the model backend runs
+    it (it refused every view over 160 px before the sample grid) and gives about the cpu backend's
+    graph."""
+    common = ["map", "--movingai", str(shared_dir / "movingai" / "maze-32-32-4.map"), "--cell-px", "8",
+              "--grid", "1x1", "--epochs", "1", "--max-nodes", "60", "--quiet", "--seed", "3"]
+    counts = {}
+    for backend in ("cpu", "model"):
+        assert main(common + ["--backend", backend, "--out", str(tmp_path / backend)]) == 0
+        graph = json.loads((tmp_path / backend / "graph.json").read_text())
+        counts[backend] = sum(len(cam["waypoints"]) for cam in graph["cameras"])
+    assert abs(counts["model"] - counts["cpu"]) <= 0.1 * counts["cpu"], counts
 
 
 @pytest.mark.sim

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -61,6 +62,63 @@ def samples_to_fixed(samples: np.ndarray) -> np.ndarray:
     if samples.size and (np.abs(samples - ints).max() > 0 or ints.min() < 0 or ints.max() > SPEC["SAMPLE_MAX"]):
         raise DriverInputError(f"samples must be integer pixel coordinates in 0..{SPEC['SAMPLE_MAX']}")
     return ints.astype(np.int64)
+
+
+@dataclass(frozen=True)
+class SampleGrid:
+    """Where float samples sit on the fabric's sample grid (integer pixels 0..SAMPLE_MAX): grid
+    coordinates u = (p - offset) * scale, the offset whole pixels and the scale a power of two, so the
+    way back (p = u / scale + offset) is exact in float.
+
+    Why: the loop takes integer pixels, but the mapping trains on downscaled views (the paper's 160 px
+    side), whose samples are fractional ((k + 0.5) / factor - 0.5 for view pixel k). GNG is equivariant
+    under translation and scaling as long as every distance-valued parameter scales too (NeuPy's only
+    one is min_distance_for_update; an error is a sum of distances, so it scales as well), so the fabric
+    trains on u and the graph is mapped back. Integer samples already in range keep the identity grid
+    (the paper's case, bit for bit as before); any other set gets the finest grid that holds it: the
+    offset the floor of its smallest coordinate per axis, the scale the largest power of two that keeps
+    its span within SAMPLE_MAX (below 1 for a span over SAMPLE_MAX: a coarser grid), each sample then
+    rounded to the nearest grid point (at most half a grid step, 1 / (2 scale) px, off)."""
+
+    offset: tuple[float, float] = (0.0, 0.0)
+    scale: float = 1.0
+
+    @classmethod
+    def for_samples(cls, samples: np.ndarray) -> "SampleGrid":
+        p = _sample_array(samples)
+        if not len(p) or (np.array_equal(p, np.rint(p)) and p.min() >= 0 and p.max() <= SPEC["SAMPLE_MAX"]):
+            return cls()
+        low = np.floor(p.min(axis=0))
+        span = max(float((p - low).max()), 1.0)
+        return cls((float(low[0]), float(low[1])), 2.0 ** math.floor(math.log2(SPEC["SAMPLE_MAX"] / span)))
+
+    def holds(self, samples: np.ndarray) -> bool:
+        """The samples' grid points are all in range, and (on the identity grid) they are whole pixels."""
+        p = _sample_array(samples)
+        u = np.rint(self.to_grid(p))
+        exact = not self.is_identity() or np.array_equal(p, u)
+        return bool(exact and (not len(u) or (u.min() >= 0 and u.max() <= SPEC["SAMPLE_MAX"])))
+
+    def is_identity(self) -> bool:
+        return self == SampleGrid()
+
+    def to_grid(self, points: np.ndarray) -> np.ndarray:
+        """Float pixels -> float grid coordinates (node positions; samples are rounded by `samples`)."""
+        return (np.asarray(points, np.float64) - np.asarray(self.offset)) * self.scale
+
+    def from_grid(self, points: np.ndarray) -> np.ndarray:
+        return np.asarray(points, np.float64) / self.scale + np.asarray(self.offset)
+
+    def samples(self, samples: np.ndarray) -> np.ndarray:
+        """The samples as the loop's integer grid pixels (checked: `samples_to_fixed`)."""
+        return samples_to_fixed(np.rint(self.to_grid(_sample_array(samples))))
+
+
+def _sample_array(samples: np.ndarray) -> np.ndarray:
+    p = np.asarray(samples, np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or not np.isfinite(p).all():
+        raise DriverInputError(f"samples must be finite and of shape (M, 2), got {p.shape}")
+    return p
 
 
 def min_dist2_fixed(min_distance: float) -> int:

@@ -6,6 +6,12 @@ the DMA descriptors and start, the irq and the write-back read (6 writes + 3 rea
 insertion, edge ageing and removal, decay and the max_nodes cap all run in the fabric. The write-back
 is compacted into the estimator's form: valid slots in slot order, edges renumbered.
 
+The loop takes integer pixels; the estimator's samples are floats (a downscaled view's are fractional).
+They go to the fabric on a sample grid (fixedpoint.SampleGrid: whole-pixel offset, power-of-two scale,
+the identity for integer pixels in range), the graph is loaded and comes back through it, and the
+minimum distance, the errors and the mean distance scale with it, so the graph is NeuPy's up to the
+grid's rounding of each sample (half a grid step) and the fixed point.
+
 The write-back's tail carries the epoch's statistics the estimator needs:
 - its updates (samples not skipped by min_distance_for_update), added to `n_updates`: exact with any
   minimum distance;
@@ -33,8 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from discmahn_driver.errors import DeviceError, DriverInputError
-from discmahn_driver.fixedpoint import (COORD_SCALE, coords_to_fixed, errors_to_fixed, inv_decay_to_fixed,
-                                        min_dist2_fixed, rate_to_fixed, samples_to_fixed)
+from discmahn_driver.fixedpoint import (COORD_SCALE, SampleGrid, coords_to_fixed, errors_to_fixed,
+                                        inv_decay_to_fixed, min_dist2_fixed, rate_to_fixed)
 from discmahn_driver.loop import BEAT_BYTES, LoopDriver, LoopTables, NodeWord, table_words
 from discmahn_models.spec import SPEC
 
@@ -60,14 +66,15 @@ def _check_params(params, k: int, n_max: int) -> None:
         raise DriverInputError("n_iter_before_neuron_added must be >= 1 and max_edge_age >= 0")
 
 
-def configure(driver: LoopDriver, k: int, params, insertion: bool = True) -> None:
+def configure(driver: LoopDriver, k: int, params, insertion: bool = True, scale: float = 1.0) -> None:
     """The loop's parameters from the estimator's (NeuPy's names) in the fabric's fixed point, for a graph
-    of k nodes; without `insertion` (lambda 0) it keeps its k nodes."""
+    of k nodes; without `insertion` (lambda 0) it keeps its k nodes. `scale` is the sample grid's
+    (SampleGrid): the minimum distance is in grid pixels."""
     ins = {"lam": params.n_iter_before_neuron_added, "max_nodes": params.max_nodes,
            "split": rate_to_fixed("after_split_error_decay_rate", params.after_split_error_decay_rate)}
     driver.configure(k, rate_to_fixed("step", params.step), rate_to_fixed("neighbour_step", params.neighbour_step),
                      inv_decay_to_fixed("error_decay_rate", params.error_decay_rate),
-                     min_dist2_fixed(params.min_distance_for_update), params.max_edge_age,
+                     min_dist2_fixed(params.min_distance_for_update * scale), params.max_edge_age,
                      **(ins if insertion else {}))
 
 
@@ -82,6 +89,7 @@ class LoopTrainer:
         self._samples = device.allocate(1)
         self.driver = LoopDriver(device, self._samples, self._tables, interrupt=device)
         self._held: EpochResult | None = None  # the graph on chip, as last returned
+        self._grid = SampleGrid()                # the held graph's sample grid
         self._params = None
 
     def holds(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray) -> bool:
@@ -91,28 +99,32 @@ class LoopTrainer:
 
     def train_epoch(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray, n_updates: int,
                     samples: np.ndarray, params) -> EpochResult:
-        """One pass over `samples` (integer pixels, in the order given) from the given graph."""
+        """One pass over `samples` (float pixels, in the order given) from the given graph, on the held
+        graph's sample grid while the samples fit it, else on theirs (SampleGrid)."""
         k = len(weights)
         _check_params(params, k, self.driver.n_max)
-        points = samples_to_fixed(samples)
+        held = self.holds(weights, errors, edges) and self._grid.holds(samples)
+        grid = self._grid if held else SampleGrid.for_samples(samples)
+        points = grid.samples(samples)
         if len(points) == 0:
             raise DriverInputError("an epoch needs at least one sample")
-        if not self.holds(weights, errors, edges):
+        if not held:
             if len(np.asarray(edges).reshape(-1, 3)):
                 raise DriverInputError("the loop in fabric cannot load edges: it starts a graph without "
                                        "them and keeps its own on chip (train a graph with edges on cpu)")
+            nodes = zip(coords_to_fixed(grid.to_grid(weights)), errors_to_fixed(np.asarray(errors) * grid.scale))
+            self._held, self._grid = None, grid  # a failed load leaves no graph held
             self._configure(k, params)
-            self.driver.load([NodeWord(int(x), int(y), int(e), True)
-                              for (x, y), e in zip(coords_to_fixed(weights), errors_to_fixed(errors))])
+            self.driver.load([NodeWord(int(x), int(y), int(e), True) for (x, y), e in nodes])
         elif params != self._params:
             self._configure(k, params)  # N_ACTIVE is taken only at a load: the graph on chip stays
         self._ensure_samples(len(points))
         tables = self.driver.run_epoch(points)
-        self._held = _compact(tables, n_updates + tables.updates, len(points))
+        self._held = _compact(tables, n_updates + tables.updates, len(points), grid)
         return self._held
 
     def _configure(self, k: int, params) -> None:
-        configure(self.driver, k, params)
+        configure(self.driver, k, params, scale=self._grid.scale)
         self._params = params
 
     def _ensure_samples(self, count: int) -> None:
@@ -122,9 +134,9 @@ class LoopTrainer:
             self.driver.samples = self._samples
 
 
-def _compact(tables: LoopTables, n_updates: int, n_samples: int) -> EpochResult:
+def _compact(tables: LoopTables, n_updates: int, n_samples: int, grid: SampleGrid) -> EpochResult:
     """The write-back as the estimator's graph (valid slots in slot order, edges renumbered, i < j, sorted)
-    with the epoch's mean winner distance."""
+    with the epoch's mean winner distance, from the sample grid back to pixels."""
     valid = tables.nodes[:, 3] == 1
     index = np.cumsum(valid) - 1
     live = tables.nodes[valid]
@@ -134,5 +146,6 @@ def _compact(tables: LoopTables, n_updates: int, n_samples: int) -> EpochResult:
     a, b = index[e[:, 0]], index[e[:, 1]]
     rows = np.stack([np.minimum(a, b), np.maximum(a, b), e[:, 2]], axis=1).reshape(-1, 3).astype(np.int64)
     rows = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
-    return EpochResult(live[:, :2].astype(np.float64) / COORD_SCALE, tables.errors()[valid],
-                       rows, n_updates, tables.distance_sum / COORD_SCALE / n_samples)
+    return EpochResult(grid.from_grid(live[:, :2].astype(np.float64) / COORD_SCALE),
+                       tables.errors()[valid] / grid.scale, rows, n_updates,
+                       tables.distance_sum / COORD_SCALE / n_samples / grid.scale)
