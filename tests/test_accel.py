@@ -74,10 +74,12 @@ def test_rtl_equals_model_bit_for_bit(shared_dir, sim, n_samples):
 
 @pytest.mark.sim
 def test_map_cli_model_and_rtl_write_identical_graphs(tmp_path, shared_dir):
-    # the loop design since hw-int (make_backend("model" | "rtl") is a LoopBackend); one pixel a cell (was
-    # two) keeps the RTL run at about 15 s: 44 waypoints still, from 60 GNG nodes
-    common = ["map", "--movingai", str(shared_dir / "movingai" / "maze-32-32-4.map"), "--cell-px", "1",
-              "--grid", "1x1", "--epochs", "2", "--max-nodes", "60", "--quiet", "--seed", "3"]
+    # the loop design since hw-int (make_backend("model" | "rtl") is a LoopBackend); a 64 px view trained
+    # on its half-size downscale: fractional samples, so the sample grid too (as few samples as one pixel
+    # a cell, which kept the RTL run at about 15 s)
+    common = ["map", "--movingai", str(shared_dir / "movingai" / "maze-32-32-4.map"), "--cell-px", "2",
+              "--gng-scale", "0.5", "--grid", "1x1", "--epochs", "2", "--max-nodes", "60", "--quiet",
+              "--seed", "3"]
     before = set(_children())
     for backend in ("model", "rtl"):
         assert main(common + ["--backend", backend, "--out", str(tmp_path / backend)]) == 0
