@@ -220,25 +220,35 @@ class LoopModel:
         return cycles + 1 + SPEC["LOOP_INS_END"]
 
     def _write_back(self, cfg: dict[str, int]) -> list[int]:
+        """The node and edge tables and the tail, pipelined as gng_loop_core does it: each slot's kernel
+        READ starts with the previous slot's first word, each row's sequencer READ with the previous row
+        taken (LOOP_ROW_READ after its READ at the earliest), row 0's with the last slot's first word.
+        Times are working cycles (`t0` the first READ's start), so TREADY pauses change none of them."""
         out = []
         n = self.n_cur
         kern = self.kernel
         for slot in range(n):
-            self.cycles += SPEC["LOOP_NODE_OVERHEAD"] + SPEC["LOOP_NODE_WORDS"] \
-                + kern.execute(SPEC["OP_READ"] << SPEC["CMD_OP_LSB"], (slot, 0, 0, 0), self._cfg(cfg))
+            kern.execute(SPEC["OP_READ"] << SPEC["CMD_OP_LSB"], (slot, 0, 0, 0), self._cfg(cfg))
             out += [(kern.res_valid << SPEC["LOOP_NODE_VALID_BIT"]) | kern.res_x, kern.res_y, kern.res_err]
+        words, period = SPEC["LOOP_NODE_WORDS"], SPEC["LOOP_ROW_READ"]
+        t0 = self.cycles + SPEC["LOOP_NODE_OVERHEAD"]  # slot 0's result, a slot's time later its first word
+        issue = t0 + words * n - 1   # row 0's READ: with the last slot's first word
+        t = t0 + words * (n + 1)     # the rows' first cycle: the last slot's words out
         edges = 0
         for row in range(n):
-            self.cycles += SPEC["LOOP_ROW_OVERHEAD"] + self.seq.command(READ, node_a=row)
+            if self.seq.command(READ, node_a=row) != period:
+                raise AssertionError("LOOP_ROW_READ is not the sequencer's READ")
+            cap = max(t, issue + period)  # row taken, the next row's READ started
+            issue = cap
             valid, nb, age = self.seq.adj.res
-            for j in range(self.deg):
-                if valid[j] and nb[j] > row:
-                    out.append(edge_word(row, int(nb[j]), int(age[j])))
-                    self.cycles += SPEC["LOOP_EDGE_CYCLES"]
-                    edges += 1
+            row_edges = [j for j in range(self.deg) if valid[j] and nb[j] > row]
+            out += [edge_word(row, int(nb[j]), int(age[j])) for j in row_edges]
+            edges += len(row_edges)
+            t = cap + 1 + SPEC["LOOP_EDGE_CYCLES"] * len(row_edges)  # the cycle its last word is taken
         dsum = (self.kernel.dsum - self.dsum_base) % (1 << SPEC["DSUM_BITS"])
         out += [self.n_upd & SPEC["WORD_MASK"], dsum & SPEC["WORD_MASK"], dsum >> SPEC["WORD_BITS"], kern.gain,
                 END_WORD | edges]
-        self.cycles += SPEC["LOOP_END_CYCLES"] + SPEC["LOOP_STAT_WORDS"]  # each next word as the last is taken
+        # the tail's first word loaded in cycle t, each next as the last is taken
+        self.cycles = t + 1 + SPEC["LOOP_STAT_WORDS"] + SPEC["LOOP_END_CYCLES"]
         self.in_epoch = False
         return out

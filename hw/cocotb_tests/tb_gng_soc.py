@@ -55,14 +55,20 @@ class Soc:
         self.trace: list[int] = []
         self.cfg: dict[str, int] = {}
         self.epochs = 0
+        # table words held by the S2MM engine while a slot's or a row's READ runs in the write-back
+        self.wb_stalls = {"slot_read": 0, "row_read": 0}
         cocotb.start_soon(self._watch())
 
     async def _watch(self) -> None:
         dut = self.dut
+        core = dut.u_loop.u_core
         while True:
             await RisingEdge(dut.clk)
             if dut.trace_valid.value == 1:
                 self.trace.append(int(dut.trace_result.value))
+            if core.held.value == 1:
+                self.wb_stalls["slot_read"] += int(core.kbusy.value)
+                self.wb_stalls["row_read"] += int(core.u_seq.busy.value)
 
     async def reset(self) -> None:
         await self.port.reset()
@@ -183,8 +189,19 @@ async def epochs_through_ddr(dut) -> None:
         soc.cfg["max_age"] = max_age
         await soc.port.write(LOOP["MAX_AGE"], max_age)
         await soc.run(_points(rng, per, 64))
+    # a slow DDR (W stalled 90 % of the cycles) and 16 nodes (48 node words, more than the S2MM FIFO
+    # holds): the FIFO fills in the write-back and holds the loop's words while its slot and row READs
+    # run (wb_stalls); the count stays the model's
+    n = min(16, N_MAX)
+    await soc.configure(n, 4)
+    await soc.load(_points(rng, n, 64))
+    w_channel = soc.ram.write_if.w_channel
+    w_channel.set_pause_generator(random_pauses(random.Random(33), 0.9))
+    await soc.run(_points(rng, per, 64))
+    w_channel.set_pause_generator(random_pauses(random.Random(34), 0.3))
     # the table buffer too small: the write-back stops at its end, STATUS says so, the rest is untouched
     await soc.run(_points(rng, per, 64), table_bytes=8 * BEAT)
+    assert all(soc.wb_stalls.values()), soc.wb_stalls  # S2MM backpressure with READs in flight, both loops
 
 
 @cocotb.test()

@@ -123,13 +123,16 @@ module gng_loop_core #(
         if (`GNG_LOOP_NODE_VALID_BIT < CB || `GNG_LOOP_NODE_VALID_BIT > 31) begin : g_bad_valid_bit
             GNG_LOOP_NODE_VALID_BIT_must_sit_above_x_in_the_32_bit_word bad_parameter();
         end
+        if (`GNG_NODE_OP_CYCLES - 1 > `GNG_LOOP_NODE_WORDS || `GNG_LOOP_ROW_READ > 7) begin : g_bad_wb_pipe
+            GNG_LOOP_a_READ_result_must_come_within_a_slot_words_and_LOOP_ROW_READ_below_8 bad_parameter();
+        end
         if (`GNG_LOOP_STAT_WORDS != 4 || `GNG_DSUM_BITS <= 32 || `GNG_DSUM_BITS > 64 || `GNG_GAIN_BITS != 32) begin : g_bad_stats
             GNG_LOOP_STAT_WORDS_must_be_4_updates_a_DSUM_of_33_to_64_bits_in_two_words_and_the_gain bad_parameter();
         end
     endgenerate
 
     localparam [4:0] S_IDLE = 5'd0, S_KSTART = 5'd1, S_KWAIT = 5'd2, S_SSTART = 5'd3, S_SWAIT = 5'd4,
-                     S_NOUT = 5'd5, S_EDGES = 5'd6, S_EOUT = 5'd7, S_END = 5'd8, S_ENDOUT = 5'd9,
+                     S_NOUT = 5'd5, S_EDGES = 5'd6, S_ENDOUT = 5'd9,
                      S_ICHK = 5'd10, S_ICHK2 = 5'd11, S_INB = 5'd12, S_INB2 = 5'd13, S_ISCAN = 5'd14,
                      S_ISCAN2 = 5'd15, S_IENC = 5'd16, S_IMUL1 = 5'd17, S_IMUL2 = 5'd18, S_IFIN = 5'd19,
                      S_IEND = 5'd20, S_EARLY = 5'd21;
@@ -137,6 +140,7 @@ module gng_loop_core #(
                      P_CLEAR = 4'd5, P_IFLUSH = 4'd6, P_IROW = 4'd7, P_INB = 4'd8, P_ITOP = 4'd9,
                      P_IWT = 4'd10, P_IWM = 4'd11, P_IWN = 4'd12, P_ISPLIT = 4'd13;
     localparam EW = `GNG_ERR_BITS;
+    localparam ROW_READ = `GNG_LOOP_ROW_READ;
     localparam RB = `GNG_RATE_BITS;
     localparam FW = (N_MAX < `GNG_LOOP_FREE_WORD) ? N_MAX : `GNG_LOOP_FREE_WORD;  // free bits a scan step
     localparam FWB = $clog2(FW);
@@ -158,6 +162,17 @@ module gng_loop_core #(
     reg [1:0]    wsel;
     reg [EB-1:0] edges;
     reg [DEG-1:0] emask;
+    // the pipelined write-back: a slot's y and error (its first word goes out at once) and a row's
+    // entries, captured as the next slot's kernel READ or the next row's sequencer READ starts; the row
+    // read (rrow) and the row going out (erow), `slot` the next row to read; the last slot loaded, the
+    // last row read (or taken); working cycles since the last row READ started (rc, saturating)
+    reg [CB-1:0] cap_y;
+    reg [`GNG_ERR_BITS-1:0] cap_e;
+    reg [DEG*IW-1:0] c_nb;
+    reg [DEG*`GNG_AGE_BITS-1:0] c_age;
+    reg [IW-1:0] rrow, erow;
+    reg          slot_last, ldone, r_last, rdone;
+    reg [2:0]    rc;
 
     // ---------------------------------------------------------------- insertion state
     reg [NB-1:0] n_cur;                  // slots in use: swept, written back
@@ -183,7 +198,7 @@ module gng_loop_core #(
     reg [NB-1:0] n_last;
     // a search's result starts the sequencer at once (its RES_WIN is there with res_ready)
     wire res_go = (state == S_KWAIT) && (phase == P_SAMPLE) && kres;
-    wire seq_go = (state == S_SSTART) || res_go;
+    wire seq_go = (state == S_SSTART) || res_go || wb_sgo;
     // the sequencer's decision, from the result itself (gng_loop_seq's `updated`): an update that is
     // neither an insertion point nor the epoch's last sample starts the next sample's sweep at once (the
     // early start, LOOP_EARLY_START = 0 cycles after the result strobe), with the sample accepted ahead (nx_*,
@@ -213,6 +228,15 @@ module gng_loop_core #(
     assign busy = (state != S_IDLE);
     wire take = s_axis_tvalid && s_axis_tready;
     wire held = m_axis_tvalid && !m_axis_tready;
+    // the write-back's READs start only in a cycle whose word (if any) is taken, so its steps all fall
+    // on working cycles: with a slot's first word the next slot's kernel READ (or, after the last slot's,
+    // row 0's sequencer READ); with row r's capture row r + 1's READ, LOOP_ROW_READ working cycles after
+    // row r's (the sequencer idle again; the real cycles since then are at least as many)
+    wire rc_ok = (rc >= ROW_READ[2:0]);
+    wire wb_load = (state == S_NOUT) && (wsel == 2'd2) && !ldone && !held;
+    wire wb_cap = (state == S_EDGES) && (emask == 0) && !rdone && rc_ok && !held;
+    wire wb_kgo = wb_load && !slot_last;
+    wire wb_sgo = (wb_load && slot_last) || (wb_cap && !r_last);
     // waiting for a sample is not counted (and S_EARLY's take neither: the early start's sample taken
     // ahead costs no cycle, so one taken late must not either); a sample taken ahead costs nothing
     wire wait_in = (wait_rdy && !take) || (state == S_EARLY) || early_wait || (state == S_KSTART && late_a);
@@ -246,7 +270,7 @@ module gng_loop_core #(
     wire [DEG-1:0]    s_valid;
     wire [DEG*IW-1:0] s_nb;
     gng_kernel #(.LANES(LANES), .N_MAX(N_MAX)) u_kernel (
-        .clk(clk), .rst(rst), .start((state == S_KSTART && !kbusy) || early_go),
+        .clk(clk), .rst(rst), .start((state == S_KSTART && !kbusy) || early_go || wb_kgo),
         .cmd((early_go || auto_ok) ? nx_cmd : cmd_r),
         .arg0(arg0_r), .arg1(arg1_r), .arg2(arg2_r), .arg3(arg3_r),
         .n_active(n_cur), .rate_win(rate_win), .rate_neigh(rate_neigh), .inv_decay(inv_decay),
@@ -256,7 +280,7 @@ module gng_loop_core #(
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
-                     (phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
+                     (phase == P_NODE || phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
                      (phase == P_ISPLIT) ? `GNG_ADJ_OP_SPLIT : `GNG_ADJ_OP_CLEAR;
     gng_loop_seq #(.N_MAX(N_MAX), .DEG(DEG)) u_seq (
         .clk(clk), .rst(rst), .start(seq_go), .op(sop), .result(res_win), .node_a(slot),
@@ -267,7 +291,7 @@ module gng_loop_core #(
     assign trace_valid = res_go;
     assign trace_result = res_win;
 
-    // the lowest pending edge entry of the row read, one-hot, and its word (AND-OR)
+    // the lowest pending edge entry of the row taken, one-hot, and its word (AND-OR)
     reg [DEG-1:0] edge_oh;
     reg [IW-1:0]  nb_pick;
     reg [AW-1:0]  age_pick;
@@ -279,8 +303,8 @@ module gng_loop_core #(
             edge_oh[j] = emask[j];
             for (k = 0; k < j; k = k + 1) edge_oh[j] = edge_oh[j] & !emask[k];
             if (edge_oh[j]) begin
-                nb_pick = nb_pick | s_nb[j*IW +: IW];
-                age_pick = age_pick | s_age[j*AW +: AW];
+                nb_pick = nb_pick | c_nb[j*IW +: IW];
+                age_pick = age_pick | c_age[j*AW +: AW];
             end
         end
     end
@@ -407,6 +431,17 @@ module gng_loop_core #(
             wsel <= 2'd0;
             edges <= 0;
             emask <= 0;
+            cap_y <= 0;
+            cap_e <= 0;
+            c_nb <= 0;
+            c_age <= 0;
+            rrow <= 0;
+            erow <= 0;
+            slot_last <= 1'b0;
+            ldone <= 1'b0;
+            r_last <= 1'b0;
+            rdone <= 1'b0;
+            rc <= 3'd0;
             n_cur <= 0;
             n_last <= 0;
             n_nodes <= 0;
@@ -436,6 +471,7 @@ module gng_loop_core #(
             // the update's end in working cycles: its sequencer done (seen) and as many working cycles
             // since its start as it took (the same cycle without stream pauses)
             if (counted) vc <= vc + 16'd1;
+            if (counted && rc != 3'd7) rc <= rc + 3'd1;
             if (sdone) s_seen <= 1'b1;
             if (ahead && take) begin
                 nx_v <= 1'b1;
@@ -488,6 +524,11 @@ module gng_loop_core #(
                 S_KSTART: if (!kbusy) begin  // the kernel takes the command (once a search's root is in)
                     late_a <= 1'b0;
                     state <= S_KWAIT;
+                    if (phase == P_NODE) begin  // the write-back's slot 0: its result a slot's words later
+                        wsel <= 2'd0;
+                        ldone <= 1'b0;
+                        state <= S_NOUT;
+                    end
                 end
                 S_KWAIT: if (phase == P_SAMPLE ? kres : kdone) begin  // a search: the sequencer starts on its result
                     case (phase)
@@ -522,13 +563,6 @@ module gng_loop_core #(
                             arg0_r <= 32'd0;
                             phase <= P_NODE;
                             state <= S_KSTART;
-                        end
-                        P_NODE: begin
-                            m_axis_tdata <= ({{31{1'b0}}, res_valid} << `GNG_LOOP_NODE_VALID_BIT) | {{(32 - CB){1'b0}}, res_x};
-                            m_axis_tvalid <= 1'b1;
-                            m_axis_tlast <= 1'b0;
-                            wsel <= 2'd0;
-                            state <= S_NOUT;
                         end
                         P_IFLUSH: if (res_max[`GNG_RES_FOUND_BIT]) begin  // top: its row
                             slot <= res_max[IW-1:0];
@@ -593,13 +627,9 @@ module gng_loop_core #(
                                 state <= S_IDLE;
                             end
                         end
-                        P_ROW: begin
-                            for (j = 0; j < DEG; j = j + 1)
-                                emask[j] <= s_valid[j] && s_nb[j*IW +: IW] > slot;
-                            state <= S_EDGES;
-                        end
                         P_IROW: begin
                             emask <= s_valid;
+                            c_nb <= s_nb;
                             best_v <= 1'b0;
                             state <= S_INB;
                         end
@@ -695,53 +725,83 @@ module gng_loop_core #(
                 end else begin
                     state <= S_IDLE;
                 end
-                S_NOUT: if (m_axis_tready) begin
+                // The slots, one word a cycle (LOOP_NODE_WORDS a slot): S_KSTART started slot 0's READ and
+                // a slot's time passes with no word (m_axis_tvalid low); then with each slot's first word
+                // (wsel 2, the last slot's error taken) its y and error are captured and the next slot's
+                // kernel READ starts (the kernel takes it in its S_DONE; arg0 moves on a cycle later, after
+                // the kernel's S_NODE1 used it), its result there NODE_OP_CYCLES - 1 cycles later, with
+                // the next first word; with the last slot's, row 0's sequencer READ starts. A word held
+                // (TREADY low) stops the loop: the READ in flight is done by its use, and its result stays
+                // in the kernel until the next READ, which starts only when the result is captured.
+                S_NOUT: if (!held) begin
                     case (wsel)
-                        2'd0: m_axis_tdata <= {{(32 - CB){1'b0}}, res_y};
-                        2'd1: m_axis_tdata <= res_err;
-                        default: m_axis_tvalid <= 1'b0;
-                    endcase
-                    wsel <= wsel + 2'd1;
-                    if (wsel == 2'd2) begin
-                        if ({{(NB - IW){1'b0}}, slot} == n_last) begin  // the edges: READ row 0
-                            slot <= 0;
-                            phase <= P_ROW;
-                            state <= S_SSTART;
-                        end else begin
-                            slot <= slot + 1'b1;
-                            arg0_r <= {{(32 - IW){1'b0}}, slot + 1'b1};
-                            state <= S_KSTART;
+                        2'd0: begin
+                            m_axis_tdata <= {{(32 - CB){1'b0}}, cap_y};
+                            arg0_r <= arg0_r + 32'd1;
+                            slot_last <= ({{(NB - IW){1'b0}}, arg0_r[IW-1:0]} == n_last);
                         end
-                    end
+                        2'd1: m_axis_tdata <= cap_e;
+                        default: if (!ldone) begin
+                            m_axis_tdata <= ({{31{1'b0}}, res_valid} << `GNG_LOOP_NODE_VALID_BIT) | {{(32 - CB){1'b0}}, res_x};
+                            m_axis_tvalid <= 1'b1;
+                            m_axis_tlast <= 1'b0;
+                            cap_y <= res_y;
+                            cap_e <= res_err;
+                            if (slot_last) begin  // row 0's READ (wb_sgo; `slot` is 0 here)
+                                ldone <= 1'b1;
+                                rrow <= slot;
+                                r_last <= ({{(NB - IW){1'b0}}, slot} == n_last);
+                                slot <= slot + 1'b1;
+                                rc <= 3'd1;
+                            end
+                        end else begin  // the last slot out: the rows
+                            m_axis_tvalid <= 1'b0;
+                            emask <= 0;
+                            rdone <= 1'b0;
+                            phase <= P_ROW;
+                            state <= S_EDGES;
+                        end
+                    endcase
+                    wsel <= (wsel == 2'd2) ? 2'd0 : wsel + 2'd1;
                 end
-                // a row's edges: the first EDGE word loaded here, each next one as the last is taken (one
-                // a cycle, LOOP_EDGE_CYCLES); the row's end from here (no edge) or with its last word's take
-                S_EDGES, S_EOUT: if (state == S_EOUT && !m_axis_tready) begin
-                    // the word waits (not counted)
-                end else if (emask == 0) begin
-                    m_axis_tvalid <= 1'b0;
-                    if ({{(NB - IW){1'b0}}, slot} == n_last) begin
-                        wsel <= 2'd0;  // the tail: the statistics, then END
-                        state <= S_END;
-                    end else begin
-                        slot <= slot + 1'b1;
-                        state <= S_SSTART;
+                // The rows: the EDGE words one a cycle (LOOP_EDGE_CYCLES), each loaded as the last is taken;
+                // with a row's last word taken (or none), the row read is captured (its entries above it
+                // pending) and the next row's READ starts, once LOOP_ROW_READ working cycles have passed
+                // since the row's own READ started; after the last row's words the tail's first word.
+                // A word held stops the loop as above: the READ in flight is done by its capture.
+                S_EDGES: if (!held) begin
+                    if (emask != 0) begin
+                        m_axis_tdata <= ({30'd0, TAG_EDGE} << `GNG_LOOP_TAG_LSB)
+                                        | ({{(32 - AW){1'b0}}, age_pick} << `GNG_LOOP_EDGE_AGE_LSB)
+                                        | ({{(32 - IW){1'b0}}, erow} << `GNG_LOOP_EDGE_A_LSB) | {{(32 - IW){1'b0}}, nb_pick};
+                        m_axis_tvalid <= 1'b1;
+                        m_axis_tlast <= 1'b0;
+                        emask <= emask & ~edge_oh;
+                        edges <= edges + 1'b1;
+                    end else if (!rdone) begin
+                        m_axis_tvalid <= 1'b0;
+                        if (rc_ok) begin  // row rrow taken; the next row's READ (wb_sgo) unless it was the last
+                            for (j = 0; j < DEG; j = j + 1)
+                                emask[j] <= s_valid[j] && s_nb[j*IW +: IW] > rrow;
+                            c_nb <= s_nb;
+                            c_age <= s_age;
+                            erow <= rrow;
+                            if (r_last) begin
+                                rdone <= 1'b1;
+                            end else begin
+                                rrow <= slot;
+                                r_last <= ({{(NB - IW){1'b0}}, slot} == n_last);
+                                slot <= slot + 1'b1;
+                                rc <= 3'd1;
+                            end
+                        end
+                    end else begin  // the tail's first word: the updates
+                        m_axis_tdata <= n_upd;
+                        m_axis_tvalid <= 1'b1;
+                        m_axis_tlast <= 1'b0;
+                        wsel <= 2'd0;
+                        state <= S_ENDOUT;
                     end
-                end else begin
-                    m_axis_tdata <= ({30'd0, TAG_EDGE} << `GNG_LOOP_TAG_LSB)
-                                    | ({{(32 - AW){1'b0}}, age_pick} << `GNG_LOOP_EDGE_AGE_LSB)
-                                    | ({{(32 - IW){1'b0}}, slot} << `GNG_LOOP_EDGE_A_LSB) | {{(32 - IW){1'b0}}, nb_pick};
-                    m_axis_tvalid <= 1'b1;
-                    m_axis_tlast <= 1'b0;
-                    emask <= emask & ~edge_oh;
-                    edges <= edges + 1'b1;
-                    state <= S_EOUT;
-                end
-                S_END: begin  // the tail's first word: the updates
-                    m_axis_tdata <= n_upd;
-                    m_axis_tvalid <= 1'b1;
-                    m_axis_tlast <= 1'b0;
-                    state <= S_ENDOUT;
                 end
                 S_ENDOUT: if (m_axis_tready) begin  // each next word loaded as the last is taken; END last
                     if (m_axis_tlast) begin
