@@ -221,8 +221,9 @@ class LoopModel:
 
     def _write_back(self, cfg: dict[str, int]) -> list[int]:
         """The node and edge tables and the tail, pipelined as gng_loop_core does it: each slot's kernel
-        READ starts with the previous slot's first word, each row's sequencer READ with the previous row
-        taken (LOOP_ROW_READ after its READ at the earliest), row 0's with the last slot's first word.
+        READ starts with the previous slot's first word, each row's adjacency READ (past the idle
+        sequencer) with the previous row taken (LOOP_ROW_READ after its READ at the earliest), row 0's
+        with the last slot's first word.
         Times are working cycles (`t0` the first READ's start), so TREADY pauses change none of them."""
         out = []
         n = self.n_cur
@@ -236,8 +237,8 @@ class LoopModel:
         t = t0 + words * (n + 1)     # the rows' first cycle: the last slot's words out
         edges = 0
         for row in range(n):
-            if self.seq.command(READ, node_a=row) != period:
-                raise AssertionError("LOOP_ROW_READ is not the sequencer's READ")
+            if self.seq.adj.execute(READ, row, 0, 0) != period:  # straight to the adjacency
+                raise AssertionError("LOOP_ROW_READ is not the adjacency's READ")
             cap = max(t, issue + period)  # row taken, the next row's READ started
             issue = cap
             valid, nb, age = self.seq.adj.res

@@ -44,7 +44,7 @@ class AxilHarness(Harness):
         self.replay_signal = self.dut.u_loop.u_core.u_kernel.replay
         core = self.dut.u_loop.u_core
         self.early_signals = (core.early_go, core.early_wait, core.k_auto)
-        self.wb_signals = (core.held, core.kbusy, core.u_seq.busy)
+        self.wb_signals = (core.held, core.kbusy, core.u_seq.u_adj.busy)
 
     async def reset(self) -> None:
         """Reset clears the registers and the irq enable: written again, as a driver would."""

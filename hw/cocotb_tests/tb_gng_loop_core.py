@@ -68,7 +68,7 @@ class Harness:
         self.early_cover = {"auto": 0, "go": 0, "wait": 0}
         self.epochs = 0
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
-        # the write-back's output word held (TREADY low) while a slot's kernel READ or a row's sequencer
+        # the write-back's output word held (TREADY low) while a slot's kernel READ or a row's adjacency
         # READ runs (the pipelined write-back's count must not see it)
         self.wb_stalls = {"slot_read": 0, "row_read": 0}
         self.cfg: dict[str, int] = {}
@@ -84,7 +84,7 @@ class Harness:
         self.mark_signals = (dut.u_seq.mark_push, dut.u_seq.mark_kill, dut.u_seq.mark_word)
         self.replay_signal = dut.u_kernel.replay
         self.early_signals = (dut.early_go, dut.early_wait, dut.k_auto)
-        self.wb_signals = (dut.held, dut.kbusy, dut.u_seq.busy)
+        self.wb_signals = (dut.held, dut.kbusy, dut.u_seq.u_adj.busy)
         Clock(dut.clk, 10, unit="ns").start()
 
     async def set_params(self, cfg: dict[str, int]) -> None:
@@ -137,10 +137,10 @@ class Harness:
             self.early_cover["go"] += int(self.early_signals[0].value)
             self.early_cover["wait"] += int(self.early_signals[1].value)
             self.early_cover["auto"] += int(self.early_signals[2].value)
-            held, kbusy, sbusy = self.wb_signals
+            held, kbusy, abusy = self.wb_signals
             if int(held.value):
                 self.wb_stalls["slot_read"] += int(kbusy.value)
-                self.wb_stalls["row_read"] += int(sbusy.value)
+                self.wb_stalls["row_read"] += int(abusy.value)
             push, kill, word = self.mark_signals
             if int(push.value):
                 self.marks.append((bool(int(kill.value)), int(word.value)))

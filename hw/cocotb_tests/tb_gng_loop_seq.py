@@ -47,6 +47,7 @@ class Harness:
         dut = self.dut
         dut.rst.value = 1
         dut.start.value = 0
+        dut.rd_start.value = 0  # gng_loop_core's write-back READs: not driven here
         dut.op.value = 0
         dut.result.value = 0
         dut.node_a.value = 0

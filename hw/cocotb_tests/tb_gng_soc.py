@@ -68,7 +68,7 @@ class Soc:
                 self.trace.append(int(dut.trace_result.value))
             if core.held.value == 1:
                 self.wb_stalls["slot_read"] += int(core.kbusy.value)
-                self.wb_stalls["row_read"] += int(core.u_seq.busy.value)
+                self.wb_stalls["row_read"] += int(core.u_seq.u_adj.busy.value)
 
     async def reset(self) -> None:
         await self.port.reset()

@@ -47,7 +47,9 @@
 // the start are the same as with the sample there). That end is
 // taken in working cycles (the sequencer's cycle count against the working cycles since its start), and
 // so is the kernel's root unit (its `tick`), so neither the kill list, the hold nor the root's wait
-// depends on the stream's pauses.
+// depends on the stream's pauses. The write-back is pipelined (a slot's kernel READ, a row's adjacency
+// READ, while the words before go out: S_NOUT, S_EDGES) and every step of it falls on a working cycle
+// (a word held stops it), so its count does not depend on TREADY either.
 // Reset clears the registers, not the node and edge memories (block RAM): clear both first.
 `timescale 1ns / 1ps
 `default_nettype none
@@ -163,7 +165,7 @@ module gng_loop_core #(
     reg [EB-1:0] edges;
     reg [DEG-1:0] emask;
     // the pipelined write-back: a slot's y and error (its first word goes out at once) and a row's
-    // entries, captured as the next slot's kernel READ or the next row's sequencer READ starts; the row
+    // entries, captured as the next slot's kernel READ or the next row's adjacency READ starts; the row
     // read (rrow) and the row going out (erow), `slot` the next row to read; the last slot loaded, the
     // last row read (or taken); working cycles since the last row READ started (rc, saturating)
     reg [CB-1:0] cap_y;
@@ -198,7 +200,7 @@ module gng_loop_core #(
     reg [NB-1:0] n_last;
     // a search's result starts the sequencer at once (its RES_WIN is there with res_ready)
     wire res_go = (state == S_KWAIT) && (phase == P_SAMPLE) && kres;
-    wire seq_go = (state == S_SSTART) || res_go || wb_sgo;
+    wire seq_go = (state == S_SSTART) || res_go;
     // the sequencer's decision, from the result itself (gng_loop_seq's `updated`): an update that is
     // neither an insertion point nor the epoch's last sample starts the next sample's sweep at once (the
     // early start, LOOP_EARLY_START = 0 cycles after the result strobe), with the sample accepted ahead (nx_*,
@@ -229,9 +231,10 @@ module gng_loop_core #(
     wire take = s_axis_tvalid && s_axis_tready;
     wire held = m_axis_tvalid && !m_axis_tready;
     // the write-back's READs start only in a cycle whose word (if any) is taken, so its steps all fall
-    // on working cycles: with a slot's first word the next slot's kernel READ (or, after the last slot's,
-    // row 0's sequencer READ); with row r's capture row r + 1's READ, LOOP_ROW_READ working cycles after
-    // row r's (the sequencer idle again; the real cycles since then are at least as many)
+    // on working cycles: with a slot's first word the next slot's kernel READ (or, with the last slot's,
+    // row 0's adjacency READ, straight through the idle sequencer: rd_start); with row r's capture row
+    // r + 1's READ, LOOP_ROW_READ working cycles after row r's (the adjacency idle again, row r out; the
+    // real cycles since then are at least as many)
     wire rc_ok = (rc >= ROW_READ[2:0]);
     wire wb_load = (state == S_NOUT) && (wsel == 2'd2) && !ldone && !held;
     wire wb_cap = (state == S_EDGES) && (emask == 0) && !rdone && rc_ok && !held;
@@ -280,10 +283,10 @@ module gng_loop_core #(
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
-                     (phase == P_NODE || phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
+                     (phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
                      (phase == P_ISPLIT) ? `GNG_ADJ_OP_SPLIT : `GNG_ADJ_OP_CLEAR;
     gng_loop_seq #(.N_MAX(N_MAX), .DEG(DEG)) u_seq (
-        .clk(clk), .rst(rst), .start(seq_go), .op(sop), .result(res_win), .node_a(slot),
+        .clk(clk), .rst(rst), .start(seq_go), .rd_start(wb_sgo), .op(sop), .result(res_win), .node_a(slot),
         .node_b(mate), .node_c(new_slot),
         .max_age(max_age), .busy(sbusy), .done(sdone), .cycles(scycles), .updated(s_updated), .moved(s_moved),
         .mark_push(mark_push), .mark_kill(mark_kill), .mark_word(mark_word),

@@ -13,6 +13,9 @@
 //     The winner's own move is the kernel's (its pending winner). `updated` says whether the result
 //     was an update (the next sweep decays).
 //   READ (ADJ_OP_READ): row node_a in res_* (for the end-of-epoch edge table). CLEAR: every row empty.
+//   rd_start (while idle, no command): a READ of row node_a straight to the adjacency, for
+//     gng_loop_core's pipelined write-back: the row in res_* LOOP_ROW_READ cycles later, when the
+//     adjacency takes the next (no done, no cycle count; the sequencer stays idle).
 //   SPLIT (ADJ_OP_SPLIT): the adjacency's SPLIT(node_a, node_b, node_c), an insertion's edge split.
 // Cycles from start to done (`cycles`): an update SEQ_UPDATE_OVERHEAD + the adjacency's UPDATE +
 // SEQ_WORD_CYCLES per kill word, `moved` SEQ_MOVE_OVERHEAD + SEQ_WORD_CYCLES * max(1, move words) after
@@ -31,6 +34,7 @@ module gng_loop_seq #(
     input  wire                         clk,
     input  wire                         rst,
     input  wire                         start,
+    input  wire                         rd_start,    // a READ straight to the adjacency (idle only)
     input  wire [2:0]                   op,
     /* verilator lint_off UNUSEDSIGNAL */  // node fields wider than log2(N_MAX): the high bits are ignored
     input  wire [31:0]                  result,      // SAMPLE: the kernel's RES_WIN word
@@ -88,7 +92,8 @@ module gng_loop_seq #(
     wire [TASKS-1:0]    adj_iso;
     wire [TASKS*IW-1:0] adj_iso_node;
     gng_adjacency #(.N_MAX(N_MAX), .DEG(DEG)) u_adj (
-        .clk(clk), .rst(rst), .start(state == S_ASTART), .op(op_r), .node_a(a_r), .node_b(b_r), .node_c(c_r),
+        .clk(clk), .rst(rst), .start(state == S_ASTART || rd_start), .op(rd_start ? `GNG_ADJ_OP_READ : op_r),
+        .node_a(rd_start ? node_a : a_r), .node_b(b_r), .node_c(c_r),
         .max_age(max_r), .busy(adj_busy), .done(adj_done), .cycles(adj_cycles),
         .res_valid(res_valid), .res_nb(res_nb), .res_age(res_age), .res_iso(adj_iso), .res_iso_node(adj_iso_node));
 
