@@ -281,8 +281,8 @@ module gng_loop_core #(
         .busy(kbusy), .done(kdone), .res_ready(kres), .res_auto(k_auto),
         .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
-    wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE :
-                     (phase == P_ROW || phase == P_IROW) ? `GNG_ADJ_OP_READ :
+    // (the write-back's rows go to the adjacency by rd_start, not as a sequencer command)
+    wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE : (phase == P_IROW) ? `GNG_ADJ_OP_READ :
                      (phase == P_ISPLIT) ? `GNG_ADJ_OP_SPLIT : `GNG_ADJ_OP_CLEAR;
     gng_loop_seq #(.N_MAX(N_MAX), .DEG(DEG)) u_seq (
         .clk(clk), .rst(rst), .start(seq_go), .rd_start(wb_sgo), .op(sop), .result(res_win), .node_a(slot),
