@@ -331,6 +331,14 @@ def test_loop_backend_trains_fractional_samples_on_their_grid(shared_dir):
     assert 2 < len(a.nodes_) == len(b.nodes_) and 0 < a.n_updates_ == b.n_updates_ < 2 * len(y)
     assert np.array_equal(a.nodes_ / 64 + offset, b.nodes_) and np.array_equal(a.edges_, b.edges_)
     assert np.array_equal(a.errors_ / 64, b.errors_) and np.array_equal(np.asarray(a.history_) / 64, b.history_)
+    # the graph on chip keeps its grid while the samples fit it; samples that leave it would need a reload,
+    # which a graph with edges cannot have
+    more = LoopBackend("model", lanes=4, n_max=32)
+    state, _ = more.train_epoch(GngState(y[:2].copy(), np.zeros(2), np.zeros((0, 3), np.int64), 0), y, params)
+    state, _ = more.train_epoch(state, y[::2], params)  # a subset: the same grid, the graph stays on chip
+    with pytest.raises(InputError, match="leave the sample grid"):
+        more.train_epoch(state, y + 100.0, params)
+    more.close()
 
 
 def test_map_cli_model_backend_on_a_downscaled_view(tmp_path, shared_dir):

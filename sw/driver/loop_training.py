@@ -103,15 +103,18 @@ class LoopTrainer:
         graph's sample grid while the samples fit it, else on theirs (SampleGrid)."""
         k = len(weights)
         _check_params(params, k, self.driver.n_max)
-        held = self.holds(weights, errors, edges) and self._grid.holds(samples)
+        on_chip = self.holds(weights, errors, edges)
+        held = on_chip and self._grid.holds(samples)
         grid = self._grid if held else SampleGrid.for_samples(samples)
         points = grid.samples(samples)
         if len(points) == 0:
             raise DriverInputError("an epoch needs at least one sample")
         if not held:
             if len(np.asarray(edges).reshape(-1, 3)):
-                raise DriverInputError("the loop in fabric cannot load edges: it starts a graph without "
-                                       "them and keeps its own on chip (train a graph with edges on cpu)")
+                why = ("these samples leave the sample grid of the graph on chip" if on_chip else
+                       "it starts a graph without them and keeps its own on chip")
+                raise DriverInputError(f"the loop in fabric cannot load edges: {why} (train a graph with "
+                                       "edges on cpu)")
             nodes = zip(coords_to_fixed(grid.to_grid(weights)), errors_to_fixed(np.asarray(errors) * grid.scale))
             self._held, self._grid = None, grid  # a failed load leaves no graph held
             self._configure(k, params)
