@@ -76,6 +76,16 @@ def test_bench_accel_json(capsys, shared_dir):
     pipelined = max(fabric_us, 8 * a["software_us"] / doc["epoch_samples"]) + (a["bus_us"] + 30) / doc["epoch_samples"]
     assert math.isclose(loop4["pipelined_us_per_sample"], pipelined, abs_tol=1e-3)
     assert loop4["pipelined_us_per_sample"] <= loop4["projected_us_per_sample"]
+    # the break-even clock: epochs back to back at that clock take the cpu backend's time
+    for row in doc["rows"]:
+        f = row["break_even_mhz"]
+        fabric = row["wall_cycles_per_sample"] or row["model_cycles_per_sample"]
+        software = 8 * a["software_us"] / doc["epoch_samples"]
+        if f is None:
+            assert software + (a["bus_us"] + 30) / doc["epoch_samples"] >= row["cpu_us_per_sample"]
+        else:
+            at_f = max(fabric / f, software) + (a["bus_us"] + 30) / doc["epoch_samples"]
+            assert math.isclose(at_f, row["cpu_us_per_sample"], rel_tol=1e-2), (at_f, row)
     assert math.isclose(loop4["ratio_projected_to_cpu"], loop4["projected_us_per_sample"] / loop4["cpu_us_per_sample"],
                         rel_tol=1e-2)
     assert doc["timing"] is None  # no synthesis, no timing claim

@@ -280,6 +280,10 @@ def _loop_row(lanes: int, n: int, run: dict, cpu: dict[str, float], arm: dict[st
     projected = fabric / args.clock_mhz + arm["us_per_sample"]
     pipelined = max(fabric / args.clock_mhz, arm["software_us_per_sample"]) + arm["serial_us_per_sample"]
     cpu_us = cpu["min"]
+    # the clock at which epochs back to back take the cpu backend's time (None: the ARM's share alone
+    # is slower): how far the clock taken (clock_mhz) is from the line, in this run
+    room = cpu_us - arm["serial_us_per_sample"]
+    break_even = fabric / room if room > arm["software_us_per_sample"] else None
     cpu_a9 = cpu_us * args.a9_slowdown
     return {"L": lanes, "N": n,
             "cycles_per_sample": round(run["rtl"], 2) if run["rtl"] is not None else None,
@@ -294,7 +298,8 @@ def _loop_row(lanes: int, n: int, run: dict, cpu: dict[str, float], arm: dict[st
             "ratio_projected_to_cpu_a9": round(projected / cpu_a9, 3),
             "pipelined_us_per_sample": round(pipelined, 4),
             "ratio_pipelined_to_cpu": round(pipelined / cpu_us, 3),
-            "ratio_pipelined_to_cpu_a9": round(pipelined / cpu_a9, 3)}
+            "ratio_pipelined_to_cpu_a9": round(pipelined / cpu_a9, 3),
+            "break_even_mhz": None if break_even is None else round(break_even, 1)}
 
 
 def _timing(resources: list[dict], clock_mhz: float) -> dict | None:
@@ -530,15 +535,16 @@ def _print(doc: dict) -> None:
                 f"(RTL and model runs: {doc['loop_samples']} samples)",
                 ["L", "N", "RTL cycles", "model cycles", "wall cycles", "projected us", "pipelined us",
                  "with PYNQ us", "cpu us", "cpu A9 us (est.)", "model us", "projected / cpu", "pipelined / cpu",
-                 "pipelined / cpu A9"],
+                 "pipelined / cpu A9", "break-even MHz"],
                 [[r["L"], r["N"], _fmt(r["cycles_per_sample"], 1), _fmt(r["model_cycles_per_sample"], 1),
                   _fmt(r["wall_cycles_per_sample"], 1), f"{r['projected_us_per_sample']:.3f}",
                   f"{r['pipelined_us_per_sample']:.3f}", f"{r['projected_pynq_us_per_sample']:.3f}",
                   f"{r['cpu_us_per_sample']:.3f}", f"{r['cpu_a9_us_per_sample']:.3f}", f"{r['model_us_per_sample']:.2f}",
                   f"{r['ratio_projected_to_cpu']:.3f}", f"{r['ratio_pipelined_to_cpu']:.3f}",
-                  f"{r['ratio_pipelined_to_cpu_a9']:.3f}"] for r in doc["rows"]])
+                  f"{r['ratio_pipelined_to_cpu_a9']:.3f}", _fmt(r["break_even_mhz"], 1)] for r in doc["rows"]])
     print("pipelined: epochs back to back (LoopDriver.run_epochs, double-buffered), the driver's software "
-          "beside the fabric's epoch; projected: one epoch at a time, nothing overlapped")
+          "beside the fabric's epoch; projected: one epoch at a time, nothing overlapped; break-even: the clock "
+          "at which pipelined equals the cpu backend's time in this run")
     spreads = sorted({(r["N"], *r["cpu_us_spread"]) for r in doc["rows"]})
     print("cpu us: the fastest of the cpu backend's epochs in this run (min / median / max: "
           + ", ".join(f"N = {n}: {lo:.3f} / {mid:.3f} / {hi:.3f}" for n, lo, mid, hi in spreads) + ")")
