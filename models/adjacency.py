@@ -152,7 +152,7 @@ class AdjacencyModel:
             cycles = SPEC["ADJ_SPLIT_CYCLES"]
         elif op == SPEC["ADJ_OP_READ"]:
             self.res = (self.valid[a].copy(), self.nb[a].copy(), self.age[a].copy())
-            cycles = 3
+            cycles = SPEC["ADJ_READ_CYCLES"]
         elif op == SPEC["ADJ_OP_CLEAR"]:
             for t in (self.valid, self.nb, self.age):
                 t[:] = 0

@@ -222,7 +222,7 @@ class LoopModel:
     def _write_back(self, cfg: dict[str, int]) -> list[int]:
         """The node and edge tables and the tail, pipelined as gng_loop_core does it: each slot's kernel
         READ starts with the previous slot's first word, each row's adjacency READ (past the idle
-        sequencer) with the previous row taken (LOOP_ROW_READ after its READ at the earliest), row 0's
+        sequencer) with the previous row taken (ADJ_READ_CYCLES after its READ at the earliest), row 0's
         with the last slot's first word.
         Times are working cycles (`t0` the first READ's start), so TREADY pauses change none of them."""
         out = []
@@ -231,14 +231,13 @@ class LoopModel:
         for slot in range(n):
             kern.execute(SPEC["OP_READ"] << SPEC["CMD_OP_LSB"], (slot, 0, 0, 0), self._cfg(cfg))
             out += [(kern.res_valid << SPEC["LOOP_NODE_VALID_BIT"]) | kern.res_x, kern.res_y, kern.res_err]
-        words, period = SPEC["LOOP_NODE_WORDS"], SPEC["LOOP_ROW_READ"]
+        words, period = SPEC["LOOP_NODE_WORDS"], SPEC["ADJ_READ_CYCLES"]
         t0 = self.cycles + SPEC["LOOP_NODE_OVERHEAD"]  # slot 0's result, a slot's time later its first word
         issue = t0 + words * n - 1   # row 0's READ: with the last slot's first word
         t = t0 + words * (n + 1)     # the rows' first cycle: the last slot's words out
         edges = 0
         for row in range(n):
-            if self.seq.adj.execute(READ, row, 0, 0) != period:  # straight to the adjacency
-                raise AssertionError("LOOP_ROW_READ is not the adjacency's READ")
+            self.seq.adj.execute(READ, row, 0, 0)  # straight to the adjacency, ADJ_READ_CYCLES
             cap = max(t, issue + period)  # row taken, the next row's READ started
             issue = cap
             valid, nb, age = self.seq.adj.res

@@ -303,11 +303,11 @@ def test_sample_grid_puts_float_samples_on_the_loops_integer_pixels():
     frac = np.array([[-0.375, 2.125], [159.625, 119.625]])  # a 640 px view downscaled by 4
     grid = SampleGrid.for_samples(frac)
     assert grid.offset == (-1.0, 2.0) and grid.scale == 16.0  # 160.625 * 16 <= 4095 < 160.625 * 32
-    u = grid.samples(frac)
+    u = grid.points(frac)
     assert u.min() >= 0 and u.max() <= top and np.array_equal(grid.from_grid(u), frac)
-    assert grid.holds(frac) and not grid.holds(frac + 300.0)
+    assert grid.points(frac) is not None and grid.points(frac + 300.0) is None
     assert SampleGrid.for_samples(np.array([[0.0, 0.0], [6000.0, 10.0]])).scale == 0.5  # a span over SAMPLE_MAX
-    assert not SampleGrid().holds(frac)  # the identity takes whole pixels only
+    assert SampleGrid().points(frac) is None  # the identity takes whole pixels only
 
 
 def test_loop_backend_trains_fractional_samples_on_their_grid(shared_dir):

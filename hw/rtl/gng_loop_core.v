@@ -125,8 +125,8 @@ module gng_loop_core #(
         if (`GNG_LOOP_NODE_VALID_BIT < CB || `GNG_LOOP_NODE_VALID_BIT > 31) begin : g_bad_valid_bit
             GNG_LOOP_NODE_VALID_BIT_must_sit_above_x_in_the_32_bit_word bad_parameter();
         end
-        if (`GNG_NODE_OP_CYCLES - 1 > `GNG_LOOP_NODE_WORDS || `GNG_LOOP_ROW_READ > 7) begin : g_bad_wb_pipe
-            GNG_LOOP_a_READ_result_must_come_within_a_slot_words_and_LOOP_ROW_READ_below_8 bad_parameter();
+        if (`GNG_NODE_OP_CYCLES - 1 > `GNG_LOOP_NODE_WORDS || `GNG_ADJ_READ_CYCLES > 7) begin : g_bad_wb_pipe
+            GNG_LOOP_a_READ_result_must_come_within_a_slot_words_and_ADJ_READ_CYCLES_below_8 bad_parameter();
         end
         if (`GNG_LOOP_STAT_WORDS != 4 || `GNG_DSUM_BITS <= 32 || `GNG_DSUM_BITS > 64 || `GNG_GAIN_BITS != 32) begin : g_bad_stats
             GNG_LOOP_STAT_WORDS_must_be_4_updates_a_DSUM_of_33_to_64_bits_in_two_words_and_the_gain bad_parameter();
@@ -142,7 +142,7 @@ module gng_loop_core #(
                      P_CLEAR = 4'd5, P_IFLUSH = 4'd6, P_IROW = 4'd7, P_INB = 4'd8, P_ITOP = 4'd9,
                      P_IWT = 4'd10, P_IWM = 4'd11, P_IWN = 4'd12, P_ISPLIT = 4'd13;
     localparam EW = `GNG_ERR_BITS;
-    localparam ROW_READ = `GNG_LOOP_ROW_READ;
+    localparam ROW_READ = `GNG_ADJ_READ_CYCLES;
     localparam RB = `GNG_RATE_BITS;
     localparam FW = (N_MAX < `GNG_LOOP_FREE_WORD) ? N_MAX : `GNG_LOOP_FREE_WORD;  // free bits a scan step
     localparam FWB = $clog2(FW);
@@ -233,7 +233,7 @@ module gng_loop_core #(
     // the write-back's READs start only in a cycle whose word (if any) is taken, so its steps all fall
     // on working cycles: with a slot's first word the next slot's kernel READ (or, with the last slot's,
     // row 0's adjacency READ, straight through the idle sequencer: rd_start); with row r's capture row
-    // r + 1's READ, LOOP_ROW_READ working cycles after row r's (the adjacency idle again, row r out; the
+    // r + 1's READ, ADJ_READ_CYCLES working cycles after row r's (the adjacency idle again, row r out; the
     // real cycles since then are at least as many)
     wire rc_ok = (rc >= ROW_READ[2:0]);
     wire wb_load = (state == S_NOUT) && (wsel == 2'd2) && !ldone && !held;
@@ -732,7 +732,7 @@ module gng_loop_core #(
                 // (wsel 2, the last slot's error taken) its y and error are captured and the next slot's
                 // kernel READ starts (the kernel takes it in its S_DONE; arg0 moves on a cycle later, after
                 // the kernel's S_NODE1 used it), its result there NODE_OP_CYCLES - 1 cycles later, with
-                // the next first word; with the last slot's, row 0's sequencer READ starts. A word held
+                // the next first word; with the last slot's, row 0's adjacency READ starts (rd_start). A word held
                 // (TREADY low) stops the loop: the READ in flight is done by its use, and its result stays
                 // in the kernel until the next READ, which starts only when the result is captured.
                 S_NOUT: if (!held) begin
@@ -768,7 +768,7 @@ module gng_loop_core #(
                 end
                 // The rows: the EDGE words one a cycle (LOOP_EDGE_CYCLES), each loaded as the last is taken;
                 // with a row's last word taken (or none), the row read is captured (its entries above it
-                // pending) and the next row's READ starts, once LOOP_ROW_READ working cycles have passed
+                // pending) and the next row's READ starts, once ADJ_READ_CYCLES working cycles have passed
                 // since the row's own READ started; after the last row's words the tail's first word.
                 // A word held stops the loop as above: the READ in flight is done by its capture.
                 S_EDGES: if (!held) begin

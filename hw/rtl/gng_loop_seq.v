@@ -13,7 +13,7 @@
 //     was an update (the next sweep decays).
 //   READ (ADJ_OP_READ): row node_a in res_* (for the end-of-epoch edge table). CLEAR: every row empty.
 //   rd_start (while idle, no command): a READ of row node_a straight to the adjacency, for
-//     gng_loop_core's pipelined write-back: the row in res_* LOOP_ROW_READ cycles later, when the
+//     gng_loop_core's pipelined write-back: the row in res_* ADJ_READ_CYCLES cycles later, when the
 //     adjacency takes the next (no done, no cycle count; the sequencer stays idle).
 //   SPLIT (ADJ_OP_SPLIT): the adjacency's SPLIT(node_a, node_b, node_c), an insertion's edge split.
 // Cycles from start to done (`cycles`): an update SEQ_UPDATE_OVERHEAD + the adjacency's UPDATE +

@@ -53,17 +53,6 @@ def errors_to_fixed(errors: np.ndarray) -> np.ndarray:
     return np.minimum(np.rint(errors * ERR_SCALE), SPEC["ERR_MAX"]).astype(np.int64)
 
 
-def samples_to_fixed(samples: np.ndarray) -> np.ndarray:
-    """(M, 2) samples must be integer pixels in 0..SAMPLE_MAX (free-pixel coordinates)."""
-    samples = np.asarray(samples, np.float64)
-    if samples.ndim != 2 or samples.shape[1] != 2:
-        raise DriverInputError(f"samples must have shape (M, 2), got {samples.shape}")
-    ints = np.rint(samples)
-    if samples.size and (np.abs(samples - ints).max() > 0 or ints.min() < 0 or ints.max() > SPEC["SAMPLE_MAX"]):
-        raise DriverInputError(f"samples must be integer pixel coordinates in 0..{SPEC['SAMPLE_MAX']}")
-    return ints.astype(np.int64)
-
-
 @dataclass(frozen=True)
 class SampleGrid:
     """Where float samples sit on the fabric's sample grid (integer pixels 0..SAMPLE_MAX): grid
@@ -92,12 +81,15 @@ class SampleGrid:
         span = max(float((p - low).max()), 1.0)
         return cls((float(low[0]), float(low[1])), 2.0 ** math.floor(math.log2(SPEC["SAMPLE_MAX"] / span)))
 
-    def holds(self, samples: np.ndarray) -> bool:
-        """The samples' grid points are all in range, and (on the identity grid) they are whole pixels."""
+    def points(self, samples: np.ndarray) -> np.ndarray | None:
+        """The samples as the loop's integer grid pixels (int64), or None when one falls outside
+        0..SAMPLE_MAX or (on the identity grid) is not a whole pixel: the grid does not hold them. Always
+        holds on the grid `for_samples` chose for them."""
         p = _sample_array(samples)
         u = np.rint(self.to_grid(p))
         exact = not self.is_identity() or np.array_equal(p, u)
-        return bool(exact and (not len(u) or (u.min() >= 0 and u.max() <= SPEC["SAMPLE_MAX"])))
+        inside = not len(u) or (u.min() >= 0 and u.max() <= SPEC["SAMPLE_MAX"])
+        return u.astype(np.int64) if exact and inside else None
 
     def is_identity(self) -> bool:
         return self == SampleGrid()
@@ -108,10 +100,6 @@ class SampleGrid:
 
     def from_grid(self, points: np.ndarray) -> np.ndarray:
         return np.asarray(points, np.float64) / self.scale + np.asarray(self.offset)
-
-    def samples(self, samples: np.ndarray) -> np.ndarray:
-        """The samples as the loop's integer grid pixels (checked: `samples_to_fixed`)."""
-        return samples_to_fixed(np.rint(self.to_grid(_sample_array(samples))))
 
 
 def _sample_array(samples: np.ndarray) -> np.ndarray:

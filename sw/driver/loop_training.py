@@ -104,9 +104,11 @@ class LoopTrainer:
         k = len(weights)
         _check_params(params, k, self.driver.n_max)
         on_chip = self.holds(weights, errors, edges)
-        held = on_chip and self._grid.holds(samples)
+        points = self._grid.points(samples) if on_chip else None  # the held graph's grid, if it holds them
+        held = points is not None
         grid = self._grid if held else SampleGrid.for_samples(samples)
-        points = grid.samples(samples)
+        if not held:
+            points = grid.points(samples)
         if len(points) == 0:
             raise DriverInputError("an epoch needs at least one sample")
         if not held:
