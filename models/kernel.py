@@ -41,7 +41,7 @@ GAIN_ONE = SPEC["GAIN_ONE"]
 DSUM_MASK = (1 << SPEC["DSUM_BITS"]) - 1
 RES_FOUND = 1 << SPEC["RES_FOUND_BIT"]
 FIXUP_MAX = SPEC["DEG_MAX"] + 1  # the nodes a sweep moves: the winner's neighbours and the winner
-FIXUP_RW = SPEC["FIXUP_PIPE"] - 3  # the fix-up unit's stages from its read to its write (gng_kernel's U_RW,
+FIXUP_RW = SPEC["FIXUP_PIPE"] - 2  # the fix-up unit's stages from its read to its write (gng_kernel's U_RW,
 #   which it checks against FIXUP_PIPE)
 
 
@@ -162,7 +162,7 @@ class KernelModel:
         if lanes < 1 or lanes & (lanes - 1) or n_max % lanes or n_max & (n_max - 1):
             raise ValueError(f"lanes {lanes} and n_max {n_max} must be powers of two, lanes <= n_max")
         self.lanes, self.n_max, self.rows = lanes, n_max, n_max // lanes
-        self.tree_levels = lanes.bit_length() - 1  # one pipeline cycle per level of the lane tree
+        self.tree_levels = max(1, lanes.bit_length() - 1)  # one pipeline cycle per level of the lane tree (one at least: gng_kernel pads L = 1 with a neutral leaf)
         self.x = np.zeros(n_max, np.int64)
         self.y = np.zeros(n_max, np.int64)
         self.e = np.zeros(n_max, np.int64)

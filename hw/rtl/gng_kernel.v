@@ -86,6 +86,7 @@ module gng_kernel #(
     localparam ROWW = (ROWS > 1) ? $clog2(ROWS) : 1;
     localparam CNTW = $clog2(ROWS + 1);
     localparam LB = $clog2(LANES);
+    localparam TLB = (LB > 0) ? LB : 1;  // the lane tree's levels: one at least (see the tree)
     localparam KN = 1 + SUMW + IW;    // nearest key {invalid, dist2 >> 2*SSH, index}: dist2's low 2*SSH bits are 0
     localparam KM = 1 + EW + IW;      // arg-max key {valid, error, ~index}
     localparam LM = `GNG_LIST_MAX;
@@ -107,8 +108,8 @@ module gng_kernel #(
         if (N_MAX < LANES || N_MAX > (1 << MEB) || (N_MAX & (N_MAX - 1)) != 0) begin : g_bad_n_max
             GNG_N_MAX_must_be_a_power_of_two_from_LANES_to_2_pow_MARK_ENTRY_BITS bad_parameter();
         end
-        if (U_RW + 3 != `GNG_FIXUP_PIPE) begin : g_bad_fixup_pipe
-            GNG_FIXUP_PIPE_must_be_the_fixup_units_stages_plus_3 bad_parameter();
+        if (U_RW + 2 != `GNG_FIXUP_PIPE) begin : g_bad_fixup_pipe
+            GNG_FIXUP_PIPE_must_be_the_fixup_units_stages_plus_2 bad_parameter();
         end
         if (UM > U_RW || UM < 3 || UM + 1 > `GNG_LIST_MAX) begin : g_bad_fixup
             GNG_DEG_MAX_plus_1_must_be_3_to_9_the_fixup_units_read_to_write_distance bad_parameter();
@@ -125,10 +126,10 @@ module gng_kernel #(
                S_NODE1 = 4'd6, S_NODE2 = 4'd7, S_CLEAR = 4'd8, S_DONE = 4'd9;
     localparam PW = SW + 2;                           // a pending add's value: floor(root * H) < 4 * 2**SW
     localparam AW_ = PW + 1;                          // an applied add: one value, or two summed
-    localparam DLO = (SUMW + 1) / 2;                 // the distance sum is added in two halves
+    localparam DLO = (SUMW + 1) / 2;                 // the fix-up unit adds its distance in two halves
     localparam [KN-1:0] NEAR_NONE = {KN{1'b1}};     // neutral keys: no node, never chosen
     localparam [KM-1:0] MAX_NONE = {KM{1'b0}};
-    localparam DRAIN_CYCLES = `GNG_SWEEP_PIPE + LB;  // last row read to the merged result
+    localparam DRAIN_CYCLES = `GNG_SWEEP_PIPE + TLB;  // last row read to the merged result
     localparam DSH = `GNG_DSUM_BITS / 2;             // the distance sum is accumulated in two halves
 
     // ---------------------------------------------------------------- control state
@@ -175,7 +176,7 @@ module gng_kernel #(
     reg [KN-1:0]  u9_k, t1, t2;
     reg [ROWW-1:0] u9_row;
     reg [LB > 0 ? LB-1 : 0:0] u9_lane;
-    reg           ub1, ub2;
+    reg           ub1;
     reg           hit_r;              // the winner or second is a late kill (registered from run1, run2)
     reg           replay;             // the pass running is a replay
     // pending error adds, two slots: node, renormalisations so far (nr), seen by a search start, value
@@ -259,13 +260,13 @@ module gng_kernel #(
     //           Q12.5 (XW bits)
     //   B (c2): the renormalising shift of the error (a mux), its high part + 1; squares (XW x XW: one
     //           DSP48E1 each)
-    //   C (c3): kill, the pending add (its low bits' carry picks the high part); the two halves of
-    //           dx^2 + dy^2
-    //   D (c4): write-back of the error; carry into the sum's upper half; the lane's keys (the sum itself:
-    //           dist2 >> 2*SSH, whose low bits are 0; neutral for a moved node)
-    // then one cycle per level of the lane tree (log2 L), one for the root's comparison with the running
-    // result, one to merge it and one for the merge with the fix-up unit's top two: the result includes
-    // row c0 from cycle c0 + 8 + log2 L (SWEEP_PIPE + log2 L after the last row read, the cycle after).
+    //   C (c3): kill, the pending add (its low bits' carry picks the high part); the lane's keys: the
+    //           nearest key's dx^2 + dy^2 in one carry chain (dist2 >> 2*SSH, whose low bits are 0;
+    //           neutral for a moved node), the arg-max key's error the one written back
+    //   D (c4): write-back of the error
+    // then one cycle per level of the lane tree (max(1, log2 L)), one for the running merge and one for
+    // the merge with the fix-up unit's top two: the result includes row c0 from cycle c0 + 6 + levels
+    // (SWEEP_PIPE + levels after the last row read, the cycle after).
     // The registers before and after each multiplier carry (* keep *): Yosys would otherwise pack them
     // into the DSP48E1 (AREG/BREG/PREG), and ltp counts a DSP48E1 as one combinational cell whatever it
     // holds, so the packed design would show paths that are in fact cut by registers.
@@ -327,10 +328,6 @@ module gng_kernel #(
             /* verilator lint_on UNUSEDSIGNAL */
 
             localparam [31:0] G32 = g;
-            /* verilator lint_off UNUSEDSIGNAL */
-            wire [31:0] nodeg_w = ({{(32-ROWW){1'b0}}, c_row} << LB) | G32;
-            /* verilator lint_on UNUSEDSIGNAL */
-            wire [IW-1:0] nodeg = nodeg_w[IW-1:0];
 
             // stage A: pending operations on the row just read (row match shared by all lanes)
             reg is_n, is_k;
@@ -391,23 +388,35 @@ module gng_kernel #(
                 b_k <= a_k;
             end
 
-            // stage C: kill, the error add (saturating); the sum of the squares in two halves
+            // stage C: kill, the error add (saturating); the lane's keys: the sum of the squares in one
+            // carry chain (dist2 >> 2*SSH, whose low bits are 0), the neutral keys (no row; the nearest key
+            // of a node the sweep moves: the fix-up unit has its key) through the key registers' own
+            // synchronous set and reset, so no mux follows the chain
             wire [AW_:0] e_lo = {1'b0, b_ep[AW_-1:0]} + {1'b0, b_add};
+            wire [EW-1:0] e_next = b_k ? {EW{1'b0}} : !e_lo[AW_] ? {b_ep[EW-1:AW_], e_lo[AW_-1:0]} :
+                                   b_ones ? {EW{1'b1}} : {b_hi1, e_lo[AW_-1:0]};
+            /* verilator lint_off UNUSEDSIGNAL */
+            wire [31:0] nodeb_w = ({{(32-ROWW){1'b0}}, b_row} << LB) | G32;
+            /* verilator lint_on UNUSEDSIGNAL */
+            wire [IW-1:0] nodeb = nodeb_w[IW-1:0];
             reg [EW-1:0] c_e;
-            reg          c_v, c_mv;
-            reg [DLO:0]      c_lo;
-            reg [SUMW-DLO-1:0] c_hi;
+            reg          c_v;
+            (* keep *) reg [KN-1:0] k_near;   // keep: not packed into the DSP48E1s of the squares
+            reg [KM-1:0] k_max;
             always @(posedge clk) begin
-                c_e <= b_k ? {EW{1'b0}} : !e_lo[AW_] ? {b_ep[EW-1:AW_], e_lo[AW_-1:0]} :
-                       b_ones ? {EW{1'b1}} : {b_hi1, e_lo[AW_-1:0]};
+                c_e <= e_next;
                 c_v <= b_v && !b_k;
-                c_mv <= b_mv;
-                c_lo <= {1'b0, b_sx[DLO-1:0]} + {1'b0, b_sy[DLO-1:0]};
-                c_hi <= b_sx[SUMW-1:DLO] + b_sy[SUMW-1:DLO];
+                if (rst || !b_valid || b_mv)
+                    k_near <= NEAR_NONE;
+                else
+                    k_near <= {~(b_v && !b_k), b_sx + b_sy, nodeb};
+                if (rst || !b_valid)
+                    k_max <= MAX_NONE;
+                else
+                    k_max <= {b_v && !b_k, e_next, ~nodeb};
             end
 
-            // stage D: write-back of the error; the carry, and the keys (neutral when no row; the nearest
-            // key neutral for a node the sweep moves: the fix-up unit has its key)
+            // stage D: write-back of the error
             wire          we = (state == S_CLEAR) || (node_we && node_lane == g) ||
                                (c_valid && state != S_CLEAR && !node_path);
             wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : (state == S_NODE1) ? arg3[EW-1:0] : c_e;
@@ -430,19 +439,6 @@ module gng_kernel #(
                 if (pb_re) begin
                     qb_c <= mem_c[pb_addr];
                     qb_v <= mem_v[pb_addr];
-                end
-            end
-
-            reg [KN-1:0]     k_near;
-            reg [KM-1:0]     k_max;
-            wire [SUMW-DLO-1:0] c_hi_c = c_hi + {{(SUMW-DLO-1){1'b0}}, c_lo[DLO]};
-            always @(posedge clk) begin
-                if (rst || !c_valid) begin
-                    k_near <= NEAR_NONE;
-                    k_max <= MAX_NONE;
-                end else begin
-                    k_near <= c_mv ? NEAR_NONE : {~c_v, c_hi_c, c_lo[DLO-1:0], nodeg};
-                    k_max <= {c_v, c_e, ~nodeg};
                 end
             end
 
@@ -483,9 +479,12 @@ module gng_kernel #(
     // with ties going left gives the lowest index among equals without comparing indices.
     // Each internal node h registers its two children's results and their three comparisons; its own
     // result is then a mux of those registers, compared in the same cycle by its parent: one comparison
-    // per cycle and per level. (Behavioural arrays rather than a net per node: Icarus runs it faster.)
+    // per cycle and per level. The tree has TL = max(LANES, 2) leaves (one lane pads a neutral leaf), so
+    // its root always has registered children for the running merge below.
+    // (Behavioural arrays rather than a net per node: Icarus runs it faster.)
     // Rows between sweeps carry neutral keys (NEAR_NONE, MAX_NONE), which never change a result.
-    localparam NODES = 2 * LANES - 1;
+    localparam TL = 1 << TLB;
+    localparam NODES = 2 * TL - 1;
     reg [KN-1:0] o1 [0:NODES-1];     // each node's nearest and second (combinational)
     reg [KN-1:0] o2 [0:NODES-1];
     reg [KM-1:0] om [0:NODES-1];     // each node's largest error (combinational)
@@ -500,10 +499,10 @@ module gng_kernel #(
     integer h;
     always @* begin
         for (h = 0; h < NODES; h = h + 1) begin
-            if (h >= LANES - 1) begin
-                o1[h] = keys_near[(h - (LANES - 1))*KN +: KN];
+            if (h >= TL - 1) begin
+                o1[h] = (h - (TL - 1) < LANES) ? keys_near[(h - (TL - 1))*KN +: KN] : NEAR_NONE;
                 o2[h] = NEAR_NONE;
-                om[h] = keys_max[(h - (LANES - 1))*KM +: KM];
+                om[h] = (h - (TL - 1) < LANES) ? keys_max[(h - (TL - 1))*KM +: KM] : MAX_NONE;
             end else begin
                 o1[h] = rc[h][2] ? ra1[h] : rb1[h];
                 o2[h] = rc[h][2] ? (rc[h][1] ? ra2[h] : rb1[h]) : (rc[h][0] ? ra1[h] : rb2[h]);
@@ -512,7 +511,7 @@ module gng_kernel #(
         end
     end
     always @(posedge clk) begin
-        for (h = 0; h < LANES - 1; h = h + 1) begin
+        for (h = 0; h < TL - 1; h = h + 1) begin
             if (rst) begin
                 ra1[h] <= NEAR_NONE;
                 ra2[h] <= NEAR_NONE;
@@ -536,15 +535,20 @@ module gng_kernel #(
             end
         end
     end
-    wire [KN-1:0] root1 = o1[0];
-    wire [KN-1:0] root2 = o2[0];
-    wire [KM-1:0] rootm = om[0];
-    // running merge: run (left, earlier rows) against the root registered a cycle before, with the
-    // comparisons registered beside it (so the new run value is a mux, compared in the same cycle)
-    reg [KN-1:0] row1_r, row2_r;
-    reg [KM-1:0] rowm_r;
-    reg [2:0]    pc;                 // {run1 <= row1, run2 <= row1, run1 <= row2}
-    reg          pmc;                // run_max >= row_max
+    // running merge, one cycle a row: the run (left: earlier rows) and the root's pair, which is a mux of
+    // the root's registers (children a, b). The run's comparisons with those children are registered
+    // beside them, from the run being written and the children's results being registered: the run beats
+    // the root's first when it beats both children's firsts, and its second is then picked by a select of
+    // those bits and the root's own (rc), so the new run is a mux of registers, compared in the same cycle.
+    // A clear (run_clear_r) sets the run neutral through its registers' set and zeroes the bits (the
+    // root's pair wins, and neutral against neutral changes nothing).
+    reg          w11;                // run1 beats the root's first (a1 and b1)
+    reg          w21;                // run2 beats the root's first
+    reg          w12;                // run1 beats the root's second (by the root's comparisons)
+    reg          wm;                 // run_max >= both children's largest errors
+    // the root's children's pairs being registered, without the index (ties go left)
+    wire [KN-IW-1:0] ka1 = o1[1][KN-1:IW], ka2 = o2[1][KN-1:IW], kb1 = o1[2][KN-1:IW], kb2 = o2[2][KN-1:IW];
+    wire [2:0]   rc_next = {ka1 <= kb1, ka2 <= kb1, ka1 <= kb2};
     // ---------------------------------------------------------------- the fix-up unit
     // The nodes the sweep moves (the marked neighbours in list order, then the pending winner: M <= UM =
     // DEG_MAX + 1), one a cycle from the sweep's first cycle on, through one pipeline: the index (u0), the
@@ -622,13 +626,11 @@ module gng_kernel #(
         u9_row <= u8_rw[ROWW-1:0];
         u9_lane <= (LANES == 1) ? {(LB > 0 ? LB : 1){1'b0}} : u8_i[LB > 0 ? LB-1 : 0:0];
         ub1 <= u_busy;
-        ub2 <= ub1;
         if (rst) begin
             {u0_v, u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v} <= 10'd0;
             t1 <= NEAR_NONE;
             t2 <= NEAR_NONE;
             ub1 <= 1'b0;
-            ub2 <= 1'b0;
         end else begin
             u0_v <= u_issue;
             {u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v} <= {u0_v, u1_v, u2_v, u3_v, u4_v, u5_v,
@@ -650,17 +652,15 @@ module gng_kernel #(
 
     // ---------------------------------------------------------------- the result and its hold
     // the final merge of the lanes' running pair with the unit's top two, full keys (the unit's nodes are
-    // not in index order against the lanes'): the comparisons against the running pair being written
-    // (m1, m2), then the mux, so the result is final a cycle after the running pair and two after the
-    // unit's last update
-    reg [2:0]     fc;               // {run1 <= t1, run2 <= t1, run1 <= t2}
+    // not in index order against the lanes'): comparisons and mux from registers in one cycle, so the
+    // result is final a cycle after the running pair and a cycle after the unit's last update
     /* verilator lint_off UNUSEDSIGNAL */  // fm1's invalid bit: found2 is fm2's
     reg [KN-1:0]  fm1, fm2;
     /* verilator lint_on UNUSEDSIGNAL */
     wire [DW-1:0] win_d2 = {fm1[IW +: SUMW], {(2 * SSH){1'b0}}};  // back to Q25.16
     wire          found2 = !fm2[KN-1];
     wire          skip = (win_d2 < min_dist2);
-    wire          finish = (state == S_DRAIN) && (drain == 0) && !ub2;
+    wire          finish = (state == S_DRAIN) && (drain == 0) && !ub1;
     // a result waits for the hold, the late kills' check, and the root unit (the last root and its add)
     wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
     // an early sweep's stale check at its finish (hmv registered from the lanes' pair, final a cycle
@@ -703,14 +703,39 @@ module gng_kernel #(
         end
     end
 
-    wire [KN-1:0] m1 = run_clear_r ? NEAR_NONE : pc[2] ? run1 : row1_r;
-    wire [KN-1:0] m2 = run_clear_r ? NEAR_NONE :
-                       pc[2] ? (pc[1] ? run2 : row1_r) : (pc[0] ? run1 : row2_r);
-    wire [KM-1:0] mm = run_clear_r ? MAX_NONE : pmc ? run_max : rowm_r;
+    wire [KN-1:0] root1 = rc[0][2] ? ra1[0] : rb1[0];
+    wire [KN-1:0] root2 = rc[0][2] ? (rc[0][1] ? ra2[0] : rb1[0]) : (rc[0][0] ? ra1[0] : rb2[0]);
+    wire [KN-1:0] m1 = w11 ? run1 : root1;
+    wire [KN-1:0] m2 = w11 ? (w21 ? run2 : root1) : (w12 ? run1 : root2);
+    wire [KM-1:0] mm = wm ? run_max : (rmc[0] ? rma[0] : rmb[0]);
+    // the run against the children being registered: m1 <= a1, b1, a2, b2 and m2 <= a1, b1
+    wire          m1a1 = m1[KN-1:IW] <= ka1, m1b1 = m1[KN-1:IW] <= kb1;
+    wire          m1a2 = m1[KN-1:IW] <= ka2, m1b2 = m1[KN-1:IW] <= kb2;
+    wire          m2a1 = m2[KN-1:IW] <= ka1, m2b1 = m2[KN-1:IW] <= kb1;
+    // the final merge with the unit's top two, from registers (comparisons and mux in one cycle)
+    wire          f11 = run1 <= t1, f21 = run2 <= t1, f12 = run1 <= t2;
     always @(posedge clk) begin
-        fc <= {m1 <= t1, m2 <= t1, m1 <= t2};
-        fm1 <= fc[2] ? run1 : t1;
-        fm2 <= fc[2] ? (fc[1] ? run2 : t1) : (fc[0] ? run1 : t2);
+        if (rst || run_clear_r) begin
+            run1 <= NEAR_NONE;
+            run2 <= NEAR_NONE;
+            run_max <= MAX_NONE;
+            {w11, w21, w12, wm} <= 4'b0000;
+        end else begin
+            run1 <= m1;
+            run2 <= m2;
+            run_max <= mm;
+            w11 <= m1a1 && m1b1;
+            w21 <= m2a1 && m2b1;
+            w12 <= rc_next[2] ? (rc_next[1] ? m1a2 : m1b1) : (rc_next[0] ? m1a1 : m1b2);
+            wm <= mm[KM-1:IW] >= om[1][KM-1:IW] && mm[KM-1:IW] >= om[2][KM-1:IW];
+        end
+        if (rst) begin
+            fm1 <= NEAR_NONE;
+            fm2 <= NEAR_NONE;
+        end else begin
+            fm1 <= f11 ? run1 : t1;
+            fm2 <= f11 ? (f21 ? run2 : t1) : (f12 ? run1 : t2);
+        end
     end
 
     // ---------------------------------------------------------------- square root of the winner
@@ -755,15 +780,7 @@ module gng_kernel #(
         nz_r <= (n_active != 0);
         big_r <= (n_active > N_MAX[`GNG_N_ACTIVE_BITS-1:0]);
         lane_r <= node_lane;
-        row1_r <= root1;
-        row2_r <= root2;
-        rowm_r <= rootm;
         run_clear_r <= run_clear;
-        run1 <= m1;
-        run2 <= m2;
-        run_max <= mm;
-        pc <= {m1[KN-1:IW] <= root1[KN-1:IW], m2[KN-1:IW] <= root1[KN-1:IW], m1[KN-1:IW] <= root2[KN-1:IW]};
-        pmc <= mm[KM-1:IW] >= rootm[KM-1:IW];
         xv0 <= {1'b0, pv0} + (same_r ? {1'b0, pv1} : {AW_{1'b0}});
         xv1 <= {1'b0, pv1};
         shr <= dsh && !replay;
@@ -789,9 +806,6 @@ module gng_kernel #(
             ucnt <= 0;
             u_gate <= 0;
             mv_len <= 5'd0;
-            fc <= 3'b111;
-            fm1 <= NEAR_NONE;
-            fm2 <= NEAR_NONE;
             s1_row <= 0;
             prev_x <= 0;
             prev_y <= 0;
@@ -802,15 +816,7 @@ module gng_kernel #(
             gc <= 3'd0;
             dsh <= 1'b0;
             lane_r <= 0;
-            row1_r <= NEAR_NONE;
-            row2_r <= NEAR_NONE;
-            rowm_r <= MAX_NONE;
             run_clear_r <= 1'b0;
-            run1 <= NEAR_NONE;
-            run2 <= NEAR_NONE;
-            run_max <= MAX_NONE;
-            pc <= 3'b111;
-            pmc <= 1'b1;
             list_len <= 5'd0;
             late_len <= 5'd0;
             replay <= 1'b0;
@@ -967,7 +973,7 @@ module gng_kernel #(
                 S_DRAIN: begin
                     if (drain != 5'd0) begin
                         drain <= drain - 5'd1;
-                    end else if (!ub2) begin  // the fix-up unit's top two final two cycles before
+                    end else if (!ub1) begin  // the fix-up unit's top two final a cycle before
                         if (!replay) begin
                             res_max <= run_max[KM-1] ? {1'b1, {(31-IW){1'b0}}, ~run_max[IW-1:0]} : 32'd0;
                             res_maxerr <= run_max[KM-1] ? run_max[IW +: EW] : {EW{1'b0}};
