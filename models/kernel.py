@@ -45,6 +45,15 @@ FIXUP_RW = SPEC["FIXUP_PIPE"] - 2  # the fix-up unit's stages from its read to i
 #   which it checks against FIXUP_PIPE)
 
 
+def tree_levels(lanes: int) -> int:
+    """The lane tree's pipeline cycles, one a level: four-way leaves (SWEEP_LEAF_LANES) under a binary
+    tree from 2 * SWEEP_LEAF_LANES lanes on, else binary with one level at least (gng_kernel pads L = 1
+    with a neutral leaf, so the running merge always has the root's registered children)."""
+    log2 = lanes.bit_length() - 1
+    leaf = SPEC["SWEEP_LEAF_LANES"]
+    return log2 - (leaf.bit_length() - 1) + 1 if lanes >= 2 * leaf else max(1, log2)
+
+
 @numba.njit(cache=True)
 def isqrt(value: int) -> int:
     """floor(sqrt(value)) for value < 2**53, as the RTL's restoring square root computes it."""
@@ -162,7 +171,7 @@ class KernelModel:
         if lanes < 1 or lanes & (lanes - 1) or n_max % lanes or n_max & (n_max - 1):
             raise ValueError(f"lanes {lanes} and n_max {n_max} must be powers of two, lanes <= n_max")
         self.lanes, self.n_max, self.rows = lanes, n_max, n_max // lanes
-        self.tree_levels = max(1, lanes.bit_length() - 1)  # one pipeline cycle per level of the lane tree (one at least: gng_kernel pads L = 1 with a neutral leaf)
+        self.tree_levels = tree_levels(lanes)
         self.x = np.zeros(n_max, np.int64)
         self.y = np.zeros(n_max, np.int64)
         self.e = np.zeros(n_max, np.int64)

@@ -308,6 +308,10 @@ def test_sample_grid_puts_float_samples_on_the_loops_integer_pixels():
     assert grid.points(frac) is not None and grid.points(frac + 300.0) is None
     assert SampleGrid.for_samples(np.array([[0.0, 0.0], [6000.0, 10.0]])).scale == 0.5  # a span over SAMPLE_MAX
     assert SampleGrid().points(frac) is None  # the identity takes whole pixels only
+    from discmahn_driver.errors import DriverInputError
+
+    with pytest.raises(DriverInputError, match="span"):  # finite, but their difference is not
+        SampleGrid.for_samples(np.array([[-1e308, 0.0], [1e308, 0.0]]))
 
 
 def test_loop_backend_trains_fractional_samples_on_their_grid(shared_dir):

@@ -1,6 +1,6 @@
 """The timing bound of issue 10: Yosys `ltp` after `synth_xilinx -family xc7` finds no register-to-register
 path over PATH_BOUND_CELLS cells in gng_loop (the sample loop in fabric: kernel, sequencer, adjacency and
-register file) at L = 4, N_MAX = 1024 (one small lane count here; `bench accel` reports every L), in
+register file) at L = 8, N_MAX = 1024 (and L = 4 in the full sweep; `bench accel` reports every L), in
 gng_adjacency (the on-chip edge rows) alone at N_MAX = 1024, in the DMA engines gng_mm2s and gng_s2mm,
 and in gng_soc (the loop between them, with the AXI4-Lite forwarding) at L = 4.
 The measurement itself is checked on a control design with a 64-bit adder between two registers, which
@@ -42,13 +42,17 @@ def test_the_edge_rows_meet_the_path_bound() -> None:
 
 
 @pytest.mark.slow
-def test_the_sample_loop_meets_the_path_bound() -> None:
-    # gng_loop at L = 4, N_MAX = 1024: kernel, sequencer, adjacency and register file flattened (about a
-    # minute and a half on a loaded machine, cached per RTL revision)
-    r = xilinx_loop(4)
+@pytest.mark.parametrize("lanes", [pytest.param(4, marks=pytest.mark.skipif(
+    os.environ.get("GNG_SWEEP") != "full", reason="GNG_SWEEP=full: L = 8 holds the bound in every run")), 8])
+def test_the_sample_loop_meets_the_path_bound(lanes: int) -> None:
+    # gng_loop at N_MAX = 1024: kernel, sequencer, adjacency and register file flattened. L = 8 in every
+    # run: four-way leaves under a binary root, the running merge's deepest children (their AND-OR) and
+    # every control path; L = 4 (the binary tree of L < 8, shallower) in the full sweep; `bench accel`
+    # reports L = 16 to 64. About three minutes each on a loaded machine, cached per RTL revision
+    r = xilinx_loop(lanes)
     assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_loop: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
-    assert r["DSP"] > 0 and r["BRAM36"] > 0 and r["LUT"] > 0  # the design was synthesised, not emptied
-    timing = _timing([{"L": 4, "family": "xc7", **r}], 100.0)
+    assert r["DSP"] == 2 * lanes + 12 and r["BRAM36"] > 0 and r["LUT"] > 0  # synthesised, not emptied
+    timing = _timing([{"L": lanes, "family": "xc7", **r}], 100.0)
     assert timing["bound_met"] and timing["clock_supported_mhz"] == 100.0
 
 

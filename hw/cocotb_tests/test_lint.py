@@ -20,7 +20,7 @@ def _lint(lanes: int, n_max: int, top: str = "gng_kernel", extra: tuple[str, ...
     return subprocess.run(cmd, capture_output=True, text=True, env=env)
 
 
-@pytest.mark.parametrize("lanes", [1, 4, 16, 32, 64])
+@pytest.mark.parametrize("lanes", [1, 2, 4, 8, 16, 32, 64])
 def test_lint_clean(lanes: int) -> None:
     done = _lint(lanes, SPEC["N_MAX"])
     assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr
@@ -62,7 +62,7 @@ def test_loop_sequencer_bad_parameters_stop_elaboration(n_max: int, deg: int, ru
     assert done.returncode != 0 and rule in done.stderr, done.stderr
 
 
-@pytest.mark.parametrize("lanes, n_max", [(1, 4), (4, 16), (16, SPEC["N_MAX"]), (64, 64)])
+@pytest.mark.parametrize("lanes, n_max", [(1, 4), (4, 16), (8, 64), (16, SPEC["N_MAX"]), (64, 64)])
 def test_loop_core_lint_clean(lanes: int, n_max: int) -> None:
     done = _lint(0, n_max, "gng_loop_core", (f"-GLANES={lanes}",))
     assert done.returncode == 0 and "%Warning" not in done.stderr and "%Error" not in done.stderr, done.stderr

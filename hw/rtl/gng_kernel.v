@@ -61,6 +61,7 @@ module gng_kernel #(
     output reg                           res_ready,  // a search's res_win is valid (one cycle, before done)
     output reg                           res_auto,   // with res_ready: the next sweep started at the release
     output reg  [31:0]                   res_win,
+    output reg                           res_upd,    // with res_win: found, not skipped, winner != second
     output reg  [31:0]                   res_max,
     output reg  [`GNG_ERR_BITS-1:0]      res_maxerr,
     output reg  [`GNG_DSUM_BITS-1:0]     dsum,
@@ -86,7 +87,8 @@ module gng_kernel #(
     localparam ROWW = (ROWS > 1) ? $clog2(ROWS) : 1;
     localparam CNTW = $clog2(ROWS + 1);
     localparam LB = $clog2(LANES);
-    localparam TLB = (LB > 0) ? LB : 1;  // the lane tree's levels: one at least (see the tree)
+    localparam FW = (LANES >= 2 * `GNG_SWEEP_LEAF_LANES);  // the lane tree's leaves merge four lanes each
+    localparam TLB = FW ? LB - 1 : (LB > 0) ? LB : 1;   // the lane tree's levels (see the tree)
     localparam KN = 1 + SUMW + IW;    // nearest key {invalid, dist2 >> 2*SSH, index}: dist2's low 2*SSH bits are 0
     localparam KM = 1 + EW + IW;      // arg-max key {valid, error, ~index}
     localparam LM = `GNG_LIST_MAX;
@@ -116,6 +118,9 @@ module gng_kernel #(
         end
         if (`GNG_GAIN_BITS != 32 || `GNG_GAIN_FRAC_BITS != 30 || `GNG_SQRT_BITS != 21) begin : g_bad_gain
             GNG_GAIN_must_be_Q2_30_and_the_root_21_bits_as_the_split_products_assume bad_parameter();
+        end
+        if (`GNG_SWEEP_LEAF_LANES != 4) begin : g_bad_leaf
+            GNG_SWEEP_LEAF_LANES_must_be_4_the_lane_trees_four_way_leaves bad_parameter();
         end
         if (`GNG_SQRT_CYCLES + `GNG_ADD_READY_CYCLES > 32) begin : g_bad_root_wait
             GNG_SQRT_CYCLES_plus_ADD_READY_CYCLES_must_fit_the_root_units_5_bit_wait bad_parameter();
@@ -262,11 +267,12 @@ module gng_kernel #(
     //           DSP48E1 each)
     //   C (c3): kill, the pending add (its low bits' carry picks the high part); the lane's keys: the
     //           nearest key's dx^2 + dy^2 in one carry chain (dist2 >> 2*SSH, whose low bits are 0;
-    //           neutral for a moved node), the arg-max key's error the one written back
+    //           neutral for a moved node), the arg-max key with the error and valid bit stage D writes
     //   D (c4): write-back of the error
-    // then one cycle per level of the lane tree (max(1, log2 L)), one for the running merge and one for
-    // the merge with the fix-up unit's top two: the result includes row c0 from cycle c0 + 6 + levels
-    // (SWEEP_PIPE + levels after the last row read, the cycle after).
+    // then one cycle per level of the lane tree (TLB levels: log2 L - 1 from 8 lanes on, else max(1,
+    // log2 L)), one for the running merge and one for the merge with the fix-up unit's top two: the result
+    // includes row c0 from cycle c0 + 6 + levels (SWEEP_PIPE + levels after the last row read, the cycle
+    // after).
     // The registers before and after each multiplier carry (* keep *): Yosys would otherwise pack them
     // into the DSP48E1 (AREG/BREG/PREG), and ltp counts a DSP48E1 as one combinational cell whatever it
     // holds, so the packed design would show paths that are in fact cut by registers.
@@ -391,7 +397,8 @@ module gng_kernel #(
             // stage C: kill, the error add (saturating); the lane's keys: the sum of the squares in one
             // carry chain (dist2 >> 2*SSH, whose low bits are 0), the neutral keys (no row; the nearest key
             // of a node the sweep moves: the fix-up unit has its key) through the key registers' own
-            // synchronous set and reset, so no mux follows the chain
+            // synchronous set and reset, so no mux follows the chain; the arg-max key {valid, error,
+            // ~index} holds the error and valid bit stage D writes back
             wire [AW_:0] e_lo = {1'b0, b_ep[AW_-1:0]} + {1'b0, b_add};
             wire [EW-1:0] e_next = b_k ? {EW{1'b0}} : !e_lo[AW_] ? {b_ep[EW-1:AW_], e_lo[AW_-1:0]} :
                                    b_ones ? {EW{1'b1}} : {b_hi1, e_lo[AW_-1:0]};
@@ -399,13 +406,9 @@ module gng_kernel #(
             wire [31:0] nodeb_w = ({{(32-ROWW){1'b0}}, b_row} << LB) | G32;
             /* verilator lint_on UNUSEDSIGNAL */
             wire [IW-1:0] nodeb = nodeb_w[IW-1:0];
-            reg [EW-1:0] c_e;
-            reg          c_v;
             (* keep *) reg [KN-1:0] k_near;   // keep: not packed into the DSP48E1s of the squares
             reg [KM-1:0] k_max;
             always @(posedge clk) begin
-                c_e <= e_next;
-                c_v <= b_v && !b_k;
                 if (rst || !b_valid || b_mv)
                     k_near <= NEAR_NONE;
                 else
@@ -419,8 +422,8 @@ module gng_kernel #(
             // stage D: write-back of the error
             wire          we = (state == S_CLEAR) || (node_we && node_lane == g) ||
                                (c_valid && state != S_CLEAR && !node_path);
-            wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : (state == S_NODE1) ? arg3[EW-1:0] : c_e;
-            wire          wv = (state == S_CLEAR) ? 1'b0 : (state == S_NODE1) ? arg0[`GNG_ARG0_VALID_BIT] : c_v;
+            wire [EW-1:0] wdat_e = (state == S_CLEAR) ? {EW{1'b0}} : (state == S_NODE1) ? arg3[EW-1:0] : k_max[IW +: EW];
+            wire          wv = (state == S_CLEAR) ? 1'b0 : (state == S_NODE1) ? arg0[`GNG_ARG0_VALID_BIT] : k_max[KM-1];
             wire          we_b = (state == S_CLEAR) || (node_we && node_lane == g) || (u9_v && u9_lane == g);
 
             always @(posedge clk) begin
@@ -479,12 +482,18 @@ module gng_kernel #(
     // with ties going left gives the lowest index among equals without comparing indices.
     // Each internal node h registers its two children's results and their three comparisons; its own
     // result is then a mux of those registers, compared in the same cycle by its parent: one comparison
-    // per cycle and per level. The tree has TL = max(LANES, 2) leaves (one lane pads a neutral leaf), so
-    // its root always has registered children for the running merge below.
+    // per cycle and per level. From 2 * SWEEP_LEAF_LANES = 8 lanes on, the leaves are four-way: each
+    // registers its four lanes' keys with one-hot selects of their first and second (and largest error)
+    // decoded from their six comparisons in the same cycle (a key's first when it beats the other three,
+    // second when it beats two; ties go to the lower lane), so its result is an AND-OR of registers and
+    // the tree has log2 L - 1 levels; the root stays binary. Below 8 lanes the tree is binary with
+    // TB = max(LANES, 2) leaves (one lane pads a neutral leaf), so the root always has registered
+    // children for the running merge below.
     // (Behavioural arrays rather than a net per node: Icarus runs it faster.)
     // Rows between sweeps carry neutral keys (NEAR_NONE, MAX_NONE), which never change a result.
-    localparam TL = 1 << TLB;
-    localparam NODES = 2 * TL - 1;
+    localparam TB = FW ? LANES / 4 : (1 << TLB);   // the binary tree's leaves
+    localparam NG = FW ? LANES / 4 : 1;            // four-way leaves (one unused below 8 lanes)
+    localparam NODES = 2 * TB - 1;
     reg [KN-1:0] o1 [0:NODES-1];     // each node's nearest and second (combinational)
     reg [KN-1:0] o2 [0:NODES-1];
     reg [KM-1:0] om [0:NODES-1];     // each node's largest error (combinational)
@@ -496,13 +505,46 @@ module gng_kernel #(
     reg [KM-1:0] rma [0:NODES-1];
     reg [KM-1:0] rmb [0:NODES-1];
     reg          rmc [0:NODES-1];    // ma >= mb
-    integer h;
+    reg [KN-1:0] fk [0:4*NG-1];      // four-way leaves: their lanes' keys, registered
+    reg [KM-1:0] fkm [0:4*NG-1];
+    reg [3:0]    fs1 [0:NG-1];       // one-hot: the first, the second, the largest error
+    reg [3:0]    fs2 [0:NG-1];
+    reg [3:0]    fsm [0:NG-1];
+    reg [KN-1:0] f1 [0:NG-1];        // their results (AND-OR of the registers)
+    reg [KN-1:0] f2 [0:NG-1];
+    reg [KM-1:0] fm [0:NG-1];
+    wire [4*NG*KN-1:0] fkn;          // the four-way leaves' lanes (neutral below 8 lanes: unused)
+    wire [4*NG*KM-1:0] fkx;
+    generate
+        if (FW) begin : g_four
+            assign fkn = keys_near;
+            assign fkx = keys_max;
+        end else begin : g_two
+            assign fkn = {(4*NG){NEAR_NONE}};
+            assign fkx = {(4*NG){MAX_NONE}};
+        end
+    endgenerate
+    integer h, fq, fq2, nw, mw;
     always @* begin
+        for (h = 0; h < NG; h = h + 1) begin
+            f1[h] = {KN{1'b0}};
+            f2[h] = {KN{1'b0}};
+            fm[h] = {KM{1'b0}};
+            for (fq = 0; fq < 4; fq = fq + 1) begin
+                f1[h] = f1[h] | (fk[4*h+fq] & {KN{fs1[h][fq]}});
+                f2[h] = f2[h] | (fk[4*h+fq] & {KN{fs2[h][fq]}});
+                fm[h] = fm[h] | (fkm[4*h+fq] & {KM{fsm[h][fq]}});
+            end
+        end
         for (h = 0; h < NODES; h = h + 1) begin
-            if (h >= TL - 1) begin
-                o1[h] = (h - (TL - 1) < LANES) ? keys_near[(h - (TL - 1))*KN +: KN] : NEAR_NONE;
+            if (h >= TB - 1 && FW) begin
+                o1[h] = f1[h - (TB - 1)];
+                o2[h] = f2[h - (TB - 1)];
+                om[h] = fm[h - (TB - 1)];
+            end else if (h >= TB - 1) begin
+                o1[h] = (h - (TB - 1) < LANES) ? keys_near[(h - (TB - 1))*KN +: KN] : NEAR_NONE;
                 o2[h] = NEAR_NONE;
-                om[h] = (h - (TL - 1) < LANES) ? keys_max[(h - (TL - 1))*KM +: KM] : MAX_NONE;
+                om[h] = (h - (TB - 1) < LANES) ? keys_max[(h - (TB - 1))*KM +: KM] : MAX_NONE;
             end else begin
                 o1[h] = rc[h][2] ? ra1[h] : rb1[h];
                 o2[h] = rc[h][2] ? (rc[h][1] ? ra2[h] : rb1[h]) : (rc[h][0] ? ra1[h] : rb2[h]);
@@ -510,8 +552,56 @@ module gng_kernel #(
             end
         end
     end
+    // the four-way leaves: lane 4h + q beats 4h + q2 (q < q2) on a tie, so a key's wins over the other
+    // three are its rank: 3 the first, 2 the second
+    reg [3:0]    fn1 [0:NG-1];       // the selects being registered
+    reg [3:0]    fn2 [0:NG-1];
+    reg [3:0]    fnm [0:NG-1];
+    always @* begin
+        for (h = 0; h < NG; h = h + 1) begin
+            for (fq = 0; fq < 4; fq = fq + 1) begin
+                nw = 0;
+                mw = 0;
+                for (fq2 = 0; fq2 < 4; fq2 = fq2 + 1) begin
+                    if (fq2 != fq) begin
+                        if (fq < fq2 ? fkn[(4*h+fq)*KN+IW +: KN-IW] <= fkn[(4*h+fq2)*KN+IW +: KN-IW]
+                                     : fkn[(4*h+fq)*KN+IW +: KN-IW] < fkn[(4*h+fq2)*KN+IW +: KN-IW])
+                            nw = nw + 1;
+                        if (fq < fq2 ? fkx[(4*h+fq)*KM+IW +: KM-IW] >= fkx[(4*h+fq2)*KM+IW +: KM-IW]
+                                     : fkx[(4*h+fq)*KM+IW +: KM-IW] > fkx[(4*h+fq2)*KM+IW +: KM-IW])
+                            mw = mw + 1;
+                    end
+                end
+                fn1[h][fq] = (nw == 3);
+                fn2[h][fq] = (nw == 2);
+                fnm[h][fq] = (mw == 3);
+            end
+        end
+    end
     always @(posedge clk) begin
-        for (h = 0; h < TL - 1; h = h + 1) begin
+        for (h = 0; h < NG; h = h + 1) begin
+            for (fq = 0; fq < 4; fq = fq + 1) begin
+                if (rst) begin
+                    fk[4*h+fq] <= NEAR_NONE;
+                    fkm[4*h+fq] <= MAX_NONE;
+                end else begin
+                    fk[4*h+fq] <= fkn[(4*h+fq)*KN +: KN];
+                    fkm[4*h+fq] <= fkx[(4*h+fq)*KM +: KM];
+                end
+            end
+            if (rst) begin
+                fs1[h] <= 4'b0001;
+                fs2[h] <= 4'b0010;
+                fsm[h] <= 4'b0001;
+            end else begin
+                fs1[h] <= fn1[h];
+                fs2[h] <= fn2[h];
+                fsm[h] <= fnm[h];
+            end
+        end
+    end
+    always @(posedge clk) begin
+        for (h = 0; h < TB - 1; h = h + 1) begin
             if (rst) begin
                 ra1[h] <= NEAR_NONE;
                 ra2[h] <= NEAR_NONE;
@@ -831,6 +921,7 @@ module gng_kernel #(
             rt_has <= 1'b0;
             rt_slot <= 1'b0;
             res_win <= 32'd0;
+            res_upd <= 1'b0;
             res_max <= 32'd0;
             res_maxerr <= 0;
             dsum <= 0;
@@ -1068,6 +1159,7 @@ module gng_kernel #(
                 rt_wait <= found2 ? RT_WAIT : 5'd0;
                 res_win <= found2 ? {1'b1, {(`GNG_INDEX_BITS-IW){1'b0}}, fm2[IW-1:0],
                                      skip, {(`GNG_INDEX_BITS-IW){1'b0}}, fm1[IW-1:0]} : 32'd0;
+                res_upd <= found2 && !skip && fm1[IW-1:0] != fm2[IW-1:0];
                 rt_has <= found2 && !skip;
                 rt_slot <= new_slot;
                 if (found2 && !skip) begin

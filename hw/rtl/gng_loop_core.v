@@ -206,8 +206,7 @@ module gng_loop_core #(
     // early start, LOOP_EARLY_START = 0 cycles after the result strobe), with the sample accepted ahead (nx_*,
     // taken while the sweep runs); the update's marks then arrive while that sweep runs (the moves to the
     // kernel's fix-up unit, the kills to its late list)
-    wire upd_now = res_win[`GNG_RES_FOUND_BIT] && !res_win[`GNG_RES_SKIP_BIT]
-                   && res_win[IW-1:0] != res_win[`GNG_RES_SECOND_LSB +: IW];
+    wire upd_now;   // the kernel's res_upd: registered with res_win, so no comparison sits before the start
     wire early_now = upd_now && !(lam_en && lam_hit) && !last_r;
     // Every result that is neither a possible lambda-th update nor the epoch's last, update or not, starts
     // the next sample's sweep at once while H < 2 (elig_a): with the result's release itself (the kernel's
@@ -279,7 +278,7 @@ module gng_loop_core #(
         .min_dist2(min_dist2), .mark_push(mark_push), .mark_kill(mark_kill), .mark_late(early || early_go),
         .mark_word(mark_word), .hold(k_hold), .tick(counted), .auto_ok(auto_ok),
         .busy(kbusy), .done(kdone), .res_ready(kres), .res_auto(k_auto),
-        .res_win(res_win), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
+        .res_win(res_win), .res_upd(upd_now), .res_max(res_max), .res_maxerr(res_maxerr), .dsum(dsum),
         .res_x(res_x), .res_y(res_y), .res_err(res_err), .res_valid(res_valid), .gain(k_gain));
     // (the write-back's rows go to the adjacency by rd_start, not as a sequencer command)
     wire [2:0] sop = (phase == P_SAMPLE) ? `GNG_ADJ_OP_UPDATE : (phase == P_IROW) ? `GNG_ADJ_OP_READ :

@@ -78,7 +78,10 @@ class SampleGrid:
         if not len(p) or (np.array_equal(p, np.rint(p)) and p.min() >= 0 and p.max() <= SPEC["SAMPLE_MAX"]):
             return cls()
         low = np.floor(p.min(axis=0))
-        span = max(float((p - low).max()), 1.0)
+        with np.errstate(over="ignore"):  # finite samples whose difference overflows a float: refused below
+            span = max(float((p - low).max()), 1.0)
+        if not math.isfinite(span):
+            raise DriverInputError(f"the samples span more than {np.finfo(np.float64).max:.3g} px")
         return cls((float(low[0]), float(low[1])), 2.0 ** math.floor(math.log2(SPEC["SAMPLE_MAX"] / span)))
 
     def points(self, samples: np.ndarray) -> np.ndarray | None:
