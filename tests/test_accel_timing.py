@@ -1,8 +1,8 @@
 """The timing bound of issue 10: Yosys `ltp` after `synth_xilinx -family xc7` finds no register-to-register
 path over PATH_BOUND_CELLS cells in gng_loop (the sample loop in fabric: kernel, sequencer, adjacency and
 register file) at L = 8, N_MAX = 1024 (and L = 4 in the full sweep; `bench accel` reports every L), in
-gng_adjacency (the on-chip edge rows) alone at N_MAX = 1024, in the DMA engines gng_mm2s and gng_s2mm,
-and in gng_soc (the loop between them, with the AXI4-Lite forwarding) at L = 4.
+gng_adjacency (the on-chip edge rows) alone at N_MAX = 1024 (full sweep), in the DMA engines gng_mm2s and
+gng_s2mm, and in gng_soc (the loop between them, with the AXI4-Lite forwarding) at L = 4 (full sweep).
 The measurement itself is checked on a control design with a 64-bit adder between two registers, which
 it must find too long."""
 from __future__ import annotations
@@ -32,9 +32,10 @@ endmodule
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("GNG_SWEEP") != "full", reason="GNG_SWEEP=full: gng_loop below holds it too")
 def test_the_edge_rows_meet_the_path_bound() -> None:
-    # gng_adjacency alone (it is flattened into gng_loop below too; about half a minute, cached per RTL
-    # revision)
+    # gng_adjacency alone (it is flattened into gng_loop below too, at the same N_MAX, so every run holds
+    # its paths there; about half a minute, cached per RTL revision)
     r = xilinx_edges("gng_adjacency")  # N_MAX = 1024, DEG_MAX from the spec
     assert r["path_cells"] <= PATH_BOUND_CELLS, f"gng_adjacency: longest path {r['path_cells']} cells, see {SYNTH_DIR}"
     assert r["BRAM36"] > 0 and r["LUT"] > 0  # the rows stayed in block RAM, the logic was not emptied
