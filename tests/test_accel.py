@@ -16,6 +16,7 @@ from discmahn.errors import InputError
 from discmahn.gng.accel import LoopBackend, loop_device
 from discmahn.gng.params import GngParams, GngState
 from discmahn_driver.fixedpoint import min_dist2_fixed
+from discmahn_driver.loop_training import LoopTrainer
 from discmahn_driver.mmio import CountingMmio
 from discmahn_models.spec import SPEC
 from discmahn_sim import simulator
@@ -235,6 +236,89 @@ def test_loop_trainer_keeps_the_graph_on_chip(shared_dir):
     assert 2 < sizes[0] < sizes[-1] == 40 and n == 3 * len(samples)
     assert 0 < means[-1] < means[0], means
     assert counts[1:] == [(6, 3), (6, 3)] and counts[0][0] > 6
+
+
+def _same(a: GngState, b: GngState) -> bool:
+    return (np.array_equal(a.weights, b.weights) and np.array_equal(a.errors, b.errors)
+            and np.array_equal(a.edges, b.edges) and a.n_updates == b.n_updates)
+
+
+def test_loop_backend_runs_epochs_back_to_back_as_one_after_the_other(shared_dir):
+    """`train_epochs` (each result decoded while the fabric runs the next epoch: LoopDriver.run_epochs)
+    over the samples in each order gives train_epoch's graphs and mean distances over samples[order]
+    epoch for epoch, insertion included, with the same 6 writes and 3 reads an epoch after the first
+    one's load. An order that is not indices into the samples stops the run after the epoch before it. Stopped after its first result, the epoch already started is
+    finished (the device idle: a fresh start trains as before) and the graph on chip is no longer the last
+    result: training on from that result is refused (its edges cannot be loaded), not silently wrong."""
+    samples = _crop_samples(shared_dir, 60, 40)
+    state, order = _start(samples, 4)
+    rng = np.random.default_rng(4)
+    orders = [rng.permutation(len(samples)) for _ in range(4)]
+    params = GngParams(max_nodes=40, n_iter_before_neuron_added=50)
+    one, s = [], state
+    backend = LoopBackend("model", lanes=4, n_max=64)
+    for order in orders:
+        s, mean = backend.train_epoch(s, samples[order], params)
+        one.append((s, mean))
+    dev = _CountedSoc(loop_device("model", lanes=4, n_max=64))
+    back = LoopBackend("model", lanes=4, n_max=64)
+    back._device = dev
+    back._trainer = LoopTrainer(dev)
+    counts, got = [], []
+    for s, mean in back.train_epochs(state, samples, iter(orders), params):
+        counts.append((dev.writes, dev.reads))
+        dev.reset_counts()
+        got.append((s, mean))
+    assert len(got) == 4 and all(_same(g[0], o[0]) and g[1] == o[1] for g, o in zip(got, one))
+    assert one[0][0].weights.shape[0] < one[-1][0].weights.shape[0]  # insertion ran
+    # between two results an epoch's finish (ack; CTRL, STATUS, S2MM_BYTES) and the next one's start (5
+    # writes), before the last only its finish: nothing else between epochs after the first's load
+    assert counts[1:] == [(6, 3), (6, 3), (1, 3)] and counts[0][0] > 6
+    partial = []
+    with pytest.raises(InputError, match="indices into the samples"):
+        for s, mean in back.train_epochs(state, samples, [orders[0], orders[1] + len(samples)], params):
+            partial.append(s)
+    assert len(partial) == 1 and _same(partial[0], one[0][0])
+    runs = back.train_epochs(state, samples, orders, params)
+    first, _ = next(runs)
+    runs.close()
+    assert _same(first, one[0][0])
+    assert not dev.read(SPEC["SOC_REG_CTRL"]) >> SPEC["SOC_CTRL_DONE_BIT"] & 1  # finished, acknowledged
+    with pytest.raises(InputError, match="cannot load edges"):
+        back.train_epoch(first, samples[orders[1]], params)
+    again, _ = back.train_epoch(state, samples[orders[0]], params)
+    assert _same(again, one[0][0])
+    back.close()
+
+
+def test_fit_runs_its_epochs_back_to_back_unless_it_may_stop_early(shared_dir, monkeypatch):
+    """The estimator's fit on the model backend: without `tol` one `train_epochs` run of all its epochs,
+    with it one run an epoch (the stop must see an epoch's error before the next starts); both give the
+    graph and history of train_epoch over the estimator's own seeded shuffles."""
+    from discmahn.gng.estimator import GrowingNeuralGas
+
+    samples = _crop_samples(shared_dir, 40, 30)
+    params = GngParams(max_nodes=20, n_iter_before_neuron_added=30)
+    rng = np.random.default_rng(7)
+    pick = samples[rng.choice(len(samples), params.n_start_nodes, replace=False)]
+    s = GngState(pick.copy(), np.zeros(len(pick)), np.zeros((0, 3), np.int64), 0)
+    ref, history = LoopBackend("model", lanes=4, n_max=32), []
+    for _ in range(3):
+        s, mean = ref.train_epoch(s, samples[rng.permutation(len(samples))], params)
+        history.append(mean)
+    runs = []
+    original = LoopBackend.train_epochs
+
+    def counted(self, state, x, orders, p):
+        runs.append(1)
+        yield from original(self, state, x, orders, p)
+
+    monkeypatch.setattr(LoopBackend, "train_epochs", counted)
+    for tol, calls in ((None, 1), (-1.0, 3)):  # a negative tol never stops: three epochs one at a time
+        runs.clear()
+        gng = GrowingNeuralGas(params, epochs=3, seed=7, backend=LoopBackend("model", lanes=4, n_max=32), tol=tol)
+        gng.fit(samples)
+        assert _same(gng.state_, s) and gng.history_ == history and len(runs) == calls, tol
 
 
 def test_loop_trainer_counts_updates_and_distances_as_the_cpu_backend(shared_dir):

@@ -62,25 +62,28 @@ def test_bench_accel_json(capsys, shared_dir):
     assert loop4["model_cycles_per_sample"] >= math.ceil(13 / 4) + 2 + SPEC["SWEEP_PIPE"] \
         + SPEC["SEARCH_RESULT_OVERHEAD"] + SPEC["LOOP_EARLY_START"]
     a = doc["arm_epoch"]
-    # parameters 10 (lambda, max_nodes and split too since hw-int), descriptors and start 5, ack 1;
+    # the training path's epoch with the graph and parameters on chip: descriptors and start 5, ack 1;
     # status, bytes, CTRL
-    assert (a["writes"], a["reads"]) == (16, 3)
-    # the driver's own time: warm replays (the projections') and the real epoch's, both measured
-    assert 0 < a["software_us"] and 0 < a["software_in_situ_us"]
-    assert math.isclose(a["bus_us"], 16 * 0.160 + 3 * 0.300, abs_tol=1e-3) and a["irq_us"] == 30
+    assert (a["writes"], a["reads"]) == (6, 3)
+    # the ARM's software time: warm replays (the projections'), an epoch at a time and back to back
+    # (the sample grid and words once a run, so less an epoch), and the real epoch's, all measured
+    assert 0 < a["software_back_to_back_us"] < a["software_us"] and 0 < a["software_in_situ_us"]
+    assert math.isclose(a["arm_software_back_to_back_us"], 8 * a["software_back_to_back_us"], rel_tol=1e-3)
+    assert math.isclose(a["bus_us"], 6 * 0.160 + 3 * 0.300, abs_tol=1e-3) and a["irq_us"] == 30
     assert math.isclose(a["us_per_epoch"], a["bus_us"] + 30 + 8 * a["software_us"], rel_tol=1e-3)
     assert math.isclose(loop4["projected_us_per_sample"],
                         loop4["wall_cycles_per_sample"] / 100 + a["us_per_epoch"] / doc["epoch_samples"], abs_tol=1e-3)
-    # epochs back to back: the driver's software beside the fabric, the accesses and the irq between
+    # epochs back to back: the ARM's software beside the fabric, the accesses and the irq between
     fabric_us = loop4["wall_cycles_per_sample"] / 100
-    pipelined = max(fabric_us, 8 * a["software_us"] / doc["epoch_samples"]) + (a["bus_us"] + 30) / doc["epoch_samples"]
+    pipelined = max(fabric_us, 8 * a["software_back_to_back_us"] / doc["epoch_samples"]) \
+        + (a["bus_us"] + 30) / doc["epoch_samples"]
     assert math.isclose(loop4["pipelined_us_per_sample"], pipelined, abs_tol=1e-3)
     assert loop4["pipelined_us_per_sample"] <= loop4["projected_us_per_sample"]
     # the break-even clock: epochs back to back at that clock take the cpu backend's time
     for row in doc["rows"]:
         f = row["break_even_mhz"]
         fabric = row["wall_cycles_per_sample"] or row["model_cycles_per_sample"]
-        software = 8 * a["software_us"] / doc["epoch_samples"]
+        software = 8 * a["software_back_to_back_us"] / doc["epoch_samples"]
         if f is None:
             assert software + (a["bus_us"] + 30) / doc["epoch_samples"] >= row["cpu_us_per_sample"]
         else:

@@ -265,6 +265,23 @@ def test_loop_driver_epochs_back_to_back_equal_one_after_the_other():
         next(drv.run_epochs(epochs, dev.allocate(4096), dev.allocate(8)))
 
 
+def test_loop_driver_takes_an_epoch_as_points_or_as_their_words():
+    """The stream words `sample_words` makes (a trainer packs its samples once and gathers each epoch's
+    order from them) give the same epoch as the points they came from."""
+    from discmahn_driver.loop import sample_words
+
+    rng = np.random.default_rng(5)
+    nodes = [NodeWord(int(x) << 8, int(y) << 8, 0, True) for x, y in rng.integers(0, 64, (6, 2))]
+    points = rng.integers(0, 64, (80, 2))
+    runs = []
+    for epoch in (points, sample_words(points)):
+        _, _, drv = _loop_driver()
+        drv.configure(6, 30000, 3000, inv_decay_to_fixed("decay", 0.99), 0, 4)
+        drv.load(nodes)
+        runs.append(drv.run_epoch(epoch))
+    assert runs[0] == runs[1] and runs[0].updates == len(points)
+
+
 def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
     _, mmio, drv = _loop_driver()
     drv.configure(4, 30000, 3000, SPEC["GAIN_ONE"], 0, 10)
@@ -282,6 +299,8 @@ def test_loop_driver_costs_a_few_accesses_an_epoch_whatever_its_length():
     lambda d: d.run_epoch(np.array([[0, 4096]])),
     lambda d: d.run_epoch(np.array([[0.5, 1.0]])),
     lambda d: d.run_epoch(np.zeros((5000, 2), np.int64)),  # more than the sample buffer
+    lambda d: d.run_epoch(np.array([1 << 24], np.uint32)),  # a word with bits beyond its two fields
+    lambda d: d.run_epoch(np.array([], np.uint32)),
     lambda d: d.configure(17, 0, 0, SPEC["GAIN_ONE"], 0, 0),
     lambda d: d.configure(4, SPEC["RATE_ONE"] + 1, 0, SPEC["GAIN_ONE"], 0, 0),
     lambda d: d.configure(4, 0, 0, SPEC["GAIN_ONE"] - 1, 0, 0),  # 1 / decay below 1: decay above 1

@@ -89,10 +89,14 @@ class SampleGrid:
         0..SAMPLE_MAX or (on the identity grid) is not a whole pixel: the grid does not hold them. Always
         holds on the grid `for_samples` chose for them."""
         p = _sample_array(samples)
-        u = np.rint(self.to_grid(p))
-        exact = not self.is_identity() or np.array_equal(p, u)
-        inside = not len(u) or (u.min() >= 0 and u.max() <= SPEC["SAMPLE_MAX"])
-        return u.astype(np.int64) if exact and inside else None
+        with np.errstate(invalid="ignore"):  # a float beyond int64 casts to a value refused below
+            if self.is_identity():  # the paper's case, every epoch on the ARM: no arithmetic, one check
+                u = p.astype(np.int64)
+                if not np.array_equal(u, p):
+                    return None
+            else:
+                u = np.rint(self.to_grid(p)).astype(np.int64)
+        return u if not len(u) or (u.min() >= 0 and u.max() <= SPEC["SAMPLE_MAX"]) else None
 
     def is_identity(self) -> bool:
         return self == SampleGrid()

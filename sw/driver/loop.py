@@ -25,6 +25,7 @@ next start stand between two epochs.
 """
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from collections.abc import Iterable, Iterator
 from typing import Protocol
@@ -47,6 +48,7 @@ _MAX_LEN = (1 << SPEC["DMA_LEN_BITS"]) - 1
 _VALID_BIT = SPEC["LOOP_NODE_VALID_BIT"]  # a node's first word: {valid, x}
 _NODE = (1 << SPEC["MARK_ENTRY_BITS"]) - 1  # an EDGE word's node fields
 _END_COUNT = (1 << SPEC["LOOP_END_COUNT_BITS"]) - 1  # END's edge count field
+_SAMPLE_BITS = max(SPEC["LOOP_X_LSB"], SPEC["LOOP_Y_LSB"]) + SPEC["SAMPLE_MAX"].bit_length()  # a word's fields
 
 
 @dataclass(frozen=True)
@@ -112,8 +114,14 @@ def table_words(n_active: int, deg: int) -> int:
 
 
 def sample_words(points: np.ndarray) -> np.ndarray:
-    """(M, 2) integer pixel samples as the stream's words; checked before anything is written."""
+    """(M, 2) integer pixel samples as the stream's words; checked before anything is written. Words
+    already (a 1-D uint32 array, as this returns: a trainer packs its samples once and gathers each
+    epoch's order from them) are checked and passed through."""
     p = np.asarray(points)
+    if p.ndim == 1 and p.dtype == np.uint32 and len(p):
+        if p.max() >> _SAMPLE_BITS:
+            raise DriverInputError(f"sample words must have bits {_SAMPLE_BITS} and up clear")
+        return p
     if p.ndim != 2 or p.shape[1] != 2 or len(p) == 0:
         raise DriverInputError(f"samples must have shape (M, 2) with M > 0, got {p.shape}")
     if not np.issubdtype(p.dtype, np.integer) or p.min() < 0 or p.max() > SPEC["SAMPLE_MAX"]:
@@ -198,7 +206,8 @@ class LoopDriver:
             self._host(SPEC["OP_WRITE"], (slot | (valid if node.valid else 0), node.x, node.y, node.err))
 
     def run_epoch(self, points: np.ndarray) -> LoopTables:
-        """One epoch of the samples (integer pixels, in the order given) through the DMA; the tables."""
+        """One epoch of the samples (integer pixels or their words, `sample_words`, in the order given)
+        through the DMA; the tables."""
         nbytes = self._fill(self.samples, points)
         self._start(self.samples, nbytes, self.tables)
         return self._decode(self.tables, self._finish())
@@ -209,31 +218,41 @@ class LoopDriver:
         with the fabric's (double buffering over this driver's buffers and the spare pair): epoch k+1's
         words are written while the fabric runs epoch k, and k's tables are decoded while it runs k+1.
         The tables are those `run_epoch` would give one epoch after the other. An epoch refused (its
-        samples checked before anything is written) stops the run: the one running is finished and its
-        tables yielded, then the error is raised."""
+        samples checked before anything is written, or `epochs` itself raising a DriverInputError) stops
+        the run: the one running is finished and its tables yielded, then the error is raised. Closed
+        early (the caller stops iterating), the epoch already started is finished and its tables dropped,
+        so the device is idle for what comes next; the graph on chip has then had that epoch too."""
         self._check_buffer("spare sample", spare_samples)
         self._check_buffer("spare table", spare_tables)
         if spare_tables.nbytes < self.tables.nbytes:
             raise DriverInputError("the spare table buffer is smaller than the driver's")
         pairs = [(self.samples, self.tables), (spare_samples, spare_tables)]
-        running = None  # the buffer pair of the epoch the fabric runs
-        for k, points in enumerate(epochs):
-            samples, tables = pairs[k % 2]
-            try:
-                nbytes = self._fill(samples, points)  # beside the running epoch
-            except DriverInputError:
-                if running is not None:
-                    yield self._decode(running, self._finish())
-                raise
+        it = iter(epochs)
+        running = None  # the table buffer of the epoch the fabric runs
+        try:
+            for k in itertools.count():
+                samples, tables = pairs[k % 2]
+                try:
+                    nbytes = self._fill(samples, next(it))  # beside the running epoch
+                except StopIteration:
+                    break
+                except DriverInputError:
+                    if running is not None:
+                        done, running = running, None
+                        yield self._decode(done, self._finish())
+                    raise
+                done, running = running, None
+                written = self._finish() if done is not None else 0
+                self._start(samples, nbytes, tables)
+                running = tables
+                if done is not None:
+                    yield self._decode(done, written)  # beside the epoch just started
             if running is not None:
-                written = self._finish()
-                self._start(samples, nbytes, tables)
-                yield self._decode(running, written)  # beside the epoch just started
-            else:
-                self._start(samples, nbytes, tables)
-            running = tables
-        if running is not None:
-            yield self._decode(running, self._finish())
+                done, running = running, None
+                yield self._decode(done, self._finish())
+        finally:
+            if running is not None:  # closed while an epoch runs: leave the device idle
+                self._finish()
 
     def cycles(self) -> tuple[int, int]:
         """(the loop's working cycles since reset, the last epoch's cycles from start to done)."""
@@ -309,7 +328,9 @@ def decode_tables(words: np.ndarray, written: int) -> LoopTables:
     but taken from the frame (its words less the tail and END's edge count, WORDS_PER_NODE a slot), which
     keeps the epoch at three reads; a frame that is not whole (no END last, another tag, counts that do
     not add up) is a DeviceError."""
-    ws = np.asarray(words, np.int64)
+    ws = np.asarray(words)
+    if ws.dtype != np.uint32:  # the table buffer's own words are decoded as they are, without a copy
+        ws = ws.astype(np.int64)
     if len(ws) < 1 or ws[-1] >> SPEC["LOOP_TAG_LSB"] != SPEC["LOOP_TAG_END"]:
         raise DeviceError("the table frame does not end with END")
     n_edges = int(ws[-1]) & _END_COUNT
@@ -318,14 +339,16 @@ def decode_tables(words: np.ndarray, written: int) -> LoopTables:
         raise DeviceError(f"{len(ws)} table words with END counting {n_edges} edges are not whole "
                           f"{WORDS_PER_NODE}-word slots (at least 2) and the edges")
     node = ws[:WORDS_PER_NODE * n_slots].reshape(n_slots, WORDS_PER_NODE)
-    nodes = np.stack([node[:, 0] & _COORD_MASK, node[:, 1] & _COORD_MASK, node[:, 2],
-                      node[:, 0] >> _VALID_BIT & 1], axis=1)
+    nodes = np.empty((n_slots, 4), np.int64)
+    nodes[:, 0], nodes[:, 1], nodes[:, 2] = node[:, 0] & _COORD_MASK, node[:, 1] & _COORD_MASK, node[:, 2]
+    nodes[:, 3] = node[:, 0] >> _VALID_BIT & 1
     body = ws[WORDS_PER_NODE * n_slots:-1 - STAT_WORDS]
     if (body >> SPEC["LOOP_TAG_LSB"] != SPEC["LOOP_TAG_EDGE"]).any():
         raise DeviceError("the table frame is not EDGE words then END")
-    edges = np.stack([(body >> SPEC["LOOP_EDGE_A_LSB"]) & _NODE, body & _NODE,
-                      (body >> SPEC["LOOP_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)], axis=1)
+    edges = np.empty((len(body), 3), np.int64)
+    edges[:, 0], edges[:, 1] = (body >> SPEC["LOOP_EDGE_A_LSB"]) & _NODE, body & _NODE
+    edges[:, 2] = (body >> SPEC["LOOP_EDGE_AGE_LSB"]) & ((1 << SPEC["AGE_BITS"]) - 1)
     updates, low, high, gain = (int(w) for w in ws[-1 - STAT_WORDS:-1])
     if not SPEC["GAIN_ONE"] <= gain < 4 * SPEC["GAIN_ONE"]:
         raise DeviceError(f"the table frame's error gain {gain:#x} is outside [1, 4) (Q2.30)")
-    return LoopTables(nodes, edges.reshape(-1, 3), updates, low | high << SPEC["WORD_BITS"], gain, written)
+    return LoopTables(nodes, edges, updates, low | high << SPEC["WORD_BITS"], gain, written)

@@ -6,6 +6,11 @@ the DMA descriptors and start, the irq and the write-back read (6 writes + 3 rea
 insertion, edge ageing and removal, decay and the max_nodes cap all run in the fabric. The write-back
 is compacted into the estimator's form: valid slots in slot order, edges renumbered.
 
+Epochs back to back (`train_epochs`, what the estimator's `fit` runs without an early stop): the samples
+go onto the sample grid and into stream words once, each epoch's words are a gather of its order, and
+the ARM's work of an epoch (the next one's words, the last one's tables decoded and compacted) runs
+while the fabric runs the epoch between them (`LoopDriver.run_epochs`), not between two epochs.
+
 The loop takes integer pixels; the estimator's samples are floats (a downscaled view's are fractional).
 They go to the fabric on a sample grid (fixedpoint.SampleGrid: whole-pixel offset, power-of-two scale,
 the identity for integer pixels in range), the graph is loaded and comes back through it, and the
@@ -34,6 +39,8 @@ is refused.
 """
 from __future__ import annotations
 
+import itertools
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,7 +48,7 @@ import numpy as np
 from discmahn_driver.errors import DeviceError, DriverInputError
 from discmahn_driver.fixedpoint import (COORD_SCALE, SampleGrid, coords_to_fixed, errors_to_fixed,
                                         inv_decay_to_fixed, min_dist2_fixed, rate_to_fixed)
-from discmahn_driver.loop import BEAT_BYTES, LoopDriver, LoopTables, NodeWord, table_words
+from discmahn_driver.loop import BEAT_BYTES, LoopDriver, LoopTables, NodeWord, sample_words, table_words
 from discmahn_models.spec import SPEC
 
 
@@ -87,10 +94,18 @@ class LoopTrainer:
         n_max = device.read(SPEC["LOOP_REG_INFO"]) >> SPEC["INFO_NMAX_LSB"]
         self._tables = device.allocate(table_words(n_max, SPEC["DEG_MAX"]))
         self._samples = device.allocate(1)
+        # the second buffer pair of epochs back to back (run_epochs)
+        self._spare_tables = device.allocate(table_words(n_max, SPEC["DEG_MAX"]))
+        self._spare_samples = device.allocate(1)
         self.driver = LoopDriver(device, self._samples, self._tables, interrupt=device)
         self._held: EpochResult | None = None  # the graph on chip, as last returned
         self._grid = SampleGrid()                # the held graph's sample grid
         self._params = None
+
+    @property
+    def buffers(self) -> tuple:
+        """Its DMA buffers: samples, tables, and the spare pair of epochs back to back."""
+        return self._samples, self._tables, self._spare_samples, self._spare_tables
 
     def holds(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray) -> bool:
         """True when these are the arrays of the last result: the graph on chip is that graph."""
@@ -101,6 +116,56 @@ class LoopTrainer:
                     samples: np.ndarray, params) -> EpochResult:
         """One pass over `samples` (float pixels, in the order given) from the given graph, on the held
         graph's sample grid while the samples fit it, else on theirs (SampleGrid)."""
+        *_, result = self.train_epochs(weights, errors, edges, n_updates, samples, [np.arange(len(samples))],
+                                       params)
+        return result
+
+    def train_epochs(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray, n_updates: int,
+                     samples: np.ndarray, orders: Iterable[np.ndarray], params) -> Iterator[EpochResult]:
+        """Epochs back to back from the given graph, epoch k a pass over samples[orders[k]] (float pixels;
+        an order is an index array), through `LoopDriver.run_epochs`: each result is yielded while the
+        fabric runs the next epoch, so the ARM's work (the next epoch's words, this one's tables) stands
+        beside the fabric's, not between its epochs, and the samples go onto the sample grid once for all
+        the epochs. The results are those of `train_epoch` over samples[order] one epoch after the other.
+        An order that is not indices into the samples (or longer than they are: the sample buffers hold
+        that many) stops the run with a DriverInputError after the epoch before it. Stopped early by the
+        caller, the epoch already started has run on chip but is not returned, so the graph on chip is no
+        longer the last result: the next epoch from that result loads it again (refused when it has
+        edges). Not reentrant."""
+        it = iter(orders)
+        first = next(it, None)
+        if first is None:
+            return
+        points, grid = self._prepare(weights, errors, edges, samples, params)
+        words = sample_words(points)  # once for all the epochs: each is a gather of them
+        sizes: list[int] = []
+
+        def epochs() -> Iterator[np.ndarray]:
+            for order in itertools.chain([first], it):
+                index = np.asarray(order)
+                if (index.ndim != 1 or not len(index) or not np.issubdtype(index.dtype, np.integer)
+                        or index.min() < 0 or index.max() >= len(words)):
+                    raise DriverInputError(f"an epoch's order must be 1 to {len(words)} indices into the samples")
+                sizes.append(len(index))
+                yield words[index]
+
+        self._held = None  # until the run ends: the graph on chip runs ahead of the results
+        count, result = n_updates, None
+        runs = self.driver.run_epochs(epochs(), self._spare_samples, self._spare_tables)
+        try:
+            for k, tables in enumerate(runs):
+                count += tables.updates
+                result = _compact(tables, count, sizes[k], grid)
+                yield result
+        finally:
+            runs.close()  # stopped early: the epoch running is finished (the device idle), not returned
+        self._held = result
+
+    def _prepare(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray, samples: np.ndarray,
+                 params) -> tuple[np.ndarray, SampleGrid]:
+        """The samples' grid pixels and their sample grid: the held graph's grid while the samples fit
+        it, else theirs, loading the graph (refused when it has edges); the parameters written when they
+        changed; sample buffers for all of them."""
         k = len(weights)
         _check_params(params, k, self.driver.n_max)
         on_chip = self.holds(weights, errors, edges)
@@ -124,33 +189,35 @@ class LoopTrainer:
         elif params != self._params:
             self._configure(k, params)  # N_ACTIVE is taken only at a load: the graph on chip stays
         self._ensure_samples(len(points))
-        tables = self.driver.run_epoch(points)
-        self._held = _compact(tables, n_updates + tables.updates, len(points), grid)
-        return self._held
+        return points, grid
 
     def _configure(self, k: int, params) -> None:
         configure(self.driver, k, params, scale=self._grid.scale)
         self._params = params
 
     def _ensure_samples(self, count: int) -> None:
-        """A sample buffer of at least `count` words (a new one when the epoch is longer than any before)."""
+        """Both sample buffers at least `count` words (new ones when the epoch is longer than any before)."""
         if self._samples.nbytes < count * BEAT_BYTES:
             self._samples = self.device.allocate(count)
+            self._spare_samples = self.device.allocate(count)
             self.driver.samples = self._samples
 
 
 def _compact(tables: LoopTables, n_updates: int, n_samples: int, grid: SampleGrid) -> EpochResult:
     """The write-back as the estimator's graph (valid slots in slot order, edges renumbered, i < j, sorted)
-    with the epoch's mean winner distance, from the sample grid back to pixels."""
+    with the epoch's mean winner distance, from the sample grid back to pixels. The frame has a < b in
+    every edge and renumbering keeps the slots' order, so one sort on a single integer key (i, j, age)
+    orders the edges; the frame's rows are in slot order already, so a stable (merge) sort of it is
+    quick: this runs on the ARM every epoch."""
     valid = tables.nodes[:, 3] == 1
     index = np.cumsum(valid) - 1
-    live = tables.nodes[valid]
-    e = tables.edges
-    if len(e) and not (valid[e[:, 0]].all() and valid[e[:, 1]].all()):
-        raise DeviceError("the write-back has an edge to a slot that is not valid")
-    a, b = index[e[:, 0]], index[e[:, 1]]
-    rows = np.stack([np.minimum(a, b), np.maximum(a, b), e[:, 2]], axis=1).reshape(-1, 3).astype(np.int64)
-    rows = rows[np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))]
-    return EpochResult(grid.from_grid(live[:, :2].astype(np.float64) / COORD_SCALE),
+    slot_a, slot_b, age = tables.edges.T
+    if len(age) and not (valid[slot_a].all() and valid[slot_b].all() and (slot_a < slot_b).all()):
+        raise DeviceError("the write-back has an edge to a slot that is not valid, or one with a >= b")
+    a, b = index[slot_a], index[slot_b]
+    order = np.argsort((a * len(valid) + b) << SPEC["AGE_BITS"] | age, kind="stable")  # rows come in order
+    rows = np.empty((len(order), 3), np.int64)
+    rows[:, 0], rows[:, 1], rows[:, 2] = a[order], b[order], age[order]
+    return EpochResult(grid.from_grid(tables.nodes[valid, :2] / COORD_SCALE),
                        tables.errors()[valid] / grid.scale, rows, n_updates,
                        tables.distance_sum / COORD_SCALE / n_samples / grid.scale)

@@ -7,8 +7,9 @@ a nextpnr-ice40 fmax (a relative indicator).
 The access costs default to the published figures (docs/accelerator.md): 160 ns per 32-bit write (the
 Zynq-7000 TRM, UG585, gives CPU programmed I/O to the PL at under 25 MB/s), 300 ns per read round trip
 through the GP port, tens of microseconds per access through PYNQ's Python MMIO. The register accesses
-and the driver's own software time of an epoch are measured from a real epoch of the driver on the
-model; the software time is scaled to the Cortex-A9 by a stated, overridable factor.
+and the ARM's software time of an epoch are measured from a real epoch of the training path
+(LoopTrainer: sample grid, driver, the tables compacted into the estimator's graph) on the model; the
+software time is scaled to the Cortex-A9 by a stated, overridable factor.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import cv2
 import numpy as np
 
 from discmahn.console import print_table, progress_bar
-from discmahn.config import AccelOptions
+from discmahn.config import AccelOptions, MappingOptions, default_of
 from discmahn.errors import InputError
 from discmahn.gng.cpu import CpuBackend
 from discmahn.gng.params import GngParams, GngState
@@ -33,7 +34,7 @@ from discmahn.paths import REPO_ROOT, shared_data
 from discmahn_driver.errors import DriverError
 from discmahn_driver.fixedpoint import coords_to_fixed
 from discmahn_driver.loop import LoopDriver, NodeWord, table_words
-from discmahn_driver.loop_training import configure
+from discmahn_driver.loop_training import LoopTrainer, configure
 from discmahn_driver.mmio import CountingMmio
 from discmahn_models.spec import SPEC
 from discmahn_sim.simulator import SOURCES, source_key
@@ -175,7 +176,8 @@ def _load_loop(drv: LoopDriver, state: GngState) -> None:
     drv.load([NodeWord(int(x), int(y), 0, True) for x, y in coords])
 
 
-SOFTWARE_REPEATS = 5  # warm replays of the driver's epoch timed for its software time: their median
+FIT_EPOCHS = default_of(MappingOptions, "epochs")  # a fit's epochs back to back, timed as one run
+SOFTWARE_REPEATS = 9  # warm replays of the training path's epoch timed for its software time: the fastest
 
 
 class _ReplaySoc:
@@ -224,66 +226,97 @@ def _software_seconds(mmio: CountingMmio, buffers, run) -> float:
 
 
 def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
-    """The ARM's share of one epoch of the whole paper subview (parameters, descriptors, start, the wait,
-    status, the tables decoded; the graph kept on chip): register accesses, counted, and the driver's own
-    software time on this machine: the median of SOFTWARE_REPEATS warm replays of the epoch against
-    `_ReplaySoc` (used for the projections), and the time of the real epoch against the model, where
-    the model's work between the driver's steps leaves the caches cold (reported beside it)."""
+    """The ARM's share of an epoch of the whole paper subview as the GNG's training runs it, the graph
+    and the parameters on chip from the epoch before: register accesses, counted, and the software time
+    on this machine, the MMIO calls and the buffers' copies left out.
+    - One epoch at a time (`LoopTrainer.train_epoch`, as `fit` with `tol` and `partial_fit` run it: the
+      samples put on the sample grid, their words, the descriptors and start, the wait, status, the
+      tables decoded and compacted into the estimator's graph): the fastest of SOFTWARE_REPEATS warm
+      replays against `_ReplaySoc` (`software_us`, used for `projected`), and the epoch against the
+      model, where the model's work between the steps leaves the caches cold (`software_in_situ_us`).
+    - Back to back (`LoopTrainer.train_epochs` over a fit's epochs, as `fit` without `tol` runs them:
+      the sample grid once, then an epoch's order, words, tables): a run's time over its epochs, the
+      fastest of SOFTWARE_REPEATS runs against the replay (`software_back_to_back_us`, for `pipelined`).
+    The fastest, as for the cpu baseline (`_host_times`): on this VM other work only slows a run down,
+    and the figures (times the A9 factor) are the ARM's side of the same comparison."""
     from discmahn_sim.soc import ModelSoc
 
     dev = ModelSoc(AccelOptions.lanes)
-    buffers = (dev.allocate(len(samples)), dev.allocate(table_words(SPEC["N_MAX"], SPEC["DEG_MAX"])))
-    drv = LoopDriver(CountingMmio(dev), *buffers, interrupt=dev)
-    _load_loop(drv, state)
-    order = samples[np.random.default_rng(1).permutation(len(samples))].astype(np.int64)
+    trainer = LoopTrainer(dev)
+    params = GngParams(max_nodes=len(state.weights))  # insertion at its cap: the graph keeps its size
+    perm = np.random.default_rng(1).permutation(len(samples))
+    order = samples[perm]
+    held = trainer.train_epoch(state.weights, np.zeros(len(state.weights)), np.zeros((0, 3), np.int64), 0,
+                               order, params)  # the load and a first epoch: the graph on chip from here
+    drv = trainer.driver
 
-    def epoch(driver: LoopDriver) -> None:
-        configure(driver, len(state.weights), GngParams(), insertion=False)
-        driver.run_epoch(order)
+    def epoch(mmio: CountingMmio) -> None:
+        nonlocal held
+        drv.mmio = mmio
+        held = trainer.train_epoch(held.weights, held.errors, held.edges, held.n_updates, order, params)
 
-    in_situ = _software_seconds(drv.mmio, buffers, lambda: epoch(drv))
-    accesses = {"writes": drv.mmio.writes, "reads": drv.mmio.reads}
+    def back_to_back(mmio: CountingMmio) -> None:
+        nonlocal held
+        drv.mmio = mmio
+        for held in trainer.train_epochs(held.weights, held.errors, held.edges, held.n_updates, samples,
+                                         [perm] * FIT_EPOCHS, params):
+            pass
+
+    real = CountingMmio(dev)
+    in_situ = _software_seconds(real, trainer.buffers, lambda: epoch(real))
+    accesses = {"writes": real.writes, "reads": real.reads}
     replay = _ReplaySoc(dev)
-    warm = []
+    drv.interrupt = replay
+    spare = trainer.buffers[3]  # the spare table buffer in DDR: the same frame for the replay to decode
+    dev.mem_write(spare.physical_address, dev.mem_read(drv.tables.physical_address, drv.tables.nbytes))
+    warm, back = [], []
     for _ in range(SOFTWARE_REPEATS):
-        again = LoopDriver(CountingMmio(replay), *buffers, interrupt=replay)
-        warm.append(_software_seconds(again.mmio, buffers, lambda: epoch(again)))
-        assert {"writes": again.mmio.writes, "reads": again.mmio.reads} == accesses
-    return {**accesses, "software_us": round(float(np.median(warm)) * 1e6, 1),
-            "software_in_situ_us": round(in_situ * 1e6, 1)}
+        again = CountingMmio(replay)
+        warm.append(_software_seconds(again, trainer.buffers, lambda: epoch(again)))
+        assert {"writes": again.writes, "reads": again.reads} == accesses
+        again = CountingMmio(replay)
+        back.append(_software_seconds(again, trainer.buffers, lambda: back_to_back(again)) / FIT_EPOCHS)
+        assert {"writes": again.writes, "reads": again.reads} == {k: v * FIT_EPOCHS for k, v in accesses.items()}
+    return {**accesses, "software_us": round(min(warm) * 1e6, 1), "software_in_situ_us": round(in_situ * 1e6, 1),
+            "software_back_to_back_us": round(min(back) * 1e6, 1)}
 
 
 def _arm_epoch(measured: dict[str, float], args: argparse.Namespace, epoch_samples: int) -> dict[str, float]:
     """The ARM's cost of one epoch of the loop design at the published access costs: register accesses,
-    one interrupt, the driver's software time scaled to the A9; and per sample of the paper's epoch."""
+    one interrupt, the training path's software time (`_driver_epoch`) scaled to the A9; and per sample
+    of the paper's epoch."""
     bus_us = (measured["writes"] * args.write_ns + measured["reads"] * args.read_ns) / 1000
     software = measured["software_us"] * args.a9_slowdown
+    back = measured["software_back_to_back_us"] * args.a9_slowdown
     total = bus_us + args.irq_us + software
     pynq = (measured["writes"] + measured["reads"]) * args.pynq_mmio_us + args.pynq_irq_us + software
     return {**measured, "bus_us": round(bus_us, 3), "irq_us": args.irq_us, "pynq_irq_us": args.pynq_irq_us,
-            "arm_software_us": round(software, 1), "us_per_epoch": round(total, 1),
+            "arm_software_us": round(software, 1), "arm_software_back_to_back_us": round(back, 1),
+            "us_per_epoch": round(total, 1),
             "pynq_us_per_epoch": round(pynq, 1), "us_per_sample": round(total / epoch_samples, 4),
             "pynq_us_per_sample": round(pynq / epoch_samples, 4),
             "serial_us_per_sample": round((bus_us + args.irq_us) / epoch_samples, 5),
-            "software_us_per_sample": round(software / epoch_samples, 5)}
+            "software_us_per_sample": round(software / epoch_samples, 5),
+            "software_back_to_back_us_per_sample": round(back / epoch_samples, 5)}
 
 
 def _loop_row(lanes: int, n: int, run: dict, cpu: dict[str, float], arm: dict[str, float],
               args: argparse.Namespace) -> dict:
     """One (L, N) row of the loop design: the fabric's time per sample (wall clock from start to irq on
     the RTL, DMA included; the loop's working cycles where only the model ran) plus the ARM's per-epoch
-    cost spread over the epoch's samples, no overlap assumed (`projected`), and with epochs back to back
-    (`pipelined`, `LoopDriver.run_epochs`: the driver's software, building one epoch's words and
-    decoding the last one's tables, overlaps the fabric's epoch, so an epoch takes the longer of the
-    two, plus the register accesses and the irq between epochs)."""
+    cost spread over the epoch's samples, no overlap assumed (`projected`: an epoch at a time, as `fit`
+    with an early stop `tol` and `partial_fit(epochs=1)` run), and with epochs back to back (`pipelined`:
+    `fit` without `tol`, LoopTrainer.train_epochs over LoopDriver.run_epochs: the ARM's software, one
+    epoch's words and the last one's tables decoded and compacted, overlaps the fabric's epoch, so an
+    epoch takes the longer of the two, plus the register accesses and the irq between epochs)."""
     fabric = run["wall"] if run["wall"] is not None else run["model"]
     projected = fabric / args.clock_mhz + arm["us_per_sample"]
-    pipelined = max(fabric / args.clock_mhz, arm["software_us_per_sample"]) + arm["serial_us_per_sample"]
+    pipelined = max(fabric / args.clock_mhz, arm["software_back_to_back_us_per_sample"]) + arm["serial_us_per_sample"]
     cpu_us = cpu["min"]
     # the clock at which epochs back to back take the cpu backend's time (None: the ARM's share alone
     # is slower): how far the clock taken (clock_mhz) is from the line, in this run
     room = cpu_us - arm["serial_us_per_sample"]
-    break_even = fabric / room if room > arm["software_us_per_sample"] else None
+    break_even = fabric / room if room > arm["software_back_to_back_us_per_sample"] else None
     cpu_a9 = cpu_us * args.a9_slowdown
     return {"L": lanes, "N": n,
             "cycles_per_sample": round(run["rtl"], 2) if run["rtl"] is not None else None,
@@ -531,7 +564,8 @@ def _print(doc: dict) -> None:
     a = doc["arm_epoch"]
     print_table(f"GNG sample loop in fabric (gng_soc) per sample at {doc['clock_mhz']:.0f} MHz; the ARM per epoch of "
                 f"{doc['epoch_samples']} samples: {a['writes']} writes + {a['reads']} reads = {a['bus_us']:.1f} us, "
-                f"irq {a['irq_us']:.0f} us, driver software {a['arm_software_us']:.0f} us on the A9 "
+                f"irq {a['irq_us']:.0f} us, training software on the A9 {a['arm_software_us']:.0f} us an epoch at a time, "
+                f"{a['arm_software_back_to_back_us']:.0f} us back to back "
                 f"(RTL and model runs: {doc['loop_samples']} samples)",
                 ["L", "N", "RTL cycles", "model cycles", "wall cycles", "projected us", "pipelined us",
                  "with PYNQ us", "cpu us", "cpu A9 us (est.)", "model us", "projected / cpu", "pipelined / cpu",
@@ -542,9 +576,10 @@ def _print(doc: dict) -> None:
                   f"{r['cpu_us_per_sample']:.3f}", f"{r['cpu_a9_us_per_sample']:.3f}", f"{r['model_us_per_sample']:.2f}",
                   f"{r['ratio_projected_to_cpu']:.3f}", f"{r['ratio_pipelined_to_cpu']:.3f}",
                   f"{r['ratio_pipelined_to_cpu_a9']:.3f}", _fmt(r["break_even_mhz"], 1)] for r in doc["rows"]])
-    print("pipelined: epochs back to back (LoopDriver.run_epochs, double-buffered), the driver's software "
-          "beside the fabric's epoch; projected: one epoch at a time, nothing overlapped; break-even: the clock "
-          "at which pipelined equals the cpu backend's time in this run")
+    print("pipelined: epochs back to back (fit without tol: LoopTrainer.train_epochs, double-buffered), the "
+          "ARM's software beside the fabric's epoch; projected: one epoch at a time (fit with tol, "
+          "partial_fit), nothing overlapped; break-even: the clock at which pipelined equals the cpu "
+          "backend's time in this run")
     spreads = sorted({(r["N"], *r["cpu_us_spread"]) for r in doc["rows"]})
     print("cpu us: the fastest of the cpu backend's epochs in this run (min / median / max: "
           + ", ".join(f"N = {n}: {lo:.3f} / {mid:.3f} / {hi:.3f}" for n, lo, mid, hi in spreads) + ")")

@@ -9,6 +9,7 @@ Verilog in a simulator (Verilator by default), started on first use and stopped 
 from __future__ import annotations
 
 import atexit
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
@@ -64,14 +65,23 @@ class LoopBackend:
 
     def train_epoch(self, state: GngState, samples: np.ndarray, params: GngParams) -> tuple[GngState, float]:
         """One epoch in the accelerator's fixed point; the graph comes back in float64, compacted."""
+        *_, last = self.train_epochs(state, samples, [np.arange(len(samples))], params)
+        return last
+
+    def train_epochs(self, state: GngState, samples: np.ndarray, orders: Iterable[np.ndarray], params: GngParams
+                     ) -> Iterator[tuple[GngState, float]]:
+        """Epochs back to back, epoch k over samples[orders[k]] (LoopTrainer.train_epochs: the samples put
+        into the fabric's form once, each result decoded while the fabric runs the next), each epoch's
+        graph and mean distance as train_epoch would give them one after the other."""
         try:
-            result = self._ensure().train_epoch(state.weights, state.errors, state.edges, state.n_updates,
-                                                samples, params)
+            runs = self._ensure().train_epochs(state.weights, state.errors, state.edges, state.n_updates,
+                                               samples, orders, params)
+            for result in runs:
+                yield GngState(result.weights, result.errors, result.edges, result.n_updates), result.mean_distance
         except DeviceError as exc:
             raise DiscmahnError(f"accelerator ({self.name}): {exc}") from exc
         except DriverError as exc:
             raise InputError(f"accelerator ({self.name}): {exc}") from exc
-        return GngState(result.weights, result.errors, result.edges, result.n_updates), result.mean_distance
 
     def close(self) -> None:
         """Stop the simulator, if one runs (safe to call more than once)."""

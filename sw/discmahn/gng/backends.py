@@ -1,6 +1,7 @@
 """Backends by name, so the estimator never knows whether its kernel is float, model or RTL."""
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from typing import Protocol
 
 import numpy as np
@@ -12,7 +13,10 @@ BACKENDS = ("cpu", "model", "rtl")
 
 
 class Backend(Protocol):
-    """Runs one epoch of GNG updates over samples in the order given."""
+    """Runs one epoch of GNG updates over samples in the order given. A backend may also run several
+    epochs back to back (`train_epochs(state, samples, orders, params)`, epoch k over samples[orders[k]],
+    yielding what `train_epoch` would return for each): the accelerator's puts the samples into the
+    fabric's form once for all of them and overlaps the ARM's work between epochs with the fabric's."""
 
     name: str
 
@@ -21,6 +25,19 @@ class Backend(Protocol):
 
     def close(self) -> None:
         """Release what the backend holds (the rtl backend's simulator); in-process ones hold nothing."""
+
+
+def train_epochs(backend: Backend, state: GngState, samples: np.ndarray, orders: Iterable[np.ndarray],
+                 params: GngParams) -> Iterator[tuple[GngState, float]]:
+    """Each epoch's (graph, mean distance) in turn, epoch k over samples[orders[k]]: through the backend's
+    own `train_epochs` when it has one, else one `train_epoch` after another."""
+    own = getattr(backend, "train_epochs", None)
+    if own is not None:
+        yield from own(state, samples, orders, params)
+        return
+    for order in orders:
+        state, mean_error = backend.train_epoch(state, samples[order], params)
+        yield state, mean_error
 
 
 def make_backend(name: str) -> Backend:

@@ -11,7 +11,7 @@ import numpy as np
 
 from discmahn.config import MappingOptions, check_seed, default_of
 from discmahn.errors import InputError
-from discmahn.gng.backends import Backend, make_backend
+from discmahn.gng.backends import Backend, make_backend, train_epochs
 from discmahn.gng.params import GngParams, GngState
 
 EpochCallback = Callable[[int, GngState, float], None]
@@ -113,13 +113,16 @@ class GrowingNeuralGas:
             self.backend_ = make_backend(self.backend) if isinstance(self.backend, str) else self.backend
 
     def _run(self, X: np.ndarray, epochs: int, on_epoch: EpochCallback | None) -> "GrowingNeuralGas":
+        """The epochs back to back (backends.train_epochs: the accelerator overlaps the ARM's work with
+        the fabric's), or one at a time with an early stop, which must see an epoch's error before the
+        next one starts."""
         self.stopped_early_ = False
-        for _ in range(epochs):
-            order = self._rng.permutation(len(X))
-            self.state_, mean_error = self.backend_.train_epoch(self.state_, X[order], self.params)
-            self.history_.append(mean_error)
-            if on_epoch is not None:
-                on_epoch(len(self.history_), self.state_, mean_error)
+        for n in [1] * epochs if self.tol is not None else [epochs]:
+            orders = (self._rng.permutation(len(X)) for _ in range(n))
+            for self.state_, mean_error in train_epochs(self.backend_, self.state_, X, orders, self.params):
+                self.history_.append(mean_error)
+                if on_epoch is not None:
+                    on_epoch(len(self.history_), self.state_, mean_error)
             if self._converged():
                 self.stopped_early_ = True
                 break
