@@ -247,9 +247,10 @@ def test_loop_backend_runs_epochs_back_to_back_as_one_after_the_other(shared_dir
     """`train_epochs` (each result decoded while the fabric runs the next epoch: LoopDriver.run_epochs)
     over the samples in each order gives train_epoch's graphs and mean distances over samples[order]
     epoch for epoch, insertion included, with the same 6 writes and 3 reads an epoch after the first
-    one's load. An order that is not indices into the samples stops the run after the epoch before it. Stopped after its first result, the epoch already started is
-    finished (the device idle: a fresh start trains as before) and the graph on chip is no longer the last
-    result: training on from that result is refused (its edges cannot be loaded), not silently wrong."""
+    one's load. An order that is not indices into the samples stops the run after the epoch before it.
+    Stopped after its first result, the epoch already started is finished (the device idle: a fresh
+    start trains as before) and the graph on chip is no longer the last result: training on from that
+    result is refused (its edges cannot be loaded), not silently wrong."""
     samples = _crop_samples(shared_dir, 60, 40)
     state, order = _start(samples, 4)
     rng = np.random.default_rng(4)

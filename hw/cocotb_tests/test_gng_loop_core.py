@@ -23,8 +23,9 @@ def test_gng_loop_core(sim: str, n_max: int) -> None:
                         env={"GNG_TB_SAMPLES": samples})
 
 
-# every test but the fix-up unit's (whose hub layout and coverage are L = 4's)
-NOT_FIXUP = "gain_boundaries|replays|late_samples|random_epochs|two_nodes_ties_and_reset|insertion"
+# every test but the fix-up unit's `fixup` (its hub layout and coverage are L = 4's); cocotb searches
+# module.test, the harness's count the test's name, and this matches a last part other than "fixup" in both
+NOT_FIXUP = r"(^|\.)(?!fixup$)[^.]+$"
 
 
 @pytest.mark.sim

@@ -87,8 +87,9 @@ module gng_kernel #(
     localparam ROWW = (ROWS > 1) ? $clog2(ROWS) : 1;
     localparam CNTW = $clog2(ROWS + 1);
     localparam LB = $clog2(LANES);
-    localparam FW = (LANES >= 2 * `GNG_SWEEP_LEAF_LANES);  // the lane tree's leaves merge four lanes each
-    localparam TLB = FW ? LB - 1 : (LB > 0) ? LB : 1;   // the lane tree's levels (see the tree)
+    localparam FL = `GNG_SWEEP_LEAF_LANES;  // lanes a leaf of the lane tree merges, from 2 * FL lanes on
+    localparam FW = (LANES >= 2 * FL);      // the lane tree's leaves are FL-way
+    localparam TLB = FW ? LB - $clog2(FL) + 1 : (LB > 0) ? LB : 1;   // the lane tree's levels (see the tree)
     localparam KN = 1 + SUMW + IW;    // nearest key {invalid, dist2 >> 2*SSH, index}: dist2's low 2*SSH bits are 0
     localparam KM = 1 + EW + IW;      // arg-max key {valid, error, ~index}
     localparam LM = `GNG_LIST_MAX;
@@ -119,8 +120,8 @@ module gng_kernel #(
         if (`GNG_GAIN_BITS != 32 || `GNG_GAIN_FRAC_BITS != 30 || `GNG_SQRT_BITS != 21) begin : g_bad_gain
             GNG_GAIN_must_be_Q2_30_and_the_root_21_bits_as_the_split_products_assume bad_parameter();
         end
-        if (`GNG_SWEEP_LEAF_LANES != 4) begin : g_bad_leaf
-            GNG_SWEEP_LEAF_LANES_must_be_4_the_lane_trees_four_way_leaves bad_parameter();
+        if (FL != 4) begin : g_bad_leaf
+            GNG_SWEEP_LEAF_LANES_must_be_4_the_only_leaf_width_verified bad_parameter();
         end
         if (`GNG_SQRT_CYCLES + `GNG_ADD_READY_CYCLES > 32) begin : g_bad_root_wait
             GNG_SQRT_CYCLES_plus_ADD_READY_CYCLES_must_fit_the_root_units_5_bit_wait bad_parameter();
@@ -491,8 +492,8 @@ module gng_kernel #(
     // children for the running merge below.
     // (Behavioural arrays rather than a net per node: Icarus runs it faster.)
     // Rows between sweeps carry neutral keys (NEAR_NONE, MAX_NONE), which never change a result.
-    localparam TB = FW ? LANES / 4 : (1 << TLB);   // the binary tree's leaves
-    localparam NG = FW ? LANES / 4 : 1;            // four-way leaves (one unused below 8 lanes)
+    localparam TB = FW ? LANES / FL : (1 << TLB);  // the binary tree's leaves
+    localparam NG = FW ? LANES / FL : 1;           // four-way leaves (one unused below 2 * FL lanes)
     localparam NODES = 2 * TB - 1;
     reg [KN-1:0] o1 [0:NODES-1];     // each node's nearest and second (combinational)
     reg [KN-1:0] o2 [0:NODES-1];
@@ -505,23 +506,23 @@ module gng_kernel #(
     reg [KM-1:0] rma [0:NODES-1];
     reg [KM-1:0] rmb [0:NODES-1];
     reg          rmc [0:NODES-1];    // ma >= mb
-    reg [KN-1:0] fk [0:4*NG-1];      // four-way leaves: their lanes' keys, registered
-    reg [KM-1:0] fkm [0:4*NG-1];
-    reg [3:0]    fs1 [0:NG-1];       // one-hot: the first, the second, the largest error
-    reg [3:0]    fs2 [0:NG-1];
-    reg [3:0]    fsm [0:NG-1];
+    reg [KN-1:0] fk [0:FL*NG-1];     // four-way leaves: their lanes' keys, registered
+    reg [KM-1:0] fkm [0:FL*NG-1];
+    reg [FL-1:0] fs1 [0:NG-1];       // one-hot: the first, the second, the largest error
+    reg [FL-1:0] fs2 [0:NG-1];
+    reg [FL-1:0] fsm [0:NG-1];
     reg [KN-1:0] f1 [0:NG-1];        // their results (AND-OR of the registers)
     reg [KN-1:0] f2 [0:NG-1];
     reg [KM-1:0] fm [0:NG-1];
-    wire [4*NG*KN-1:0] fkn;          // the four-way leaves' lanes (neutral below 8 lanes: unused)
-    wire [4*NG*KM-1:0] fkx;
+    wire [FL*NG*KN-1:0] fkn;         // the four-way leaves' lanes (neutral below 2 * FL lanes: unused)
+    wire [FL*NG*KM-1:0] fkx;
     generate
         if (FW) begin : g_four
             assign fkn = keys_near;
             assign fkx = keys_max;
         end else begin : g_two
-            assign fkn = {(4*NG){NEAR_NONE}};
-            assign fkx = {(4*NG){MAX_NONE}};
+            assign fkn = {(FL*NG){NEAR_NONE}};
+            assign fkx = {(FL*NG){MAX_NONE}};
         end
     endgenerate
     integer h, fq, fq2, nw, mw;
@@ -530,10 +531,10 @@ module gng_kernel #(
             f1[h] = {KN{1'b0}};
             f2[h] = {KN{1'b0}};
             fm[h] = {KM{1'b0}};
-            for (fq = 0; fq < 4; fq = fq + 1) begin
-                f1[h] = f1[h] | (fk[4*h+fq] & {KN{fs1[h][fq]}});
-                f2[h] = f2[h] | (fk[4*h+fq] & {KN{fs2[h][fq]}});
-                fm[h] = fm[h] | (fkm[4*h+fq] & {KM{fsm[h][fq]}});
+            for (fq = 0; fq < FL; fq = fq + 1) begin
+                f1[h] = f1[h] | (fk[FL*h+fq] & {KN{fs1[h][fq]}});
+                f2[h] = f2[h] | (fk[FL*h+fq] & {KN{fs2[h][fq]}});
+                fm[h] = fm[h] | (fkm[FL*h+fq] & {KM{fsm[h][fq]}});
             end
         end
         for (h = 0; h < NODES; h = h + 1) begin
@@ -552,47 +553,47 @@ module gng_kernel #(
             end
         end
     end
-    // the four-way leaves: lane 4h + q beats 4h + q2 (q < q2) on a tie, so a key's wins over the other
-    // three are its rank: 3 the first, 2 the second
-    reg [3:0]    fn1 [0:NG-1];       // the selects being registered
-    reg [3:0]    fn2 [0:NG-1];
-    reg [3:0]    fnm [0:NG-1];
+    // the four-way leaves: lane FL h + q beats FL h + q2 (q < q2) on a tie, so a key's wins over the
+    // other FL - 1 are its rank: FL - 1 the first, FL - 2 the second
+    reg [FL-1:0] fn1 [0:NG-1];       // the selects being registered
+    reg [FL-1:0] fn2 [0:NG-1];
+    reg [FL-1:0] fnm [0:NG-1];
     always @* begin
         for (h = 0; h < NG; h = h + 1) begin
-            for (fq = 0; fq < 4; fq = fq + 1) begin
+            for (fq = 0; fq < FL; fq = fq + 1) begin
                 nw = 0;
                 mw = 0;
-                for (fq2 = 0; fq2 < 4; fq2 = fq2 + 1) begin
+                for (fq2 = 0; fq2 < FL; fq2 = fq2 + 1) begin
                     if (fq2 != fq) begin
-                        if (fq < fq2 ? fkn[(4*h+fq)*KN+IW +: KN-IW] <= fkn[(4*h+fq2)*KN+IW +: KN-IW]
-                                     : fkn[(4*h+fq)*KN+IW +: KN-IW] < fkn[(4*h+fq2)*KN+IW +: KN-IW])
+                        if (fq < fq2 ? fkn[(FL*h+fq)*KN+IW +: KN-IW] <= fkn[(FL*h+fq2)*KN+IW +: KN-IW]
+                                     : fkn[(FL*h+fq)*KN+IW +: KN-IW] < fkn[(FL*h+fq2)*KN+IW +: KN-IW])
                             nw = nw + 1;
-                        if (fq < fq2 ? fkx[(4*h+fq)*KM+IW +: KM-IW] >= fkx[(4*h+fq2)*KM+IW +: KM-IW]
-                                     : fkx[(4*h+fq)*KM+IW +: KM-IW] > fkx[(4*h+fq2)*KM+IW +: KM-IW])
+                        if (fq < fq2 ? fkx[(FL*h+fq)*KM+IW +: KM-IW] >= fkx[(FL*h+fq2)*KM+IW +: KM-IW]
+                                     : fkx[(FL*h+fq)*KM+IW +: KM-IW] > fkx[(FL*h+fq2)*KM+IW +: KM-IW])
                             mw = mw + 1;
                     end
                 end
-                fn1[h][fq] = (nw == 3);
-                fn2[h][fq] = (nw == 2);
-                fnm[h][fq] = (mw == 3);
+                fn1[h][fq] = (nw == FL - 1);
+                fn2[h][fq] = (nw == FL - 2);
+                fnm[h][fq] = (mw == FL - 1);
             end
         end
     end
     always @(posedge clk) begin
         for (h = 0; h < NG; h = h + 1) begin
-            for (fq = 0; fq < 4; fq = fq + 1) begin
+            for (fq = 0; fq < FL; fq = fq + 1) begin
                 if (rst) begin
-                    fk[4*h+fq] <= NEAR_NONE;
-                    fkm[4*h+fq] <= MAX_NONE;
+                    fk[FL*h+fq] <= NEAR_NONE;
+                    fkm[FL*h+fq] <= MAX_NONE;
                 end else begin
-                    fk[4*h+fq] <= fkn[(4*h+fq)*KN +: KN];
-                    fkm[4*h+fq] <= fkx[(4*h+fq)*KM +: KM];
+                    fk[FL*h+fq] <= fkn[(FL*h+fq)*KN +: KN];
+                    fkm[FL*h+fq] <= fkx[(FL*h+fq)*KM +: KM];
                 end
             end
-            if (rst) begin
-                fs1[h] <= 4'b0001;
-                fs2[h] <= 4'b0010;
-                fsm[h] <= 4'b0001;
+            if (rst) begin  // neutral keys all round: lane 0 first, lane 1 second
+                fs1[h] <= {{(FL-1){1'b0}}, 1'b1};
+                fs2[h] <= {{(FL-2){1'b0}}, 2'b10};
+                fsm[h] <= {{(FL-1){1'b0}}, 1'b1};
             end else begin
                 fs1[h] <= fn1[h];
                 fs2[h] <= fn2[h];

@@ -229,9 +229,9 @@ def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
     """The ARM's share of an epoch of the whole paper subview as the GNG's training runs it, the graph
     and the parameters on chip from the epoch before: register accesses, counted, and the software time
     on this machine, the MMIO calls and the buffers' copies left out.
-    - One epoch at a time (`LoopTrainer.train_epoch`, as `fit` with `tol` and `partial_fit` run it: the
-      samples put on the sample grid, their words, the descriptors and start, the wait, status, the
-      tables decoded and compacted into the estimator's graph): the fastest of SOFTWARE_REPEATS warm
+    - One epoch at a time (`LoopTrainer.train_epoch`, as `fit` with `tol` and `partial_fit(epochs=1)`
+      run it: the samples put on the sample grid, their words, the descriptors and start, the wait,
+      status, the tables decoded and compacted into the estimator's graph): the fastest of SOFTWARE_REPEATS warm
       replays against `_ReplaySoc` (`software_us`, used for `projected`), and the epoch against the
       model, where the model's work between the steps leaves the caches cold (`software_in_situ_us`).
     - Back to back (`LoopTrainer.train_epochs` over a fit's epochs, as `fit` without `tol` runs them:
@@ -578,7 +578,7 @@ def _print(doc: dict) -> None:
                   f"{r['ratio_pipelined_to_cpu_a9']:.3f}", _fmt(r["break_even_mhz"], 1)] for r in doc["rows"]])
     print("pipelined: epochs back to back (fit without tol: LoopTrainer.train_epochs, double-buffered), the "
           "ARM's software beside the fabric's epoch; projected: one epoch at a time (fit with tol, "
-          "partial_fit), nothing overlapped; break-even: the clock at which pipelined equals the cpu "
+          "partial_fit of one epoch), nothing overlapped; break-even: the clock at which pipelined equals the cpu "
           "backend's time in this run")
     spreads = sorted({(r["N"], *r["cpu_us_spread"]) for r in doc["rows"]})
     print("cpu us: the fastest of the cpu backend's epochs in this run (min / median / max: "
