@@ -92,3 +92,27 @@ def test_bench_accel_json(capsys, shared_dir):
     assert math.isclose(loop4["ratio_projected_to_cpu"], loop4["projected_us_per_sample"] / loop4["cpu_us_per_sample"],
                         rel_tol=1e-2)
     assert doc["timing"] is None  # no synthesis, no timing claim
+    assert doc["goals"] is None  # no L = 64, N = 1000 row
+
+
+def _goal_row(cycles: float, to_cpu: float, to_a9: float) -> dict:
+    return {"L": 64, "N": 1000, "cycles_per_sample": None, "model_cycles_per_sample": cycles,
+            "ratio_pipelined_to_cpu": to_cpu, "ratio_projected_to_cpu": 2 * to_cpu,
+            "ratio_pipelined_to_cpu_a9": to_a9, "ratio_projected_to_cpu_a9": 2 * to_a9}
+
+
+def test_goals_are_judged_on_the_runs_figures():
+    """Issue 10's goals at L = 64, N = 1000: the cycle bound needs an xc7 synthesis that fits (unknown
+    without one), below the cpu backend is strictly below, at least 8x below its A9 estimate includes 8x;
+    no such row, no judgement."""
+    fits = [{"L": 64, "N_MAX": 1024, "family": "xc7", "fits": True}]
+    g = accel.goals([_goal_row(27.7, 0.99, 0.125)], fits)
+    assert g["cycles"] == {"value": 27.7, "bound": 35, "fits_zynq_7020": True, "met": True}
+    assert g["below_cpu"] == {"pipelined": True, "projected": False}
+    assert g["below_cpu_a9"] == {"pipelined": True, "projected": False}
+    g = accel.goals([_goal_row(35.5, 1.0, 0.126)], fits)
+    assert not g["cycles"]["met"] and g["below_cpu"]["pipelined"] is False and not g["below_cpu_a9"]["pipelined"]
+    assert accel.goals([_goal_row(27.7, 1, 1)], [])["cycles"]["met"] is None
+    assert accel.goals([_goal_row(27.7, 1, 1)], [{**fits[0], "fits": False}])["cycles"]["met"] is False
+    assert accel.goals([_goal_row(27.7, 1, 1)], [{**fits[0], "family": "xcup"}])["cycles"]["met"] is None
+    assert accel.goals([{**_goal_row(27.7, 1, 1), "L": 32}], fits) is None

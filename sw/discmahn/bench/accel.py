@@ -112,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
             for lanes in args.lanes for n in args.nodes]
     doc = {"rows": rows, "resources": resources, "clock_mhz": args.clock_mhz,
            "timing": _timing(resources, args.clock_mhz), "arm_epoch": arm,
+           "goals": goals(rows, resources) if len(epoch) == len(samples) else None,  # on the whole epoch only
            "epoch_samples": len(samples), "loop_samples": len(epoch),
            "devices": {fam: {"name": name, **budget} for fam, (name, budget) in DEVICES.items()},
            "cpu_a9": {"slowdown": args.a9_slowdown,
@@ -333,6 +334,28 @@ def _loop_row(lanes: int, n: int, run: dict, cpu: dict[str, float], arm: dict[st
             "ratio_pipelined_to_cpu": round(pipelined / cpu_us, 3),
             "ratio_pipelined_to_cpu_a9": round(pipelined / cpu_a9, 3),
             "break_even_mhz": None if break_even is None else round(break_even, 1)}
+
+
+GOAL_L, GOAL_N, GOAL_CYCLES, GOAL_A9_TIMES = 64, 1000, 35, 8  # issue 10's speed goals
+
+
+def goals(rows: list[dict], resources: list[dict]) -> dict | None:
+    """Issue 10's speed goals at L = GOAL_L, N = GOAL_N, judged on this run's figures (None without that
+    row): at most GOAL_CYCLES cycles a sample within the Zynq-7020 (None while no xc7 synthesis of that
+    L at N_MAX >= N ran), and a time a sample below the cpu backend's and GOAL_A9_TIMES times below its
+    A9 estimate, each for `fit`'s epochs back to back (pipelined) and for one epoch at a time
+    (projected)."""
+    row = next((r for r in rows if (r["L"], r["N"]) == (GOAL_L, GOAL_N)), None)
+    if row is None:
+        return None
+    fits = [r["fits"] for r in resources if r["L"] == GOAL_L and r["family"] == "xc7" and r["N_MAX"] >= GOAL_N]
+    cycles = row["cycles_per_sample"] if row["cycles_per_sample"] is not None else row["model_cycles_per_sample"]
+    return {"L": GOAL_L, "N": GOAL_N,
+            "cycles": {"value": cycles, "bound": GOAL_CYCLES, "fits_zynq_7020": fits[0] if fits else None,
+                       "met": (cycles <= GOAL_CYCLES and fits[0]) if fits else None},
+            "below_cpu": {mode: row[f"ratio_{mode}_to_cpu"] < 1 for mode in ("pipelined", "projected")},
+            "below_cpu_a9": {mode: row[f"ratio_{mode}_to_cpu_a9"] * GOAL_A9_TIMES <= 1
+                             for mode in ("pipelined", "projected")}}
 
 
 def _timing(resources: list[dict], clock_mhz: float) -> dict | None:
@@ -597,6 +620,15 @@ def _print(doc: dict) -> None:
                     [["device", "", dev["LUT"], dev["FF"], dev["DSP"], dev["BRAM36"], "100%", "100%", "", ""]])
     if doc["timing"]:
         print(f"clock: {doc['timing']['reason']}")
+    g = doc["goals"]
+    if g is not None:
+        def said(met: bool | None) -> str:
+            return "not known (no synthesis)" if met is None else "met" if met else "NOT met"
+        print(f"issue 10's goals at L = {g['L']}, N = {g['N']}: at most {g['cycles']['bound']} cycles a sample "
+              f"within the Zynq-7020 ({g['cycles']['value']:.2f}) {said(g['cycles']['met'])}; below the cpu "
+              f"backend {said(g['below_cpu']['pipelined'])} back to back, {said(g['below_cpu']['projected'])} "
+              f"one epoch at a time; {GOAL_A9_TIMES}x below its A9 estimate {said(g['below_cpu_a9']['pipelined'])} "
+              f"back to back, {said(g['below_cpu_a9']['projected'])} one epoch at a time")
     f = doc["fmax_ice40"]
     if f is not None:
         mhz = f"{f['mhz']:.1f} MHz" if f["mhz"] is not None else "not placed"
