@@ -1,5 +1,5 @@
-"""cocotb bench for gng_isqrt: floor(sqrt(v)) for random and boundary values, in exactly
-ceil(OUT_BITS / PER_CYCLE) cycles from start to done."""
+"""cocotb bench for gng_isqrt: floor(sqrt(v)) for random and boundary values and for squares and their
+neighbours of every root width, in exactly ceil(OUT_BITS / PER_CYCLE) cycles from start to done."""
 from __future__ import annotations
 
 import math
@@ -25,8 +25,12 @@ async def roots_and_latency(dut) -> None:
     dut.rst.value = 0
     top = (1 << IN_BITS) - 1
     rng = random.Random(5)
-    values = [0, 1, 2, 3, 4, top, top - 1, math.isqrt(top) ** 2, math.isqrt(top) ** 2 - 1]
+    values = [v for v in (0, 1, 2, 3, 4, top, top - 1, math.isqrt(top) ** 2, math.isqrt(top) ** 2 - 1) if v <= top]
     values += [rng.randrange(0, top + 1) >> rng.randrange(0, IN_BITS) for _ in range(2000)]
+    # squares and their neighbours, roots of every width: where a digit's trial is met exactly or just not
+    for width in range(1, (IN_BITS + 1) // 2 + 1):
+        k = rng.randrange(1 << (width - 1), 1 << width)
+        values += [v for v in (k * k - 1, k * k, k * k + 1, (k + 1) ** 2 - 1) if 0 <= v <= top]
     for value in values:
         dut.value.value = value
         dut.start.value = 1
