@@ -246,6 +246,7 @@ def _same(a: GngState, b: GngState) -> bool:
 def test_loop_backend_runs_epochs_back_to_back_as_one_after_the_other(shared_dir):
     """`train_epochs` (each result decoded while the fabric runs the next epoch: LoopDriver.run_epochs)
     over the samples in each order gives train_epoch's graphs and mean distances over samples[order]
+    (train_epoch: the order None, the samples as given without an index or a gather)
     epoch for epoch, insertion included, with the same 6 writes and 3 reads an epoch after the first
     one's load. An order that is not indices into the samples stops the run after the epoch before it.
     Stopped after its first result, the epoch already started is finished (the device idle: a fresh

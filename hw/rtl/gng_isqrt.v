@@ -4,10 +4,10 @@
 // PER_CYCLE 2: a base-4 digit a cycle. With q the root so far and rem' the remainder with the next four
 // radicand bits brought down, the digit d is the largest with (4q + d)^2 - (4q)^2 = 8qd + d^2 <= rem':
 // three trials side by side, 8q + 1, 16q + 4 and 24q + 9 = 8(3q + 1) + 1, each a concatenation of q or of
-// the register r = 3q + 1, so no adder comes before a subtraction; each subtraction's borrow picks the
-// digit, and the new remainder, q and r are muxes of values computed beside them (r's four candidates
-// 4r - 3, 4r, 4r + 3, 4r + 6 from the registered r). A start clears the state through the registers'
-// synchronous reset and set, not through a mux after the subtractions.
+// a register r = 3q + 1 (built for base 4 only), so no adder comes before a subtraction; each
+// subtraction's borrow picks the digit, and the new remainder, q and r are muxes of values computed beside
+// them (r's four candidates 4r - 3, 4r, 4r + 3, 4r + 6 from the registered r). A start clears the state
+// through the registers' synchronous reset and set, not through a mux after the subtractions.
 `timescale 1ns / 1ps
 `default_nettype none
 `include "gng_spec.vh"
@@ -45,7 +45,6 @@ module gng_isqrt #(
     reg  [PAD_BITS-1:0] radicand;
     reg  [QW:0]         rem;     // at most 2q
     reg  [QW-1:0]       q;
-    reg  [QW+1:0]       r;       // 3q + 1 (base 4 only)
     reg  [CW-1:0]       left;
     wire                step = (left != 0);
     wire                last = (left == 1);
@@ -54,7 +53,6 @@ module gng_isqrt #(
     /* verilator lint_off UNUSEDSIGNAL */  // bits the bounds keep 0: rem_n's above 2q, qs's above the root's
     wire [RW-1:0]       rem_n;
     wire [QW-1:0]       q_n;
-    wire [QW+1:0]       r_n;
     generate
         if (PER_CYCLE == 1) begin : g_radix2
             wire [RW-1:0] brought = {rem, radicand[PAD_BITS-1 -: 2]};
@@ -62,8 +60,8 @@ module gng_isqrt #(
             wire [QW:0]   qs = {q, !d1[RW]};
             assign rem_n = d1[RW] ? brought : d1[RW-1:0];
             assign q_n = qs[QW-1:0];
-            assign r_n = r;
         end else begin : g_radix4
+            reg  [QW+1:0] r;  // 3q + 1, cleared with q (to 1)
             wire [RW-1:0] brought = {rem, radicand[PAD_BITS-1 -: 4]};
             wire [RW:0]   d1 = {1'b0, brought} - {{(RW-QW-2){1'b0}}, q, 3'b001};
             wire [RW:0]   d2 = {1'b0, brought} - {{(RW-QW-3){1'b0}}, q, 4'b0100};
@@ -73,7 +71,11 @@ module gng_isqrt #(
             wire [QW+1:0] qs = {q, ge2, ge3 || (ge1 && !ge2)};
             assign rem_n = ge3 ? d3[RW-1:0] : ge2 ? d2[RW-1:0] : ge1 ? d1[RW-1:0] : brought;
             assign q_n = qs[QW-1:0];
-            assign r_n = ge3 ? r4 + 6 : ge2 ? r4 + 3 : ge1 ? r4 : r4 - 3;
+            wire [QW+1:0] r_n = ge3 ? r4 + 6 : ge2 ? r4 + 3 : ge1 ? r4 : r4 - 3;
+            always @(posedge clk) begin
+                if (rst || start) r <= {{(QW+1){1'b0}}, 1'b1};
+                else if (step) r <= r_n;
+            end
         end
     endgenerate
     /* verilator lint_on UNUSEDSIGNAL */
@@ -83,11 +85,9 @@ module gng_isqrt #(
         if (rst || start) begin
             rem <= {(QW+1){1'b0}};
             q <= {QW{1'b0}};
-            r <= {{(QW+1){1'b0}}, 1'b1};
         end else if (step) begin
             rem <= rem_n[QW:0];
             q <= q_n;
-            r <= r_n;
         end
         if (rst) begin
             left <= {CW{1'b0}};

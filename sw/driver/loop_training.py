@@ -42,6 +42,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -85,6 +86,18 @@ def configure(driver: LoopDriver, k: int, params, insertion: bool = True, scale:
                      **(ins if insertion else {}))
 
 
+_NO_ORDER = object()  # train_epochs without an epoch (None is an order: the samples as given)
+
+
+class LoopBuffers(NamedTuple):
+    """A trainer's DMA buffers: the pair an epoch runs on, and the spare pair of epochs back to back."""
+
+    samples: object
+    tables: object
+    spare_samples: object
+    spare_tables: object
+
+
 class LoopTrainer:
     """NeuPy-GNG epochs on gng_soc behind `device` (MMIO `read`/`write`, PYNQ-style `allocate`, the
     irq's `wait`): discmahn_sim.soc's ModelSoc or RtlSoc off the board."""
@@ -103,9 +116,9 @@ class LoopTrainer:
         self._params = None
 
     @property
-    def buffers(self) -> tuple:
-        """Its DMA buffers: samples, tables, and the spare pair of epochs back to back."""
-        return self._samples, self._tables, self._spare_samples, self._spare_tables
+    def buffers(self) -> LoopBuffers:
+        """Its DMA buffers (new sample buffers when an epoch is longer than any before)."""
+        return LoopBuffers(self._samples, self._tables, self._spare_samples, self._spare_tables)
 
     def holds(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray) -> bool:
         """True when these are the arrays of the last result: the graph on chip is that graph."""
@@ -116,14 +129,13 @@ class LoopTrainer:
                     samples: np.ndarray, params) -> EpochResult:
         """One pass over `samples` (float pixels, in the order given) from the given graph, on the held
         graph's sample grid while the samples fit it, else on theirs (SampleGrid)."""
-        *_, result = self.train_epochs(weights, errors, edges, n_updates, samples, [np.arange(len(samples))],
-                                       params)
+        *_, result = self.train_epochs(weights, errors, edges, n_updates, samples, [None], params)
         return result
 
     def train_epochs(self, weights: np.ndarray, errors: np.ndarray, edges: np.ndarray, n_updates: int,
-                     samples: np.ndarray, orders: Iterable[np.ndarray], params) -> Iterator[EpochResult]:
+                     samples: np.ndarray, orders: Iterable[np.ndarray | None], params) -> Iterator[EpochResult]:
         """Epochs back to back from the given graph, epoch k a pass over samples[orders[k]] (float pixels;
-        an order is an index array), through `LoopDriver.run_epochs`: each result is yielded while the
+        an order is an index array, or None for the samples as given: no index to check, no gather), through `LoopDriver.run_epochs`: each result is yielded while the
         fabric runs the next epoch, so the ARM's work (the next epoch's words, this one's tables) stands
         beside the fabric's, not between its epochs, and the samples go onto the sample grid once for all
         the epochs. The results are those of `train_epoch` over samples[order] one epoch after the other.
@@ -133,8 +145,8 @@ class LoopTrainer:
         longer the last result: the next epoch from that result loads it again (refused when it has
         edges). Not reentrant."""
         it = iter(orders)
-        first = next(it, None)
-        if first is None:
+        first = next(it, _NO_ORDER)
+        if first is _NO_ORDER:
             return
         points, grid = self._prepare(weights, errors, edges, samples, params)
         words = sample_words(points)  # once for all the epochs: each is a gather of them
@@ -142,6 +154,10 @@ class LoopTrainer:
 
         def epochs() -> Iterator[np.ndarray]:
             for order in itertools.chain([first], it):
+                if order is None:
+                    sizes.append(len(words))
+                    yield words
+                    continue
                 index = np.asarray(order)
                 if (index.ndim != 1 or not len(index) or not np.issubdtype(index.dtype, np.integer)
                         or index.min() < 0 or index.max() >= len(words)):

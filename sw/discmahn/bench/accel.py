@@ -268,7 +268,7 @@ def _driver_epoch(samples: np.ndarray, state: GngState) -> dict[str, float]:
     accesses = {"writes": real.writes, "reads": real.reads}
     replay = _ReplaySoc(dev)
     drv.interrupt = replay
-    spare = trainer.buffers[3]  # the spare table buffer in DDR: the same frame for the replay to decode
+    spare = trainer.buffers.spare_tables  # in DDR: the same frame for the replay to decode
     dev.mem_write(spare.physical_address, dev.mem_read(drv.tables.physical_address, drv.tables.nbytes))
     warm, back = [], []
     for _ in range(SOFTWARE_REPEATS):

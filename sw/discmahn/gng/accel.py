@@ -65,12 +65,12 @@ class LoopBackend:
 
     def train_epoch(self, state: GngState, samples: np.ndarray, params: GngParams) -> tuple[GngState, float]:
         """One epoch in the accelerator's fixed point; the graph comes back in float64, compacted."""
-        *_, last = self.train_epochs(state, samples, [np.arange(len(samples))], params)
+        *_, last = self.train_epochs(state, samples, [None], params)
         return last
 
-    def train_epochs(self, state: GngState, samples: np.ndarray, orders: Iterable[np.ndarray], params: GngParams
-                     ) -> Iterator[tuple[GngState, float]]:
-        """Epochs back to back, epoch k over samples[orders[k]] (LoopTrainer.train_epochs: the samples put
+    def train_epochs(self, state: GngState, samples: np.ndarray, orders: Iterable[np.ndarray | None],
+                     params: GngParams) -> Iterator[tuple[GngState, float]]:
+        """Epochs back to back, epoch k over samples[orders[k]] (None: as given; LoopTrainer.train_epochs: the samples put
         into the fabric's form once, each result decoded while the fabric runs the next), each epoch's
         graph and mean distance as train_epoch would give them one after the other."""
         try:
