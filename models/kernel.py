@@ -188,6 +188,9 @@ class KernelModel:
                             "stale": 0, "stale_close": 0}
         # results that waited for the hold (the last update, the root unit) beyond the check: count, cycles
         self.held = [0, 0]
+        # search sweeps whose first row was read in the release's cycle (row0_go); of them single-row ones,
+        # ones with the pending winner in row 0 (masked from that read on) and ones applying an add there
+        self.row0_cover = [0, 0, 0, 0]
         self.reset()
 
     def reset(self) -> None:
@@ -201,6 +204,7 @@ class KernelModel:
         self.cycles = 0
         self.result_cycles = 0
         self.replayed = False
+        self.finish_release = False  # the last search's result was released at its finish (not the hold's end)
         self.res_win = self.res_max = self.res_maxerr = self.dsum = 0
         self.res_x = self.res_y = self.res_err = self.res_valid = 0
         self.gain = GAIN_ONE  # H, Q2.30
@@ -263,16 +267,18 @@ class KernelModel:
         return (n + self.lanes - 1) // self.lanes
 
     def execute(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int],
-                now: int | None = None, hold_until: int = 0) -> int:
+                now: int | None = None, hold_until: int = 0, auto: bool = False) -> int:
         """Run one command word; return its cycles, start to done. `cycles` is then the kernel's busy time
         (for a search on while its root unit runs: the root, its dsum add and its add's value),
         `result_cycles` start to the result strobe (`res_ready`; for any command but a search its done).
         `now` is the working cycle of the start (gng_loop_core keeps one; it checks that every pending
         add a sweep applies is ready by then), `hold_until` the first cycle of the command (its start is
-        1) in which `hold` is low."""
+        1) in which `hold` is low; `auto`: a search sweep started from the last search's release (auto_ok),
+        whose first row is read in the release's own cycle when that release was its finish's (row0_go)
+        and no add it applies waits."""
         op = (cmd >> SPEC["CMD_OP_LSB"]) & ((1 << SPEC["CMD_OP_BITS"]) - 1)
         if op == SPEC["OP_SWEEP"]:
-            return self._sweep(cmd, cfg, now, hold_until)
+            return self._sweep(cmd, cfg, now, hold_until, auto)
         if op in (SPEC["OP_WRITE"], SPEC["OP_READ"]):
             self._node(op, args)
             cycles = SPEC["NODE_OP_CYCLES"]
@@ -301,7 +307,7 @@ class KernelModel:
                      win_pend, self.win_idx, self.prev_x, self.prev_y, cfg["rate_win"], cfg["rate_neigh"],
                      shift, smp_x, smp_y, add_idx, add_val, len(adds))
 
-    def _sweep(self, cmd: int, cfg: dict[str, int], now: int | None, hold_until: int) -> int:
+    def _sweep(self, cmd: int, cfg: dict[str, int], now: int | None, hold_until: int, auto: bool) -> int:
         smask = SPEC["SAMPLE_MAX"]
         smp_x = (cmd >> SPEC["CMD_X_LSB"]) & smask
         smp_y = (cmd >> SPEC["CMD_Y_LSB"]) & smask
@@ -352,18 +358,24 @@ class KernelModel:
         # which starts with the sweep's start, while S_RWAIT holds the rows back
         # (an early sweep's unit starts at its gate, counted from its first row)
         lanes = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
+        row0 = auto and self.finish_release and rwait == 0
+        for k, hit in enumerate((True, rows == 1, winner is not None and winner < self.lanes,
+                                 any(a[0] < self.lanes for a in applied))):
+            self.row0_cover[k] += int(row0 and hit)
+        first = lanes - int(row0)  # the first pass's rows a cycle sooner (a replay's are not)
         if early:
             fixup = max(rows - 1 - FIXUP_RW, SPEC["FIXUP_EARLY_GATE"]) + len(moved) + SPEC["FIXUP_PIPE"] if moved else 0
         else:
             fixup = len(moved) + SPEC["FIXUP_PIPE"] - rwait if moved else 0
-        pipe = max(lanes, fixup)
-        self._cover_fixup(moved, winner, fixup > lanes)
+        pipe = max(first, fixup)
+        self._cover_fixup(moved, winner, fixup > first)
         self.fixup_cover["stale"] += int(lanes_hit)
-        self.fixup_cover["stale_close"] += int(lanes_hit and fixup >= lanes)
+        self.fixup_cover["stale_close"] += int(lanes_hit and fixup >= first)
         self.replayed = False
         if not search:
             self.cycles = self.result_cycles = pipe + SPEC["SWEEP_OVERHEAD"] + rwait
             return self.result_cycles
+        self.finish_release = True  # unless it waits for the hold and is not replayed
         result = pipe + SPEC["SEARCH_RESULT_OVERHEAD"]
         # the result waits (S_HOLD) for the hold, for the late kills' check, and for the root unit to be
         # free (the last root and its add's values, when a clock is kept)
@@ -384,11 +396,13 @@ class KernelModel:
             self.list_idx[:len(late)] = late
             self.list_kill[:len(late)] = 1
             self.list_len = len(late)
+            self.finish_release = False
             if lanes_hit or found2 and (win in late or sec in late):  # void: the replay pass, the late kills only
                 self.replayed = True
                 found2, win, sec, wd2, _, _, _ = self._pass(
                     rows, self.list_idx, self.list_kill, self.list_len, False, False, [], cfg, smp_x, smp_y)
                 self.list_len = 0
+                self.finish_release = True  # the replay's own finish
                 result += lanes + SPEC["REPLAY_OVERHEAD"]  # no moves
         self.result_cycles = result + rwait
         # the kernel's count runs on while the root unit does (the MMIO host waits for both)

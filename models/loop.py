@@ -52,6 +52,7 @@ class LoopModel:
         self.cycles = 0
         self.k_free = 0              # the first working cycle the kernel takes a command again
         self.hold_low = 0            # after an early start: the first cycle the kernel's hold is low
+        self.auto = False            # the next sample's sweep starts from the last result's release
         self.in_epoch = False        # a sample taken since the last write-back
         self.n_upd = 0               # the epoch's updates (samples not skipped)
         self.dsum_base = 0           # the kernel's dsum at the epoch's first sample
@@ -102,7 +103,7 @@ class LoopModel:
         start = self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"] + wait
         # an early start: the result waits until the last sample's update is finished (hold low)
         hold = max(0, self.hold_low - start + 1) if self.hold_low else 0
-        busy = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg), now=start, hold_until=hold)
+        busy = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg), now=start, hold_until=hold, auto=self.auto)
         self.k_free = start + busy
         self.replays.append(self.kernel.replayed)
         seq_start = start + self.kernel.result_cycles  # the sequencer starts on the result strobe
@@ -119,6 +120,7 @@ class LoopModel:
         lam_hit = bool(lam) and self.lam_cnt >= lam - 1  # >=: a smaller lam written mid-run is due at once
         elig = not last and not lam_hit
         auto = elig and self.kernel.gain < 2 * SPEC["GAIN_ONE"]
+        self.auto = auto
         if self.pend and lam:
             due = lam_hit
             self.lam_cnt = 0 if due else self.lam_cnt + 1

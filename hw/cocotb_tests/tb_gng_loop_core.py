@@ -254,11 +254,15 @@ async def random_epochs_on(h: Harness) -> None:
     await h.configure(n, 4)
     await h.load(_samples(rng, n, 64))
     per = max(N_SAMPLES // 4, 1)
+    row0 = list(h.model.kernel.row0_cover)
     for max_age in (4, 0, 20, 1):  # epochs back to back, the graph kept; small ages kill nodes
         h.cfg["max_age"] = max_age
         await h.set_params({"max_age": max_age})
         await h.epoch(_samples(rng, per, 64))
     assert all(h.cover.values()), h.cover
+    # auto starts reading row 0 in the release's cycle, with the pending winner and an add in that row
+    got = [v - row0[k] for k, v in enumerate(h.model.kernel.row0_cover)]
+    assert got[0] and got[2] and got[3], got
     assert all(h.wb_stalls.values()), h.wb_stalls  # words held with READs in flight, in both loops
 
 
@@ -288,10 +292,12 @@ async def corners_on(h: Harness) -> None:
     """N = 2, ties, a reset in mid-epoch; shared with tb_gng_loop."""
     dut = h.dut
     rng = random.Random(6)
-    # N = 2
+    # N = 2 (one row: an auto start's only row read in the release's cycle)
+    single = h.model.kernel.row0_cover[1]
     await h.configure(2, 10)
     await h.load([(10, 10), (50, 50)])
     await h.epoch(_samples(rng, 20, 64))
+    assert h.model.kernel.row0_cover[1] > single, h.model.kernel.row0_cover
     # ties: four nodes on two spots, samples on the spots and halfway between
     await h.configure(4, 10)
     await h.load([(20, 20), (20, 20), (40, 40), (40, 40)])

@@ -28,6 +28,7 @@
 // one of them the result is void and a replay pass searches again applying only those kills (no moves,
 // no decay, no adds: the first pass applied them); otherwise they stay for the next sweep.
 `timescale 1ns / 1ps
+`default_nettype none
 `include "gng_spec.vh"
 
 module gng_kernel #(
@@ -279,8 +280,10 @@ module gng_kernel #(
     // holds, so the packed design would show paths that are in fact cut by registers.
     wire [LANES*KN-1:0] keys_near;
     wire [LANES*KM-1:0] keys_max;
-    wire            rd_en = (state == S_SWEEP) || (state == S_NODE1);
-    wire [ROWW-1:0] rd_addr = (state == S_SWEEP) ? rd_row[ROWW-1:0] : node_row;
+    // the drain reads row 0 (rd_row is 0 from the last row read on): the first row of a search sweep started
+    // from the release at a finish (row0_go), read in the release's own cycle
+    wire            rd_en = (state == S_SWEEP) || (state == S_NODE1) || (state == S_DRAIN);
+    wire [ROWW-1:0] rd_addr = node_path ? node_row : rd_row[ROWW-1:0];
     wire [ROWW-1:0] wr_addr = (state == S_CLEAR) ? rd_row[ROWW-1:0] :
                               node_path ? node_row : c_row;
     wire [LANES*2*CW-1:0] qb_c_all;   // the coordinate memories' second port (the fix-up unit, READ)
@@ -298,22 +301,32 @@ module gng_kernel #(
     wire [2*CW-1:0] pb_data = (state == S_CLEAR) ? {2*CW{1'b0}} : node_path ? {arg2[CW-1:0], arg1[CW-1:0]} :
                               {u9_y, u9_x};
     wire            pb_re = node_path || u0_v;
+    // the search's result: the final merge (below) of the lanes' running pair with the fix-up unit's top two
+    /* verilator lint_off UNUSEDSIGNAL */  // fm1's invalid bit: found2 is fm2's
+    reg [KN-1:0]  fm1, fm2;
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire [DW-1:0] win_d2 = {fm1[IW +: SUMW], {(2 * SSH){1'b0}}};  // back to Q25.16
+    wire          found2 = !fm2[KN-1];
+    wire          skip = (win_d2 < min_dist2);
     // marks and the pending winner: the row part of each entry is compared once for all lanes, a cycle
     // ahead against the row being read (rd_row, which s1_row takes), so stage A starts from a register;
-    // the list and the pending winner do not change while a sweep reads its rows
+    // the list and the pending winner do not change while a sweep reads its rows. In the drain (row 0
+    // read for a row0_go start) they are the next sweep's: no marks (an auto start's all come late), the
+    // winner being released (found2, not skipped: fm1), the adds `app` and `same_r` take in the drain
     reg [LM-1:0] row_hit;
     reg          win_row_hit;
     reg [1:0]    add_row_hit;       // the same for the pending adds the sweep applies
+    wire         drn = (state == S_DRAIN);
     /* verilator lint_off UNUSEDSIGNAL */
-    wire [31:0]  win_row_w = {{(32-IW){1'b0}}, win_idx} >> LB;
+    wire [31:0]  win_row_w = {{(32-IW){1'b0}}, drn ? fm1[IW-1:0] : win_idx} >> LB;
     wire [31:0]  add_row_w0 = {{(32-IW){1'b0}}, pa_idx[0]} >> LB;
     wire [31:0]  add_row_w1 = {{(32-IW){1'b0}}, pa_idx[1]} >> LB;
     /* verilator lint_on UNUSEDSIGNAL */
     integer r;
     always @(posedge clk) begin
         for (r = 0; r < LM; r = r + 1)
-            row_hit[r] <= (r < list_len) && (list_idx[r][MEB-1:LB] == {{(MEB-LB-ROWW){1'b0}}, rd_row[ROWW-1:0]});
-        win_row_hit <= win_pend && (win_row_w[ROWW-1:0] == rd_row[ROWW-1:0]);
+            row_hit[r] <= !drn && (r < list_len) && (list_idx[r][MEB-1:LB] == {{(MEB-LB-ROWW){1'b0}}, rd_row[ROWW-1:0]});
+        win_row_hit <= (drn ? found2 && !skip : win_pend) && (win_row_w[ROWW-1:0] == rd_row[ROWW-1:0]);
         add_row_hit[0] <= app[0] && (add_row_w0[ROWW-1:0] == rd_row[ROWW-1:0]);
         add_row_hit[1] <= app[1] && !same_r && (add_row_w1[ROWW-1:0] == rd_row[ROWW-1:0]);
     end
@@ -745,12 +758,7 @@ module gng_kernel #(
     // the final merge of the lanes' running pair with the unit's top two, full keys (the unit's nodes are
     // not in index order against the lanes'): comparisons and mux from registers in one cycle, so the
     // result is final a cycle after the running pair and a cycle after the unit's last update
-    /* verilator lint_off UNUSEDSIGNAL */  // fm1's invalid bit: found2 is fm2's
-    reg [KN-1:0]  fm1, fm2;
-    /* verilator lint_on UNUSEDSIGNAL */
-    wire [DW-1:0] win_d2 = {fm1[IW +: SUMW], {(2 * SSH){1'b0}}};  // back to Q25.16
-    wire          found2 = !fm2[KN-1];
-    wire          skip = (win_d2 < min_dist2);
+    // (fm1, fm2, found2 and skip: declared with the row matches, which read them in the drain)
     wire          finish = (state == S_DRAIN) && (drain == 0) && !ub1;
     // a result waits for the hold, the late kills' check, and the root unit (the last root and its add)
     wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
@@ -860,6 +868,10 @@ module gng_kernel #(
     wire [PW-1:0] pv1 = (pa_nd[1] == 2'd0) ? pa_val[1] : (pa_nd[1] == 2'd1) ? pa_val[1] >> 1 : pa_val[1] >> 2;
     // a sweep's start: the slots it applies (all for a plain sweep, those a search start saw before)
     wire [1:0]    app_next = cmd[`GNG_CMD_SEARCH_BIT] ? (pa_v & pa_old) : pa_v;
+    wire          rwait_next = (app_next & ~pa_rdy) != 2'b00;  // an add it applies is not in yet: S_RWAIT
+    // an auto start (auto_go) reads its first row in the release's own cycle (the drain reads row 0) when
+    // the release is a finish's (not the hold's: the late kills become the list there) and it need not wait
+    wire          row0_go = auto_go && finish && !rwait_next;
     wire          new_slot = pa_v[0];                   // the slot a new add takes (one is free then)
 
     // ---------------------------------------------------------------- sequencing
@@ -932,7 +944,7 @@ module gng_kernel #(
             res_err <= 0;
             res_valid <= 1'b0;
         end else begin
-            s1_valid <= (state == S_SWEEP);
+            s1_valid <= (state == S_SWEEP) || row0_go;
             s1_row <= rd_row[ROWW-1:0];
             a_valid <= s1_valid;
             a_row <= s1_row;
@@ -1058,11 +1070,15 @@ module gng_kernel #(
                 S_SWEEP: begin
                     rd_row <= rd_row + 1'b1;
                     if (rd_row == last_row) begin
+                        rd_row <= 0;  // the drain reads row 0 (row0_go)
                         state <= S_DRAIN;
                         drain <= DRAIN_CYCLES[4:0];
                     end
                 end
                 S_DRAIN: begin
+                    // the next search sweep's adds, for row 0 read here (the last row's stage A is past)
+                    app <= pa_v & pa_old;
+                    same_r <= (&(pa_v & pa_old)) && pa_idx[0] == pa_idx[1];
                     if (drain != 5'd0) begin
                         drain <= drain - 5'd1;
                     end else if (!ub1) begin  // the fix-up unit's top two final a cycle before
@@ -1138,7 +1154,7 @@ module gng_kernel #(
             end
             if (auto_go) begin
                 cmd_r <= cmd;
-                rd_row <= 0;
+                rd_row <= (row0_go && last_row_next != 0) ? 1 : 0;
                 last_row <= last_row_next;
                 u_wp <= found2 && !skip;
                 u_mvj <= 5'd0;
@@ -1150,7 +1166,11 @@ module gng_kernel #(
                 pa_v <= pa_v & ~app_next;
                 pa_old <= pa_v;
                 dsh <= 1'b0;
-                state <= ((app_next & ~pa_rdy) != 2'b00) ? S_RWAIT : S_SWEEP;
+                state <= rwait_next ? S_RWAIT : S_SWEEP;
+                if (row0_go && last_row_next == 0) begin  // its only row read now
+                    state <= S_DRAIN;
+                    drain <= DRAIN_CYCLES[4:0];
+                end
             end
             // a released result: the pending winner's move for the next sweep, its root and error add
             if (res_now) begin
@@ -1182,3 +1202,5 @@ module gng_kernel #(
         end
     end
 endmodule
+
+`default_nettype wire
