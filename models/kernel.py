@@ -22,6 +22,10 @@ replay pass searches again applying only the late kills (no moves, no decay, no 
 applied those); otherwise the late kills stay in the list for the next sweep. Exact: a late-killed node
 has no edges, so it is never moved nor a neighbour; if it is neither winner nor second, removing it
 changes neither, and the search sweep's arg-max is not used.
+A search sweep started from the last search's release (gng_loop_core's auto start) has its first row read
+with that release (row0_go: the release is its finish's, two rows at least) or a cycle before it (pre_go:
+the release known a cycle ahead, three rows at least), its lanes one or two cycles shorter; pre_go's row 0 is read before the winner is final,
+so a pending winner in row 0 is not masked and counts as a late move in the stale check.
 """
 from __future__ import annotations
 
@@ -188,9 +192,11 @@ class KernelModel:
                             "stale": 0, "stale_close": 0}
         # results that waited for the hold (the last update, the root unit) beyond the check: count, cycles
         self.held = [0, 0]
-        # search sweeps whose first row was read in the release's cycle (row0_go); of them single-row ones,
-        # ones with the pending winner in row 0 (masked from that read on) and ones applying an add there
-        self.row0_cover = [0, 0, 0, 0]
+        # search sweeps whose first row was read in the release's cycle (row0_go); of them two-row ones,
+        # ones with the pending winner in row 0 (masked from that read on) and ones applying an add there;
+        # those whose row 0 was read a cycle before the release (pre_go), of them with the pending winner
+        # in row 0 (unmasked), and with it in the lanes' pair (stale: replayed)
+        self.row0_cover = [0, 0, 0, 0, 0, 0, 0]
         self.reset()
 
     def reset(self) -> None:
@@ -205,6 +211,7 @@ class KernelModel:
         self.result_cycles = 0
         self.replayed = False
         self.finish_release = False  # the last search's result was released at its finish (not the hold's end)
+        self.release_pred = False    # ... and that was known a cycle before (pre_go)
         self.res_win = self.res_max = self.res_maxerr = self.dsum = 0
         self.res_x = self.res_y = self.res_err = self.res_valid = 0
         self.gain = GAIN_ONE  # H, Q2.30
@@ -274,8 +281,7 @@ class KernelModel:
         `now` is the working cycle of the start (gng_loop_core keeps one; it checks that every pending
         add a sweep applies is ready by then), `hold_until` the first cycle of the command (its start is
         1) in which `hold` is low; `auto`: a search sweep started from the last search's release (auto_ok),
-        whose first row is read in the release's own cycle when that release was its finish's (row0_go)
-        and no add it applies waits."""
+        whose first row is read early (row0_go, pre_go: see the module's docstring)."""
         op = (cmd >> SPEC["CMD_OP_LSB"]) & ((1 << SPEC["CMD_OP_BITS"]) - 1)
         if op == SPEC["OP_SWEEP"]:
             return self._sweep(cmd, cfg, now, hold_until, auto)
@@ -325,6 +331,10 @@ class KernelModel:
         # an applied add whose values are not ready yet holds the start (S_RWAIT: counted by the loop,
         # not by the kernel's own count)
         rwait = 0 if now is None else max([0] + [a[4] - now for a in applied])
+        # an auto start's row 0 read with the release (row0_go: two rows at least) or a cycle before it
+        # (pre_go: the release known a cycle ahead, the adds in by then, three rows at least)
+        pre = auto and self.release_pred and rows >= 3 and (now is None or all(a[4] < now for a in applied))
+        row0 = auto and self.finish_release and rwait == 0 and rows >= 2 and not pre
         if now is not None:
             now, hold_until = now + rwait, hold_until - rwait
         self.adds = [a for a in self.adds if all(a is not b for b in applied)]
@@ -336,11 +346,15 @@ class KernelModel:
         early, late_moves = self.early, self.late_moves
         self.early, self.late_moves = False, []
         lanes_hit = False
-        if early and late_moves:  # the lanes read the late moves' old positions: stale in their pair?
-            skip = [int(self.list_idx[k]) for k in range(self.list_len)] + ([winner] if winner is not None else [])
+        # pre_go reads row 0 before the winner is final: a pending winner there is not masked (w0)
+        w0 = pre and winner is not None and winner < self.lanes
+        if early and (late_moves or w0):  # the lanes read the late moves' old positions: stale in their pair?
+            stale = late_moves + ([winner] if w0 else [])
+            skip = [int(self.list_idx[k]) for k in range(self.list_len)] + ([winner] if winner is not None and not w0 else [])
             pair = lanes_pair(self.x, self.y, self.v, rows * self.lanes, np.array(skip + [-1], np.int64),
                               len(skip), smp_x, smp_y)
-            lanes_hit = any(n >= 0 and n in late_moves for n in pair)
+            lanes_hit = any(n >= 0 and n in stale for n in pair)
+            self.row0_cover[6] += int(w0 and winner in pair)
         # the list's marks and the late moves (the fix-up unit's alone) applied alike: the same moves
         lidx = np.concatenate((self.list_idx[:self.list_len], np.array(late_moves, np.int64)))
         lkill = np.concatenate((self.list_kill[:self.list_len], np.zeros(len(late_moves), np.int64)))
@@ -358,11 +372,12 @@ class KernelModel:
         # which starts with the sweep's start, while S_RWAIT holds the rows back
         # (an early sweep's unit starts at its gate, counted from its first row)
         lanes = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
-        row0 = auto and self.finish_release and rwait == 0
-        for k, hit in enumerate((True, rows == 1, winner is not None and winner < self.lanes,
+        for k, hit in enumerate((True, rows == 2, winner is not None and winner < self.lanes,
                                  any(a[0] < self.lanes for a in applied))):
             self.row0_cover[k] += int(row0 and hit)
-        first = lanes - int(row0)  # the first pass's rows a cycle sooner (a replay's are not)
+        self.row0_cover[4] += int(pre)
+        self.row0_cover[5] += int(w0)
+        first = lanes - (2 if pre else int(row0))  # the first pass's rows sooner (a replay's are not)
         if early:
             fixup = max(rows - 1 - FIXUP_RW, SPEC["FIXUP_EARLY_GATE"]) + len(moved) + SPEC["FIXUP_PIPE"] if moved else 0
         else:
@@ -375,12 +390,15 @@ class KernelModel:
         if not search:
             self.cycles = self.result_cycles = pipe + SPEC["SWEEP_OVERHEAD"] + rwait
             return self.result_cycles
-        self.finish_release = True  # unless it waits for the hold and is not replayed
         result = pipe + SPEC["SEARCH_RESULT_OVERHEAD"]
         # the result waits (S_HOLD) for the hold, for the late kills' check, and for the root unit to be
         # free (the last root and its add's values, when a clock is kept)
         if now is not None:
             hold_until = max(hold_until, self.sqrt_free - now + 1)
+        # released at the finish (not the hold's end), and known a cycle ahead (a replay's finish, or
+        # nothing holding it a cycle before), unless it waits for the hold and is not replayed
+        self.finish_release = True
+        self.release_pred = hold_until <= result - 1 or (early and lanes_hit)
         if early and lanes_hit and not (self.late or hold_until > result):  # replayed at the finish
             self.replayed = True
             found2, win, sec, wd2, _, _, _ = self._pass(
@@ -396,13 +414,13 @@ class KernelModel:
             self.list_idx[:len(late)] = late
             self.list_kill[:len(late)] = 1
             self.list_len = len(late)
-            self.finish_release = False
+            self.finish_release = self.release_pred = False
             if lanes_hit or found2 and (win in late or sec in late):  # void: the replay pass, the late kills only
                 self.replayed = True
                 found2, win, sec, wd2, _, _, _ = self._pass(
                     rows, self.list_idx, self.list_kill, self.list_len, False, False, [], cfg, smp_x, smp_y)
                 self.list_len = 0
-                self.finish_release = True  # the replay's own finish
+                self.finish_release = self.release_pred = True  # the replay's own finish
                 result += lanes + SPEC["REPLAY_OVERHEAD"]  # no moves
         self.result_cycles = result + rwait
         # the kernel's count runs on while the root unit does (the MMIO host waits for both)

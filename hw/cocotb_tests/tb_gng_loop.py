@@ -42,6 +42,7 @@ class AxilHarness(Harness):
         u_seq = self.dut.u_loop.u_core.u_seq
         self.mark_signals = (u_seq.mark_push, u_seq.mark_kill, u_seq.mark_word)
         self.replay_signal = self.dut.u_loop.u_core.u_kernel.replay
+        self.cancel_signal = self.dut.u_loop.u_core.u_kernel.pre_cancel
         core = self.dut.u_loop.u_core
         self.early_signals = (core.early_go, core.early_wait, core.k_auto)
         self.wb_signals = (core.held, core.kbusy, core.u_seq.u_adj.busy)

@@ -66,6 +66,7 @@ class Harness:
         # early starts: with the result's release (the kernel's auto start), with the result strobe (the
         # sample came a cycle late, or H >= 2), waited for in S_EARLY (not there) or uncounted at the strobe
         self.early_cover = {"auto": 0, "go": 0, "wait": 0}
+        self.pre_cancels = 0  # the kernel's row 0 read a cycle before a release that became a replay
         self.epochs = 0
         self.cover = {"updates": 0, "dead": 0, "skips": 0}
         # the write-back's output word held (TREADY low) while a slot's kernel READ or a row's adjacency
@@ -83,6 +84,7 @@ class Harness:
         self.ins_signals = (dut.trace_ins, dut.trace_ins_slot)
         self.mark_signals = (dut.u_seq.mark_push, dut.u_seq.mark_kill, dut.u_seq.mark_word)
         self.replay_signal = dut.u_kernel.replay
+        self.cancel_signal = dut.u_kernel.pre_cancel
         self.early_signals = (dut.early_go, dut.early_wait, dut.k_auto)
         self.wb_signals = (dut.held, dut.kbusy, dut.u_seq.u_adj.busy)
         Clock(dut.clk, 10, unit="ns").start()
@@ -137,6 +139,7 @@ class Harness:
             self.early_cover["go"] += int(self.early_signals[0].value)
             self.early_cover["wait"] += int(self.early_signals[1].value)
             self.early_cover["auto"] += int(self.early_signals[2].value)
+            self.pre_cancels += int(self.cancel_signal.value)
             held, kbusy, abusy = self.wb_signals
             if int(held.value):
                 self.wb_stalls["slot_read"] += int(kbusy.value)
@@ -260,9 +263,12 @@ async def random_epochs_on(h: Harness) -> None:
         await h.set_params({"max_age": max_age})
         await h.epoch(_samples(rng, per, 64))
     assert all(h.cover.values()), h.cover
-    # auto starts reading row 0 in the release's cycle, with the pending winner and an add in that row
+    # auto starts reading row 0 early: from three rows on a cycle before the release (pre_go), with the
+    # pending winner there unmasked and that winner stale in the lanes' pair (replayed); with two rows
+    # in the release's cycle (row0_go), with the pending winner and an applied add in row 0
     got = [v - row0[k] for k, v in enumerate(h.model.kernel.row0_cover)]
-    assert got[0] and got[2] and got[3], got
+    h.dut._log.info(f"row 0 read early: {got}")
+    assert (got[4] and got[5] and got[6]) if -(-n // LANES) >= 3 else (got[1] and got[2] and got[3]), got
     assert all(h.wb_stalls.values()), h.wb_stalls  # words held with READs in flight, in both loops
 
 
@@ -292,12 +298,10 @@ async def corners_on(h: Harness) -> None:
     """N = 2, ties, a reset in mid-epoch; shared with tb_gng_loop."""
     dut = h.dut
     rng = random.Random(6)
-    # N = 2 (one row: an auto start's only row read in the release's cycle)
-    single = h.model.kernel.row0_cover[1]
+    # N = 2
     await h.configure(2, 10)
     await h.load([(10, 10), (50, 50)])
     await h.epoch(_samples(rng, 20, 64))
-    assert h.model.kernel.row0_cover[1] > single, h.model.kernel.row0_cover
     # ties: four nodes on two spots, samples on the spots and halfway between
     await h.configure(4, 10)
     await h.load([(20, 20), (20, 20), (40, 40), (40, 40)])
@@ -339,7 +343,8 @@ async def fixup_on(h: Harness) -> None:
     others in the rows before and after; samples between the hub and each neighbour make the edges, then
     samples at the hub and at its neighbours: every sweep moves the hub (the pending winner) and its row
     (DEG_MAX + 1 nodes, the unit's bound, four of them in one row), and the next winner and second are
-    nodes the sweep moves. The unit sets the sweep's length (L = 4: a few rows). Shared with tb_gng_loop."""
+    nodes the sweep moves. The unit sets the sweep's length (L = 4: a few rows); releases that a stale late
+    move turns into a replay after the next row 0 was read (pre_go, dropped). Shared with tb_gng_loop."""
     rng = random.Random(18)
     hub = LANES + 1
     ring = [k for k in range(3 * LANES) if k != hub][:DEG]
@@ -356,12 +361,13 @@ async def fixup_on(h: Harness) -> None:
     h.cfg.update(rate_win=1 << 10, rate_neigh=1 << 8, min_dist2=0)
     await h.set_params({"rate_win": 1 << 10, "rate_neigh": 1 << 8, "min_dist2": 0})
     await h.load(nodes)
-    cover = dict(h.model.kernel.fixup_cover)
+    cover, cancels = dict(h.model.kernel.fixup_cover), h.pre_cancels
     edges = [(round(100 + 0.4 * (nodes[s][0] - 100)), round(100 + 0.4 * (nodes[s][1] - 100))) for s in ring]
     near = [(100 + rng.randrange(-2, 3), 100 + rng.randrange(-2, 3)) for _ in range(8)] \
         + [nodes[s] for s in ring] + [(100 + rng.randrange(-2, 3), 100 + rng.randrange(-2, 3)) for _ in range(8)]
     await h.epoch(edges + near)
     got = {k: v - cover[k] for k, v in h.model.kernel.fixup_cover.items()}
+    got["pre_cancels"] = h.pre_cancels - cancels  # row 0 read a cycle before a release that replayed
     h.dut._log.info(f"fix-up unit: {got}")
     assert all(got.values()), got
 
@@ -415,6 +421,27 @@ async def gain_boundaries_on(h: Harness) -> None:
                                                     kern.applied_by_nr[2] - twice)
             # H >= 2 before a sweep: the next sweep after an update starts with the strobe, not the release
             assert h.model.start_cover["strobe"] > strobe, h.model.start_cover
+
+
+async def full_rows_on(h: Harness) -> None:
+    """Every slot in use (N_MAX nodes): with 16 rows (N_MAX = 16 L) a sweep is about as long as an
+    update, so results are released at their finish with the hold ending in that very cycle: the auto
+    start then reads its row 0 with the release (row0_go), not a cycle before it (pre_go), with the
+    pending winner and an applied add in row 0 among them."""
+    rng = random.Random(24)
+    await h.configure(N_MAX, 20)
+    await h.load(_samples(rng, N_MAX, 256))
+    row0 = list(h.model.kernel.row0_cover)
+    await h.epoch(_samples(rng, max(N_SAMPLES, 40), 256))
+    got = [v - row0[k] for k, v in enumerate(h.model.kernel.row0_cover)]
+    h.dut._log.info(f"row 0 read early (full rows): {got}")
+    if N_MAX >= 16 * LANES:  # (fewer rows: the update is longer than the sweep, the hold ends after the finish)
+        assert got[0] > got[1] and got[2] and got[3], got  # three rows or more, not pre_go
+
+
+@cocotb.test()
+async def full_rows(dut) -> None:
+    await full_rows_on(await _start(dut, 23))
 
 
 @cocotb.test()

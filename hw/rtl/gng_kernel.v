@@ -19,7 +19,9 @@
 // the last one (S_HOLD), both counted in the loop's working cycles (`tick`). At most two adds are pending.
 // A sweep may start in the done state of a search (the loop's early start with the result strobe), or
 // from a search's release itself (auto_ok: H < 2, so it shifts nothing; its decay step follows a cycle
-// later from the released result, which is its pending winner and whose add it sees).
+// later from the released result, which is its pending winner and whose add it sees). Such a sweep's row
+// 0 is read by the drain: with the release (row0_go) or, when the release is known a cycle ahead, a cycle
+// before it (pre_go; dropped if the finish turns into a replay after all).
 // Early start (gng_loop_core): moves pushed with mark_late go to the fix-up unit alone (the lanes read
 // their old positions; the unit starts late enough that its write-backs land after the last row read),
 // kills pushed with mark_late go to a late list that the running sweep does not apply. A stale late move
@@ -168,6 +170,9 @@ module gng_kernel #(
     reg [4:0]     u_mvj;
     reg [UCW-1:0] ucnt, u_gate;
     reg [UM-2:0]  hmv;                // the lanes' pair holds this late move (stale: a replay)
+    reg           w0_r;               // a pre_go sweep's pending winner is in row 0, read unmasked
+    reg           hw0;                // ... and the lanes' pair holds it (stale: a replay)
+    reg           pre_r;              // pre_go last cycle: this release starts the sweep whose row 0 is in
     reg           u0_v, u1_v, u2_v, u3_v, u4_v, u5_v, u6_v, u7_v, u8_v, u9_v;
     reg           u0_w, u1_w, u2_w;
     reg [IW-1:0]  u0_i, u1_i, u2_i, u3_i, u4_i, u5_i, u6_i, u7_i, u8_i;
@@ -227,6 +232,11 @@ module gng_kernel #(
     wire        f_search = cmd_r[`GNG_CMD_SEARCH_BIT];
     wire [`GNG_SAMPLE_BITS-1:0] smp_x = cmd_r[`GNG_CMD_X_LSB +: `GNG_SAMPLE_BITS];
     wire [`GNG_SAMPLE_BITS-1:0] smp_y = cmd_r[`GNG_CMD_Y_LSB +: `GNG_SAMPLE_BITS];
+    // the lanes' sample (stage A): the command offered a cycle before (smp_n) for pre_go's row 0, read
+    // before the start takes the command
+    reg  [`GNG_SAMPLE_BITS-1:0] smp_n_x, smp_n_y;
+    wire [`GNG_SAMPLE_BITS-1:0] smp_ax = pre_r ? smp_n_x : smp_x;
+    wire [`GNG_SAMPLE_BITS-1:0] smp_ay = pre_r ? smp_n_y : smp_y;
     // one node's slot: the argument of WRITE/READ
     wire [IW-1:0] node_sel = arg0[IW-1:0];
     wire [ROWW-1:0] node_row;
@@ -283,7 +293,9 @@ module gng_kernel #(
     // the drain reads row 0 (rd_row is 0 from the last row read on): the first row of a search sweep started
     // from the release at a finish (row0_go), read in the release's own cycle
     wire            rd_en = (state == S_SWEEP) || (state == S_NODE1) || (state == S_DRAIN);
-    wire [ROWW-1:0] rd_addr = node_path ? node_row : rd_row[ROWW-1:0];
+    // the row being read: row 1 in the release's cycle after pre_go (row 0 was read the cycle before)
+    wire [ROWW-1:0] rd_cur = pre_r ? {{(ROWW-1){1'b0}}, 1'b1} : rd_row[ROWW-1:0];
+    wire [ROWW-1:0] rd_addr = node_path ? node_row : rd_cur;
     wire [ROWW-1:0] wr_addr = (state == S_CLEAR) ? rd_row[ROWW-1:0] :
                               node_path ? node_row : c_row;
     wire [LANES*2*CW-1:0] qb_c_all;   // the coordinate memories' second port (the fix-up unit, READ)
@@ -325,10 +337,10 @@ module gng_kernel #(
     integer r;
     always @(posedge clk) begin
         for (r = 0; r < LM; r = r + 1)
-            row_hit[r] <= !drn && (r < list_len) && (list_idx[r][MEB-1:LB] == {{(MEB-LB-ROWW){1'b0}}, rd_row[ROWW-1:0]});
-        win_row_hit <= (drn ? found2 && !skip : win_pend) && (win_row_w[ROWW-1:0] == rd_row[ROWW-1:0]);
-        add_row_hit[0] <= app[0] && (add_row_w0[ROWW-1:0] == rd_row[ROWW-1:0]);
-        add_row_hit[1] <= app[1] && !same_r && (add_row_w1[ROWW-1:0] == rd_row[ROWW-1:0]);
+            row_hit[r] <= !drn && (r < list_len) && (list_idx[r][MEB-1:LB] == {{(MEB-LB-ROWW){1'b0}}, rd_cur});
+        win_row_hit <= (drn ? finish && found2 && !skip : win_pend) && (win_row_w[ROWW-1:0] == rd_cur);
+        add_row_hit[0] <= app[0] && (add_row_w0[ROWW-1:0] == rd_cur);
+        add_row_hit[1] <= app[1] && !same_r && (add_row_w1[ROWW-1:0] == rd_cur);
     end
 
     genvar g;
@@ -365,8 +377,8 @@ module gng_kernel #(
             wire is_w = win_row_hit && (LANES == 1 || win_idx[LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
             wire is_a0 = add_row_hit[0] && (LANES == 1 || pa_idx[0][LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
             wire is_a1 = add_row_hit[1] && (LANES == 1 || pa_idx[1][LB > 0 ? LB-1 : 0:0] == G32[LB > 0 ? LB-1 : 0:0]);
-            wire signed [XW-1:0] dx2 = $signed({1'b0, smp_x, {SFRAC{1'b0}}}) - $signed({1'b0, q_x[CW-1:SSH]});
-            wire signed [XW-1:0] dy2 = $signed({1'b0, smp_y, {SFRAC{1'b0}}}) - $signed({1'b0, q_y[CW-1:SSH]});
+            wire signed [XW-1:0] dx2 = $signed({1'b0, smp_ax, {SFRAC{1'b0}}}) - $signed({1'b0, q_x[CW-1:SSH]});
+            wire signed [XW-1:0] dy2 = $signed({1'b0, smp_ay, {SFRAC{1'b0}}}) - $signed({1'b0, q_y[CW-1:SSH]});
             (* keep *) reg signed [XW-1:0] a_dx, a_dy;  // keep: the registers around the multipliers
             reg [EW-1:0] a_e;                           //   stay in the fabric (see the note above)
             reg          a_v, a_mv, a_k;
@@ -764,7 +776,15 @@ module gng_kernel #(
     wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
     // an early sweep's stale check at its finish (hmv registered from the lanes' pair, final a cycle
     // before): when nothing else holds the result, a stale late move in the lanes' pair replays at once
-    wire          mv_hit = |hmv;
+    reg  [UM-2:0] hmv_n;
+    integer hn;
+    always @* begin
+        for (hn = 0; hn < UM - 1; hn = hn + 1)
+            hmv_n[hn] = sw_early && hn < mv_len &&
+                        ((mv_idx[hn] == run1[IW-1:0] && !run1[KN-1]) || (mv_idx[hn] == run2[IW-1:0] && !run2[KN-1]));
+    end
+    wire          hw0_n = w0_r && ((win_idx == run1[IW-1:0] && !run1[KN-1]) || (win_idx == run2[IW-1:0] && !run2[KN-1]));
+    wire          mv_hit = (|hmv) || hw0;
     wire          mv_replay = finish && f_search && !replay && !wait_late && mv_hit;
     wire          hold_over = (state == S_HOLD) && held1 && !hold && !rt_busy;
     // the result is released: a first pass that need not wait, a replay, or the wait over and no late
@@ -794,12 +814,11 @@ module gng_kernel #(
                       late_idx[lh] == {{(MEB-IW){1'b0}}, fm2[IW-1:0]};
             if (lh < late_len && found2 && hm[lh]) hit_r <= 1'b1;
         end
-        // an early sweep's late moves against the lanes' own pair (valid entries): a stale position there
-        for (lh = 0; lh < UM - 1; lh = lh + 1) begin
-            hmv[lh] <= sw_early && lh < mv_len &&
-                       ((mv_idx[lh] == run1[IW-1:0] && !run1[KN-1]) || (mv_idx[lh] == run2[IW-1:0] && !run2[KN-1]));
-            if (hmv[lh]) hit_r <= 1'b1;
-        end
+        // an early sweep's late moves (and a pre_go sweep's winner read unmasked in row 0) against the
+        // lanes' own pair: a stale position there
+        hmv <= hmv_n;
+        hw0 <= hw0_n;
+        if (mv_hit) hit_r <= 1'b1;
     end
 
     wire [KN-1:0] root1 = rc[0][2] ? ra1[0] : rb1[0];
@@ -870,8 +889,31 @@ module gng_kernel #(
     wire [1:0]    app_next = cmd[`GNG_CMD_SEARCH_BIT] ? (pa_v & pa_old) : pa_v;
     wire          rwait_next = (app_next & ~pa_rdy) != 2'b00;  // an add it applies is not in yet: S_RWAIT
     // an auto start (auto_go) reads its first row in the release's own cycle (the drain reads row 0) when
-    // the release is a finish's (not the hold's: the late kills become the list there) and it need not wait
-    wire          row0_go = auto_go && finish && !rwait_next;
+    // the release is a finish's (not the hold's: the late kills become the list there), it need not wait
+    // and it has two rows at least (so the start still goes to S_SWEEP: one next-state more would make
+    // the state's decode, from the write-back's output stall through its READ start, an 11-cell path)
+    wire          row0_go = auto_go && finish && !rwait_next && last_row_next != 0;
+    // ... or a cycle sooner (pre_go): the finish comes next cycle (the drain's last count, or the fix-up
+    // unit's last cycle: the unit idle now) with a release nothing can hold (a replay's finish, or a first
+    // pass with nothing waiting now: the hold, once low, stays low until the next strobe, no late kill
+    // comes after it, the root unit only frees), and the next sweep is an auto start (auto_ok holds to the
+    // release) with its adds in and three rows at least: its row 0 is read now, unmasked (the winner is not
+    // final yet: a stale winner there replays, w0_r), row 1 with the release (rd_cur), row 0's stage A
+    // on the offered sample (smp_n) and its stage B without a shift. Only the finish's stale check (a
+    // late move in the lanes' pair, final too late for this cycle's decision) can still turn the release
+    // into a replay: row 0 is then dropped before its stage B (pre_cancel), having written nothing
+    wire          fin_next = drn && !u_busy && (drain == 5'd1 || (drain == 5'd0 && ub1));
+    wire          pre_go = fin_next && f_search && (replay || !wait_late) && auto_ok &&
+                           ((pa_v & pa_old & ~pa_rdy) == 2'b00) && lr32 > 1;
+    wire          pre_cancel = pre_r && !auto_go;  // a stale late move replays instead: row 0 dropped
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [31:0]   fm1_row_w = {{(32-IW){1'b0}}, fm1[IW-1:0]} >> LB;
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire          fm1_row0 = (fm1_row_w[ROWW-1:0] == 0);
+    // an auto start's next row to read: 2 after pre_go, 1 after row0_go
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [31:0]   rd_auto = pre_r ? 32'd2 : row0_go ? 32'd1 : 32'd0;
+    /* verilator lint_on UNUSEDSIGNAL */
     wire          new_slot = pa_v[0];                   // the slot a new add takes (one is free then)
 
     // ---------------------------------------------------------------- sequencing
@@ -886,7 +928,9 @@ module gng_kernel #(
         run_clear_r <= run_clear;
         xv0 <= {1'b0, pv0} + (same_r ? {1'b0, pv1} : {AW_{1'b0}});
         xv1 <= {1'b0, pv1};
-        shr <= dsh && !replay;
+        shr <= dsh && !replay && !pre_r;  // (pre_go's row 0 reaches stage B before the start clears dsh)
+        smp_n_x <= cmd[`GNG_CMD_X_LSB +: `GNG_SAMPLE_BITS];
+        smp_n_y <= cmd[`GNG_CMD_Y_LSB +: `GNG_SAMPLE_BITS];
         rm_hi <= root_r * g_cap[GB-1:GB/2];
         rm_lo <= root_r * g_cap[GB/2-1:0];
         gm <= gh * gi;
@@ -906,6 +950,8 @@ module gng_kernel #(
             u_wp <= 1'b0;
             u_mvj <= 5'd0;
             sw_early <= 1'b0;
+            w0_r <= 1'b0;
+            pre_r <= 1'b0;
             ucnt <= 0;
             u_gate <= 0;
             mv_len <= 5'd0;
@@ -944,9 +990,10 @@ module gng_kernel #(
             res_err <= 0;
             res_valid <= 1'b0;
         end else begin
-            s1_valid <= (state == S_SWEEP) || row0_go;
-            s1_row <= rd_row[ROWW-1:0];
-            a_valid <= s1_valid;
+            s1_valid <= (state == S_SWEEP) || row0_go || pre_go;
+            pre_r <= pre_go;
+            s1_row <= rd_cur;
+            a_valid <= s1_valid && !pre_cancel;
             a_row <= s1_row;
             b_valid <= a_valid;
             b_row <= a_row;
@@ -1036,6 +1083,7 @@ module gng_kernel #(
                             u_wp <= win_pend;
                             u_mvj <= 5'd0;
                             sw_early <= mark_late;
+                            w0_r <= 1'b0;
                             ucnt <= 0;
                             u_gate <= gate32[UCW-1:0];
                             // the pending adds: the applied ones leave (their values stay for the
@@ -1094,6 +1142,7 @@ module gng_kernel #(
                         if (!(f_search && !replay && wait_late)) begin  // the moves checked (S_HOLD: there)
                             mv_len <= 5'd0;
                             sw_early <= 1'b0;
+                            w0_r <= 1'b0;
                         end
                         if (mv_replay) begin  // a stale late move won: the replay pass at once
                             replay <= 1'b1;
@@ -1111,6 +1160,7 @@ module gng_kernel #(
                     late_len <= 5'd0;
                     mv_len <= 5'd0;
                     sw_early <= 1'b0;
+                    w0_r <= 1'b0;
                     if (hit_r) begin
                         replay <= 1'b1;
                         rd_row <= 0;
@@ -1134,6 +1184,7 @@ module gng_kernel #(
                     if (rd_row == ROWS[CNTW-1:0] - 1'b1) state <= S_DONE;
                     list_len <= 5'd0;
                     mv_len <= 5'd0;
+                    w0_r <= 1'b0;
                     late_len <= 5'd0;
                     win_pend <= 1'b0;
                     pa_v <= 2'b00;
@@ -1154,11 +1205,12 @@ module gng_kernel #(
             end
             if (auto_go) begin
                 cmd_r <= cmd;
-                rd_row <= (row0_go && last_row_next != 0) ? 1 : 0;
+                rd_row <= rd_auto[CNTW-1:0];
                 last_row <= last_row_next;
                 u_wp <= found2 && !skip;
                 u_mvj <= 5'd0;
                 sw_early <= 1'b1;
+                w0_r <= pre_r && found2 && !skip && fm1_row0;
                 ucnt <= 0;
                 u_gate <= gate32[UCW-1:0];
                 app <= app_next;
@@ -1167,10 +1219,6 @@ module gng_kernel #(
                 pa_old <= pa_v;
                 dsh <= 1'b0;
                 state <= rwait_next ? S_RWAIT : S_SWEEP;
-                if (row0_go && last_row_next == 0) begin  // its only row read now
-                    state <= S_DRAIN;
-                    drain <= DRAIN_CYCLES[4:0];
-                end
             end
             // a released result: the pending winner's move for the next sweep, its root and error add
             if (res_now) begin
