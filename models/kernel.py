@@ -204,7 +204,7 @@ class KernelModel:
         self.list_len = 0
         self.late = []
         self.late_moves: list[int] = []  # an early sweep's moves, pushed while it runs (the unit's alone)
-        self.early = False  # the next sweep is an early one (late marks pushed for it)
+        self.early = False  # the next sweep is an early start (gng_loop_core; late marks come for it, if any)
         self.win_pend, self.win_idx = False, 0
         self.prev_x = self.prev_y = 0
         self.cycles = 0

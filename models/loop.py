@@ -131,6 +131,9 @@ class LoopModel:
         self.start_cover["release_no_update"] += int(auto and not self.pend)
         self.start_cover["strobe"] += int(early and not auto)
         per = SPEC["MARKS_PER_WORD"]
+        # the next sweep is an early one whether or not marks follow (gng_kernel's sw_early: its fix-up
+        # unit's gate, the stale check of its late moves and of a winner read unmasked)
+        self.kernel.early = self.kernel.early or early
         self.marks += self.seq.marks
         for kill, mark in self.seq.marks:
             self.kernel.push_marks(mark, kill, late=early)
