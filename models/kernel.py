@@ -204,14 +204,14 @@ class KernelModel:
         self.list_len = 0
         self.late = []
         self.late_moves: list[int] = []  # an early sweep's moves, pushed while it runs (the unit's alone)
-        self.early = False  # the next sweep is an early start (gng_loop_core; late marks come for it, if any)
         self.win_pend, self.win_idx = False, 0
         self.prev_x = self.prev_y = 0
         self.cycles = 0
         self.result_cycles = 0
         self.replayed = False
-        self.finish_release = False  # the last search's result was released at its finish (not the hold's end)
-        self.release_pred = False    # ... and that was known a cycle before (pre_go)
+        # how the last search's result was released: at the hold's end, at its finish, or at a finish
+        # known a cycle before (row0_go takes a finish's, pre_go one known ahead)
+        self.release = "hold"
         self.res_win = self.res_max = self.res_maxerr = self.dsum = 0
         self.res_x = self.res_y = self.res_err = self.res_valid = 0
         self.gain = GAIN_ONE  # H, Q2.30
@@ -233,7 +233,6 @@ class KernelModel:
         bits = SPEC["MARK_ENTRY_BITS"]
         entries = [(word >> (p * bits)) & ((1 << bits) - 1) for p in range(min(count, SPEC["MARKS_PER_WORD"]))]
         if late:
-            self.early = True
             if kill:
                 self.late += entries
                 assert len(self.late) <= SPEC["LIST_MAX"], "late list overflow"
@@ -274,17 +273,19 @@ class KernelModel:
         return (n + self.lanes - 1) // self.lanes
 
     def execute(self, cmd: int, args: tuple[int, int, int, int], cfg: dict[str, int],
-                now: int | None = None, hold_until: int = 0, auto: bool = False) -> int:
+                now: int | None = None, hold_until: int = 0, auto: bool = False, early: bool = False) -> int:
         """Run one command word; return its cycles, start to done. `cycles` is then the kernel's busy time
         (for a search on while its root unit runs: the root, its dsum add and its add's value),
         `result_cycles` start to the result strobe (`res_ready`; for any command but a search its done).
         `now` is the working cycle of the start (gng_loop_core keeps one; it checks that every pending
         add a sweep applies is ready by then), `hold_until` the first cycle of the command (its start is
         1) in which `hold` is low; `auto`: a search sweep started from the last search's release (auto_ok),
-        whose first row is read early (row0_go, pre_go: see the module's docstring)."""
+        whose first row is read early (row0_go, pre_go: see the module's docstring); `early`: an early
+        start (gng_loop_core's `sw_early`, late marks pushed for it if any: the fix-up unit's gate, the
+        stale check of its late moves and of a winner read unmasked)."""
         op = (cmd >> SPEC["CMD_OP_LSB"]) & ((1 << SPEC["CMD_OP_BITS"]) - 1)
         if op == SPEC["OP_SWEEP"]:
-            return self._sweep(cmd, cfg, now, hold_until, auto)
+            return self._sweep(cmd, cfg, now, hold_until, auto, early)
         if op in (SPEC["OP_WRITE"], SPEC["OP_READ"]):
             self._node(op, args)
             cycles = SPEC["NODE_OP_CYCLES"]
@@ -313,7 +314,8 @@ class KernelModel:
                      win_pend, self.win_idx, self.prev_x, self.prev_y, cfg["rate_win"], cfg["rate_neigh"],
                      shift, smp_x, smp_y, add_idx, add_val, len(adds))
 
-    def _sweep(self, cmd: int, cfg: dict[str, int], now: int | None, hold_until: int, auto: bool) -> int:
+    def _sweep(self, cmd: int, cfg: dict[str, int], now: int | None, hold_until: int, auto: bool,
+               early: bool) -> int:
         smask = SPEC["SAMPLE_MAX"]
         smp_x = (cmd >> SPEC["CMD_X_LSB"]) & smask
         smp_y = (cmd >> SPEC["CMD_Y_LSB"]) & smask
@@ -333,8 +335,8 @@ class KernelModel:
         rwait = 0 if now is None else max([0] + [a[4] - now for a in applied])
         # an auto start's row 0 read with the release (row0_go: two rows at least) or a cycle before it
         # (pre_go: the release known a cycle ahead, the adds in by then, three rows at least)
-        pre = auto and self.release_pred and rows >= 3 and (now is None or all(a[4] < now for a in applied))
-        row0 = auto and self.finish_release and rwait == 0 and rows >= 2 and not pre
+        pre = auto and self.release == "ahead" and rows >= 3 and (now is None or all(a[4] < now for a in applied))
+        row0 = auto and self.release != "hold" and rwait == 0 and rows >= 2 and not pre
         if now is not None:
             now, hold_until = now + rwait, hold_until - rwait
         self.adds = [a for a in self.adds if all(a is not b for b in applied)]
@@ -343,8 +345,7 @@ class KernelModel:
             self.applied_by_nr[a[2]] += 1
         moved = self.moved_nodes()
         winner = self.win_idx if self.win_pend else None
-        early, late_moves = self.early, self.late_moves
-        self.early, self.late_moves = False, []
+        late_moves, self.late_moves = self.late_moves, []
         lanes_hit = False
         # pre_go reads row 0 before the winner is final: a pending winner there is not masked (w0)
         w0 = pre and winner is not None and winner < self.lanes
@@ -397,8 +398,7 @@ class KernelModel:
             hold_until = max(hold_until, self.sqrt_free - now + 1)
         # released at the finish (not the hold's end), and known a cycle ahead (a replay's finish, or
         # nothing holding it a cycle before), unless it waits for the hold and is not replayed
-        self.finish_release = True
-        self.release_pred = hold_until <= result - 1 or (early and lanes_hit)
+        self.release = "ahead" if hold_until <= result - 1 or (early and lanes_hit) else "finish"
         if early and lanes_hit and not (self.late or hold_until > result):  # replayed at the finish
             self.replayed = True
             found2, win, sec, wd2, _, _, _ = self._pass(
@@ -414,13 +414,13 @@ class KernelModel:
             self.list_idx[:len(late)] = late
             self.list_kill[:len(late)] = 1
             self.list_len = len(late)
-            self.finish_release = self.release_pred = False
+            self.release = "hold"
             if lanes_hit or found2 and (win in late or sec in late):  # void: the replay pass, the late kills only
                 self.replayed = True
                 found2, win, sec, wd2, _, _, _ = self._pass(
                     rows, self.list_idx, self.list_kill, self.list_len, False, False, [], cfg, smp_x, smp_y)
                 self.list_len = 0
-                self.finish_release = self.release_pred = True  # the replay's own finish
+                self.release = "ahead"  # the replay's own finish
                 result += lanes + SPEC["REPLAY_OVERHEAD"]  # no moves
         self.result_cycles = result + rwait
         # the kernel's count runs on while the root unit does (the MMIO host waits for both)
@@ -461,7 +461,6 @@ class KernelModel:
         self.list_len = 0
         self.late = []
         self.late_moves = []
-        self.early = False
         self.adds = []
         self.win_pend = False
         self.gain = GAIN_ONE

@@ -53,6 +53,7 @@ class LoopModel:
         self.k_free = 0              # the first working cycle the kernel takes a command again
         self.hold_low = 0            # after an early start: the first cycle the kernel's hold is low
         self.auto = False            # the next sample's sweep starts from the last result's release
+        self.early = False           # ... or early at least (with the release or the strobe)
         self.in_epoch = False        # a sample taken since the last write-back
         self.n_upd = 0               # the epoch's updates (samples not skipped)
         self.dsum_base = 0           # the kernel's dsum at the epoch's first sample
@@ -103,7 +104,8 @@ class LoopModel:
         start = self.cycles + SPEC["LOOP_SAMPLE_OVERHEAD"] + wait
         # an early start: the result waits until the last sample's update is finished (hold low)
         hold = max(0, self.hold_low - start + 1) if self.hold_low else 0
-        busy = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg), now=start, hold_until=hold, auto=self.auto)
+        busy = self.kernel.execute(cmd, (0, 0, 0, 0), self._cfg(cfg), now=start, hold_until=hold, auto=self.auto,
+                                   early=self.early)
         self.k_free = start + busy
         self.replays.append(self.kernel.replayed)
         seq_start = start + self.kernel.result_cycles  # the sequencer starts on the result strobe
@@ -131,9 +133,7 @@ class LoopModel:
         self.start_cover["release_no_update"] += int(auto and not self.pend)
         self.start_cover["strobe"] += int(early and not auto)
         per = SPEC["MARKS_PER_WORD"]
-        # the next sweep is an early one whether or not marks follow (gng_kernel's sw_early: its fix-up
-        # unit's gate, the stale check of its late moves and of a winner read unmasked)
-        self.kernel.early = self.kernel.early or early
+        self.early = early  # whether or not marks follow (gng_kernel's sw_early)
         self.marks += self.seq.marks
         for kill, mark in self.seq.marks:
             self.kernel.push_marks(mark, kill, late=early)

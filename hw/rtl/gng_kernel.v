@@ -194,6 +194,7 @@ module gng_kernel #(
     // pending error adds, two slots: node, renormalisations so far (nr), seen by a search start, value
     // ready, floor(root * H); app: the slots the sweep running applies, xv their values (same node: summed)
     reg [1:0]     pa_v, pa_old, pa_rdy, app;
+    wire [1:0]    pa_seen = pa_v & pa_old;  // the slots a search start has seen (a search sweep applies these)
     reg [IW-1:0]  pa_idx [0:1];
     reg [1:0]     pa_nd [0:1];
     reg [PW-1:0]  pa_val [0:1];
@@ -776,14 +777,17 @@ module gng_kernel #(
     wire          wait_late = hold || (late_len != 5'd0) || rt_busy;
     // an early sweep's stale check at its finish (hmv registered from the lanes' pair, final a cycle
     // before): when nothing else holds the result, a stale late move in the lanes' pair replays at once
+    // node i is one of the lanes' pair (a valid entry: a key's top bit set is none)
+    function automatic in_pair(input [IW-1:0] i, input [IW-1:0] i1, input none1, input [IW-1:0] i2, input none2);
+        in_pair = (i == i1 && !none1) || (i == i2 && !none2);
+    endfunction
     reg  [UM-2:0] hmv_n;
     integer hn;
     always @* begin
         for (hn = 0; hn < UM - 1; hn = hn + 1)
-            hmv_n[hn] = sw_early && hn < mv_len &&
-                        ((mv_idx[hn] == run1[IW-1:0] && !run1[KN-1]) || (mv_idx[hn] == run2[IW-1:0] && !run2[KN-1]));
+            hmv_n[hn] = sw_early && hn < mv_len && in_pair(mv_idx[hn], run1[IW-1:0], run1[KN-1], run2[IW-1:0], run2[KN-1]);
     end
-    wire          hw0_n = w0_r && ((win_idx == run1[IW-1:0] && !run1[KN-1]) || (win_idx == run2[IW-1:0] && !run2[KN-1]));
+    wire          hw0_n = w0_r && in_pair(win_idx, run1[IW-1:0], run1[KN-1], run2[IW-1:0], run2[KN-1]);
     wire          mv_hit = (|hmv) || hw0;
     wire          mv_replay = finish && f_search && !replay && !wait_late && mv_hit;
     wire          hold_over = (state == S_HOLD) && held1 && !hold && !rt_busy;
@@ -886,7 +890,7 @@ module gng_kernel #(
     wire [PW-1:0] pv0 = (pa_nd[0] == 2'd0) ? pa_val[0] : (pa_nd[0] == 2'd1) ? pa_val[0] >> 1 : pa_val[0] >> 2;
     wire [PW-1:0] pv1 = (pa_nd[1] == 2'd0) ? pa_val[1] : (pa_nd[1] == 2'd1) ? pa_val[1] >> 1 : pa_val[1] >> 2;
     // a sweep's start: the slots it applies (all for a plain sweep, those a search start saw before)
-    wire [1:0]    app_next = cmd[`GNG_CMD_SEARCH_BIT] ? (pa_v & pa_old) : pa_v;
+    wire [1:0]    app_next = cmd[`GNG_CMD_SEARCH_BIT] ? pa_seen : pa_v;
     wire          rwait_next = (app_next & ~pa_rdy) != 2'b00;  // an add it applies is not in yet: S_RWAIT
     // an auto start (auto_go) reads its first row in the release's own cycle (the drain reads row 0) when
     // the release is a finish's (not the hold's: the late kills become the list there), it need not wait
@@ -904,12 +908,10 @@ module gng_kernel #(
     // into a replay: row 0 is then dropped before its stage B (pre_cancel), having written nothing
     wire          fin_next = drn && !u_busy && (drain == 5'd1 || (drain == 5'd0 && ub1));
     wire          pre_go = fin_next && f_search && (replay || !wait_late) && auto_ok &&
-                           ((pa_v & pa_old & ~pa_rdy) == 2'b00) && lr32 > 1;
+                           ((pa_seen & ~pa_rdy) == 2'b00) && lr32 > 1;
     wire          pre_cancel = pre_r && !auto_go;  // a stale late move replays instead: row 0 dropped
-    /* verilator lint_off UNUSEDSIGNAL */
-    wire [31:0]   fm1_row_w = {{(32-IW){1'b0}}, fm1[IW-1:0]} >> LB;
-    /* verilator lint_on UNUSEDSIGNAL */
-    wire          fm1_row0 = (fm1_row_w[ROWW-1:0] == 0);
+    // (pre_r comes with the drain: the row of the winner being released, fm1's, is win_row_w's there)
+    wire          fm1_row0 = (win_row_w[ROWW-1:0] == 0);
     // an auto start's next row to read: 2 after pre_go, 1 after row0_go
     /* verilator lint_off UNUSEDSIGNAL */
     wire [31:0]   rd_auto = pre_r ? 32'd2 : row0_go ? 32'd1 : 32'd0;
@@ -1125,8 +1127,8 @@ module gng_kernel #(
                 end
                 S_DRAIN: begin
                     // the next search sweep's adds, for row 0 read here (the last row's stage A is past)
-                    app <= pa_v & pa_old;
-                    same_r <= (&(pa_v & pa_old)) && pa_idx[0] == pa_idx[1];
+                    app <= pa_seen;
+                    same_r <= (&pa_seen) && pa_idx[0] == pa_idx[1];
                     if (drain != 5'd0) begin
                         drain <= drain - 5'd1;
                     end else if (!ub1) begin  // the fix-up unit's top two final a cycle before
