@@ -142,9 +142,9 @@ class AdjacencyModel:
         if op == SPEC["ADJ_OP_UPDATE"]:
             if a == b:
                 raise ValueError("UPDATE needs two different nodes")
+            cycles = self._update_cycles(a, b, max_age & AGE_TOP)
             update(self.valid, self.nb, self.age, a, b, max_age & AGE_TOP, self.iso, self.iso_node)
             self.res = (self.valid[a].copy(), self.nb[a].copy(), self.age[a].copy())
-            cycles = SPEC["ADJ_TASK_CYCLES"] * (self.deg + 2) + SPEC["ADJ_UPDATE_OVERHEAD"]
         elif op == SPEC["ADJ_OP_SPLIT"]:
             if len({a, b, c}) < 3:
                 raise ValueError("SPLIT needs three different nodes")
@@ -161,6 +161,15 @@ class AdjacencyModel:
             cycles = SPEC["NOP_CYCLES"]
         self.cycles = cycles
         return cycles
+
+    def _update_cycles(self, a: int, b: int, max_age: int) -> int:
+        """An UPDATE's cycles from the rows before it: a task per valid entry of a's row and one for b's
+        row unless (a, b) exists, and the last task when the new (a, b) finds b's row full."""
+        entries = self.valid[a] == 1
+        found = bool(np.any(self.nb[a][entries] == b))
+        tasks = int(entries.sum()) + int(not found)
+        drop = not found and max_age != 0 and bool(self.valid[b].all())
+        return SPEC["ADJ_TASK_CYCLES"] * tasks + SPEC["ADJ_UPDATE_OVERHEAD"] + SPEC["ADJ_DROP_CYCLES"] * int(drop)
 
     def edges(self) -> set[tuple[int, int, int]]:
         """Every edge (a < b, age) as both rows hold it; raises if the two copies disagree."""

@@ -23,9 +23,10 @@ applied those); otherwise the late kills stay in the list for the next sweep. Ex
 has no edges, so it is never moved nor a neighbour; if it is neither winner nor second, removing it
 changes neither, and the search sweep's arg-max is not used.
 A search sweep started from the last search's release (gng_loop_core's auto start) has its first row read
-with that release (row0_go: the release is its finish's, two rows at least) or a cycle before it (pre_go:
-the release known a cycle ahead, three rows at least), its lanes one or two cycles shorter; pre_go's row 0 is read before the winner is final,
-so a pending winner in row 0 is not masked and counts as a late move in the stale check.
+with that release (row0_go: the release is its finish's, two rows) or a cycle before it (pre_go: the
+release known a cycle ahead, three rows at least), its lanes one or two cycles shorter; pre_go's row 0 is
+read before the winner is final, so a pending winner in row 0 is not masked and counts as a late move in
+the stale check.
 """
 from __future__ import annotations
 
@@ -192,11 +193,11 @@ class KernelModel:
                             "stale": 0, "stale_close": 0}
         # results that waited for the hold (the last update, the root unit) beyond the check: count, cycles
         self.held = [0, 0]
-        # search sweeps whose first row was read in the release's cycle (row0_go); of them two-row ones,
-        # ones with the pending winner in row 0 (masked from that read on) and ones applying an add there;
-        # those whose row 0 was read a cycle before the release (pre_go), of them with the pending winner
-        # in row 0 (unmasked), and with it in the lanes' pair (stale: replayed)
-        self.row0_cover = [0, 0, 0, 0, 0, 0, 0]
+        # search sweeps whose first row was read in the release's cycle (row0_go), of them with the
+        # pending winner in row 0 (masked from that read on) and applying an add there; those whose row 0
+        # was read a cycle before the release (pre_go), of them with the pending winner in row 0
+        # (unmasked), and with it in the lanes' pair (stale: replayed)
+        self.row0_cover = dict.fromkeys(("row0", "row0_winner", "row0_add", "pre", "pre_winner", "pre_stale"), 0)
         self.reset()
 
     def reset(self) -> None:
@@ -333,10 +334,10 @@ class KernelModel:
         # an applied add whose values are not ready yet holds the start (S_RWAIT: counted by the loop,
         # not by the kernel's own count)
         rwait = 0 if now is None else max([0] + [a[4] - now for a in applied])
-        # an auto start's row 0 read with the release (row0_go: two rows at least) or a cycle before it
-        # (pre_go: the release known a cycle ahead, the adds in by then, three rows at least)
+        # an auto start's row 0 read with the release (row0_go: two rows) or a cycle before it (pre_go:
+        # the release known a cycle ahead, the adds in by then, three rows at least)
         pre = auto and self.release == "ahead" and rows >= 3 and (now is None or all(a[4] < now for a in applied))
-        row0 = auto and self.release != "hold" and rwait == 0 and rows >= 2 and not pre
+        row0 = auto and self.release != "hold" and rwait == 0 and rows == 2
         if now is not None:
             now, hold_until = now + rwait, hold_until - rwait
         self.adds = [a for a in self.adds if all(a is not b for b in applied)]
@@ -355,7 +356,7 @@ class KernelModel:
             pair = lanes_pair(self.x, self.y, self.v, rows * self.lanes, np.array(skip + [-1], np.int64),
                               len(skip), smp_x, smp_y)
             lanes_hit = any(n >= 0 and n in stale for n in pair)
-            self.row0_cover[6] += int(w0 and winner in pair)
+            self.row0_cover["pre_stale"] += int(w0 and winner in pair)
         # the list's marks and the late moves (the fix-up unit's alone) applied alike: the same moves
         lidx = np.concatenate((self.list_idx[:self.list_len], np.array(late_moves, np.int64)))
         lkill = np.concatenate((self.list_kill[:self.list_len], np.zeros(len(late_moves), np.int64)))
@@ -373,11 +374,12 @@ class KernelModel:
         # which starts with the sweep's start, while S_RWAIT holds the rows back
         # (an early sweep's unit starts at its gate, counted from its first row)
         lanes = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
-        for k, hit in enumerate((True, rows == 2, winner is not None and winner < self.lanes,
-                                 any(a[0] < self.lanes for a in applied))):
-            self.row0_cover[k] += int(row0 and hit)
-        self.row0_cover[4] += int(pre)
-        self.row0_cover[5] += int(w0)
+        cover = self.row0_cover
+        cover["row0"] += int(row0)
+        cover["row0_winner"] += int(row0 and winner is not None and winner < self.lanes)
+        cover["row0_add"] += int(row0 and any(a[0] < self.lanes for a in applied))
+        cover["pre"] += int(pre)
+        cover["pre_winner"] += int(w0)
         first = lanes - (2 if pre else int(row0))  # the first pass's rows sooner (a replay's are not)
         if early:
             fixup = max(rows - 1 - FIXUP_RW, SPEC["FIXUP_EARLY_GATE"]) + len(moved) + SPEC["FIXUP_PIPE"] if moved else 0

@@ -32,6 +32,7 @@ class Harness:
         self.model = AdjacencyModel(N_MAX, DEG)
         self.count = 0
         self.cover = {"drop_a": 0, "drop_b": 0, "iso": 0, "saturated": 0, "split": 0}
+        self.update_cycles: set[int] = set()  # the UPDATE lengths seen (they follow the rows' entries)
 
     async def reset(self) -> None:
         self.dut.rst.value = 1
@@ -78,6 +79,8 @@ class Harness:
         # measured: clock edges from the one that takes start to the one that raises done
         assert measured == want == int(dut.cycles.value), \
             f"{ctx}: start to done {measured}, cycles {int(dut.cycles.value)}, model {want}"
+        if op == UPD:
+            self.update_cycles.add(measured)
         if op in (UPD, READ):
             v, n, g = self.model.res
             got_v = _fields(int(dut.res_valid.value), 1, DEG)
@@ -150,6 +153,11 @@ async def random_commands(dut) -> None:
                 await h.command(0, rng.randrange(nodes), rng.randrange(nodes))
         await h.check_rows(range(min(nodes, N_MAX)))
     assert h.cover["drop_a"] and h.cover["drop_b"] and h.cover["iso"] and h.cover["split"], h.cover
+    # the shortest update (one task: a's row holds just b, or is empty) and the longest (a's row full
+    # without b, b's full: DEG + 1 tasks and the last)
+    shortest = SPEC["ADJ_TASK_CYCLES"] + SPEC["ADJ_UPDATE_OVERHEAD"]
+    longest = SPEC["ADJ_TASK_CYCLES"] * (DEG + 1) + SPEC["ADJ_UPDATE_OVERHEAD"] + SPEC["ADJ_DROP_CYCLES"]
+    assert {shortest, longest} <= h.update_cycles, sorted(h.update_cycles)
 
 
 @cocotb.test()

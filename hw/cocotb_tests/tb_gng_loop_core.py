@@ -257,7 +257,7 @@ async def random_epochs_on(h: Harness) -> None:
     await h.configure(n, 4)
     await h.load(_samples(rng, n, 64))
     per = max(N_SAMPLES // 4, 1)
-    row0 = list(h.model.kernel.row0_cover)
+    row0 = dict(h.model.kernel.row0_cover)
     for max_age in (4, 0, 20, 1):  # epochs back to back, the graph kept; small ages kill nodes
         h.cfg["max_age"] = max_age
         await h.set_params({"max_age": max_age})
@@ -266,9 +266,10 @@ async def random_epochs_on(h: Harness) -> None:
     # auto starts reading row 0 early: from three rows on a cycle before the release (pre_go), with the
     # pending winner there unmasked and that winner stale in the lanes' pair (replayed); with two rows
     # in the release's cycle (row0_go), with the pending winner and an applied add in row 0
-    got = [v - row0[k] for k, v in enumerate(h.model.kernel.row0_cover)]
+    got = {k: v - row0[k] for k, v in h.model.kernel.row0_cover.items()}
     h.dut._log.info(f"row 0 read early: {got}")
-    assert (got[4] and got[5] and got[6]) if -(-n // LANES) >= 3 else (got[1] and got[2] and got[3]), got
+    want = ("pre", "pre_winner", "pre_stale") if -(-n // LANES) >= 3 else ("row0", "row0_winner", "row0_add")
+    assert all(got[k] for k in want), got
     assert all(h.wb_stalls.values()), h.wb_stalls  # words held with READs in flight, in both loops
 
 
@@ -424,19 +425,18 @@ async def gain_boundaries_on(h: Harness) -> None:
 
 
 async def full_rows_on(h: Harness) -> None:
-    """Every slot in use (N_MAX nodes): with 16 rows (N_MAX = 16 L) a sweep is about as long as an
-    update, so results are released at their finish with the hold ending in that very cycle: the auto
-    start then reads its row 0 with the release (row0_go), not a cycle before it (pre_go), with the
-    pending winner and an applied add in row 0 among them."""
+    """Every slot in use (N_MAX nodes: the last row full, the row counter wrapping from it to the drain's
+    row 0): the auto starts read their row 0 a cycle before the release (pre_go: four rows and more, the
+    update no longer than the sweep, so the release is known a cycle ahead), with the pending winner
+    there unmasked among them, and none with the release (row0_go is for two-row sweeps)."""
     rng = random.Random(24)
     await h.configure(N_MAX, 20)
     await h.load(_samples(rng, N_MAX, 256))
-    row0 = list(h.model.kernel.row0_cover)
+    row0 = dict(h.model.kernel.row0_cover)
     await h.epoch(_samples(rng, max(N_SAMPLES, 40), 256))
-    got = [v - row0[k] for k, v in enumerate(h.model.kernel.row0_cover)]
+    got = {k: v - row0[k] for k, v in h.model.kernel.row0_cover.items()}
     h.dut._log.info(f"row 0 read early (full rows): {got}")
-    if N_MAX >= 16 * LANES:  # (fewer rows: the update is longer than the sweep, the hold ends after the finish)
-        assert got[0] > got[1] and got[2] and got[3], got  # three rows or more, not pre_go
+    assert got["pre"] and got["pre_winner"] and not got["row0"], got
 
 
 @cocotb.test()

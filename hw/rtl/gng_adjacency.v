@@ -13,11 +13,13 @@
 //      the other endpoint's row too;
 //   3. every node other than a that lost its last edge is reported (res_iso), in tsk order; under
 //      max_age = 0 that includes b when its row ends empty (the float GNG removes b then too).
-// The tasks after row a: one per entry of a's old row (the neighbour's copy updated or removed), the
-// new edge in b's row, the edge b's row dropped (if any): DEG + 2 tasks, issued one a cycle and each
-// read, compared and written in a 3-stage pipeline (the first DEG + 1 rows are all different; the last
-// is issued once the b-row task has named its node), so an update takes a constant
-// ADJ_TASK_CYCLES * (DEG + 2) + ADJ_UPDATE_OVERHEAD cycles from start to done.
+// The tasks after row a: one per valid entry of a's old row (the neighbour's copy updated or removed),
+// the new edge in b's row (unless (a, b) existed), the edge b's full row dropped (if any): n tasks of
+// the first DEG + 1 (their rows are all different), issued one a cycle, lowest first, and each read,
+// compared and written in a 3-stage pipeline, then the last once the b-row task has named its node.
+// An update takes ADJ_TASK_CYCLES * n + ADJ_UPDATE_OVERHEAD (+ ADJ_DROP_CYCLES when b's full row drops
+// an edge) cycles from start to done: 8 to 19 at DEG 8 (n is 1 at least: a's row holds b, or b's task
+// runs), where issuing all DEG + 2 whatever their entries took 19 every time.
 // SPLIT(a, b, c), the edge split of an insertion (new node c between a and b, the cpu GNG's
 //   _drop_edge(a, b), _add_edge(a, c, 0), _add_edge(b, c, 0)): in row a the entry of b becomes {c, 0},
 //   in row b the entry of a becomes {c, 0} (in place: neither degree changes, so no entry is dropped),
@@ -54,7 +56,6 @@ module gng_adjacency #(
     localparam AW = `GNG_AGE_BITS;
     localparam EB = 1 + IW + AW;           // entry {valid, neighbour, age}
     localparam TASKS = DEG + 2;
-    localparam TW = $clog2(TASKS + 1);
     localparam [AW-1:0] AGE_TOP = {AW{1'b1}};
     localparam [AW-1:0] AGE_ONE = {{(AW-1){1'b0}}, 1'b1};  // a refreshed or new (a, b)
 
@@ -79,20 +80,46 @@ module gng_adjacency #(
     reg           max_top;                 // max_age == AGE_TOP: saturated edges are kept
     reg           max_zero;                // max_age == 0: (a, b) is removed, or not created
     reg [IW-1:0]  addr;
-    reg [TW-1:0]  tsk;
-    // the task list, filled when row a is written
+    // the task list, filled when row a is written; t_go: the tasks of the first DEG + 1 still to issue
+    // (those that change a row, or check b's); the one issued is the lowest (tsk, one-hot)
+    reg [DEG:0]   t_go;
     reg [1:0]     t_kind [0:TASKS-1];
     reg [IW-1:0]  t_node [0:TASKS-1];
     reg [AW-1:0]  t_age [0:TASKS-1];
 
     (* ram_style = "block" *) reg [DEG*EB-1:0] mem [0:N_MAX-1];
     reg [DEG*EB-1:0] q;                    // the row read; row a stays until the tasks' reads start
-    // a task's row is read when it is issued: one task a cycle for the first DEG + 1 (their rows are all
+    // a task's row is read when it is issued: one task a cycle of the first DEG + 1 (their rows are all
     // different), the last (the edge b's full row dropped) after the b-row task has named its node
     wire          issue = (state == S_TASKS) || (state == S_LAST);
+    reg [TASKS-1:0] tsk;                   // the task issued now, one-hot
+    reg [IW-1:0]    tsk_node;
+    reg [AW-1:0]    tsk_age;
+    reg [1:0]       tsk_kind;
+    reg             go_below;              // a task below i still to issue
+    integer i;
+    always @* begin
+        tsk = {TASKS{1'b0}};
+        tsk[TASKS-1] = (state == S_LAST);
+        go_below = 1'b0;
+        for (i = 0; i <= DEG; i = i + 1) begin
+            tsk[i] = (state != S_LAST) && t_go[i] && !go_below;
+            go_below = go_below | t_go[i];
+        end
+        tsk_node = {IW{1'b0}};
+        tsk_age = {AW{1'b0}};
+        tsk_kind = K_NONE;
+        for (i = 0; i < TASKS; i = i + 1) begin
+            if (tsk[i]) begin
+                tsk_node = tsk_node | t_node[i];
+                tsk_age = tsk_age | t_age[i];
+                tsk_kind = tsk_kind | t_kind[i];
+            end
+        end
+    end
     // SPLIT reads row a at start and row b in S_SA
     wire          rd = (state == S_IDLE && start) || issue || (state == S_SA);
-    wire [IW-1:0] rd_addr = (state == S_IDLE) ? node_a : (state == S_SA) ? b_r : t_node[tsk];
+    wire [IW-1:0] rd_addr = (state == S_IDLE) ? node_a : (state == S_SA) ? b_r : tsk_node;
     reg           we;
     reg [IW-1:0]  wr_addr;
     reg [DEG*EB-1:0] wr_data;
@@ -152,7 +179,7 @@ module gng_adjacency #(
     reg [1:0]     p1_kind, p2_kind;
     reg [IW-1:0]  p1_node, p2_node, p1_other;   // other: the node whose entry the task changes
     reg [AW-1:0]  p1_age, p2_age;
-    reg [TW-1:0]  p1_tsk, p2_tsk;
+    reg [TASKS-1:0] p1_tsk, p2_tsk;        // one-hot
     reg [DEG*EB-1:0] q2;                   // the row, one stage on
     reg [DEG-1:0] n_match, n_free_oh;
     reg           n_have_free;
@@ -194,12 +221,12 @@ module gng_adjacency #(
     always @(posedge clk) begin
         // issue -> p1
         p1_v <= issue && !rst;
-        p1_kind <= t_kind[tsk];
-        p1_node <= t_node[tsk];
-        p1_age <= t_age[tsk];
+        p1_kind <= tsk_kind;
+        p1_node <= tsk_node;
+        p1_age <= tsk_age;
         p1_tsk <= tsk;
         // the last task removes b from the dropped node's row; the others change a's entry
-        p1_other <= (tsk == TASKS - 1) ? b_r : a_r;
+        p1_other <= tsk[TASKS-1] ? b_r : a_r;
         // p1 -> p2 (q = the task's row)
         p2_v <= p1_v && !rst;
         p2_kind <= p1_kind;
@@ -236,7 +263,7 @@ module gng_adjacency #(
             max_top <= 1'b0;
             max_zero <= 1'b0;
             addr <= 0;
-            tsk <= 0;
+            t_go <= 0;
             res_valid <= 0;
             res_nb <= 0;
             res_age <= 0;
@@ -249,9 +276,9 @@ module gng_adjacency #(
                 we <= 1'b1;
                 wr_addr <= p2_node;
                 wr_data <= new_n;
-                // constant indices: a variable part-select would put tsk * IW into the path
+                // constant indices: a variable part-select would put the task's index * IW into the path
                 for (t = 0; t < TASKS; t = t + 1) begin
-                    if (n_empty && p2_tsk == t[TW-1:0]) begin
+                    if (n_empty && p2_tsk[t]) begin
                         res_iso[t] <= 1'b1;
                         res_iso_node[t*IW +: IW] <= p2_node;
                     end
@@ -273,7 +300,6 @@ module gng_adjacency #(
                     max_top <= &max_age;
                     max_zero <= ~|max_age;
                     addr <= 0;
-                    tsk <= 0;
                     case (op)
                         `GNG_ADJ_OP_UPDATE: begin
                             res_iso <= 0;
@@ -321,12 +347,14 @@ module gng_adjacency #(
                         t_node[t] <= q[t*EB + AW +: IW];
                         t_age[t] <= s1_g1[t];
                         t_kind[t] <= a_kind[t];
+                        t_go[t] <= q[t*EB + EB-1];  // a_kind is K_NONE just for an empty entry
                     end
                     // a new (a, b) in b's row; under max_age = 0 nothing is added, but b is checked
                     // for isolation (a remove that matches no entry)
                     t_node[DEG] <= b_r;
                     t_age[DEG] <= AGE_ONE;
                     t_kind[DEG] <= s2_found ? K_NONE : (max_zero ? K_REMOVE : K_INSERT);
+                    t_go[DEG] <= !s2_found;
                     t_node[DEG+1] <= {IW{1'b0}};
                     t_age[DEG+1] <= {AW{1'b0}};
                     t_kind[DEG+1] <= K_NONE;
@@ -337,14 +365,14 @@ module gng_adjacency #(
                     end
                     state <= S_TASKS;
                 end
-                S_TASKS: begin  // task tsk issued
-                    if (tsk == DEG) begin
-                        tsk <= DEG + 1;
-                        state <= S_W1;
-                    end else tsk <= tsk + 1'b1;
+                S_TASKS: begin  // task tsk issued (t_go is never empty here: see the module's comment)
+                    t_go <= t_go & ~tsk[DEG:0];
+                    if ((t_go & ~tsk[DEG:0]) == 0) state <= S_W1;
                 end
-                S_W1: state <= S_W2;      // the b-row task in p1
-                S_W2: state <= S_LAST;    // the b-row task in p2: names the node its full row dropped
+                S_W1: state <= S_W2;      // the last task issued in p1
+                // ... in p2: written next cycle, done with it; or the b-row task whose full row drops an
+                // edge (its node named now): the last task follows
+                S_W2: state <= (p2_kind == K_INSERT && !n_have_free) ? S_LAST : S_DONE;
                 S_LAST: state <= S_L1;    // the last task issued
                 S_L1: state <= S_L2;
                 S_L2: state <= S_DONE;    // the last task written

@@ -894,9 +894,13 @@ module gng_kernel #(
     wire          rwait_next = (app_next & ~pa_rdy) != 2'b00;  // an add it applies is not in yet: S_RWAIT
     // an auto start (auto_go) reads its first row in the release's own cycle (the drain reads row 0) when
     // the release is a finish's (not the hold's: the late kills become the list there), it need not wait
-    // and it has two rows at least (so the start still goes to S_SWEEP: one next-state more would make
-    // the state's decode, from the write-back's output stall through its READ start, an 11-cell path)
-    wire          row0_go = auto_go && finish && !rwait_next && last_row_next != 0;
+    // and it has two rows (so the start still goes to S_SWEEP: one next-state more would make the state's
+    // decode, from the write-back's output stall through its READ start, an 11-cell path), or after
+    // pre_go (three rows at least; the release's read is then row 1). From three rows on pre_go takes the
+    // auto starts whose release is known a cycle ahead; since the adjacency's updates are as long as their
+    // tasks the others (the hold ending in the release's very cycle) came in none of the benches' epochs
+    // nor `bench accel`'s, so they read row 0 after the release as any other start
+    wire          row0_go = auto_go && finish && !rwait_next && (lr32 == 32'd1 || pre_r);
     // ... or a cycle sooner (pre_go): the finish comes next cycle (the drain's last count, or the fix-up
     // unit's last cycle: the unit idle now) with a release nothing can hold (a replay's finish, or a first
     // pass with nothing waiting now: the hold, once low, stays low until the next strobe, no late kill
