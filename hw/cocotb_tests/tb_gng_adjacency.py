@@ -179,8 +179,8 @@ async def degree_limit_saturation_and_reuse(dut) -> None:
     # ages saturate at AGE_TOP and are kept at max_age = AGE_TOP
     await h.command(CLEAR)
     await h.command(UPD, 0, 3, AGE_TOP)
-    for k in range(AGE_TOP + 20):
-        await h.command(UPD, 0, 1 + (k & 1), AGE_TOP)
+    for k in range(AGE_TOP + 20):  # (0, 3) ages on (DEG 2: one other neighbour, so nothing drops it)
+        await h.command(UPD, 0, 1 + (k & 1) * (DEG > 2), AGE_TOP)
     assert h.cover["saturated"]
     # max_age 0 prunes every other edge of the winner; the lost neighbours are isolated, then reused
     before = h.cover["iso"]
