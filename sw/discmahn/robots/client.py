@@ -216,7 +216,10 @@ def run_agv(args: argparse.Namespace) -> int:
     print(json.dumps({"robot": m, "reached": reached, "places": len(args.follow),
                       "seconds": round(time.monotonic() - began, 2), "failsafe_frames": stops, "owners": owners,
                       "estimates": len(errors), "loc_err_p95_px": round(float(np.percentile(px, 95)), 3),
-                      "loc_err_p95_deg": round(float(np.percentile(deg, 95)), 3)}))
+                      "loc_err_p95_deg": round(float(np.percentile(deg, 95)), 3),
+                      # where it truly stood at the end: a robot left short says where it was lost
+                      "end_pose": [round(agv.motion.x, 1), round(agv.motion.y, 1),
+                                   round(math.degrees(wrap(agv.motion.heading)), 1)]}))
     return 0 if reached >= len(args.follow) else 1
 
 
