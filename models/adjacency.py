@@ -28,7 +28,9 @@ def _oldest(ages):
 @numba.njit(cache=True)
 def update(valid, nb, age, a, b, max_age, iso, iso_node):
     """UPDATE(a, b, max_age) on the tables valid/nb/age [N_MAX, DEG]; iso/iso_node [DEG + 2] get, per task,
-    whether its node lost its last edge. Returns nothing; the tables are changed in place.
+    whether its node lost its last edge. The tables are changed in place; returns the tasks the RTL
+    issues (a's valid entries, and b's row unless (a, b) existed) and whether the last one (the edge b's
+    full row dropped) runs too: the update's cycle count follows from them.
 
     The cpu GNG's order (sw/discmahn/gng/cpu.py, NeuPy's): (a, b) set to age 0, then each edge of a
     removed if its age >= max_age, else aged by one; so (a, b) ends at age 1, or is gone under
@@ -98,6 +100,8 @@ def update(valid, nb, age, a, b, max_age, iso, iso_node):
                     valid[dropped, i] = 0
             if valid[dropped].sum() == 0:
                 iso[deg + 1], iso_node[deg + 1] = 1, dropped
+        return int(old_v.sum()) + int(not found), dropped >= 0
+    return int(old_v.sum()) + int(not found), False
 
 
 @numba.njit(cache=True)
@@ -142,8 +146,8 @@ class AdjacencyModel:
         if op == SPEC["ADJ_OP_UPDATE"]:
             if a == b:
                 raise ValueError("UPDATE needs two different nodes")
-            cycles = self._update_cycles(a, b, max_age & AGE_TOP)
-            update(self.valid, self.nb, self.age, a, b, max_age & AGE_TOP, self.iso, self.iso_node)
+            tasks, last = update(self.valid, self.nb, self.age, a, b, max_age & AGE_TOP, self.iso, self.iso_node)
+            cycles = SPEC["ADJ_TASK_CYCLES"] * tasks + SPEC["ADJ_UPDATE_OVERHEAD"] + SPEC["ADJ_DROP_CYCLES"] * last
             self.res = (self.valid[a].copy(), self.nb[a].copy(), self.age[a].copy())
         elif op == SPEC["ADJ_OP_SPLIT"]:
             if len({a, b, c}) < 3:
@@ -161,15 +165,6 @@ class AdjacencyModel:
             cycles = SPEC["NOP_CYCLES"]
         self.cycles = cycles
         return cycles
-
-    def _update_cycles(self, a: int, b: int, max_age: int) -> int:
-        """An UPDATE's cycles from the rows before it: a task per valid entry of a's row and one for b's
-        row unless (a, b) exists, and the last task when the new (a, b) finds b's row full."""
-        entries = self.valid[a] == 1
-        found = bool(np.any(self.nb[a][entries] == b))
-        tasks = int(entries.sum()) + int(not found)
-        drop = not found and max_age != 0 and bool(self.valid[b].all())
-        return SPEC["ADJ_TASK_CYCLES"] * tasks + SPEC["ADJ_UPDATE_OVERHEAD"] + SPEC["ADJ_DROP_CYCLES"] * int(drop)
 
     def edges(self) -> set[tuple[int, int, int]]:
         """Every edge (a < b, age) as both rows hold it; raises if the two copies disagree."""

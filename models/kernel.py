@@ -346,10 +346,11 @@ class KernelModel:
             self.applied_by_nr[a[2]] += 1
         moved = self.moved_nodes()
         winner = self.win_idx if self.win_pend else None
+        winner_row0 = winner is not None and winner < self.lanes
         late_moves, self.late_moves = self.late_moves, []
         lanes_hit = False
         # pre_go reads row 0 before the winner is final: a pending winner there is not masked (w0)
-        w0 = pre and winner is not None and winner < self.lanes
+        w0 = pre and winner_row0
         if early and (late_moves or w0):  # the lanes read the late moves' old positions: stale in their pair?
             stale = late_moves + ([winner] if w0 else [])
             skip = [int(self.list_idx[k]) for k in range(self.list_len)] + ([winner] if winner is not None and not w0 else [])
@@ -376,7 +377,7 @@ class KernelModel:
         lanes = rows + SPEC["SWEEP_PIPE"] + self.tree_levels
         cover = self.row0_cover
         cover["row0"] += int(row0)
-        cover["row0_winner"] += int(row0 and winner is not None and winner < self.lanes)
+        cover["row0_winner"] += int(row0 and winner_row0)
         cover["row0_add"] += int(row0 and any(a[0] < self.lanes for a in applied))
         cover["pre"] += int(pre)
         cover["pre_winner"] += int(w0)

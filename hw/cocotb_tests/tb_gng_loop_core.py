@@ -268,7 +268,7 @@ async def random_epochs_on(h: Harness) -> None:
     # in the release's cycle (row0_go), with the pending winner and an applied add in row 0
     got = {k: v - row0[k] for k, v in h.model.kernel.row0_cover.items()}
     h.dut._log.info(f"row 0 read early: {got}")
-    want = ("pre", "pre_winner", "pre_stale") if -(-n // LANES) >= 3 else ("row0", "row0_winner", "row0_add")
+    want = ("pre", "pre_winner", "pre_stale") if h.model.kernel.sweep_rows(n) >= 3 else ("row0", "row0_winner", "row0_add")
     assert all(got[k] for k in want), got
     assert all(h.wb_stalls.values()), h.wb_stalls  # words held with READs in flight, in both loops
 

@@ -355,9 +355,7 @@ module gng_adjacency #(
                     t_age[DEG] <= AGE_ONE;
                     t_kind[DEG] <= s2_found ? K_NONE : (max_zero ? K_REMOVE : K_INSERT);
                     t_go[DEG] <= !s2_found;
-                    t_node[DEG+1] <= {IW{1'b0}};
-                    t_age[DEG+1] <= {AW{1'b0}};
-                    t_kind[DEG+1] <= K_NONE;
+                    t_age[DEG+1] <= {AW{1'b0}};  // (its kind and node: from the b-row task, S_W2)
                     for (t = 0; t < DEG; t = t + 1) begin
                         res_valid[t] <= new_a[t*EB + EB-1];
                         res_nb[t*IW +: IW] <= new_a[t*EB + AW +: IW];
